@@ -55,10 +55,10 @@ fn main() -> anyhow::Result<()> {
         let c = &r.certificate;
         println!(
             "| {name} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {} |",
-            c["k1"].as_f64().unwrap(),
-            c["k2"].as_f64().unwrap(),
-            c["k3"].as_f64().unwrap(),
-            c["margin"].as_f64().unwrap_or(f64::NAN),
+            c.scalar("k1").unwrap(),
+            c.scalar("k2").unwrap(),
+            c.scalar("k3").unwrap(),
+            c.scalar("margin").unwrap_or(f64::NAN),
             full.margin.unwrap_or(f64::NAN),
             r.conditions[0].max_eig,
             r.conditions[1].max_eig,

@@ -75,8 +75,8 @@ pub enum DesignError {
     BadMinStep(f64),
 }
 
-/// One evaluated point.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One evaluated point (JSON `{kp, kv, value}`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Point {
     pub kp: f64,
     pub kv: f64,

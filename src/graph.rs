@@ -184,12 +184,17 @@ impl Graph {
         let eig = SymmetricEigen::new(self.h()).eigenvalues;
         (eig.min(), eig.max())
     }
+}
 
-    /// Serializes back to the JSON form (for reports and generated files).
-    pub fn to_json(&self) -> serde_json::Value {
-        let n = self.n();
-        let rows: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| self.adjacency[(i, j)]).collect()).collect();
-        serde_json::json!({ "adjacency": rows, "informed": self.informed.as_slice() })
+/// The JSON form `{"adjacency": rows, "informed": b}` (for reports and generated files).
+impl serde::Serialize for Graph {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(serde::Serialize)]
+        struct Form<'a> {
+            adjacency: Vec<Vec<f64>>,
+            informed: &'a [f64],
+        }
+        Form { adjacency: crate::report::matrix_rows(&self.adjacency), informed: self.informed.as_slice() }.serialize(s)
     }
 }
 
@@ -265,7 +270,7 @@ mod tests {
     #[test]
     fn json_round_trip() {
         let g = Graph::complete(3, &[0, 2]).unwrap();
-        let back = Graph::from_json_str(&g.to_json().to_string()).unwrap();
+        let back = Graph::from_json_str(&serde_json::to_string(&g).unwrap()).unwrap();
         assert_eq!(g, back);
     }
 }

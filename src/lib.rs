@@ -3,11 +3,13 @@
 //!
 //! See `ARCHITECTURE.md` for the data flow and the code map.
 
+pub mod app;
 pub mod delay;
 pub mod design;
 pub mod gains;
 pub mod graph;
 pub mod lkf;
+pub mod render;
 pub mod report;
 pub mod sim;
 pub mod theorem1;

@@ -650,28 +650,46 @@ fn not_certifiable(order: usize, note: &str, settings: &LkfSettings) -> MaxDelay
     }
 }
 
-/// JSON of one order's result: `{"order", "certified" (number|null), "ratio_to_exact",
-/// "failed_above", "upper", "upper_kind", "margin", "rel_tol", "solves", "seconds", "note"}`.
-pub fn max_delay_json(m: &MaxDelay) -> serde_json::Value {
-    let (kind, upper) = match m.upper {
-        Some(UpperBracket::Exact(h)) => (Some("exact"), Some(h)),
-        Some(UpperBracket::Cap(h)) => (Some("cap"), Some(h)),
-        Some(UpperBracket::Given(h)) => (Some("given"), Some(h)),
-        None => (None, None),
-    };
-    serde_json::json!({
-        "order": m.order,
-        "certified": m.certified,
-        "ratio_to_exact": m.ratio_to_exact(),
-        "failed_above": m.failed_above,
-        "upper": upper,
-        "upper_kind": kind,
-        "margin": m.margin,
-        "rel_tol": m.rel_tol,
-        "solves": m.tested.len(),
-        "seconds": m.seconds,
-        "note": m.note,
-    })
+/// One order's result in the `--json` form: `order`, `certified` (number|null),
+/// `ratio_to_exact`, `failed_above`, `upper`, `upper_kind` (exact|cap|given), `margin`,
+/// `rel_tol`, `solves`, `seconds`, `note`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct OrderReport {
+    pub order: usize,
+    pub certified: Option<f64>,
+    pub ratio_to_exact: Option<f64>,
+    pub failed_above: Option<f64>,
+    pub upper: Option<f64>,
+    pub upper_kind: Option<&'static str>,
+    pub margin: f64,
+    pub rel_tol: f64,
+    pub solves: usize,
+    pub seconds: f64,
+    pub note: Option<String>,
+}
+
+impl From<&MaxDelay> for OrderReport {
+    fn from(m: &MaxDelay) -> Self {
+        let (upper_kind, upper) = match m.upper {
+            Some(UpperBracket::Exact(h)) => (Some("exact"), Some(h)),
+            Some(UpperBracket::Cap(h)) => (Some("cap"), Some(h)),
+            Some(UpperBracket::Given(h)) => (Some("given"), Some(h)),
+            None => (None, None),
+        };
+        OrderReport {
+            order: m.order,
+            certified: m.certified,
+            ratio_to_exact: m.ratio_to_exact(),
+            failed_above: m.failed_above,
+            upper,
+            upper_kind,
+            margin: m.margin,
+            rel_tol: m.rel_tol,
+            solves: m.tested.len(),
+            seconds: m.seconds,
+            note: m.note.clone(),
+        }
+    }
 }
 
 /// The hierarchy applied to the nominal tracking loop `Ė = A0 E + A1 E(t − τ)` (paper (31)/(33)
@@ -751,38 +769,44 @@ pub fn tracking_check(
     check_bessel_legendre(&LkfSystem::tracking(graph, kp, kv)?, order, tau, settings)
 }
 
-/// JSON of a check: `{"order", "h", "margin", "certified", "verdict", "status", "lmis":
-/// [{"name", "size", "max_eig", "requested_margin", "passed", "method"}], "P", "S", "R"}`;
-/// `max_eig` in the "≺ 0" sign convention of [`crate::report`] (negative means satisfied).
-pub fn check_json(c: &LkfCheck) -> serde_json::Value {
+/// A check as the common certificate report ([`crate::report::CheckReport`]): one condition per
+/// LMI (`max_eig` in the "≺ 0" sign convention, negative means satisfied; `description` says
+/// which verification route proved it), the certificate `order`, `h`, `margin`, `P`, `S`, `R`.
+pub fn check_report(c: &LkfCheck, covers: &str) -> crate::report::CheckReport {
+    use crate::report::{Certificate, CheckReport, Condition, SolverInfo};
     let sol = &c.solution;
-    let lmis: Vec<serde_json::Value> = sol
+    let conditions = sol
         .lmis
         .iter()
-        .map(|l| {
-            serde_json::json!({
-                "name": l.name,
-                "size": l.size,
-                "max_eig": l.max_eig_neg_form(),
-                "requested_margin": l.requested_margin,
-                "passed": l.passed,
-                "method": format!("{:?}", l.method),
-            })
+        .map(|l| Condition {
+            name: l.name.clone(),
+            description: format!("side {}, proved by {:?}", l.size, l.method),
+            max_eig: l.max_eig_neg_form(),
+            requested_margin: l.requested_margin,
+            satisfied: l.passed,
         })
         .collect();
-    let has_point = !sol.lmis.is_empty();
-    let mat = |v: &SymMatrixVar| if has_point { crate::report::matrix_json(&sol.symmetric(v)) } else { serde_json::Value::Null };
-    serde_json::json!({
-        "order": c.order,
-        "h": c.h,
-        "margin": c.margin,
-        "certified": c.certified,
-        "verdict": c.verdict.to_string(),
-        "status": sol.status.to_string(),
-        "iterations": sol.iterations,
-        "lmis": lmis,
-        "P": mat(&c.vars.p),
-        "S": mat(&c.vars.s),
-        "R": mat(&c.vars.r),
-    })
+    let mut certificate =
+        Certificate::new().scalar_entry("order", c.order as f64).scalar_entry("h", c.h).scalar_entry("margin", c.margin);
+    if !sol.lmis.is_empty() {
+        certificate = certificate
+            .matrix_entry("P", &sol.symmetric(&c.vars.p))
+            .matrix_entry("S", &sol.symmetric(&c.vars.s))
+            .matrix_entry("R", &sol.symmetric(&c.vars.r));
+    }
+    CheckReport {
+        criterion: format!("bessel-legendre:{}", c.order),
+        theorem: None,
+        certified: c.certified,
+        tau: c.h,
+        conditions,
+        certificate,
+        solver: Some(SolverInfo {
+            status: sol.status.to_string(),
+            iterations: sol.iterations,
+            solve_time_s: c.seconds,
+        }),
+        covers: Some(covers.to_string()),
+        notes: vec![format!("lmi verdict {}", c.verdict)],
+    }
 }

@@ -52,7 +52,8 @@ fn main() -> ExitCode {
         Ok(cli::Outcome::Ok) => ExitCode::from(0),
         Ok(cli::Outcome::Negative) => ExitCode::from(1),
         Err(error) => {
-            eprintln!("error: {error:#}");
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "error: {error:#}");
             ExitCode::from(2)
         }
     }

@@ -1,11 +1,14 @@
-//! What a certification run reports, shared by Theorem 1, Theorem 2 and the `check` command.
+//! The one certificate type: what a certification run reports, for every criterion (Theorem 1,
+//! Theorem 2, the Bessel–Legendre functional, and whatever comes next).
 //!
 //! Sign convention (the `--json` contract): every condition reports `max_eig`, the largest
 //! eigenvalue of the condition's matrix written in the form "M ≺ 0", rebuilt at the returned
 //! point in f64. Negative means satisfied. A condition "P ≻ 0" is reported as "−P ≺ 0", so its
 //! `max_eig` is −λ_min(P).
 
-use serde::Serialize;
+use nalgebra::DMatrix;
+use serde::ser::SerializeMap;
+use serde::{Serialize, Serializer};
 
 /// One condition of a theorem, rebuilt and checked at the returned point.
 #[derive(Debug, Clone, Serialize)]
@@ -31,63 +34,142 @@ pub struct SolverInfo {
     pub solve_time_s: f64,
 }
 
-/// The answer of `uuvlmi check` for one theorem.
+/// One named value of a certificate.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    /// A number, or `None` (JSON `null`) when the solver returned none.
+    Scalar(Option<f64>),
+    /// A dense matrix (JSON: array of rows).
+    Matrix(DMatrix<f64>),
+    /// A word describing the form, e.g. `"Q = tau*r*C2m + delta*I"`.
+    Text(String),
+    /// A group of values, e.g. the exact reduction's numbers.
+    Group(Certificate),
+}
+
+/// The matrices and scalars of a certificate (or of the best point found), by name, in the
+/// order they were added; JSON: an object, matrices as arrays of rows.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Certificate {
+    entries: Vec<(String, Value)>,
+}
+
+impl Certificate {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds (or replaces) one entry; chainable.
+    pub fn with(mut self, name: &str, value: Value) -> Self {
+        self.set(name, value);
+        self
+    }
+
+    pub fn set(&mut self, name: &str, value: Value) {
+        match self.entries.iter_mut().find(|(k, _)| k == name) {
+            Some(slot) => slot.1 = value,
+            None => self.entries.push((name.to_string(), value)),
+        }
+    }
+
+    pub fn scalar_entry(self, name: &str, x: impl Into<Option<f64>>) -> Self {
+        self.with(name, Value::Scalar(x.into()))
+    }
+
+    pub fn matrix_entry(self, name: &str, m: &DMatrix<f64>) -> Self {
+        self.with(name, Value::Matrix(m.clone()))
+    }
+
+    pub fn text_entry(self, name: &str, s: &str) -> Self {
+        self.with(name, Value::Text(s.to_string()))
+    }
+
+    pub fn get(&self, name: &str) -> Option<&Value> {
+        self.entries.iter().find(|(k, _)| k == name).map(|(_, v)| v)
+    }
+
+    /// A scalar entry's value (`None` when absent, null or not a scalar).
+    pub fn scalar(&self, name: &str) -> Option<f64> {
+        match self.get(name) {
+            Some(Value::Scalar(x)) => *x,
+            _ => None,
+        }
+    }
+
+    /// A matrix entry.
+    pub fn matrix(&self, name: &str) -> Option<&DMatrix<f64>> {
+        match self.get(name) {
+            Some(Value::Matrix(m)) => Some(m),
+            _ => None,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.entries.iter().map(|(k, _)| k.as_str())
+    }
+}
+
+/// Rows of a matrix, the JSON form of matrices everywhere in this crate.
+pub fn matrix_rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+}
+
+impl Serialize for Value {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Value::Scalar(x) => x.serialize(s),
+            Value::Matrix(m) => matrix_rows(m).serialize(s),
+            Value::Text(t) => t.serialize(s),
+            Value::Group(g) => g.serialize(s),
+        }
+    }
+}
+
+impl Serialize for Certificate {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut map = s.serialize_map(Some(self.entries.len()))?;
+        for (k, v) in &self.entries {
+            map.serialize_entry(k, v)?;
+        }
+        map.end()
+    }
+}
+
+/// The answer of a certification run, for any criterion.
 #[derive(Debug, Clone, Serialize)]
 pub struct CheckReport {
-    /// 1 or 2.
-    pub theorem: u8,
+    /// The criterion's name: `theorem1`, `theorem2`, `bessel-legendre:N`.
+    pub criterion: String,
+    /// 1 or 2 for the paper's theorems (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theorem: Option<u8>,
     /// True only when every condition passed the independent eigenvalue check.
     pub certified: bool,
     /// The delay the conditions were evaluated at (0 for Theorem 1).
     pub tau: f64,
     pub conditions: Vec<Condition>,
-    /// The matrices and scalars of the certificate (or of the best point found), by name,
-    /// e.g. `{"P": [[..]], "k1": 4.0}`; matrices as arrays of rows.
-    pub certificate: serde_json::Value,
+    pub certificate: Certificate,
     /// None when no solver was needed (e.g. Theorem 1 with every gain given).
     pub solver: Option<SolverInfo>,
+    /// What a positive answer proves, about which loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub covers: Option<String>,
     /// Plain-language remarks: which parameters were searched, what the result covers,
     /// why a check failed.
     pub notes: Vec<String>,
 }
 
 impl CheckReport {
-    /// The `--json` object.
-    pub fn to_json(&self) -> serde_json::Value {
-        serde_json::to_value(self).expect("a report always serializes")
+    /// The heading of the human report, e.g. "Theorem 2" or "Bessel-Legendre LKF (order 2)".
+    pub fn title(&self) -> String {
+        match (self.theorem, self.criterion.strip_prefix("bessel-legendre:")) {
+            (Some(t), _) => format!("Theorem {t}"),
+            (None, Some(order)) => format!("Bessel-Legendre LKF (order {order}) of the nominal loop"),
+            (None, None) => self.criterion.clone(),
+        }
     }
-
-    /// The human-readable report.
-    pub fn render_human(&self) -> String {
-        let mut out = String::new();
-        let verdict = if self.certified { "CERTIFIED" } else { "NOT CERTIFIED" };
-        out.push_str(&format!("Theorem {} at tau = {}: {verdict}\n", self.theorem, self.tau));
-        out.push_str("  condition        max eigenvalue   requested margin  status\n");
-        for c in &self.conditions {
-            out.push_str(&format!(
-                "  {:<16} {:>14.6e}   {:>14.3e}  {}   ({})\n",
-                c.name,
-                c.max_eig,
-                c.requested_margin,
-                if c.satisfied { "ok" } else { "VIOLATED" },
-                c.description
-            ));
-        }
-        if let Some(s) = &self.solver {
-            out.push_str(&format!(
-                "  solver: Clarabel {} in {} iterations, {:.3} s\n",
-                s.status, s.iterations, s.solve_time_s
-            ));
-        }
-        for note in &self.notes {
-            out.push_str(&format!("  note: {note}\n"));
-        }
-        out
-    }
-}
-
-/// Converts a matrix to the JSON array-of-rows form used in certificates.
-pub fn matrix_json(m: &nalgebra::DMatrix<f64>) -> serde_json::Value {
-    let rows: Vec<Vec<f64>> = (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect();
-    serde_json::json!(rows)
 }

@@ -40,10 +40,9 @@
 
 use lmi::{Definiteness, Expr, Margin, Problem, SolverSettings, SparseMatrix};
 use nalgebra::{DMatrix, SymmetricEigen};
-use serde_json::json;
 
 use crate::gains::GainsError;
-use crate::report::{matrix_json, CheckReport, Condition, SolverInfo};
+use crate::report::{CheckReport, Certificate, Condition, SolverInfo, Value};
 use crate::{Gains, Graph};
 
 /// Margin a searched certificate must prove, relative to the normalization `P0 ⪯ I`:
@@ -358,22 +357,24 @@ fn conditions(ev: &Evaluation, p0: &DMatrix<f64>, requested: f64) -> Vec<Conditi
     ]
 }
 
-fn certificate_json(ev: &Evaluation, p0: &DMatrix<f64>) -> serde_json::Value {
+fn certificate_of(ev: &Evaluation, p0: &DMatrix<f64>) -> Certificate {
     let (k1, k2, k3) = weights_of(p0);
-    json!({
-        "k1": k1,
-        "k2": k2,
-        "k3": k3,
-        "P0": matrix_json(p0),
-        "lambda_min_H": ev.h_range.0,
-        "lambda_max_H": ev.h_range.1,
-        "reduction": {
-            "max_eig_S_at_lambda_min_H": ev.reduced_at_endpoints.0,
-            "max_eig_S_at_lambda_max_H": ev.reduced_at_endpoints.1,
-            "minus_lambda_min_P0": ev.reduced_p_max_eig,
-        },
-    })
+    let reduction = Certificate::new()
+        .scalar_entry("max_eig_S_at_lambda_min_H", ev.reduced_at_endpoints.0)
+        .scalar_entry("max_eig_S_at_lambda_max_H", ev.reduced_at_endpoints.1)
+        .scalar_entry("minus_lambda_min_P0", ev.reduced_p_max_eig);
+    Certificate::new()
+        .scalar_entry("k1", k1)
+        .scalar_entry("k2", k2)
+        .scalar_entry("k3", k3)
+        .matrix_entry("P0", p0)
+        .scalar_entry("lambda_min_H", ev.h_range.0)
+        .scalar_entry("lambda_max_H", ev.h_range.1)
+        .with("reduction", Value::Group(reduction))
 }
+
+/// What Theorem 1 proves when it holds.
+const COVERS: &str = "the loop (7)/(13) without delay: asymptotic stability of the tracking errors";
 
 const UPDATE_LAW_NOTE: &str = "k1 and k2 are also the update-law gains of (13): the law must use \
      P's own entries; any common positive multiple c*(k1, k2, k3) certifies as well (the \
@@ -422,11 +423,13 @@ pub fn check_with(graph: &Graph, gains: &Gains, settings: &SearchSettings) -> Re
         }
         notes.push(UPDATE_LAW_NOTE.into());
         return Ok(CheckReport {
-            theorem: 1,
+            criterion: "theorem1".into(),
+            theorem: Some(1),
+            covers: Some(COVERS.into()),
             certified,
             tau: 0.0,
             conditions: conds,
-            certificate: certificate_json(&ev, &p0),
+            certificate: certificate_of(&ev, &p0),
             solver: None,
             notes,
         });
@@ -439,10 +442,10 @@ pub fn check_with(graph: &Graph, gains: &Gains, settings: &SearchSettings) -> Re
     let ev = evaluate(graph, kp, kv, &search.p0);
     let conds = conditions(&ev, &search.p0, settings.min_margin);
     let certified = conds.iter().all(|c| c.satisfied);
-    let mut certificate = certificate_json(&ev, &search.p0);
-    certificate["normalization"] = json!("P0 <= I");
-    certificate["margin"] = json!(search.margin);
-    certificate["formulation"] = json!(search.formulation.name());
+    let certificate = certificate_of(&ev, &search.p0)
+        .text_entry("normalization", "P0 <= I")
+        .scalar_entry("margin", search.margin)
+        .text_entry("formulation", search.formulation.name());
     let mut notes = vec![
         format!(
             "k1, k2, k3 searched for Kp = {kp}, Kv = {kv}: P0 = [[k3,k2],[k2,k1]] normalized by P0 <= I, \
@@ -466,7 +469,9 @@ pub fn check_with(graph: &Graph, gains: &Gains, settings: &SearchSettings) -> Re
     }
     notes.push(UPDATE_LAW_NOTE.into());
     Ok(CheckReport {
-        theorem: 1,
+        criterion: "theorem1".into(),
+        theorem: Some(1),
+        covers: Some(COVERS.into()),
         certified,
         tau: 0.0,
         conditions: conds,

@@ -31,10 +31,13 @@
 
 use crate::gains::{Gains, GainsError};
 use crate::graph::Graph;
-use crate::report::{matrix_json, CheckReport, Condition, SolverInfo};
+use crate::report::{CheckReport, Certificate, Condition, SolverInfo};
 use lmi::{Definiteness, Expr, LmiError, Margin, Problem, SolverSettings, SparseMatrix, Verdict, VerifySettings};
 use nalgebra::DMatrix;
-use serde_json::json;
+
+/// What Theorem 2 proves when C1–C3 hold.
+pub const COVERS: &str =
+    "the adaptive loop (29)/(37): uniform ultimate boundedness for every delay up to tau (C1-C2; C3 then bounds rho1 from below)";
 
 /// Margin asked of every LMI of the fixed-margin problems (maximum delay, bisection):
 /// `F ⪯ −ε I`. The data have entries of order one (`S` contains `I`), so this is a relative
@@ -351,11 +354,13 @@ pub fn check_with(
     if !has_point {
         notes.push(format!("Clarabel reported {} ; no point to evaluate", sol.status));
         return Ok(CheckReport {
-            theorem: 2,
+            criterion: "theorem2".into(),
+            theorem: Some(2),
+            covers: Some(COVERS.into()),
             certified: false,
             tau,
             conditions: vec![],
-            certificate: json!({}),
+            certificate: Certificate::new(),
             solver: Some(solver_info(&sol)),
             notes,
         });
@@ -389,22 +394,23 @@ pub fn check_with(
         notes.push("the Schur-form LMIs passed but a rebuilt printed condition did not: not certified".into());
     }
     let pn2 = pm[(0, 1)].powi(2) + pm[(1, 1)].powi(2);
-    let mut cert = json!({
-        "P'": matrix_json(&pm),
-        "Q_form": "Q = tau*r*C2m + delta*I",
-        "delta": dv,
-        "r": rv,
-        "rho1": rho1v,
-        "rho2": rho2,
-        "phi_sq_max": phi_sq,
-        "rho1_needed": tau * (rv + pn2) * phi_sq,
-        "common_margin": sol.margin,
-    });
+    let mut cert = Certificate::new()
+        .matrix_entry("P'", &pm)
+        .text_entry("Q_form", "Q = tau*r*C2m + delta*I")
+        .scalar_entry("delta", dv)
+        .scalar_entry("r", rv)
+        .scalar_entry("rho1", rho1v)
+        .scalar_entry("rho2", rho2)
+        .scalar_entry("phi_sq_max", phi_sq)
+        .scalar_entry("rho1_needed", tau * (rv + pn2) * phi_sq)
+        .scalar_entry("common_margin", sol.margin);
     if n <= FULL_MATRIX_MAX_N {
-        cert["Q"] = matrix_json(&q_num.to_dense());
+        cert = cert.matrix_entry("Q", &q_num.to_dense());
     }
     Ok(CheckReport {
-        theorem: 2,
+        criterion: "theorem2".into(),
+        theorem: Some(2),
+        covers: Some(COVERS.into()),
         certified,
         tau,
         conditions,

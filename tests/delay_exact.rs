@@ -189,7 +189,7 @@ fn validation_errors_name_the_input() {
     let e = DelaySystem::from_json_str(r#"{"a": [[1]]}"#).unwrap_err();
     assert!(e.to_string().contains("ad"), "{e}");
     let ok = DelaySystem::from_json_str(r#"{"a": [[-2, 0], [0, -0.9]], "ad": [[-1, 0], [-1, -1]], "note": "x"}"#).unwrap();
-    assert_eq!(DelaySystem::from_json_str(&ok.to_json().to_string()).unwrap(), ok);
+    assert_eq!(DelaySystem::from_json_str(&serde_json::to_string(&ok).unwrap()).unwrap(), ok);
     assert!(matches!(rightmost_roots(&ok, -1.0, 10), Err(DelayError::InvalidDelay(_))));
     assert!(matches!(rightmost_roots(&ok, 1.0, 1), Err(DelayError::TooFewNodes(1))));
 }

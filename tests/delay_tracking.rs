@@ -308,6 +308,6 @@ proptest! {
         let reduced = tracking_exact_margin(&graph, kp, kv).unwrap();
         let generic = exact_delay_margin(&tracking_delay_system(&graph, kp, kv).unwrap()).unwrap();
         prop_assert!(reduced.stable_at_zero);
-        assert_reports_agree(&format!("{:?} Kp={kp} Kv={kv}", graph.to_json()), &reduced, &generic);
+        assert_reports_agree(&format!("{:?} Kp={kp} Kv={kv}", serde_json::to_string(&graph).unwrap()), &reduced, &generic);
     }
 }

@@ -16,6 +16,7 @@
 
 mod common;
 
+use uuvlmi::render::Render;
 use nalgebra::{DMatrix, SymmetricEigen};
 use uuvlmi::delay::tracking_exact_margin;
 use uuvlmi::theorem1::{self, Formulation, SearchSettings};
@@ -87,15 +88,15 @@ fn theorem1_searched_weights_certify_and_rebuild() {
     for (name, g) in topologies() {
         let report = theorem1::check(&g, &pd).unwrap();
         let c = &report.certificate;
-        let (k1, k2, k3) = (c["k1"].as_f64().unwrap(), c["k2"].as_f64().unwrap(), c["k3"].as_f64().unwrap());
+        let (k1, k2, k3) = (c.scalar("k1").unwrap(), c.scalar("k2").unwrap(), c.scalar("k3").unwrap());
         let (p, lyap) = theorem1_matrices(&g, pd.kp, pd.kv, k1, k2, k3);
         let (p_min, _) = eig(&p);
         let (_, lyap_max) = eig(&lyap);
         // E is Hurwitz with Kp, Kv > 0 and H ≻ 0; on these small graphs a common P0 exists.
-        assert!(report.certified, "{name}: {}", report.render_human());
+        assert!(report.certified, "{name}: {}", report.human());
         assert!(p_min > 0.0 && lyap_max < 0.0, "{name}: rebuilt lambda_min(P) {p_min}, lambda_max {lyap_max}");
         let full = theorem1::search_weights(&g, pd.kp, pd.kv, &SearchSettings { formulation: Formulation::Full, ..Default::default() }).unwrap();
-        let reduced = c["margin"].as_f64().unwrap();
+        let reduced = c.scalar("margin").unwrap();
         assert!((full.margin.unwrap() - reduced).abs() <= SOLVER_TOL * reduced.abs().max(1e-3), "{name}: full {:?} vs reduced {reduced}", full.margin);
         // The certificate proves at least its margin (solver feasibility tolerance).
         assert!(lyap_max <= -reduced + 1e-7 && p_min >= reduced - 1e-7, "{name}");

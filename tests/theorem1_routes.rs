@@ -1,6 +1,7 @@
 //! Theorem 1 by two routes: the full 2n×2n matrices and the exact reduction to
 //! `λ_min(H)`, `λ_max(H)` (DESIGN.md "Theorem 1"), for checks and for the SDP search.
 
+use uuvlmi::render::Render;
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
 use uuvlmi::theorem1::{self, Formulation, SearchSettings};
@@ -150,20 +151,20 @@ proptest! {
 fn searched_certificate_passes_the_given_gains_check() {
     let g = Graph::path(4, &[1]).unwrap();
     let report = theorem1::check(&g, &Gains::pd(1.5, 4.0)).unwrap();
-    assert!(report.certified, "{}", report.render_human());
+    assert!(report.certified, "{}", report.human());
     assert!(report.solver.is_some());
     let cert = &report.certificate;
     let mut given = Gains::pd(1.5, 4.0);
-    given.k1 = cert["k1"].as_f64();
-    given.k2 = cert["k2"].as_f64();
-    given.k3 = cert["k3"].as_f64();
+    given.k1 = cert.scalar("k1");
+    given.k2 = cert.scalar("k2");
+    given.k3 = cert.scalar("k3");
     let recheck = theorem1::check(&g, &given).unwrap();
-    assert!(recheck.certified, "{}", recheck.render_human());
+    assert!(recheck.certified, "{}", recheck.human());
     assert!(recheck.solver.is_none());
     for (a, b) in report.conditions.iter().zip(&recheck.conditions) {
         assert_eq!(a.name, b.name);
         assert!((a.max_eig - b.max_eig).abs() < 1e-12, "{} vs {}", a.max_eig, b.max_eig);
-        assert!(a.max_eig <= -cert["margin"].as_f64().unwrap() + 1e-7);
+        assert!(a.max_eig <= -cert.scalar("margin").unwrap() + 1e-7);
     }
     assert!(report.notes.iter().any(|n| n.contains("update-law gains")));
 }

@@ -4,6 +4,7 @@
 
 mod common;
 
+use uuvlmi::render::Render;
 use nalgebra::DMatrix;
 use uuvlmi::theorem2::{self, EigRoute, Theorem2Data, Theorem2Error};
 use uuvlmi::{Gains, Graph};
@@ -48,11 +49,6 @@ fn c2m_dense(g: &Graph, kp: f64, kv: f64) -> DMatrix<f64> {
     ktk.kronecker(&(&b * &b)) + (&ktk * &ktk).kronecker(&(&b * &l * &l * &b))
 }
 
-fn cert_matrix(v: &serde_json::Value) -> DMatrix<f64> {
-    let rows: Vec<Vec<f64>> = serde_json::from_value(v.clone()).unwrap();
-    DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
-}
-
 #[test]
 fn example2_gains_on_every_topology_rebuilt_densely() {
     let gains = example2();
@@ -62,13 +58,13 @@ fn example2_gains_on_every_topology_rebuilt_densely() {
         let rep = theorem2::check(&g, &gains, tau).unwrap();
         let names: Vec<&str> = rep.conditions.iter().map(|c| c.name.as_str()).collect();
         assert_eq!(names, ["P' > 0", "Q > 0", "C1", "C2", "C3"], "{name}");
-        assert_eq!(rep.certified, rep.conditions.iter().all(|c| c.satisfied), "{name}: {}", rep.render_human());
+        assert_eq!(rep.certified, rep.conditions.iter().all(|c| c.satisfied), "{name}: {}", rep.human());
         // Second route: rebuild C1, C2, C3 densely from the certificate.
-        let p = cert_matrix(&rep.certificate["P'"]);
-        let q = cert_matrix(&rep.certificate["Q"]);
-        let r = rep.certificate["r"].as_f64().unwrap();
+        let p = rep.certificate.matrix("P'").unwrap().clone();
+        let q = rep.certificate.matrix("Q").unwrap().clone();
+        let r = rep.certificate.scalar("r").unwrap();
         assert_eq!(r, 0.1);
-        let delta = rep.certificate["delta"].as_f64().unwrap();
+        let delta = rep.certificate.scalar("delta").unwrap();
         let q_expected = c2m_dense(&g, 1.5, 3.0) * (tau * r) + DMatrix::identity(6, 6) * delta;
         assert!((&q - &q_expected).abs().max() < 1e-12, "{name}: Q is tau r C2m + delta I");
         let c1 = dense_max_eig(&c1_dense(&g, 1.5, 3.0, &p, &q, r, tau));
@@ -81,7 +77,7 @@ fn example2_gains_on_every_topology_rebuilt_densely() {
         let pn2 = p[(0, 1)].powi(2) + p[(1, 1)].powi(2);
         let c3 = -6.0 + tau * (r + pn2) * phi_sq;
         assert!((c3 - rep.conditions[4].max_eig).abs() < 1e-9 * (1.0 + c3.abs()), "{name}: C3 {c3} vs {}", rep.conditions[4].max_eig);
-        eprintln!("{name:>16}: certified {} margin {:?} C1 {c1:.4e}", rep.certified, rep.certificate["common_margin"]);
+        eprintln!("{name:>16}: certified {} margin {:?} C1 {c1:.4e}", rep.certified, rep.certificate.scalar("common_margin"));
     }
 }
 
@@ -90,9 +86,9 @@ fn searched_r_and_rho1_certify_a_small_delay_and_c3_needs_are_met() {
     let gains = Gains::pd(1.5, 3.0);
     let g = Graph::path(3, &[0, 1, 2]).unwrap();
     let rep = theorem2::check(&g, &gains, 0.01).unwrap();
-    assert!(rep.certified, "{}", rep.render_human());
-    let rho1 = rep.certificate["rho1"].as_f64().unwrap();
-    let need = rep.certificate["rho1_needed"].as_f64().unwrap();
+    assert!(rep.certified, "{}", rep.human());
+    let rho1 = rep.certificate.scalar("rho1").unwrap();
+    let need = rep.certificate.scalar("rho1_needed").unwrap();
     assert!(rho1 > need, "searched rho1 {rho1} must exceed what C3 needs, {need}");
 }
 
@@ -103,7 +99,7 @@ fn a_large_delay_is_not_certified_and_the_numbers_say_why() {
     let g = Graph::path(3, &[0, 1, 2]).unwrap();
     let rep = theorem2::check(&g, &Gains::pd(1.5, 3.0), 5.0).unwrap();
     assert!(!rep.certified);
-    assert!(rep.conditions.iter().any(|c| !c.satisfied && c.max_eig >= 0.0), "{}", rep.render_human());
+    assert!(rep.conditions.iter().any(|c| !c.satisfied && c.max_eig >= 0.0), "{}", rep.human());
 }
 
 #[test]
@@ -124,10 +120,10 @@ fn sparse_cholesky_and_dense_eigenvalues_agree_on_the_rebuilt_c1() {
     let g = Graph::path(12, &(0..12).collect::<Vec<_>>()).unwrap();
     let data = Theorem2Data::new(&g, 1.5, 3.0);
     let rep = theorem2::check(&g, &gains, 0.02).unwrap();
-    assert!(rep.certified, "{}", rep.render_human());
-    let p = cert_matrix(&rep.certificate["P'"]);
-    let q = lmi::SparseMatrix::from_dense(&cert_matrix(&rep.certificate["Q"]));
-    let r = rep.certificate["r"].as_f64().unwrap();
+    assert!(rep.certified, "{}", rep.human());
+    let p = rep.certificate.matrix("P'").unwrap().clone();
+    let q = lmi::SparseMatrix::from_dense(&rep.certificate.matrix("Q").unwrap().clone());
+    let r = rep.certificate.scalar("r").unwrap();
     let c1 = data.c1_matrix(&p, &q, r, 0.02);
     let dense = theorem2::proved_max_eig(&c1, EigRoute::Dense).unwrap();
     let sparse = theorem2::proved_max_eig(&c1, EigRoute::SparseCholesky).unwrap();

@@ -5,6 +5,7 @@
 
 mod common;
 
+use uuvlmi::render::Render;
 use uuvlmi::theorem2::{self, EigRoute, MaxDelayOptions};
 use uuvlmi::{Gains, Graph};
 
@@ -122,11 +123,11 @@ fn check_certifies_with_the_rho1_that_max_delay_reports() {
     gains.rho1 = Some(m.rho1_needed.unwrap() * 1.01);
     gains.phi_sq_max = Some(2.0);
     let rep = theorem2::check(&g, &gains, 0.999 * tau).unwrap();
-    assert!(rep.certified, "{}", rep.render_human());
+    assert!(rep.certified, "{}", rep.human());
     // And beyond τ* the check must fail (τ* is the optimum over all certificates).
     gains.rho1 = Some(1e3);
     let rep = theorem2::check(&g, &gains, 1.01 * tau).unwrap();
-    assert!(!rep.certified, "{}", rep.render_human());
+    assert!(!rep.certified, "{}", rep.human());
 }
 
 #[test]

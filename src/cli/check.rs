@@ -1,14 +1,16 @@
-//! `uuvlmi check`: certify gains on a graph with Theorem 1 (no delay) or Theorem 2 (delay tau).
+//! `uuvlmi check`: certify gains on a graph with one criterion.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
-use uuvlmi::{theorem1, theorem2, Gains, Graph};
+use uuvlmi::app::check::{check, CheckRequest};
+use uuvlmi::{Gains, Graph};
 
 use super::Outcome;
 
 const ABOUT: &str = "\
-Certify gains on a communication graph with the paper's Theorem 1 (no delay) or Theorem 2 (delay tau).
+Certify gains on a communication graph with one criterion: the paper's Theorem 1 (no delay),
+Theorem 2 (delay tau), or the Bessel-Legendre functional of order N (delay tau).
 
 Theorem 1 (tau = 0): control law (7) and update law (13) are stable if
   P = [[k3,k2],[k2,k1]] (x) I_n > 0  and  P E + E'P < 0,  E = [[0, I],[-Kp H, -Kv H]],
@@ -18,7 +20,11 @@ the certificate is re-checked by eigenvalues of the rebuilt 2n x 2n matrices. k1
 the update-law gains.
 
 Theorem 2 (tau > 0): conditions C1-C3 for control law (29) and update law (37), with r, rho1,
-rho2 and phi_sq_max from the gains file.
+rho2 and phi_sq_max from the gains file (searched when absent).
+
+bessel-legendre[:N] (tau > 0, N = 0..3, default 2): the Lyapunov-Krasovskii functional of order
+N on the nominal loop (W~ = 0), solved and verified at tau; only kp, kv of the gains file are used
+(so it checks the file `design` writes).
 
 Every condition is reported as the largest eigenvalue of its matrix in \"M < 0\" form: negative
 means satisfied.";
@@ -38,11 +44,7 @@ Exit codes:
   2  input error (the message names the bad file or entry), solver error, or bad usage";
 
 #[derive(Debug, clap::Args)]
-#[command(
-    about = "Certify given gains with Theorem 1 (no delay) or Theorem 2 (delay tau)",
-    long_about = ABOUT,
-    after_help = FILES
-)]
+#[command(about = "Certify given gains with Theorem 1, Theorem 2 or a Bessel-Legendre functional", long_about = ABOUT, after_help = FILES)]
 pub struct Args {
     /// Graph JSON file (adjacency and informed vehicles).
     #[arg(long, value_name = "G.json")]
@@ -50,13 +52,16 @@ pub struct Args {
     /// Gains JSON file.
     #[arg(long, value_name = "F.json")]
     pub gains: PathBuf,
-    /// Which theorem: 1 (no delay) or 2 (detection delay tau).
+    /// Criterion: theorem1, theorem2, bessel-legendre[:N].
+    #[arg(long, conflicts_with = "theorem", required_unless_present = "theorem")]
+    pub criterion: Option<String>,
+    /// Alias: --theorem 1 is --criterion theorem1, --theorem 2 is --criterion theorem2.
     #[arg(long, value_parser = clap::value_parser!(u8).range(1..=2))]
-    pub theorem: u8,
-    /// Delay tau in seconds: required for Theorem 2; Theorem 1 is the tau = 0 case.
-    #[arg(long, value_name = "T")]
+    pub theorem: Option<u8>,
+    /// Delay tau in seconds: required by theorem2 and bessel-legendre; theorem1 is tau = 0.
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
     pub tau: Option<f64>,
-    /// Print one JSON object (keys: certified, theorem, tau, conditions, certificate, solver, notes).
+    /// Print one JSON object (keys: criterion, theorem, certified, tau, conditions, certificate, solver, covers, notes).
     #[arg(long)]
     pub json: bool,
 }
@@ -64,30 +69,13 @@ pub struct Args {
 pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let graph = Graph::from_path(&args.graph).with_context(|| format!("graph file {}", args.graph.display()))?;
     let gains = Gains::from_path(&args.gains).with_context(|| format!("gains file {}", args.gains.display()))?;
-    let report = match args.theorem {
-        1 => {
-            if let Some(tau) = args.tau {
-                if tau != 0.0 {
-                    anyhow::bail!(
-                        "--tau {tau}: Theorem 1 has no delay (tau = 0); use --theorem 2 for tau > 0"
-                    );
-                }
-            }
-            theorem1::check(&graph, &gains).context("Theorem 1")?
-        }
-        2 => {
-            let tau = args.tau.context("--tau is required with --theorem 2 (the detection delay in seconds)")?;
-            if !(tau.is_finite() && tau > 0.0) {
-                anyhow::bail!("--tau {tau}: Theorem 2 needs a finite delay tau > 0");
-            }
-            theorem2::check(&graph, &gains, tau).context("Theorem 2")?
-        }
-        other => anyhow::bail!("--theorem {other}: must be 1 or 2"),
+    let criterion = match (&args.criterion, args.theorem) {
+        (Some(c), _) => c.clone(),
+        (None, Some(t)) => format!("theorem{t}"),
+        (None, None) => anyhow::bail!("--criterion is required"),
     };
-    if args.json {
-        super::print_json(&report.to_json());
-    } else {
-        print!("{}", report.render_human());
-    }
+    let request = CheckRequest::new(graph, gains, &criterion, args.tau).map_err(super::flag_error)?;
+    let report = check(&request)?;
+    super::emit(&report, args.json)?;
     Ok(Outcome::from_bool(report.certified))
 }

@@ -1,11 +1,16 @@
-//! One module per subcommand: each parses its arguments into a validated config and runs one
-//! documented function. Output is human-readable by default and one JSON object with `--json`.
+//! The command line: one module per subcommand, each parsing its flags (clap) into a request
+//! of [`uuvlmi::app`], calling the library, and handing the outcome to [`uuvlmi::render`].
+//! Nothing here computes; everything here is parsing, progress display and printing.
 
 pub mod check;
 pub mod delay_system;
 pub mod design;
 pub mod margin;
 pub mod simulate;
+
+use std::io::Write;
+
+use uuvlmi::render::{self, Render};
 
 /// What a successful run concluded; mapped to the process exit code by `main`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,11 +23,50 @@ pub enum Outcome {
 
 impl Outcome {
     pub fn from_bool(ok: bool) -> Self {
-        if ok { Outcome::Ok } else { Outcome::Negative }
+        if ok {
+            Outcome::Ok
+        } else {
+            Outcome::Negative
+        }
     }
 }
 
-/// Prints one JSON object on stdout (the `--json` contract: nothing else goes to stdout).
-pub fn print_json(value: &serde_json::Value) {
-    println!("{}", serde_json::to_string_pretty(value).expect("a JSON value always serializes"));
+/// Output could not be written (a full disk, a bad descriptor): exit 2 with one line.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write to stdout: {0}")]
+pub struct OutputError(std::io::Error);
+
+/// Prints an outcome (human report, or JSON with `as_json`) on stdout.
+pub fn emit<T: Render>(outcome: &T, as_json: bool) -> anyhow::Result<()> {
+    let text = render::render(outcome, as_json)?;
+    write_stdout(&text)?;
+    Ok(())
+}
+
+/// Writes to stdout without panicking. A closed pipe (the reader went away, e.g. `| head`) is
+/// not an error: the rest is dropped quietly and the answer's exit code stands.
+pub fn write_stdout(text: &str) -> Result<(), OutputError> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(OutputError(e)),
+        _ => Ok(()),
+    }
+}
+
+/// A progress bar on stderr when it is a terminal and the output is for a person.
+pub fn progress_bar(len: u64, template: &str, as_json: bool) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if as_json || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let style = indicatif::ProgressStyle::with_template(template).ok()?;
+    Some(indicatif::ProgressBar::new(len).with_style(style))
+}
+
+/// A request error as the flag that caused it (`rho1_safety` → `--rho1-safety`).
+pub fn flag_error(e: uuvlmi::app::AppError) -> anyhow::Error {
+    match e {
+        uuvlmi::app::AppError::Invalid { field, message } => anyhow::anyhow!("--{}: {message}", field.replace('_', "-")),
+        other => other.into(),
+    }
 }

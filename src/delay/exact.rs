@@ -159,7 +159,7 @@ pub enum DelayMargin {
 }
 
 /// What the frequency sweep did (for honesty and benchmarks).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct SweepStats {
     /// Lower end of the swept band.
     pub omega_min: f64,
@@ -782,48 +782,89 @@ pub(crate) fn stability_windows(
     Ok((windows, if truncated { Some(horizon) } else { None }))
 }
 
-impl DelayMarginReport {
-    /// The details as JSON: `stable_at_zero`, `unstable_roots_at_zero`, `marginal_at_zero`,
-    /// `abscissa_at_zero`, `margin` (`"finite"`, `"stable_for_all_delays"`, `"unstable_at_zero"`),
-    /// `crossing_omega`, `first_crossing` (`{tau, omega}` or null),
-    /// `stability_windows` (`[start, end|null]`), `windows_horizon`, `crossings`, `sweep`.
-    pub fn to_json(&self) -> serde_json::Value {
+/// The details in the `--json` form: `dim`, `stable_at_zero`, `unstable_roots_at_zero`,
+/// `marginal_at_zero`, `abscissa_at_zero`, `margin` (`"finite"`, `"stable_for_all_delays"`,
+/// `"unstable_at_zero"`), `crossing_omega`, `stable_for_all_delays`, `first_crossing`
+/// (`{tau, omega}` or null), `stability_windows` (`[start, end|null]`), `windows_horizon`,
+/// `crossings`, `sweep`.
+impl serde::Serialize for DelayMarginReport {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(serde::Serialize)]
+        struct FirstCrossing {
+            tau: f64,
+            omega: f64,
+        }
+        #[derive(serde::Serialize)]
+        struct CrossingJson {
+            omega: f64,
+            tau0: f64,
+            period: f64,
+            direction: &'static str,
+            residual: f64,
+            matrix_residual: f64,
+        }
+        #[derive(serde::Serialize)]
+        struct Sweep {
+            #[serde(flatten)]
+            stats: SweepStats,
+            residual_tolerance: f64,
+        }
+        #[derive(serde::Serialize)]
+        struct Report<'a> {
+            dim: usize,
+            stable_at_zero: bool,
+            unstable_roots_at_zero: usize,
+            marginal_at_zero: bool,
+            abscissa_at_zero: f64,
+            margin: &'static str,
+            crossing_omega: Option<f64>,
+            stable_for_all_delays: bool,
+            first_crossing: Option<FirstCrossing>,
+            stability_windows: &'a [StabilityWindow],
+            windows_horizon: Option<f64>,
+            crossings: Vec<CrossingJson>,
+            sweep: Sweep,
+        }
         let margin = match self.margin {
             DelayMargin::Finite { .. } => "finite",
             DelayMargin::StableForAllDelays => "stable_for_all_delays",
             DelayMargin::UnstableAtZero => "unstable_at_zero",
         };
-        serde_json::json!({
-            "stable_at_zero": self.stable_at_zero,
-            "unstable_roots_at_zero": self.unstable_roots_at_zero,
-            "marginal_at_zero": self.marginal_at_zero,
-            "abscissa_at_zero": self.abscissa_at_zero,
-            "margin": margin,
-            "crossing_omega": self.crossing_omega(),
-            "stable_for_all_delays": self.margin == DelayMargin::StableForAllDelays,
-            "first_crossing": self.first_crossing.map(|c| serde_json::json!({"tau": c.tau0, "omega": c.omega})),
-            "stability_windows": self.stability_windows.iter().map(|w| serde_json::json!([w.start, w.end])).collect::<Vec<_>>(),
-            "windows_horizon": self.windows_horizon,
-            "crossings": self.crossings.iter().map(|c| serde_json::json!({
-                "omega": c.omega,
-                "tau0": c.tau0,
-                "period": c.period(),
-                "direction": c.direction.as_str(),
-                "residual": c.residual,
-                "matrix_residual": c.matrix_residual,
-            })).collect::<Vec<_>>(),
-            "sweep": {
-                "omega_min": self.sweep.omega_min,
-                "omega_max": self.sweep.omega_max,
-                "evaluations": self.sweep.evaluations,
-                "split_cells": self.sweep.split_cells,
-                "unresolved_cells": self.sweep.unresolved_cells,
-                "rebracketed": self.sweep.rebracketed,
-                "rejected_brackets": self.sweep.rejected_brackets,
-                "single_route_resweep": self.sweep.single_route_resweep,
-                "residual_tolerance": CROSSING_RESIDUAL_TOL,
-            },
-        })
+        let crossings = self
+            .crossings
+            .iter()
+            .map(|c| CrossingJson {
+                omega: c.omega,
+                tau0: c.tau0,
+                period: c.period(),
+                direction: c.direction.as_str(),
+                residual: c.residual,
+                matrix_residual: c.matrix_residual,
+            })
+            .collect();
+        Report {
+            dim: self.dim,
+            stable_at_zero: self.stable_at_zero,
+            unstable_roots_at_zero: self.unstable_roots_at_zero,
+            marginal_at_zero: self.marginal_at_zero,
+            abscissa_at_zero: self.abscissa_at_zero,
+            margin,
+            crossing_omega: self.crossing_omega(),
+            stable_for_all_delays: self.margin == DelayMargin::StableForAllDelays,
+            first_crossing: self.first_crossing.map(|c| FirstCrossing { tau: c.tau0, omega: c.omega }),
+            stability_windows: &self.stability_windows,
+            windows_horizon: self.windows_horizon,
+            crossings,
+            sweep: Sweep { stats: self.sweep, residual_tolerance: CROSSING_RESIDUAL_TOL },
+        }
+        .serialize(s)
+    }
+}
+
+/// JSON `[start, end|null]`.
+impl serde::Serialize for StabilityWindow {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        (self.start, self.end).serialize(s)
     }
 }
 

@@ -84,13 +84,17 @@ impl DelaySystem {
     pub fn undelayed(&self) -> DMatrix<f64> {
         &self.a + &self.ad
     }
+}
 
-    /// The JSON form (rows), so that `from_json_str(to_json())` round-trips.
-    pub fn to_json(&self) -> serde_json::Value {
-        let rows = |m: &DMatrix<f64>| -> Vec<Vec<f64>> {
-            (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
-        };
-        serde_json::json!({ "a": rows(&self.a), "ad": rows(&self.ad) })
+/// The JSON form `{"a": rows, "ad": rows}`, so that `from_json_str` round-trips.
+impl serde::Serialize for DelaySystem {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(serde::Serialize)]
+        struct Rows {
+            a: Vec<Vec<f64>>,
+            ad: Vec<Vec<f64>>,
+        }
+        Rows { a: crate::report::matrix_rows(&self.a), ad: crate::report::matrix_rows(&self.ad) }.serialize(s)
     }
 }
 

@@ -33,6 +33,15 @@ impl Verdict {
     pub fn is_success(self) -> bool {
         self != Verdict::Diverged
     }
+
+    /// The JSON name: `converged`, `bounded`, `diverged`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Verdict::Converged => "converged",
+            Verdict::Bounded => "bounded",
+            Verdict::Diverged => "diverged",
+        }
+    }
 }
 
 /// Error statistics of one vehicle.

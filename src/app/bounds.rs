@@ -1,0 +1,345 @@
+//! The largest tolerable delay for given gains, by every requested bound side by side
+//! (`uuvlmi margin`; also reported by `design` for the designed gains).
+//!
+//! JSON: `methods`, `max_tau` (`exact`: the exact delay margin of the nominal loop, `null` when
+//! it is stable for every delay; `theorem2`; `bessel_legendre`: an array indexed by order),
+//! `ratio_to_exact` (every non-exact bound over the exact margin), `crossing_omega`,
+//! `stability_windows` (`[[start, end | null], …]`), `details` (per method).
+
+use serde::Serialize;
+
+use crate::app::AppError;
+use crate::delay::{tracking_exact_margin, DelayMargin, DelayMarginReport, StabilityWindow};
+use crate::lkf::{self, LkfSettings, OrderReport};
+use crate::report::{Certificate, Condition, SolverInfo};
+use crate::theorem2::{self, MaxDelayOptions};
+use crate::{Gains, Graph};
+
+/// Default highest Bessel–Legendre order of `margin`: 3. On the shipped 3-vehicle topologies
+/// with the paper's Example 2 gains order 3 reaches ≥ 0.9999 of the exact margin (order 2:
+/// ≥ 0.997) and the whole hierarchy 0..3 takes ~0.2 s (docs/lkf.md).
+pub const DEFAULT_HIERARCHY_ORDER: usize = 3;
+
+/// The delay bounds `margin` knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// The exact delay margin of the nominal loop (W̃ = 0): the physical limit.
+    Exact,
+    /// Theorem 2's C1–C2 as one SDP (a sufficient, conservative bound).
+    Theorem2,
+    /// The Bessel–Legendre LKF hierarchy on the nominal loop (sufficient, near the exact margin).
+    BesselLegendre,
+}
+
+impl Method {
+    pub const ALL: &'static [Method] = &[Method::Exact, Method::Theorem2, Method::BesselLegendre];
+
+    /// The `--methods` name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Exact => "exact",
+            Method::Theorem2 => "theorem2",
+            Method::BesselLegendre => "bessel-legendre",
+        }
+    }
+
+    /// Parses a `methods` list (deduplicated, in the given order); `None` means all.
+    pub fn parse_list<S: AsRef<str>>(list: Option<&[S]>) -> Result<Vec<Method>, AppError> {
+        let Some(list) = list else { return Ok(Method::ALL.to_vec()) };
+        let mut out = Vec::new();
+        for s in list {
+            let s = s.as_ref().trim();
+            let m = Method::ALL.iter().copied().find(|m| m.name() == s).ok_or_else(|| {
+                let valid: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+                AppError::invalid("methods", format!("unknown method `{s}`; valid methods: {}", valid.join(", ")))
+            })?;
+            if !out.contains(&m) {
+                out.push(m);
+            }
+        }
+        if out.is_empty() {
+            return Err(AppError::invalid("methods", "the list is empty"));
+        }
+        Ok(out)
+    }
+}
+
+/// A validated `margin` request.
+#[derive(Debug, Clone)]
+pub struct BoundsRequest {
+    pub graph: Graph,
+    pub gains: Gains,
+    pub methods: Vec<Method>,
+    /// Highest Bessel–Legendre order (orders `0..=order` are reported).
+    pub order: usize,
+}
+
+impl BoundsRequest {
+    pub fn new<S: AsRef<str>>(graph: Graph, gains: Gains, methods: Option<&[S]>, order: Option<usize>) -> Result<Self, AppError> {
+        gains.validate()?;
+        let order = order.unwrap_or(DEFAULT_HIERARCHY_ORDER);
+        if order > crate::app::criteria::bessel_legendre::MAX_ORDER {
+            return Err(AppError::invalid("order", format!("{order}: the Bessel-Legendre order must be 0, 1, 2 or 3")));
+        }
+        Ok(BoundsRequest { graph, gains, methods: Method::parse_list(methods)?, order })
+    }
+}
+
+/// `max_tau`: one entry per requested method (absent when not requested, `null` when none).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct MaxTau {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exact: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theorem2: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bessel_legendre: Option<Vec<Option<f64>>>,
+}
+
+/// `ratio_to_exact`: every non-exact bound divided by the exact margin.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Ratios {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theorem2: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bessel_legendre: Option<Vec<Option<f64>>>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ExactDetails {
+    #[serde(flatten)]
+    pub report: DelayMarginReport,
+    pub covers: &'static str,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Theorem2Details {
+    pub certified: bool,
+    pub tau: Option<f64>,
+    pub gamma: Option<f64>,
+    /// `P'`, the form of Q, `delta`, `r` at τ*.
+    pub certificate: Certificate,
+    pub rho1_needed: Option<f64>,
+    pub rho1_needed_at_gains_r: Option<f64>,
+    pub phi_sq_max: f64,
+    pub conditions: Vec<Condition>,
+    pub solver: SolverInfo,
+    pub verdict: String,
+    pub verify_time_s: f64,
+    pub margin_eps: f64,
+    pub covers: &'static str,
+    pub notes: Vec<String>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BesselLegendreDetails {
+    pub order: usize,
+    pub orders: Vec<OrderReport>,
+    pub functional: &'static str,
+    pub covers: &'static str,
+    pub notes: Vec<String>,
+}
+
+/// `details`: what each method computed.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Details {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub exact: Option<ExactDetails>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theorem2: Option<Theorem2Details>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bessel_legendre: Option<BesselLegendreDetails>,
+}
+
+/// One row of the human table.
+#[derive(Debug, Clone)]
+pub struct BoundRow {
+    pub method: Method,
+    pub max_tau: Option<f64>,
+    /// The exact analysis found no crossing: stable for every delay.
+    pub stable_for_all_delays: bool,
+    /// `max_tau / exact` (`None` without both numbers; the exact row has none).
+    pub ratio: Option<f64>,
+    pub status: String,
+    pub notes: Vec<String>,
+    /// The bound certifies no τ > 0.
+    pub negative: bool,
+}
+
+/// Every requested bound, in the order requested.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Bounds {
+    pub methods: Vec<&'static str>,
+    pub max_tau: MaxTau,
+    pub ratio_to_exact: Ratios,
+    pub crossing_omega: Option<f64>,
+    pub stability_windows: Option<Vec<StabilityWindow>>,
+    pub details: Details,
+    #[serde(skip)]
+    pub rows: Vec<BoundRow>,
+}
+
+impl Bounds {
+    /// True when every requested bound certifies some τ > 0 (exit 0 of `margin`).
+    pub fn all_certify(&self) -> bool {
+        self.rows.iter().all(|r| !r.negative)
+    }
+}
+
+/// The answer of `margin`.
+#[derive(Debug, Clone, Serialize)]
+pub struct BoundsOutcome {
+    /// Where the graph came from (a path), when the caller says.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub graph: Option<String>,
+    pub n: usize,
+    pub kp: f64,
+    pub kv: f64,
+    #[serde(flatten)]
+    pub bounds: Bounds,
+}
+
+/// Computes every requested bound.
+pub fn bounds(request: &BoundsRequest) -> Result<BoundsOutcome, AppError> {
+    let bounds = compute(&request.methods, &request.graph, &request.gains, request.order)?;
+    Ok(BoundsOutcome { graph: None, n: request.graph.n(), kp: request.gains.kp, kv: request.gains.kv, bounds })
+}
+
+/// The stability windows as delay intervals, e.g. `[0, 0.43) U (1.2, 1.5)`.
+pub fn windows_text(windows: &[StabilityWindow]) -> String {
+    if windows.is_empty() {
+        return "none (unstable for every delay)".into();
+    }
+    let interval = |w: &StabilityWindow| {
+        let open = if w.start == 0.0 { "[" } else { "(" };
+        match w.end {
+            Some(e) => format!("{open}{:.6}, {:.6})", w.start, e),
+            None => format!("{open}{:.6}, inf)", w.start),
+        }
+    };
+    windows.iter().map(interval).collect::<Vec<_>>().join(" U ")
+}
+
+fn ratio(tau: Option<f64>, exact: Option<f64>) -> Option<f64> {
+    tau.zip(exact).map(|(t, e)| t / e)
+}
+
+/// The bounds for `methods` (`order`: highest Bessel–Legendre order).
+pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -> Result<Bounds, AppError> {
+    let mut out = Bounds { methods: methods.iter().map(|m| m.name()).collect(), ..Bounds::default() };
+    // The exact margin first: every other bound's ratio refers to it.
+    let exact = if methods.contains(&Method::Exact) { Some(tracking_exact_margin(graph, gains.kp, gains.kv)?) } else { None };
+    let exact_tau = exact.as_ref().and_then(DelayMarginReport::max_tau);
+    for &method in methods {
+        let row = match method {
+            Method::Exact => exact_row(exact.clone().expect("computed above"), &mut out),
+            Method::Theorem2 => theorem2_row(graph, gains, exact_tau, &mut out)?,
+            Method::BesselLegendre => bessel_legendre_row(graph, gains, order, exact_tau, &mut out)?,
+        };
+        out.rows.push(row);
+    }
+    Ok(out)
+}
+
+fn exact_row(report: DelayMarginReport, out: &mut Bounds) -> BoundRow {
+    let mut notes = vec![format!("stability windows (delay intervals): {}", windows_text(&report.stability_windows))];
+    if let Some(h) = report.windows_horizon {
+        notes.push(format!("windows established up to tau = {h:.6} only"));
+    }
+    let status = match report.margin {
+        DelayMargin::Finite { omega, .. } => format!("roots +/-j{omega:.6} reach the axis (nominal loop, W~ = 0)"),
+        DelayMargin::StableForAllDelays => "stable for every delay (nominal loop, W~ = 0)".into(),
+        DelayMargin::UnstableAtZero => "UNSTABLE at tau = 0 (nominal loop)".into(),
+    };
+    out.max_tau.exact = Some(report.max_tau());
+    out.crossing_omega = report.crossing_omega();
+    out.stability_windows = Some(report.stability_windows.clone());
+    let row = BoundRow {
+        method: Method::Exact,
+        max_tau: report.max_tau(),
+        stable_for_all_delays: report.margin == DelayMargin::StableForAllDelays,
+        ratio: None,
+        status,
+        notes,
+        negative: report.margin == DelayMargin::UnstableAtZero,
+    };
+    out.details.exact = Some(ExactDetails {
+        report,
+        covers: "the nominal tracking loop (W~ = 0): asymptotic stability of E' = A0 E + A1 E(t - tau) exactly for the delays in stability_windows",
+    });
+    row
+}
+
+fn theorem2_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Bounds) -> Result<BoundRow, AppError> {
+    let m = theorem2::max_delay(graph, gains.kp, gains.kv, gains.phi_sq_max_or_default(), &MaxDelayOptions::default())?;
+    let mut notes = m.notes.clone();
+    let rho1_at_given_r = gains.r.and_then(|r| m.rho1_needed_at(r));
+    if let (Some(r), Some(need)) = (gains.r, rho1_at_given_r) {
+        notes.push(format!("with the gains' r = {r}, C3 at tau* needs rho1 > {need:.6}"));
+    }
+    let mut certificate = Certificate::new();
+    if let Some(p) = &m.p_prime {
+        certificate = certificate.matrix_entry("P'", p);
+    }
+    certificate =
+        certificate.text_entry("Q_form", "Q = C2m + delta*I (tau*r = 1)").scalar_entry("delta", m.delta).scalar_entry("r", m.r);
+    let status = format!("{} (Clarabel {})", if m.certified { "certified" } else { "no tau > 0 certified" }, m.solver.status);
+    out.max_tau.theorem2 = Some(m.tau);
+    out.ratio_to_exact.theorem2 = Some(ratio(m.tau, exact));
+    out.details.theorem2 = Some(Theorem2Details {
+        certified: m.certified,
+        tau: m.tau,
+        gamma: m.gamma,
+        certificate,
+        rho1_needed: m.rho1_needed,
+        rho1_needed_at_gains_r: rho1_at_given_r,
+        phi_sq_max: m.phi_sq_max,
+        conditions: m.conditions.clone(),
+        solver: m.solver.clone(),
+        verdict: m.verdict.clone(),
+        verify_time_s: m.verify_time_s,
+        margin_eps: theorem2::FIXED_MARGIN,
+        covers: theorem2::COVERS,
+        notes: notes.clone(),
+    });
+    Ok(BoundRow {
+        method: Method::Theorem2,
+        max_tau: m.tau,
+        stable_for_all_delays: false,
+        ratio: ratio(m.tau, exact),
+        status,
+        notes,
+        negative: m.tau.is_none(),
+    })
+}
+
+fn bessel_legendre_row(graph: &Graph, gains: &Gains, order: usize, exact: Option<f64>, out: &mut Bounds) -> Result<BoundRow, AppError> {
+    let (_, levels) = lkf::tracking_hierarchy(graph, gains.kp, gains.kv, order, &LkfSettings::default())?;
+    let by_order: Vec<Option<f64>> = levels.iter().map(|m| m.certified).collect();
+    let top = by_order.last().copied().flatten();
+    let values: Vec<String> = by_order.iter().map(|h| h.map_or("none".into(), |h| format!("{h:.6}"))).collect();
+    let mut notes = vec![format!("orders 0..{order}: {}", values.join(", "))];
+    notes.extend(levels.iter().find_map(|m| m.note.clone()));
+    out.ratio_to_exact.bessel_legendre = Some(by_order.iter().map(|t| ratio(*t, exact)).collect());
+    out.max_tau.bessel_legendre = Some(by_order);
+    out.details.bessel_legendre = Some(BesselLegendreDetails {
+        order,
+        orders: levels.iter().map(OrderReport::from).collect(),
+        functional: "V = z'Pz + int y'Sy + h int int y_dot'R y_dot over the delayed output y = (K kron B_I) E of the informed vehicles (exact factorization A1 = Bd C), z = [E; h Omega_0..h Omega_{N-1}]; relaxed positivity P + diag(0, S, 3S, ...)/h > 0",
+        covers: "the nominal tracking loop (W~ = 0, target acceleration known or perfectly estimated): asymptotic stability for every delay up to the certified value (verified LKF certificate)",
+        notes: notes.clone(),
+    });
+    let status = match top {
+        Some(_) => format!("order {order}: verified LKF certificate (nominal loop, W~ = 0)"),
+        None => format!("order {order}: no delay certified"),
+    };
+    Ok(BoundRow {
+        method: Method::BesselLegendre,
+        max_tau: top,
+        stable_for_all_delays: false,
+        ratio: ratio(top, exact),
+        status,
+        notes,
+        negative: top.is_none(),
+    })
+}

@@ -1,0 +1,155 @@
+//! The Bessel–Legendre Lyapunov–Krasovskii functional of order N on the nominal tracking loop
+//! (W̃ = 0: target acceleration known or perfectly estimated), [`crate::lkf`].
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use crate::app::criterion::{Criterion, Designed};
+use crate::app::design::{DesignRequest, Found, SearchReport};
+use crate::app::AppError;
+use crate::design::{self, Progress, ScreenSettings};
+use crate::lkf::{self, LkfSettings};
+use crate::report::CheckReport;
+use crate::sim::{Estimator, Law};
+use crate::theorem2::{self, MaxDelayOptions};
+use crate::{Gains, Graph};
+
+/// Highest order offered (the LMI grows as (N + 2) n).
+pub const MAX_ORDER: usize = 3;
+
+/// What a certificate of this criterion proves.
+pub const COVERS: &str = "the nominal tracking loop (W~ = 0): asymptotic stability for every delay up to tau";
+
+#[derive(Debug, Clone, Copy)]
+pub struct BesselLegendre {
+    pub order: usize,
+}
+
+pub fn parse(name: &str) -> Option<Result<Box<dyn Criterion>, String>> {
+    let rest = name.strip_prefix("bessel-legendre")?;
+    let order = match rest.strip_prefix(':') {
+        None if rest.is_empty() => Ok(crate::app::criterion::DEFAULT_CRITERION_ORDER),
+        None => return None,
+        Some(n) => n.parse::<usize>().ok().filter(|&n| n <= MAX_ORDER).ok_or_else(|| {
+            format!("`{name}`: the Bessel-Legendre order must be 0, 1, 2 or 3")
+        }),
+    };
+    Some(order.map(|order| Box::new(BesselLegendre { order }) as Box<dyn Criterion>))
+}
+
+const OBJECTIVE: &str = "largest delay certified by the Bessel-Legendre LKF (nominal loop, verified)";
+
+impl Criterion for BesselLegendre {
+    fn name(&self) -> String {
+        format!("bessel-legendre:{}", self.order)
+    }
+    fn label(&self) -> String {
+        format!("the order-{} Bessel-Legendre LKF", self.order)
+    }
+    fn validate_tau(&self, tau: f64) -> Result<(), String> {
+        if tau > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("{tau}: a Bessel-Legendre functional certifies a delay tau > 0; use theorem1 at tau = 0"))
+        }
+    }
+    fn check(&self, graph: &Graph, gains: &Gains, tau: f64) -> Result<CheckReport, AppError> {
+        let c = lkf::tracking_check(graph, gains.kp, gains.kv, self.order, tau, &LkfSettings::default())?;
+        Ok(lkf::check_report(&c, COVERS))
+    }
+    fn objective_name(&self) -> &'static str {
+        OBJECTIVE
+    }
+    fn objective(&self, graph: &Graph, kp: f64, kv: f64, _: &DesignRequest) -> Result<Option<f64>, AppError> {
+        Ok(lkf::tracking_max_delay(graph, kp, kv, self.order, &LkfSettings::default())?.certified)
+    }
+    fn supports_screened(&self) -> bool {
+        true
+    }
+    fn screened_search(
+        &self,
+        graph: &Graph,
+        request: &DesignRequest,
+        progress: &(dyn Fn(Progress) + Sync),
+    ) -> Result<Found, AppError> {
+        let started = Instant::now();
+        let settings = LkfSettings::default();
+        let screen = ScreenSettings::default();
+        let solves = AtomicUsize::new(0);
+        let bound = |kp: f64, kv: f64| lkf::tracking_upper_bracket(graph, kp, kv, &settings).map(|u| u.ok().map(|u| u.value()));
+        let objective = |kp: f64, kv: f64, floor: f64| -> Result<Option<f64>, lkf::LkfError> {
+            let Ok(upper) = lkf::tracking_upper_bracket(graph, kp, kv, &settings)? else { return Ok(None) };
+            let m = lkf::tracking_max_delay_above(graph, kp, kv, self.order, upper, floor, &settings)?;
+            solves.fetch_add(m.tested.len(), Ordering::Relaxed);
+            Ok(m.certified.filter(|&c| c >= floor))
+        };
+        let r = design::screened_search(bound, objective, &request.search, &screen, progress)??;
+        let seconds = started.elapsed().as_secs_f64();
+        let report = SearchReport::screened(&r, &request.search, &screen, OBJECTIVE, seconds, solves.load(Ordering::Relaxed));
+        Ok(Found { best: r.best, at_box_boundary: r.at_box_boundary, evaluations: report.evaluations, report })
+    }
+    fn complete(&self, graph: &Graph, kp: f64, kv: f64, request: &DesignRequest) -> Result<Designed, AppError> {
+        let order = self.order;
+        let m = lkf::tracking_max_delay(graph, kp, kv, order, &LkfSettings::default())?;
+        let Some(tau_star) = m.certified else {
+            return Err(AppError::Inconsistent(format!(
+                "the Bessel-Legendre LKF certified a delay at Kp = {kp}, Kv = {kv} during the search but not on re-evaluation"
+            )));
+        };
+        // So that the file also runs the adaptive law (29)/(37) in `simulate` and `check
+        // --criterion theorem2`, add Theorem 2's r = 1/τ2* and ρ1 from C3 when Theorem 2
+        // certifies these gains at all.
+        let t2 = theorem2::max_delay(graph, kp, kv, request.phi_sq_max, &MaxDelayOptions::default())?;
+        let (law, t2_note) = match (t2.tau, t2.rho1_needed) {
+            (Some(t), Some(need)) => (
+                Some(super::theorem2::update_law(t, need, request)),
+                format!(
+                    "Theorem 2 certifies the adaptive loop for tau <= {t:.9} with r = 1/tau2*, rho1 = {} x its C3 bound",
+                    request.rho1_safety
+                ),
+            ),
+            _ => (None, "Theorem 2 certifies no delay for these gains, so the file has no r, rho1 (the adaptive law is uncertified)".into()),
+        };
+        let gains = Gains {
+            r: law.map(|l| l.0),
+            rho1: law.map(|l| l.1),
+            rho2: law.map(|l| l.2),
+            phi_sq_max: Some(request.phi_sq_max),
+            note: Some(format!(
+                "uuvlmi design --criterion bessel-legendre:{order}: the order-{order} Bessel-Legendre LKF certifies the nominal loop \
+                 (W~ = 0: target acceleration known or perfectly estimated) for every tau <= {tau_star:.9}; {t2_note}"
+            )),
+            ..Gains::pd(kp, kv)
+        };
+        let certificate = self.check(graph, &gains, request.tau.min(tau_star))?;
+        let certified = request.tau <= tau_star && certificate.certified;
+        Ok(Designed { gains, value: tau_star, certificate, certified })
+    }
+    fn default_methods(&self) -> Vec<crate::app::bounds::Method> {
+        use crate::app::bounds::Method;
+        vec![Method::Exact, Method::Theorem2, Method::BesselLegendre]
+    }
+    fn bessel_legendre_order(&self) -> Option<usize> {
+        Some(self.order)
+    }
+    fn simulated_loop(&self) -> (Law, Estimator) {
+        // The certificate covers the nominal loop: law (29) with the target acceleration known.
+        (Law::Theorem2, Estimator::Known)
+    }
+    fn conclusion(&self, designed: Option<&Designed>, tau: f64, evaluations: usize) -> String {
+        match designed {
+            Some(d) if d.certified => format!(
+                "certified: {} holds at tau = {tau} (and every tau <= {:.9}) for the NOMINAL loop (W~ = 0: target \
+                 acceleration known or perfectly estimated); re-checked from the file's gains. Theorem 2's number \
+                 (max_tau.theorem2) is the certificate of the adaptive loop (uniform ultimate boundedness)",
+                self.label(),
+                d.value
+            ),
+            None => format!(
+                "NOT CERTIFIED: {} certifies no tau > 0 for any gains evaluated in the box ({evaluations} evaluations)",
+                self.label()
+            ),
+            _ => crate::app::criterion::conclusion(&self.label(), designed, tau, evaluations),
+        }
+    }
+}

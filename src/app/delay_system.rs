@@ -1,0 +1,100 @@
+//! The exact delay margin, every imaginary-axis crossing and the stability windows of a generic
+//! `ẋ = A x + A_d x(t − h)`, and optionally its Bessel–Legendre certificates
+//! (`uuvlmi delay-system`).
+
+use serde::Serialize;
+
+use crate::app::error::require;
+use crate::app::AppError;
+use crate::delay::{exact_delay_margin, DelayMarginReport, DelaySystem};
+use crate::lkf::{hierarchy_with_margin, LkfSettings, LkfSystem, MaxDelay, OrderReport};
+
+/// A validated request.
+#[derive(Debug, Clone)]
+pub struct DelaySystemRequest {
+    pub system: DelaySystem,
+    /// Also certify with the Bessel–Legendre hierarchy of orders `0..=order`.
+    pub order: Option<usize>,
+    pub lkf: LkfSettings,
+}
+
+impl DelaySystemRequest {
+    /// `lkf_margin`: the ε of every LKF LMI (they are homogeneous, so it only fixes the scale);
+    /// `rel_tol`: relative tolerance of the delay bisection.
+    pub fn new(system: DelaySystem, order: Option<usize>, lkf_margin: Option<f64>, rel_tol: Option<f64>) -> Result<Self, AppError> {
+        if let Some(n) = order.filter(|&n| n > crate::app::criteria::bessel_legendre::MAX_ORDER) {
+            return Err(AppError::invalid("order", format!("{n}: the Bessel-Legendre order must be 0, 1, 2 or 3")));
+        }
+        let defaults = LkfSettings::default();
+        let margin = require("lkf_margin", lkf_margin.unwrap_or(1.0), 0.0, true)?;
+        let rel_tol = require("rel_tol", rel_tol.unwrap_or(defaults.rel_tol), 0.0, true)?;
+        if !(1e-12..1.0).contains(&rel_tol) {
+            return Err(AppError::invalid("rel_tol", format!("{rel_tol} must be in [1e-12, 1)")));
+        }
+        Ok(DelaySystemRequest { system, order, lkf: LkfSettings { margin, rel_tol, ..defaults } })
+    }
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct MaxTau {
+    /// The exact delay margin (`null`: stable for every delay, or unstable at h = 0).
+    pub exact: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bessel_legendre: Option<Vec<Option<f64>>>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Ratios {
+    pub bessel_legendre: Vec<Option<f64>>,
+}
+
+/// The answer: `max_tau`, the exact analysis's details (flattened), and with an order the
+/// per-order certificates.
+#[derive(Debug, Clone, Serialize)]
+pub struct DelaySystemOutcome {
+    /// Where the system came from (a path), when the caller says.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    pub max_tau: MaxTau,
+    #[serde(flatten)]
+    pub exact: DelayMarginReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ratio_to_exact: Option<Ratios>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bessel_legendre: Option<Vec<OrderReport>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub covers: Option<&'static str>,
+    /// The per-order results (for the human table).
+    #[serde(skip)]
+    pub levels: Vec<MaxDelay>,
+}
+
+impl DelaySystemOutcome {
+    /// Exit 0: computed, and with an order, the highest order certifies some delay.
+    pub fn succeeded(&self) -> bool {
+        self.bessel_legendre.as_ref().is_none_or(|l| l.last().is_some_and(|m| m.certified.is_some()))
+    }
+}
+
+pub fn delay_system(request: &DelaySystemRequest) -> Result<DelaySystemOutcome, AppError> {
+    let exact = exact_delay_margin(&request.system)?;
+    let levels = match request.order {
+        Some(order) => hierarchy_with_margin(&LkfSystem::full(&request.system), order, &exact.margin, &request.lkf)?,
+        None => Vec::new(),
+    };
+    let with_lkf = request.order.is_some();
+    Ok(DelaySystemOutcome {
+        source: None,
+        max_tau: MaxTau {
+            exact: exact.max_tau(),
+            bessel_legendre: with_lkf.then(|| levels.iter().map(|m| m.certified).collect()),
+        },
+        ratio_to_exact: with_lkf.then(|| Ratios { bessel_legendre: levels.iter().map(MaxDelay::ratio_to_exact).collect() }),
+        bessel_legendre: with_lkf.then(|| levels.iter().map(OrderReport::from).collect()),
+        covers: with_lkf.then_some(
+            "the nominal system x' = A x + Ad x(t-h): every certified delay h (and every smaller one, by the bisection's assumption) is a verified Lyapunov-Krasovskii certificate",
+        ),
+        exact,
+        levels,
+    })
+}

@@ -1,0 +1,373 @@
+//! Gain design: search Kp, Kv maximizing a criterion's certified delay (or Theorem 1's margin)
+//! for a graph and a required delay, complete the gains file, re-check it, report the delay
+//! bounds of the designed gains (`uuvlmi design`).
+//!
+//! The search is [`crate::design::search`] (a log grid over the box, then Nelder–Mead on the
+//! log-gains; deterministic) or, for Bessel–Legendre, [`crate::design::screened_search`] (the
+//! exact margin screens the box, the LKF is solved only near its best points).
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::app::bounds::{self, Bounds, Method};
+use crate::app::criterion::{self, Criterion, Designed};
+use crate::app::error::require;
+use crate::app::AppError;
+use crate::design::{self, Point, Progress, Refinement, ScreenSettings, ScreenedResult, SearchBox, SearchResult, SearchSettings};
+use crate::gains::DEFAULT_PHI_SQ_MAX;
+use crate::report::CheckReport;
+use crate::sim::{self, Summary};
+use crate::{Gains, Graph};
+
+/// Largest `grid` accepted (grid² criterion evaluations).
+pub const MAX_GRID: usize = 200;
+/// Largest `starts` accepted.
+pub const MAX_STARTS: usize = 50;
+
+/// How the gains are searched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SearchMode {
+    /// Grid + Nelder-Mead on the criterion itself.
+    Full,
+    /// Bessel-Legendre only: grid + Nelder-Mead on the exact margin, the LKF near its best points.
+    Screened,
+}
+
+/// The options of a design, as the CLI's flags and Python's keywords name them; every field has
+/// a default.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DesignOptions {
+    /// `theorem1`, `theorem2`, `bessel-legendre[:N]`; default: theorem1 at τ = 0, else
+    /// bessel-legendre (the strongest certificate offered).
+    pub criterion: Option<String>,
+    pub kp_range: (f64, f64),
+    pub kv_range: (f64, f64),
+    /// Grid points per axis.
+    pub grid: usize,
+    /// Nelder–Mead starts.
+    pub starts: usize,
+    /// Default: screened for bessel-legendre, full otherwise.
+    pub search: Option<SearchMode>,
+    /// sup‖φ‖² of the target basis (what C3 needs of ρ1 scales with it).
+    pub phi_sq_max: f64,
+    /// ρ1 = this × the smallest ρ1 C3 admits at τ* (> 1).
+    pub rho1_safety: f64,
+    /// ρ2 of the update law (any ρ2 ≥ 0 satisfies C3).
+    pub rho2: f64,
+    /// Delay bounds reported for the designed gains (default: the criterion's).
+    pub methods: Option<Vec<String>>,
+    /// Also simulate the designed gains on the default scenario for the graph.
+    pub validate: bool,
+}
+
+impl Default for DesignOptions {
+    fn default() -> Self {
+        let b = SearchBox::default();
+        DesignOptions {
+            criterion: None,
+            kp_range: b.kp,
+            kv_range: b.kv,
+            grid: 12,
+            starts: 3,
+            search: None,
+            phi_sq_max: DEFAULT_PHI_SQ_MAX,
+            rho1_safety: 1.1,
+            rho2: 1.0,
+            methods: None,
+            validate: false,
+        }
+    }
+}
+
+/// A validated design request.
+#[derive(Debug)]
+pub struct DesignRequest {
+    pub graph: Graph,
+    /// The required delay.
+    pub tau: f64,
+    pub criterion: Box<dyn Criterion>,
+    pub search: SearchSettings,
+    pub mode: SearchMode,
+    pub phi_sq_max: f64,
+    pub rho1_safety: f64,
+    pub rho2: f64,
+    pub methods: Vec<Method>,
+    /// Highest Bessel–Legendre order of the reported bounds.
+    pub bounds_order: usize,
+    pub validate: bool,
+}
+
+fn check_range(field: &str, (lo, hi): (f64, f64)) -> Result<(f64, f64), AppError> {
+    if lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi {
+        Ok((lo, hi))
+    } else {
+        Err(AppError::invalid(field, format!("{lo}:{hi}: need 0 < LO <= HI, both finite")))
+    }
+}
+
+fn check_count(field: &str, value: usize, min: usize, max: usize) -> Result<usize, AppError> {
+    if (min..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(AppError::invalid(field, format!("{value} must be between {min} and {max}")))
+    }
+}
+
+impl DesignRequest {
+    pub fn new(graph: Graph, tau: f64, options: &DesignOptions) -> Result<Self, AppError> {
+        let tau = require("tau", tau, 0.0, false)?;
+        let criterion = match &options.criterion {
+            Some(name) => criterion::parse(name).map_err(|e| AppError::invalid("criterion", e))?,
+            None => criterion::default_for(tau),
+        };
+        criterion.validate_tau(tau).map_err(|e| AppError::invalid("tau", e))?;
+        let mode = match (options.search, criterion.supports_screened()) {
+            (None, true) => SearchMode::Screened,
+            (None, false) => SearchMode::Full,
+            (Some(SearchMode::Screened), false) => {
+                return Err(AppError::invalid(
+                    "search",
+                    format!(
+                        "screened is for bessel-legendre (the exact margin bounds the LKF delay tightly); use full with {}",
+                        criterion.name()
+                    ),
+                ))
+            }
+            (Some(m), _) => m,
+        };
+        let rho1_safety = require("rho1_safety", options.rho1_safety, 1.0, true)?;
+        let methods = match &options.methods {
+            Some(list) => Method::parse_list(Some(list.as_slice()))?,
+            None => criterion.default_methods(),
+        };
+        let search = SearchSettings {
+            bounds: SearchBox { kp: check_range("kp_range", options.kp_range)?, kv: check_range("kv_range", options.kv_range)? },
+            grid: check_count("grid", options.grid, 2, MAX_GRID)?,
+            starts: check_count("starts", options.starts, 1, MAX_STARTS)?,
+            ..SearchSettings::default()
+        };
+        Ok(DesignRequest {
+            graph,
+            tau,
+            bounds_order: criterion.bessel_legendre_order().unwrap_or(bounds::DEFAULT_HIERARCHY_ORDER),
+            criterion,
+            search,
+            mode,
+            phi_sq_max: require("phi_sq_max", options.phi_sq_max, 0.0, false)?,
+            rho1_safety,
+            rho2: require("rho2", options.rho2, 0.0, false)?,
+            methods,
+            validate: options.validate,
+        })
+    }
+}
+
+/// One Nelder–Mead (or compass) run in the search report.
+#[derive(Debug, Clone, Serialize)]
+pub struct RefinementReport {
+    /// What it ran on: `objective` or `bound`.
+    pub on: &'static str,
+    pub start: Point,
+    pub end: Point,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub converged: bool,
+}
+
+impl RefinementReport {
+    fn new(r: &Refinement, on: &'static str) -> Self {
+        RefinementReport { on, start: r.start, end: r.end, iterations: r.iterations, evaluations: r.evaluations, converged: r.converged }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BoxReport {
+    pub kp: (f64, f64),
+    pub kv: (f64, f64),
+    pub spacing: &'static str,
+}
+
+/// What the search did (`search` in the JSON).
+#[derive(Debug, Clone, Serialize)]
+pub struct SearchReport {
+    pub objective: &'static str,
+    /// `full` or `screened`.
+    pub method: &'static str,
+    #[serde(rename = "box")]
+    pub bounds: BoxReport,
+    pub grid_points_per_axis: usize,
+    /// What the grid values are: `objective` or `bound`.
+    pub grid_values: &'static str,
+    /// Grid points with a value.
+    pub grid_certified: usize,
+    pub best_grid_point: Option<Point>,
+    pub refinement: &'static str,
+    pub rel_tol: f64,
+    pub refinements: Vec<RefinementReport>,
+    pub best: Point,
+    pub at_box_boundary: bool,
+    pub evaluations: usize,
+    pub search_seconds: f64,
+    /// Screened search only: the bound, the compass step, the candidates and the counts.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub screened: Option<ScreenedReport>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ScreenedReport {
+    pub bound: &'static str,
+    pub compass_min_step: f64,
+    pub candidates: Vec<Point>,
+    pub bound_evaluations: usize,
+    pub objective_evaluations: usize,
+    pub lkf_solves: usize,
+}
+
+impl SearchReport {
+    pub fn full(r: &SearchResult, s: &SearchSettings, objective: &'static str, seconds: f64) -> Self {
+        let with_value = r.grid.iter().filter(|p| p.value.is_some());
+        SearchReport {
+            objective,
+            method: "full",
+            bounds: BoxReport { kp: s.bounds.kp, kv: s.bounds.kv, spacing: "log" },
+            grid_points_per_axis: s.grid,
+            grid_values: "objective",
+            grid_certified: with_value.clone().count(),
+            best_grid_point: with_value.max_by(|a, b| a.value.partial_cmp(&b.value).unwrap_or(std::cmp::Ordering::Equal)).copied(),
+            refinement: "Nelder-Mead on (ln Kp, ln Kv), projected onto the box",
+            rel_tol: s.rel_tol,
+            refinements: r.refinements.iter().map(|x| RefinementReport::new(x, "objective")).collect(),
+            best: r.best,
+            at_box_boundary: r.at_box_boundary,
+            evaluations: r.evaluations,
+            search_seconds: seconds,
+            screened: None,
+        }
+    }
+
+    /// The screened search: the grid and the Nelder–Mead runs are on the bound (`grid_values`
+    /// says so; `grid_certified` counts the points where the loop is stable at τ = 0).
+    pub fn screened(
+        r: &ScreenedResult,
+        s: &SearchSettings,
+        sc: &ScreenSettings,
+        objective: &'static str,
+        seconds: f64,
+        lkf_solves: usize,
+    ) -> Self {
+        let mut report = SearchReport::full(&r.screen, s, objective, seconds);
+        report.method = "screened";
+        report.grid_values = "bound";
+        report.refinement = "Nelder-Mead on the bound from the best grid points; the objective at their ends (candidates); \
+                             compass search on the objective from the best, skipping points whose bound does not beat the incumbent";
+        report.refinements = r.screen.refinements.iter().map(|x| RefinementReport::new(x, "bound")).collect();
+        report.refinements.extend(r.refinement.iter().map(|x| RefinementReport::new(x, "objective")));
+        report.best = r.best;
+        report.at_box_boundary = r.at_box_boundary;
+        report.evaluations = r.bound_evaluations + r.objective_evaluations;
+        report.screened = Some(ScreenedReport {
+            bound: "exact delay margin of the nominal loop (no solver; no LKF certificate can exceed it)",
+            compass_min_step: sc.min_step,
+            candidates: r.candidates.clone(),
+            bound_evaluations: r.bound_evaluations,
+            objective_evaluations: r.objective_evaluations,
+            lkf_solves,
+        });
+        report
+    }
+}
+
+/// What a search found, whichever method.
+#[derive(Debug, Clone)]
+pub struct Found {
+    pub best: Point,
+    pub at_box_boundary: bool,
+    pub evaluations: usize,
+    pub report: SearchReport,
+}
+
+/// The answer of `design`.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignOutcome {
+    /// Where the graph came from (a path), when the caller says.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub graph: Option<String>,
+    pub n: usize,
+    pub criterion: String,
+    pub tau: f64,
+    /// The requested τ is certified (re-checked from the gains file).
+    pub certified: bool,
+    /// The designed gains file (`None` when nothing was certified anywhere in the box).
+    pub gains: Option<Gains>,
+    /// Delay bounds of the designed gains (empty when there are none).
+    #[serde(flatten)]
+    pub bounds: Bounds,
+    pub certificate: Option<CheckReport>,
+    pub search: SearchReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation: Option<Summary>,
+    pub notes: Vec<String>,
+    /// The objective at the designed gains (τ*, or Theorem 1's margin).
+    #[serde(skip)]
+    pub value: Option<f64>,
+}
+
+/// Runs the search for the request's criterion, with progress events for a bar.
+pub fn search(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> Result<Found, AppError> {
+    let criterion = request.criterion.as_ref();
+    if request.mode == SearchMode::Screened {
+        return criterion.screened_search(&request.graph, request, progress);
+    }
+    let started = Instant::now();
+    let objective = |kp: f64, kv: f64| criterion.objective(&request.graph, kp, kv, request);
+    let r = design::search(objective, &request.search, progress)??;
+    let report = SearchReport::full(&r, &request.search, criterion.objective_name(), started.elapsed().as_secs_f64());
+    Ok(Found { best: r.best, at_box_boundary: r.at_box_boundary, evaluations: r.evaluations, report })
+}
+
+/// Designs gains (module docs); `progress` receives the search's events.
+pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> Result<DesignOutcome, AppError> {
+    let found = search(request, progress)?;
+    let mut notes = Vec::new();
+    if found.at_box_boundary {
+        let b = &request.search.bounds;
+        notes.push(format!(
+            "the best gains lie on the boundary of the search box (Kp in [{}, {}], Kv in [{}, {}]): a larger box may do better (--kp-range, --kv-range)",
+            b.kp.0, b.kp.1, b.kv.0, b.kv.1
+        ));
+    }
+    let criterion = request.criterion.as_ref();
+    let designed: Option<Designed> = match found.best.value {
+        Some(_) => Some(criterion.complete(&request.graph, found.best.kp, found.best.kv, request)?),
+        None => None,
+    };
+    notes.push(criterion.conclusion(designed.as_ref(), request.tau, found.evaluations));
+    let bounds = match &designed {
+        Some(d) => bounds::compute(&request.methods, &request.graph, &d.gains, request.bounds_order)?,
+        None => Bounds::default(),
+    };
+    let validation = match (&designed, request.validate) {
+        (Some(d), true) => {
+            let (law, estimator) = criterion.simulated_loop();
+            Some(sim::validate_with(&request.graph, &d.gains, law, request.tau, estimator)?)
+        }
+        _ => None,
+    };
+    Ok(DesignOutcome {
+        graph: None,
+        n: request.graph.n(),
+        criterion: criterion.name(),
+        tau: request.tau,
+        certified: designed.as_ref().is_some_and(|d| d.certified),
+        value: designed.as_ref().map(|d| d.value),
+        gains: designed.as_ref().map(|d| d.gains.clone()),
+        bounds,
+        certificate: designed.map(|d| d.certificate),
+        search: found.report,
+        validation,
+        notes,
+    })
+}

@@ -1,0 +1,54 @@
+//! The one error type of the application layer.
+
+use crate::delay::DelayError;
+use crate::design::DesignError;
+use crate::gains::GainsError;
+use crate::graph::GraphError;
+use crate::lkf::LkfError;
+use crate::sim::SimError;
+use crate::theorem1::Theorem1Error;
+use crate::theorem2::Theorem2Error;
+
+/// Why a job could not run. Input errors name the field (the CLI's flag, the Python keyword).
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    /// A request field is out of range or inconsistent with another.
+    #[error("{field}: {message}")]
+    Invalid { field: String, message: String },
+    #[error(transparent)]
+    Graph(#[from] GraphError),
+    #[error(transparent)]
+    Gains(#[from] GainsError),
+    #[error("Theorem 1: {0}")]
+    Theorem1(#[from] Theorem1Error),
+    #[error("Theorem 2: {0}")]
+    Theorem2(#[from] Theorem2Error),
+    #[error("Bessel-Legendre certificate: {0}")]
+    Lkf(#[from] LkfError),
+    #[error("exact delay margin: {0}")]
+    Delay(#[from] DelayError),
+    #[error("simulation: {0}")]
+    Sim(#[from] SimError),
+    #[error("gain search: {0}")]
+    Design(#[from] DesignError),
+    /// A computation disagreed with itself (e.g. a point certified during a search but not on
+    /// re-evaluation); never an input error.
+    #[error("{0}")]
+    Inconsistent(String),
+}
+
+impl AppError {
+    pub fn invalid(field: &str, message: impl Into<String>) -> Self {
+        AppError::Invalid { field: field.to_string(), message: message.into() }
+    }
+}
+
+/// Checks that `value` is finite and at least `min` (`strict`: greater than).
+pub(crate) fn require(field: &str, value: f64, min: f64, strict: bool) -> Result<f64, AppError> {
+    let ok = value.is_finite() && if strict { value > min } else { value >= min };
+    if ok {
+        Ok(value)
+    } else {
+        Err(AppError::invalid(field, format!("{value} must be finite and {} {min}", if strict { ">" } else { ">=" })))
+    }
+}

@@ -1,0 +1,26 @@
+//! The application layer: one library function per job the tool does, each taking a validated,
+//! typed request and returning a typed outcome that serializes to the `--json` form. The command
+//! line and the Python bindings only build requests, call these and render the outcomes
+//! ([`crate::render`]).
+//!
+//! | job | request | function | outcome |
+//! |---|---|---|---|
+//! | certify gains | [`check::CheckRequest`] | [`check::check`] | [`crate::report::CheckReport`] |
+//! | delay bounds (`margin`) | [`bounds::BoundsRequest`] | [`bounds::bounds`] | [`bounds::BoundsOutcome`] |
+//! | gain design | [`design::DesignRequest`] | [`design::design`] | [`design::DesignOutcome`] |
+//! | simulation | [`simulate::SimulateRequest`] | [`simulate::simulate`] | [`simulate::SimulationOutcome`] |
+//! | generic delay system | [`delay_system::DelaySystemRequest`] | [`delay_system::delay_system`] | [`delay_system::DelaySystemOutcome`] |
+//!
+//! Certification criteria (Theorem 1, Theorem 2, Bessel–Legendre) implement one trait,
+//! [`criterion::Criterion`], and are registered in one place, [`criterion::parse`].
+
+pub mod bounds;
+pub mod check;
+pub mod criteria;
+pub mod criterion;
+pub mod delay_system;
+pub mod design;
+mod error;
+pub mod simulate;
+
+pub use error::AppError;

@@ -1,0 +1,36 @@
+use std::fmt::Write;
+
+use super::Render;
+use crate::app::bounds::{Bounds, BoundsOutcome, Method};
+
+/// The table of delay bounds: one row per method (max τ, ratio to the exact margin, status),
+/// then the notes (also part of `design`'s report).
+pub fn bounds_table(bounds: &Bounds) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "  {:<16} {:>14} {:>10}  status", "method", "max tau [s]", "/ exact");
+    for r in &bounds.rows {
+        let tau = match r.max_tau {
+            Some(t) => format!("{t:.6}"),
+            None if r.stable_for_all_delays => "inf".into(),
+            None => "none".into(),
+        };
+        let ratio = match (r.method, r.ratio) {
+            (Method::Exact, _) => if r.max_tau.is_some() { "1" } else { "-" }.to_string(),
+            (_, Some(q)) => format!("{q:.6}"),
+            (_, None) => "-".into(),
+        };
+        let _ = writeln!(s, "  {:<16} {:>14} {:>10}  {}", r.method.name(), tau, ratio, r.status);
+    }
+    for r in &bounds.rows {
+        for note in &r.notes {
+            let _ = writeln!(s, "  {}: {note}", r.method.name());
+        }
+    }
+    s
+}
+
+impl Render for BoundsOutcome {
+    fn human(&self) -> String {
+        format!("Largest tolerable delay, n = {}, Kp = {}, Kv = {}\n{}", self.n, self.kp, self.kv, bounds_table(&self.bounds))
+    }
+}

@@ -1,0 +1,97 @@
+use std::fmt::Write;
+
+use super::{opt6, Render};
+use crate::app::bounds::windows_text;
+use crate::app::delay_system::DelaySystemOutcome;
+use crate::delay::{DelayMargin, DelayMarginReport};
+use crate::lkf::{MaxDelay, UpperBracket};
+
+impl Render for DelaySystemOutcome {
+    fn human(&self) -> String {
+        let mut s = exact_report(self.source.as_deref().unwrap_or("given matrices"), &self.exact);
+        if !self.levels.is_empty() {
+            s.push_str(&lkf_table(&self.levels, self.exact.max_tau()));
+        }
+        s
+    }
+}
+
+fn exact_report(source: &str, report: &DelayMarginReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "Delay system x' = A x + Ad x(t-h), n = {} ({source})", report.dim);
+    if report.stable_at_zero {
+        let _ = writeln!(s, "At h = 0: stable (A + Ad is Hurwitz; rightmost root Re = {:.6})", report.abscissa_at_zero);
+    } else if report.marginal_at_zero {
+        let _ = writeln!(s, "At h = 0: NOT asymptotically stable (A + Ad has an eigenvalue on the imaginary axis)");
+    } else {
+        let _ = writeln!(
+            s,
+            "At h = 0: UNSTABLE ({} root(s) of A + Ad in the right half-plane; rightmost Re = {:.6})",
+            report.unstable_roots_at_zero, report.abscissa_at_zero
+        );
+    }
+    let _ = match report.margin {
+        DelayMargin::Finite { tau, omega } => {
+            writeln!(s, "Exact delay margin: h* = {tau:.9} (roots +/-j{omega:.9} reach the imaginary axis)")
+        }
+        DelayMargin::StableForAllDelays => writeln!(
+            s,
+            "Exact delay margin: none, stable for every delay h >= 0 (no root ever reaches the imaginary axis)"
+        ),
+        DelayMargin::UnstableAtZero => writeln!(s, "Exact delay margin: not defined (unstable at h = 0)"),
+    };
+    let _ = writeln!(s, "Stability windows: {}", windows_text(&report.stability_windows));
+    if let Some(h) = report.windows_horizon {
+        let _ = writeln!(s, "  (windows established up to h = {h:.6} only)");
+    }
+    if !report.crossings.is_empty() {
+        let _ = writeln!(s, "Imaginary-axis crossings (delays tau0 + k*period, k = 0, 1, ...):");
+        let _ = writeln!(s, "  {:>14}  {:>14}  {:>14}  direction", "omega", "tau0", "period");
+        for c in &report.crossings {
+            let _ = writeln!(s, "  {:>14.9}  {:>14.9}  {:>14.9}  {}", c.omega, c.tau0, c.period(), c.direction.as_str());
+        }
+    }
+    let sw = &report.sweep;
+    let unresolved = if sw.unresolved_cells > 0 {
+        format!(", {} cells unresolved (tangential touches?)", sw.unresolved_cells)
+    } else {
+        String::new()
+    };
+    let _ = writeln!(
+        s,
+        "Sweep: omega in [{:.3e}, {:.6}], {} eigenvalue problems, {} cells split by the pair guard{unresolved}",
+        sw.omega_min, sw.omega_max, sw.evaluations, sw.split_cells
+    );
+    if sw.rejected_brackets > 0 {
+        let again = if sw.single_route_resweep { "; swept again with a single eigenvalue route" } else { "" };
+        let _ = writeln!(
+            s,
+            "  {} bracket(s) rejected: no root of the characteristic matrix there (jump of the computed moduli){again}",
+            sw.rejected_brackets
+        );
+    }
+    s
+}
+
+/// The per-order table of the Bessel–Legendre certificates.
+fn lkf_table(levels: &[MaxDelay], exact: Option<f64>) -> String {
+    let mut s = String::new();
+    let eps = levels.first().map_or(f64::NAN, |m| m.margin);
+    let tol = levels.first().map_or(f64::NAN, |m| m.rel_tol);
+    let _ = writeln!(s, "Bessel-Legendre LKF certificates (LMI margin eps = {eps:e}, bisection rel. tol. {tol:e}):");
+    let _ = writeln!(s, "  {:>5}  {:>14}  {:>10}  {:>6}  {:>9}", "order", "certified h", "/ exact", "solves", "seconds");
+    for m in levels {
+        let r = m.ratio_to_exact().map_or("-".to_string(), |r| format!("{r:.6}"));
+        let _ = writeln!(s, "  {:>5}  {:>14}  {:>10}  {:>6}  {:>9.3}", m.order, opt6(m.certified), r, m.tested.len(), m.seconds);
+    }
+    if let Some(e) = exact {
+        let _ = writeln!(s, "  exact  {e:>14.6}  {:>10}", "1");
+    }
+    if let Some(UpperBracket::Cap(cap)) = levels.first().and_then(|m| m.upper) {
+        let _ = writeln!(s, "  (stable for every delay: bisection capped at h = {cap}; the certificates hold up to the values shown)");
+    }
+    if let Some(note) = levels.iter().find_map(|m| m.note.as_ref()) {
+        let _ = writeln!(s, "  {note}");
+    }
+    s
+}

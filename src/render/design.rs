@@ -1,0 +1,53 @@
+use std::fmt::Write;
+
+use super::{bounds_table, indent, Render};
+use crate::app::design::DesignOutcome;
+
+impl Render for DesignOutcome {
+    fn human(&self) -> String {
+        let mut s = String::new();
+        let source = self.graph.as_deref().unwrap_or("the graph");
+        let _ = writeln!(s, "Design for {source} (n = {}), criterion {}, requested tau = {}", self.n, self.criterion, self.tau);
+        let r = &self.search;
+        let how = match r.method {
+            "screened" => "screened by the exact margin (Nelder-Mead on it), then a compass search on the LKF delay",
+            _ => "then Nelder-Mead",
+        };
+        let _ = writeln!(
+            s,
+            "  search: {} evaluations in {:.2} s, {n}x{n} log grid over Kp in [{}, {}], Kv in [{}, {}], {how}",
+            r.evaluations,
+            r.search_seconds,
+            r.bounds.kp.0,
+            r.bounds.kp.1,
+            r.bounds.kv.0,
+            r.bounds.kv.1,
+            n = r.grid_points_per_axis,
+        );
+        if let Some(g) = &self.gains {
+            let opt = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.6}"));
+            let _ = write!(s, "  designed: Kp = {:.6}, Kv = {:.6}", g.kp, g.kv);
+            if g.k1.is_some() {
+                let _ = write!(s, ", k1 = {}, k2 = {}, k3 = {}", opt(g.k1), opt(g.k2), opt(g.k3));
+            }
+            if g.r.is_some() {
+                let _ = write!(s, ", r = {}, rho1 = {}, rho2 = {}", opt(g.r), opt(g.rho1), opt(g.rho2));
+            }
+            let _ = writeln!(s, " ({} = {})", if self.criterion == "theorem1" { "margin t" } else { "tau*" }, opt(self.value));
+        }
+        if let Some(c) = &self.certificate {
+            s.push_str(&indent(&c.human()));
+        }
+        if self.gains.is_some() {
+            let _ = writeln!(s, "  Delay bounds for the designed gains:");
+            s.push_str(&bounds_table(&self.bounds));
+        }
+        if let Some(v) = &self.validation {
+            let _ = writeln!(s, "  simulation (default scenario, tau = {}): {} - {}", self.tau, v.verdict.as_str(), v.reason);
+        }
+        for n in &self.notes {
+            let _ = writeln!(s, "  {n}");
+        }
+        s
+    }
+}

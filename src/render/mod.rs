@@ -1,0 +1,42 @@
+//! The one renderer: every outcome of [`crate::app`] as the human report or as JSON. The CLI
+//! prints what these return; nothing else formats an outcome.
+
+mod bounds;
+mod check;
+mod delay_system;
+mod design;
+mod simulate;
+
+use serde::Serialize;
+
+/// An outcome with a human report (its JSON form is its `Serialize`).
+pub trait Render: Serialize {
+    /// The human-readable report, lines ending in `\n`.
+    fn human(&self) -> String;
+}
+
+/// The `--json` form: one pretty-printed object and a newline.
+pub fn json<T: Serialize + ?Sized>(outcome: &T) -> Result<String, serde_json::Error> {
+    Ok(serde_json::to_string_pretty(outcome)? + "\n")
+}
+
+/// The human report or the JSON form.
+pub fn render<T: Render + ?Sized>(outcome: &T, as_json: bool) -> Result<String, serde_json::Error> {
+    if as_json {
+        json(outcome)
+    } else {
+        Ok(outcome.human())
+    }
+}
+
+/// Indents every line of `text` by two spaces (a report nested in another).
+fn indent(text: &str) -> String {
+    text.lines().map(|l| format!("  {l}\n")).collect()
+}
+
+/// `x` to 6 decimals, or `none`.
+fn opt6(x: Option<f64>) -> String {
+    x.map_or("none".into(), |x| format!("{x:.6}"))
+}
+
+pub use bounds::bounds_table;

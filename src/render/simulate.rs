@@ -1,0 +1,50 @@
+use std::fmt::Write;
+
+use super::Render;
+use crate::app::simulate::SimulationOutcome;
+use crate::sim::Law;
+
+impl Render for SimulationOutcome {
+    fn human(&self) -> String {
+        let s = &self.summary;
+        let mut out = String::new();
+        let law = match s.law {
+            Law::Theorem1 => "Theorem 1",
+            Law::Theorem2 => "Theorem 2",
+        };
+        let _ = writeln!(
+            out,
+            "{law} law, estimator {:?}, tau = {} s, {} s at dt = {} s ({} steps, {} vehicles)",
+            s.estimator,
+            s.tau,
+            s.duration,
+            s.dt,
+            s.steps,
+            s.vehicles.len()
+        );
+        let _ = writeln!(
+            out,
+            "{:>5}  {:>12} {:>12} {:>12}  {:>12} {:>12} {:>12}",
+            "UUV", "peak |e_p|", "final |e_p|", "ult. |e_p|", "peak |e_v|", "final |e_v|", "ult. |e_v|"
+        );
+        let opt = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.4e}"));
+        for v in &s.vehicles {
+            let _ = writeln!(
+                out,
+                "{:>5}  {:>12.4e} {:>12.4e} {:>12}  {:>12.4e} {:>12.4e} {:>12}",
+                v.index + 1,
+                v.peak_position_error,
+                v.final_position_error,
+                opt(v.ultimate_position_bound),
+                v.peak_velocity_error,
+                v.final_velocity_error,
+                opt(v.ultimate_velocity_bound)
+            );
+        }
+        let _ = writeln!(out, "verdict: {} — {}", s.verdict.as_str(), s.reason);
+        for f in &self.written {
+            let _ = writeln!(out, "wrote {}", f.display());
+        }
+        out
+    }
+}
