@@ -37,10 +37,7 @@ fn main() {
     graphs.sort();
     let tau = "0.1";
     println!("design --tau {tau} {}", extra.join(" "));
-    println!(
-        "{:<18} {:>10} {:>10} {:>12} {:>12} {:>12}  certified",
-        "graph", "median s", "min s", "evaluations", "tau*", "exact"
-    );
+    println!("{:<18} {:>10} {:>10} {:>12} {:>12} {:>12}  certified", "graph", "median s", "min s", "evaluations", "tau*", "exact");
     for path in graphs {
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
         let mut times = Vec::new();

@@ -85,8 +85,7 @@ fn main() {
         ] {
             let t0 = Instant::now();
             let levels = hierarchy_with_margin(&system, max_order, &report.margin, &settings).unwrap();
-            let ratios: Vec<String> =
-                levels.iter().map(|m| format!("{:.5}", m.ratio_to_exact().unwrap_or(f64::NAN))).collect();
+            let ratios: Vec<String> = levels.iter().map(|m| format!("{:.5}", m.ratio_to_exact().unwrap_or(f64::NAN))).collect();
             println!(
                 "  {name:<22} {form:<8} exact {:.6}  ratios [{}]  ({:.2} s, {} solves)",
                 report.max_tau().unwrap_or(f64::NAN),

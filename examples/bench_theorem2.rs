@@ -41,7 +41,13 @@ fn main() {
             let tau_star = theorem2::max_delay(&g, kp, kv, 2.0, &opts).unwrap().tau.unwrap();
             // The free-Q bisection at n = 20 takes minutes: time it once.
             let heavy = form == QForm::Free && n >= 20;
-            let reps = if heavy { 1 } else if n <= 10 { 5 } else { 3 };
+            let reps = if heavy {
+                1
+            } else if n <= 10 {
+                5
+            } else {
+                3
+            };
             let feas: Vec<f64> = (0..reps)
                 .map(|_| {
                     let t = Instant::now();

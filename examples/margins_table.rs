@@ -32,7 +32,11 @@ fn windows(r: &DelayMarginReport) -> String {
             None => format!("[{:.4}, ∞)", w.start),
         })
         .collect();
-    if w.is_empty() { "none".into() } else { w.join(" ∪ ") }
+    if w.is_empty() {
+        "none".into()
+    } else {
+        w.join(" ∪ ")
+    }
 }
 
 fn row(name: &str, g: &Graph, kp: f64, kv: f64) -> anyhow::Result<String> {

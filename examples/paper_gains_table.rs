@@ -45,7 +45,10 @@ fn main() -> anyhow::Result<()> {
     }
 
     println!("\n### Theorem 1, Example 1's Kp = {}, Kv = {} with k1, k2, k3 searched\n", pd.kp, pd.kv);
-    println!("P0 = [[k3, k2], [k2, k1]] normalized by P0 ⪯ I, maximizing the common margin t; required margin {:e}.\n", theorem1::DEFAULT_MIN_MARGIN);
+    println!(
+        "P0 = [[k3, k2], [k2, k1]] normalized by P0 ⪯ I, maximizing the common margin t; required margin {:e}.\n",
+        theorem1::DEFAULT_MIN_MARGIN
+    );
     println!("| topology | k1 | k2 | k3 | margin t (reduction) | margin t (full 2n×2n) | −λ_min(P) | λ_max(PE+EᵀP) | certified |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for name in TOPOLOGIES {
@@ -69,7 +72,12 @@ fn main() -> anyhow::Result<()> {
     let tau = 0.1;
     println!(
         "\n### Theorem 2, Example 2's gains (Kp = {}, Kv = {}, r = {}, ρ1 = {}, ρ2 = {}) at τ = {tau}, sup‖φ‖² = {}\n",
-        ex2.kp, ex2.kv, ex2.r.unwrap_or(f64::NAN), ex2.rho1.unwrap_or(f64::NAN), ex2.rho2.unwrap_or(f64::NAN), ex2.phi_sq_max_or_default()
+        ex2.kp,
+        ex2.kv,
+        ex2.r.unwrap_or(f64::NAN),
+        ex2.rho1.unwrap_or(f64::NAN),
+        ex2.rho2.unwrap_or(f64::NAN),
+        ex2.phi_sq_max_or_default()
     );
     println!("Largest eigenvalue of each condition at the best (P', Q) the SDP finds for the given r, ρ (negative = satisfied); τ* = largest delay C1–C2 certify for this Kp, Kv (one SDP, any P', Q, r); exact = the loop's exact delay margin (W̃ = 0).\n");
     println!("| topology | P' > 0 | Q > 0 | C1 | C2 | C3 | certified at τ = {tau} | τ* (Theorem 2) | exact margin | τ* / exact |");
@@ -88,7 +96,12 @@ fn main() -> anyhow::Result<()> {
         };
         println!(
             "| {name} | {:.4e} | {:.4e} | {:.4e} | {:.4e} | {:.4e} | {} | {star} | {ex} | {ratio} |",
-            eig("P' > 0"), eig("Q > 0"), eig("C1"), eig("C2"), eig("C3"), yes_no(r.certified)
+            eig("P' > 0"),
+            eig("Q > 0"),
+            eig("C1"),
+            eig("C2"),
+            eig("C3"),
+            yes_no(r.certified)
         );
     }
     Ok(())
@@ -101,5 +114,9 @@ fn spectrum(g: &Graph) -> String {
 }
 
 fn yes_no(b: bool) -> &'static str {
-    if b { "yes" } else { "**no**" }
+    if b {
+        "yes"
+    } else {
+        "**no**"
+    }
 }

@@ -188,10 +188,7 @@ fn run<E: Send>(
     order.sort_by(|&i, &j| grid[j].value.unwrap().total_cmp(&grid[i].value.unwrap()));
     order.truncate(s.starts);
     progress(Progress::RefineStart { starts: order.len() });
-    let step = [
-        (b.kp.1.ln() - b.kp.0.ln()) / (s.grid - 1) as f64,
-        (b.kv.1.ln() - b.kv.0.ln()) / (s.grid - 1) as f64,
-    ];
+    let step = [(b.kp.1.ln() - b.kp.0.ln()) / (s.grid - 1) as f64, (b.kv.1.ln() - b.kv.0.ln()) / (s.grid - 1) as f64];
     let refinements: Vec<Refinement> =
         order.par_iter().map(|&i| nelder_mead(objective, grid[i], step, s, progress)).collect::<Result<_, E>>()?;
     let mut best = Point { kp: f64::NAN, kv: f64::NAN, value: None };
@@ -392,13 +389,11 @@ fn compass<E: Send>(
         }
         let v = current.value.expect("the incumbent is certified");
         let floor = v * (1.0 + s.rel_tol);
-        let bounds: Vec<Option<f64>> =
-            trials.par_iter().map(|y| bound(y[0].exp(), y[1].exp())).collect::<Result<_, E>>()?;
+        let bounds: Vec<Option<f64>> = trials.par_iter().map(|y| bound(y[0].exp(), y[1].exp())).collect::<Result<_, E>>()?;
         nb += trials.len();
         let promising: Vec<[f64; 2]> =
             trials.iter().zip(&bounds).filter(|(_, bd)| bd.is_some_and(|bd| bd > floor)).map(|(y, _)| *y).collect();
-        let values: Vec<Option<f64>> =
-            promising.par_iter().map(|y| objective(y[0].exp(), y[1].exp(), floor)).collect::<Result<_, E>>()?;
+        let values: Vec<Option<f64>> = promising.par_iter().map(|y| objective(y[0].exp(), y[1].exp(), floor)).collect::<Result<_, E>>()?;
         no += promising.len();
         let mut moved = false;
         for (y, val) in promising.iter().zip(values) {
@@ -549,9 +544,7 @@ mod tests {
         };
         let s = SearchSettings::default();
         let full = search(|kp, kv| Ok::<_, ()>(Some(value(kp, kv))), &s, |_| {}).unwrap().unwrap();
-        let r = screened_search(|kp, kv| Ok(Some(bound(kp, kv))), objective, &s, &ScreenSettings::default(), |_| {})
-            .unwrap()
-            .unwrap();
+        let r = screened_search(|kp, kv| Ok(Some(bound(kp, kv))), objective, &s, &ScreenSettings::default(), |_| {}).unwrap().unwrap();
         let (v, f) = (r.best.value.unwrap(), full.best.value.unwrap());
         assert!(v >= f * (1.0 - 1e-3), "screened {v} < full {f}");
         assert!(v <= bound(r.best.kp, r.best.kv));
@@ -562,28 +555,30 @@ mod tests {
         assert!(r.refinement.as_ref().unwrap().converged);
         assert!(!r.at_box_boundary);
         // Deterministic.
-        let again = screened_search(|kp, kv| Ok::<_, ()>(Some(bound(kp, kv))), |kp, kv, fl| Ok(Some(value(kp, kv)).filter(|&v| v >= fl)), &s, &ScreenSettings::default(), |_| {})
-            .unwrap()
-            .unwrap();
+        let again = screened_search(
+            |kp, kv| Ok::<_, ()>(Some(bound(kp, kv))),
+            |kp, kv, fl| Ok(Some(value(kp, kv)).filter(|&v| v >= fl)),
+            &s,
+            &ScreenSettings::default(),
+            |_| {},
+        )
+        .unwrap()
+        .unwrap();
         assert_eq!((again.best.kp, again.best.kv, again.best.value), (r.best.kp, r.best.kv, r.best.value));
     }
 
     #[test]
     fn screened_search_with_nothing_certified_and_bad_min_step() {
         let s = SearchSettings { grid: 4, ..Default::default() };
-        let r = screened_search(|_, _| Ok::<_, ()>(Some(1.0)), |_, _, _| Ok(None), &s, &ScreenSettings::default(), |_| {})
-            .unwrap()
-            .unwrap();
+        let r =
+            screened_search(|_, _| Ok::<_, ()>(Some(1.0)), |_, _, _| Ok(None), &s, &ScreenSettings::default(), |_| {}).unwrap().unwrap();
         assert_eq!(r.best.value, None);
         assert!(r.refinement.is_none());
         // Every grid point was tried once the candidates failed.
         assert_eq!(r.candidates.iter().filter(|c| c.value.is_none()).count(), r.candidates.len());
         assert!(r.candidates.len() >= 16);
         let bad = ScreenSettings { min_step: 0.0, ..Default::default() };
-        assert!(matches!(
-            screened_search(|_, _| Ok::<_, ()>(None), |_, _, _| Ok(None), &s, &bad, |_| {}),
-            Err(DesignError::BadMinStep(_))
-        ));
+        assert!(matches!(screened_search(|_, _| Ok::<_, ()>(None), |_, _, _| Ok(None), &s, &bad, |_| {}), Err(DesignError::BadMinStep(_))));
     }
 
     #[test]

@@ -89,8 +89,7 @@ impl Gains {
     /// Reads, parses and validates a gains file.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, GainsError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| GainsError::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| GainsError::Io { path: path.display().to_string(), source })?;
         Self::from_json_str(&text)
     }
 
@@ -105,12 +104,7 @@ impl Gains {
     }
 }
 
-fn check(
-    name: &'static str,
-    value: Option<f64>,
-    requirement: &'static str,
-    ok: impl Fn(f64) -> bool,
-) -> Result<(), GainsError> {
+fn check(name: &'static str, value: Option<f64>, requirement: &'static str, ok: impl Fn(f64) -> bool) -> Result<(), GainsError> {
     match value {
         Some(v) if !v.is_finite() || !ok(v) => Err(GainsError::Invalid { name, value: v, requirement }),
         _ => Ok(()),

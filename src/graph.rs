@@ -114,10 +114,7 @@ impl Graph {
         if informed.iter().all(|&b| b == 0.0) {
             return Err(GraphError::NoInformed);
         }
-        Ok(Self {
-            adjacency: DMatrix::from_fn(n, n, |i, j| adjacency[i][j]),
-            informed: DVector::from_vec(informed),
-        })
+        Ok(Self { adjacency: DMatrix::from_fn(n, n, |i, j| adjacency[i][j]), informed: DVector::from_vec(informed) })
     }
 
     /// Parses and validates the JSON form.
@@ -129,16 +126,13 @@ impl Graph {
     /// Reads, parses and validates a graph file.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, GraphError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| GraphError::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| GraphError::Io { path: path.display().to_string(), source })?;
         Self::from_json_str(&text)
     }
 
     /// The path graph 0 – 1 – … – (n−1) with unit weights; `informed` lists the b_i = 1 vehicles.
     pub fn path(n: usize, informed: &[usize]) -> Result<Self, GraphError> {
-        let adjacency = (0..n)
-            .map(|i| (0..n).map(|j| if i.abs_diff(j) == 1 { 1.0 } else { 0.0 }).collect())
-            .collect();
+        let adjacency = (0..n).map(|i| (0..n).map(|j| if i.abs_diff(j) == 1 { 1.0 } else { 0.0 }).collect()).collect();
         Self::new(adjacency, indicator(n, informed))
     }
 

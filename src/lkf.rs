@@ -74,8 +74,8 @@
 
 use std::time::Instant;
 
-use nalgebra::DMatrix;
 use lmi::{LmiError, Problem, Solution, SolverSettings, SparseMatrix, SymMatrixVar, Verdict};
+use nalgebra::DMatrix;
 
 use crate::delay::{exact_delay_margin, DelayError, DelayMargin, DelaySystem};
 
@@ -172,11 +172,7 @@ impl LkfSystem {
         let n = a.nrows();
         let m = c.nrows();
         if n == 0 || a.ncols() != n || bd.nrows() != n || bd.ncols() != m || c.ncols() != n || m == 0 {
-            return Err(LkfError::FactorShapes {
-                a: (a.nrows(), a.ncols()),
-                bd: (bd.nrows(), bd.ncols()),
-                c: (c.nrows(), c.ncols()),
-            });
+            return Err(LkfError::FactorShapes { a: (a.nrows(), a.ncols()), bd: (bd.nrows(), bd.ncols()), c: (c.nrows(), c.ncols()) });
         }
         if a.iter().chain(bd.iter()).chain(c.iter()).any(|v| !v.is_finite()) {
             return Err(LkfError::NonFinite);
@@ -302,12 +298,7 @@ impl Selectors {
 
 /// The order-`N` LMI at delay `h` with margin `ε` (module docs): constraints in the order
 /// [`LMI_DERIVATIVE`], [`LMI_POSITIVITY`], [`LMI_S`], [`LMI_R`]; feasibility objective.
-pub fn bessel_legendre_problem(
-    system: &LkfSystem,
-    order: usize,
-    h: f64,
-    margin: f64,
-) -> Result<(Problem, BesselLegendreVars), LkfError> {
+pub fn bessel_legendre_problem(system: &LkfSystem, order: usize, h: f64, margin: f64) -> Result<(Problem, BesselLegendreVars), LkfError> {
     if !(h.is_finite() && h > 0.0) {
         return Err(LkfError::InvalidDelay(h));
     }
@@ -363,12 +354,7 @@ pub struct LkfCheck {
 }
 
 /// Solves the order-`N` LMI at `h` and reports whether it is certified.
-pub fn check_bessel_legendre(
-    system: &LkfSystem,
-    order: usize,
-    h: f64,
-    settings: &LkfSettings,
-) -> Result<LkfCheck, LkfError> {
+pub fn check_bessel_legendre(system: &LkfSystem, order: usize, h: f64, settings: &LkfSettings) -> Result<LkfCheck, LkfError> {
     settings.validate()?;
     let t0 = Instant::now();
     let (pb, vars) = bessel_legendre_problem(system, order, h, settings.margin)?;
@@ -592,11 +578,9 @@ fn bracket_from_margin(margin: &DelayMargin, settings: &LkfSettings) -> Result<U
     match *margin {
         DelayMargin::Finite { tau, .. } => Ok(UpperBracket::Exact(tau)),
         DelayMargin::StableForAllDelays => Ok(UpperBracket::Cap(settings.h_cap)),
-        DelayMargin::UnstableAtZero => Err(
-            "not certified: the system is not asymptotically stable at h = 0 (A + Ad is not Hurwitz), \
+        DelayMargin::UnstableAtZero => Err("not certified: the system is not asymptotically stable at h = 0 (A + Ad is not Hurwitz), \
              so no delay can be certified"
-                .to_string(),
-        ),
+            .to_string()),
     }
 }
 
@@ -714,13 +698,7 @@ pub fn tracking_hierarchy(
 /// functional, [`LkfSystem::tracking`]), bracketed by the loop's exact delay margin; what
 /// `design --criterion bessel-legendre:N` maximizes over the gains. Not certifiable (with a note)
 /// when the loop is unstable at τ = 0.
-pub fn tracking_max_delay(
-    graph: &crate::Graph,
-    kp: f64,
-    kv: f64,
-    order: usize,
-    settings: &LkfSettings,
-) -> Result<MaxDelay, LkfError> {
+pub fn tracking_max_delay(graph: &crate::Graph, kp: f64, kv: f64, order: usize, settings: &LkfSettings) -> Result<MaxDelay, LkfError> {
     settings.validate()?;
     let system = LkfSystem::tracking(graph, kp, kv)?;
     let report = crate::delay::tracking_exact_margin(graph, kp, kv)?;
@@ -786,8 +764,7 @@ pub fn check_report(c: &LkfCheck, covers: &str) -> crate::report::CheckReport {
             satisfied: l.passed,
         })
         .collect();
-    let mut certificate =
-        Certificate::new().scalar_entry("order", c.order as f64).scalar_entry("h", c.h).scalar_entry("margin", c.margin);
+    let mut certificate = Certificate::new().scalar_entry("order", c.order as f64).scalar_entry("h", c.h).scalar_entry("margin", c.margin);
     if !sol.lmis.is_empty() {
         certificate = certificate
             .matrix_entry("P", &sol.symmetric(&c.vars.p))
@@ -801,11 +778,7 @@ pub fn check_report(c: &LkfCheck, covers: &str) -> crate::report::CheckReport {
         tau: c.h,
         conditions,
         certificate,
-        solver: Some(SolverInfo {
-            status: sol.status.to_string(),
-            iterations: sol.iterations,
-            solve_time_s: c.seconds,
-        }),
+        solver: Some(SolverInfo { status: sol.status.to_string(), iterations: sol.iterations, solve_time_s: c.seconds }),
         covers: Some(covers.to_string()),
         notes: vec![format!("lmi verdict {}", c.verdict)],
     }

@@ -42,7 +42,7 @@ use lmi::{Definiteness, Expr, Margin, Problem, SolverSettings, SparseMatrix};
 use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::gains::GainsError;
-use crate::report::{CheckReport, Certificate, Condition, SolverInfo, Value};
+use crate::report::{Certificate, CheckReport, Condition, SolverInfo, Value};
 use crate::{Gains, Graph};
 
 /// Margin a searched certificate must prove, relative to the normalization `P0 ⪯ I`:
@@ -476,11 +476,7 @@ pub fn check_with(graph: &Graph, gains: &Gains, settings: &SearchSettings) -> Re
         tau: 0.0,
         conditions: conds,
         certificate,
-        solver: Some(SolverInfo {
-            status: search.status.to_string(),
-            iterations: search.iterations,
-            solve_time_s: search.solve_time_s,
-        }),
+        solver: Some(SolverInfo { status: search.status.to_string(), iterations: search.iterations, solve_time_s: search.solve_time_s }),
         notes,
     })
 }

@@ -31,7 +31,7 @@
 
 use crate::gains::{Gains, GainsError};
 use crate::graph::Graph;
-use crate::report::{CheckReport, Certificate, Condition, SolverInfo};
+use crate::report::{Certificate, CheckReport, Condition, SolverInfo};
 use lmi::{Definiteness, Expr, LmiError, Margin, Problem, SolverSettings, SparseMatrix, Verdict, VerifySettings};
 use nalgebra::DMatrix;
 
@@ -204,13 +204,7 @@ pub fn proved_max_eig(m: &SparseMatrix, route: EigRoute) -> Result<f64, LmiError
 
 fn condition(name: &str, description: &str, m: &SparseMatrix, requested: f64, route: EigRoute) -> Result<Condition, LmiError> {
     let max_eig = proved_max_eig(m, route)?;
-    Ok(Condition {
-        name: name.into(),
-        description: description.into(),
-        max_eig,
-        requested_margin: requested,
-        satisfied: max_eig < 0.0,
-    })
+    Ok(Condition { name: name.into(), description: description.into(), max_eig, requested_margin: requested, satisfied: max_eig < 0.0 })
 }
 
 fn sym2(p: &DMatrix<f64>) -> SparseMatrix {
@@ -242,11 +236,7 @@ fn delay_conditions(
 }
 
 fn solver_info(sol: &lmi::Solution) -> SolverInfo {
-    SolverInfo {
-        status: sol.status.to_string(),
-        iterations: sol.iterations,
-        solve_time_s: sol.timings.setup + sol.timings.solve,
-    }
+    SolverInfo { status: sol.status.to_string(), iterations: sol.iterations, solve_time_s: sol.timings.setup + sol.timings.solve }
 }
 
 /// A scalar that is either given (a constant) or searched (a variable).
@@ -707,19 +697,31 @@ pub fn bisect_max_delay(graph: &Graph, kp: f64, kv: f64, rel_tol: f64, opts: &Ma
         lo = Some(tau);
         while hi.is_none() && tau < 1e3 {
             tau *= 2.0;
-            if feas(tau)? { lo = Some(tau) } else { hi = Some(tau) }
+            if feas(tau)? {
+                lo = Some(tau)
+            } else {
+                hi = Some(tau)
+            }
         }
     } else {
         hi = Some(tau);
         while lo.is_none() && tau > TAU_MIN {
             tau = (tau / 4.0).max(TAU_MIN);
-            if feas(tau)? { lo = Some(tau) } else { hi = Some(tau) }
+            if feas(tau)? {
+                lo = Some(tau)
+            } else {
+                hi = Some(tau)
+            }
         }
     }
     if let (Some(mut l), Some(mut h)) = (lo, hi) {
         while h - l > rel_tol * l {
             let mid = 0.5 * (l + h);
-            if feas(mid)? { l = mid } else { h = mid }
+            if feas(mid)? {
+                l = mid
+            } else {
+                h = mid
+            }
         }
         lo = Some(l);
         hi = Some(h);

@@ -33,9 +33,19 @@ macro_rules! provide {
         /// BLAS `?gemm`: `C ← α op(A) op(B) + β C`.
         #[no_mangle]
         pub unsafe extern "C" fn $gemm(
-            transa: *const c_char, transb: *const c_char, m: *const c_int, n: *const c_int, k: *const c_int,
-            alpha: *const $t, a: *const $t, lda: *const c_int, b: *const $t, ldb: *const c_int,
-            beta: *const $t, c: *mut $t, ldc: *const c_int,
+            transa: *const c_char,
+            transb: *const c_char,
+            m: *const c_int,
+            n: *const c_int,
+            k: *const c_int,
+            alpha: *const $t,
+            a: *const $t,
+            lda: *const c_int,
+            b: *const $t,
+            ldb: *const c_int,
+            beta: *const $t,
+            c: *mut $t,
+            ldc: *const c_int,
         ) {
             blas::gemm(&stringify!($gemm)[..5].to_uppercase(), transa, transb, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc)
         }
@@ -43,8 +53,17 @@ macro_rules! provide {
         /// BLAS `?gemv`: `y ← α op(A) x + β y`.
         #[no_mangle]
         pub unsafe extern "C" fn $gemv(
-            trans: *const c_char, m: *const c_int, n: *const c_int, alpha: *const $t, a: *const $t,
-            lda: *const c_int, x: *const $t, incx: *const c_int, beta: *const $t, y: *mut $t, incy: *const c_int,
+            trans: *const c_char,
+            m: *const c_int,
+            n: *const c_int,
+            alpha: *const $t,
+            a: *const $t,
+            lda: *const c_int,
+            x: *const $t,
+            incx: *const c_int,
+            beta: *const $t,
+            y: *mut $t,
+            incy: *const c_int,
         ) {
             blas::gemv(&stringify!($gemv)[..5].to_uppercase(), trans, m, n, alpha, a, lda, x, incx, beta, y, incy)
         }
@@ -52,8 +71,16 @@ macro_rules! provide {
         /// BLAS `?symv`: `y ← α A x + β y`, `A` symmetric, `uplo` triangle read.
         #[no_mangle]
         pub unsafe extern "C" fn $symv(
-            uplo: *const c_char, n: *const c_int, alpha: *const $t, a: *const $t, lda: *const c_int,
-            x: *const $t, incx: *const c_int, beta: *const $t, y: *mut $t, incy: *const c_int,
+            uplo: *const c_char,
+            n: *const c_int,
+            alpha: *const $t,
+            a: *const $t,
+            lda: *const c_int,
+            x: *const $t,
+            incx: *const c_int,
+            beta: *const $t,
+            y: *mut $t,
+            incy: *const c_int,
         ) {
             blas::symv(&stringify!($symv)[..5].to_uppercase(), uplo, n, alpha, a, lda, x, incx, beta, y, incy)
         }
@@ -61,8 +88,16 @@ macro_rules! provide {
         /// BLAS `?syrk`: `C ← α A Aᵀ + β C` or `α Aᵀ A + β C`, `uplo` triangle only.
         #[no_mangle]
         pub unsafe extern "C" fn $syrk(
-            uplo: *const c_char, trans: *const c_char, n: *const c_int, k: *const c_int, alpha: *const $t,
-            a: *const $t, lda: *const c_int, beta: *const $t, c: *mut $t, ldc: *const c_int,
+            uplo: *const c_char,
+            trans: *const c_char,
+            n: *const c_int,
+            k: *const c_int,
+            alpha: *const $t,
+            a: *const $t,
+            lda: *const c_int,
+            beta: *const $t,
+            c: *mut $t,
+            ldc: *const c_int,
         ) {
             blas::syrk(&stringify!($syrk)[..5].to_uppercase(), uplo, trans, n, k, alpha, a, lda, beta, c, ldc)
         }
@@ -70,9 +105,18 @@ macro_rules! provide {
         /// BLAS `?syr2k`: `C ← α (A Bᵀ + B Aᵀ) + β C` or the transposed form, `uplo` triangle only.
         #[no_mangle]
         pub unsafe extern "C" fn $syr2k(
-            uplo: *const c_char, trans: *const c_char, n: *const c_int, k: *const c_int, alpha: *const $t,
-            a: *const $t, lda: *const c_int, b: *const $t, ldb: *const c_int, beta: *const $t,
-            c: *mut $t, ldc: *const c_int,
+            uplo: *const c_char,
+            trans: *const c_char,
+            n: *const c_int,
+            k: *const c_int,
+            alpha: *const $t,
+            a: *const $t,
+            lda: *const c_int,
+            b: *const $t,
+            ldb: *const c_int,
+            beta: *const $t,
+            c: *mut $t,
+            ldc: *const c_int,
         ) {
             blas::syr2k(&stringify!($syr2k)[..6].to_uppercase(), uplo, trans, n, k, alpha, a, lda, b, ldb, beta, c, ldc)
         }
@@ -80,10 +124,27 @@ macro_rules! provide {
         /// LAPACK `?syevr`: symmetric eigenvalues and, optionally, eigenvectors.
         #[no_mangle]
         pub unsafe extern "C" fn $syevr(
-            jobz: *const c_char, range: *const c_char, uplo: *const c_char, n: *const c_int, a: *mut $t,
-            lda: *const c_int, vl: *const $t, vu: *const $t, il: *const c_int, iu: *const c_int,
-            abstol: *const $t, m: *mut c_int, w: *mut $t, z: *mut $t, ldz: *const c_int, isuppz: *mut c_int,
-            work: *mut $t, lwork: *const c_int, iwork: *mut c_int, liwork: *const c_int, info: *mut c_int,
+            jobz: *const c_char,
+            range: *const c_char,
+            uplo: *const c_char,
+            n: *const c_int,
+            a: *mut $t,
+            lda: *const c_int,
+            vl: *const $t,
+            vu: *const $t,
+            il: *const c_int,
+            iu: *const c_int,
+            abstol: *const $t,
+            m: *mut c_int,
+            w: *mut $t,
+            z: *mut $t,
+            ldz: *const c_int,
+            isuppz: *mut c_int,
+            work: *mut $t,
+            lwork: *const c_int,
+            iwork: *mut c_int,
+            liwork: *const c_int,
+            info: *mut c_int,
         ) {
             eigen::syevr(jobz, range, uplo, n, a, lda, vl, vu, il, iu, abstol, m, w, z, ldz, isuppz, work, lwork, iwork, liwork, info)
         }
@@ -97,8 +158,14 @@ macro_rules! provide {
         /// LAPACK `?potrs`: solve with a Cholesky factor.
         #[no_mangle]
         pub unsafe extern "C" fn $potrs(
-            uplo: *const c_char, n: *const c_int, nrhs: *const c_int, a: *const $t, lda: *const c_int,
-            b: *mut $t, ldb: *const c_int, info: *mut c_int,
+            uplo: *const c_char,
+            n: *const c_int,
+            nrhs: *const c_int,
+            a: *const $t,
+            lda: *const c_int,
+            b: *mut $t,
+            ldb: *const c_int,
+            info: *mut c_int,
         ) {
             cholesky::potrs(uplo, n, nrhs, a, lda, b, ldb, info)
         }
@@ -106,9 +173,20 @@ macro_rules! provide {
         /// LAPACK `?gesdd`: SVD (divide-and-conquer driver interface).
         #[no_mangle]
         pub unsafe extern "C" fn $gesdd(
-            jobz: *const c_char, m: *const c_int, n: *const c_int, a: *mut $t, lda: *const c_int, s: *mut $t,
-            u: *mut $t, ldu: *const c_int, vt: *mut $t, ldvt: *const c_int, work: *mut $t,
-            lwork: *const c_int, iwork: *mut c_int, info: *mut c_int,
+            jobz: *const c_char,
+            m: *const c_int,
+            n: *const c_int,
+            a: *mut $t,
+            lda: *const c_int,
+            s: *mut $t,
+            u: *mut $t,
+            ldu: *const c_int,
+            vt: *mut $t,
+            ldvt: *const c_int,
+            work: *mut $t,
+            lwork: *const c_int,
+            iwork: *mut c_int,
+            info: *mut c_int,
         ) {
             svd::gesdd(jobz, m, n, a, lda, s, u, ldu, vt, ldvt, work, lwork, iwork, info)
         }
@@ -116,9 +194,20 @@ macro_rules! provide {
         /// LAPACK `?gesvd`: SVD (QR driver interface).
         #[no_mangle]
         pub unsafe extern "C" fn $gesvd(
-            jobu: *const c_char, jobvt: *const c_char, m: *const c_int, n: *const c_int, a: *mut $t,
-            lda: *const c_int, s: *mut $t, u: *mut $t, ldu: *const c_int, vt: *mut $t, ldvt: *const c_int,
-            work: *mut $t, lwork: *const c_int, info: *mut c_int,
+            jobu: *const c_char,
+            jobvt: *const c_char,
+            m: *const c_int,
+            n: *const c_int,
+            a: *mut $t,
+            lda: *const c_int,
+            s: *mut $t,
+            u: *mut $t,
+            ldu: *const c_int,
+            vt: *mut $t,
+            ldvt: *const c_int,
+            work: *mut $t,
+            lwork: *const c_int,
+            info: *mut c_int,
         ) {
             svd::gesvd(jobu, jobvt, m, n, a, lda, s, u, ldu, vt, ldvt, work, lwork, info)
         }
@@ -126,8 +215,14 @@ macro_rules! provide {
         /// LAPACK `?gesv`: LU solve with partial pivoting.
         #[no_mangle]
         pub unsafe extern "C" fn $gesv(
-            n: *const c_int, nrhs: *const c_int, a: *mut $t, lda: *const c_int, ipiv: *mut c_int,
-            b: *mut $t, ldb: *const c_int, info: *mut c_int,
+            n: *const c_int,
+            nrhs: *const c_int,
+            a: *mut $t,
+            lda: *const c_int,
+            ipiv: *mut c_int,
+            b: *mut $t,
+            ldb: *const c_int,
+            info: *mut c_int,
         ) {
             lu::gesv(n, nrhs, a, lda, ipiv, b, ldb, info)
         }

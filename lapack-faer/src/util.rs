@@ -48,21 +48,13 @@ pub(crate) fn blas_xerbla(name: &str, position: i32) {
 /// A column-major `nrows × ncols` view with leading dimension `ld` (elements between the
 /// starts of consecutive columns). Empty views never dereference `ptr`, which may be null.
 pub(crate) unsafe fn view<'a, T>(ptr: *const T, nrows: usize, ncols: usize, ld: usize) -> MatRef<'a, T> {
-    let ptr = if nrows == 0 || ncols == 0 || ptr.is_null() {
-        NonNull::<T>::dangling().as_ptr() as *const T
-    } else {
-        ptr
-    };
+    let ptr = if nrows == 0 || ncols == 0 || ptr.is_null() { NonNull::<T>::dangling().as_ptr() as *const T } else { ptr };
     MatRef::from_raw_parts(ptr, nrows, ncols, 1, ld as isize)
 }
 
 /// Mutable counterpart of [`view`].
 pub(crate) unsafe fn view_mut<'a, T>(ptr: *mut T, nrows: usize, ncols: usize, ld: usize) -> MatMut<'a, T> {
-    let ptr = if nrows == 0 || ncols == 0 || ptr.is_null() {
-        NonNull::<T>::dangling().as_ptr()
-    } else {
-        ptr
-    };
+    let ptr = if nrows == 0 || ncols == 0 || ptr.is_null() { NonNull::<T>::dangling().as_ptr() } else { ptr };
     MatMut::from_raw_parts_mut(ptr, nrows, ncols, 1, ld as isize)
 }
 

@@ -109,13 +109,7 @@ impl MatrixVar {
                 terms.insert(self.index(i, j), SparseMatrix::from_triplets(self.rows, self.cols, [(i, j, 1.0)]));
             }
         }
-        Expr {
-            nrows: self.rows,
-            ncols: self.cols,
-            constant: SparseMatrix::zeros(self.rows, self.cols),
-            terms,
-            owner: Some(self.owner),
-        }
+        Expr { nrows: self.rows, ncols: self.cols, constant: SparseMatrix::zeros(self.rows, self.cols), terms, owner: Some(self.owner) }
     }
     /// Entry `X_ij` as a scalar variable.
     pub fn entry(&self, i: usize, j: usize) -> Scalar {
@@ -189,12 +183,7 @@ impl Expr {
     }
 
     fn map(&self, nrows: usize, ncols: usize, f: impl Fn(&SparseMatrix) -> SparseMatrix) -> Expr {
-        let terms = self
-            .terms
-            .iter()
-            .map(|(&k, c)| (k, f(c)))
-            .filter(|(_, c)| c.nnz() > 0)
-            .collect();
+        let terms = self.terms.iter().map(|(&k, c)| (k, f(c))).filter(|(_, c)| c.nnz() > 0).collect();
         Expr { nrows, ncols, constant: f(&self.constant), terms, owner: self.owner }
     }
 
@@ -372,8 +361,22 @@ impl Expr {
                 }
             }
         }
-        let row_off: Vec<usize> = heights.iter().scan(0, |s, &h| { let o = *s; *s += h; Some(o) }).collect();
-        let col_off: Vec<usize> = widths.iter().scan(0, |s, &w| { let o = *s; *s += w; Some(o) }).collect();
+        let row_off: Vec<usize> = heights
+            .iter()
+            .scan(0, |s, &h| {
+                let o = *s;
+                *s += h;
+                Some(o)
+            })
+            .collect();
+        let col_off: Vec<usize> = widths
+            .iter()
+            .scan(0, |s, &w| {
+                let o = *s;
+                *s += w;
+                Some(o)
+            })
+            .collect();
         let (nr, nc) = (heights.iter().sum(), widths.iter().sum());
         let mut constant = Vec::new();
         let mut terms: BTreeMap<usize, Vec<(usize, usize, f64)>> = BTreeMap::new();
@@ -399,8 +402,7 @@ impl Expr {
     /// Block diagonal `diag(E₀, E₁, …)`.
     pub fn block_diag(blocks: &[&Expr]) -> Result<Expr> {
         let n = blocks.len();
-        let grid: Vec<Vec<Option<&Expr>>> =
-            (0..n).map(|r| (0..n).map(|c| (r == c).then_some(blocks[r])).collect()).collect();
+        let grid: Vec<Vec<Option<&Expr>>> = (0..n).map(|r| (0..n).map(|c| (r == c).then_some(blocks[r])).collect()).collect();
         let rows: Vec<&[Option<&Expr>]> = grid.iter().map(|r| r.as_slice()).collect();
         Expr::block(&rows)
     }

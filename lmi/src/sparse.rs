@@ -40,11 +40,7 @@ impl SparseMatrix {
     ///
     /// # Panics
     /// If an index is out of range (a programming error, not a modelling one).
-    pub fn from_triplets(
-        nrows: usize,
-        ncols: usize,
-        entries: impl IntoIterator<Item = (usize, usize, f64)>,
-    ) -> Self {
+    pub fn from_triplets(nrows: usize, ncols: usize, entries: impl IntoIterator<Item = (usize, usize, f64)>) -> Self {
         let entries: Vec<(usize, usize, f64)> = entries.into_iter().collect();
         let mut count = vec![0usize; ncols + 1];
         for &(r, c, _) in &entries {
@@ -361,7 +357,11 @@ mod tests {
         DMatrix::from_fn(r, c, |_, _| {
             s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             let u = (s >> 33) as f64 / (1u64 << 31) as f64;
-            if u < 0.4 { 0.0 } else { (u - 0.7) * 3.0 }
+            if u < 0.4 {
+                0.0
+            } else {
+                (u - 0.7) * 3.0
+            }
         })
     }
 

@@ -170,8 +170,7 @@ impl ShiftedCholesky {
     }
 
     fn try_shift(&mut self, shift: f64) -> Option<f64> {
-        let mut entries: Vec<Triplet<usize, usize, f64>> =
-            self.lower.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
+        let mut entries: Vec<Triplet<usize, usize, f64>> = self.lower.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
         for &p in &self.diag_pos {
             entries[p].val -= shift;
         }
@@ -265,9 +264,7 @@ pub fn verify_point(problem: &Problem, x: &[f64], settings: &VerifySettings) -> 
                 (b, CheckMethod::SparseCholesky, f)
             };
             let tolerance = settings.margin_tolerance * m.max_abs().max(1.0);
-            let passed = achieved.is_finite()
-                && achieved >= requested - tolerance
-                && (requested <= 0.0 || achieved > 0.0);
+            let passed = achieved.is_finite() && achieved >= requested - tolerance && (requested <= 0.0 || achieved > 0.0);
             LmiReport {
                 name: l.name.clone(),
                 definiteness: l.definiteness,

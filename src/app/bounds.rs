@@ -281,8 +281,7 @@ fn theorem2_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Boun
     if let Some(p) = &m.p_prime {
         certificate = certificate.matrix_entry("P'", p);
     }
-    certificate =
-        certificate.text_entry("Q_form", "Q = C2m + delta*I (tau*r = 1)").scalar_entry("delta", m.delta).scalar_entry("r", m.r);
+    certificate = certificate.text_entry("Q_form", "Q = C2m + delta*I (tau*r = 1)").scalar_entry("delta", m.delta).scalar_entry("r", m.r);
     let status = format!("{} (Clarabel {})", if m.certified { "certified" } else { "no tau > 0 certified" }, m.solver.status);
     out.max_tau.theorem2 = Some(m.tau);
     out.ratio_to_exact.theorem2 = Some(ratio(m.tau, exact));

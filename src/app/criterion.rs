@@ -45,12 +45,7 @@ pub trait Criterion: Send + Sync + std::fmt::Debug {
         false
     }
     /// The screened search, for criteria where [`Criterion::supports_screened`] holds.
-    fn screened_search(
-        &self,
-        _graph: &Graph,
-        _request: &DesignRequest,
-        _progress: &(dyn Fn(Progress) + Sync),
-    ) -> Result<Found, AppError> {
+    fn screened_search(&self, _graph: &Graph, _request: &DesignRequest, _progress: &(dyn Fn(Progress) + Sync)) -> Result<Found, AppError> {
         Err(AppError::invalid("search", format!("the screened search does not apply to {}; use full", self.name())))
     }
     /// Completes the gains file at the best (Kp, Kv) and re-checks it at the requested τ.

@@ -56,7 +56,10 @@ fn output_error(path: &Path, e: impl std::fmt::Display) -> AppError {
 
 /// Writes `bytes` to a temporary name beside `path`, then renames it: an interrupted run never
 /// leaves a file that parses as a complete one.
-fn write_atomically(path: &Path, write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>) -> Result<(), AppError> {
+fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> Result<(), AppError> {
     use std::io::Write;
     let tmp = path.with_extension("partial");
     let result = std::fs::File::create(&tmp).and_then(|f| {

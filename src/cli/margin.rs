@@ -34,8 +34,7 @@ pub struct Args {
 pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let graph = Graph::from_path(&args.graph)?;
     let gains = Gains::from_path(&args.gains)?;
-    let request =
-        BoundsRequest::new(graph, gains, args.methods.as_deref(), Some(args.order as usize)).map_err(super::flag_error)?;
+    let request = BoundsRequest::new(graph, gains, args.methods.as_deref(), Some(args.order as usize)).map_err(super::flag_error)?;
     let mut outcome = bounds(&request)?;
     outcome.graph = Some(args.graph.display().to_string());
     super::emit(&outcome, args.json)?;

@@ -29,9 +29,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let started = Instant::now();
     let request = SimulateRequest::from_path(&args.scenario)?;
     let long = request.scenario.steps() >= 100_000;
-    let bar = long
-        .then(|| super::progress_bar(1000, "simulating {bar:40} {percent:>3}% ({elapsed} / ~{duration})", args.json))
-        .flatten();
+    let bar = long.then(|| super::progress_bar(1000, "simulating {bar:40} {percent:>3}% ({elapsed} / ~{duration})", args.json)).flatten();
     let mut outcome = simulate(&request, &mut |fraction| {
         if let Some(bar) = &bar {
             bar.set_position((fraction * 1000.0) as u64);

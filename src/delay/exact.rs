@@ -458,9 +458,7 @@ impl MuProblem for SingleRoute<'_> {
 fn base_grid(omega_max: f64) -> Vec<f64> {
     let h = omega_max / BASE_CELLS as f64;
     let lo = omega_max * OMEGA_MIN_RELATIVE;
-    let mut grid: Vec<f64> = (0..GEOMETRIC_CELLS)
-        .map(|i| lo * (h / lo).powf(i as f64 / GEOMETRIC_CELLS as f64))
-        .collect();
+    let mut grid: Vec<f64> = (0..GEOMETRIC_CELLS).map(|i| lo * (h / lo).powf(i as f64 / GEOMETRIC_CELLS as f64)).collect();
     grid.extend((1..=BASE_CELLS).map(|i| h * i as f64));
     grid
 }
@@ -667,11 +665,8 @@ pub(crate) fn analyze(problem: &(impl MuProblem + ?Sized)) -> Result<DelayMargin
     crossings.sort_by(|a, b| a.omega.total_cmp(&b.omega));
 
     let first_crossing = crossings.iter().copied().min_by(|a, b| a.tau0.total_cmp(&b.tau0));
-    let (stability_windows, windows_horizon) = if roots0.marginal {
-        (Vec::new(), None)
-    } else {
-        stability_windows(roots0.unstable, &crossings)?
-    };
+    let (stability_windows, windows_horizon) =
+        if roots0.marginal { (Vec::new(), None) } else { stability_windows(roots0.unstable, &crossings)? };
     let stable_at_zero = roots0.unstable == 0 && !roots0.marginal;
     let margin = if !stable_at_zero {
         DelayMargin::UnstableAtZero
@@ -719,11 +714,7 @@ pub(crate) fn stability_windows(
         }
     }
     let (mut horizon, complete) = if rate > 0.0 {
-        let lead: f64 = crossings
-            .iter()
-            .filter(|c| c.direction == CrossingDirection::Destabilizing)
-            .map(|c| c.omega * c.tau0)
-            .sum();
+        let lead: f64 = crossings.iter().filter(|c| c.direction == CrossingDirection::Destabilizing).map(|c| c.omega * c.tau0).sum();
         let bound = (PI * (1.0 + 2.0 * n_stabilizing as f64 - unstable_at_zero as f64) + lead) / rate;
         (bound.max(0.0), true)
     } else {
@@ -894,7 +885,11 @@ mod tests {
             Ok(vec![self.exact(omega) * if wrong { self.scale } else { 1.0 }])
         }
         fn mu_single_route(&self, omega: f64) -> Result<Vec<c64>, DelayError> {
-            if self.single_faulty { self.mu(omega) } else { Ok(vec![self.exact(omega)]) }
+            if self.single_faulty {
+                self.mu(omega)
+            } else {
+                Ok(vec![self.exact(omega)])
+            }
         }
         fn has_distinct_single_route(&self) -> bool {
             true

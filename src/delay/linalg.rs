@@ -1,9 +1,9 @@
 //! Small dense helpers on faer, always sequential: the callers parallelize over frequencies
 //! themselves, and faer's global (rayon) parallelism only costs time at these sizes.
 
+use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{self, ComputeEigenvectors};
-use faer::diag::Diag;
 use faer::{c64, Mat, MatRef, Par};
 use nalgebra::DMatrix;
 
@@ -15,8 +15,7 @@ use super::DelayError;
 fn trace_consistent(eigenvalues: &[c64], trace: c64, frobenius: f64) -> bool {
     let sum: c64 = eigenvalues.iter().sum();
     let n = eigenvalues.len() as f64;
-    eigenvalues.iter().all(|v| v.re.is_finite() && v.im.is_finite())
-        && (sum - trace).norm() <= 1e-9 * n * frobenius.max(f64::MIN_POSITIVE)
+    eigenvalues.iter().all(|v| v.re.is_finite() && v.im.is_finite()) && (sum - trace).norm() <= 1e-9 * n * frobenius.max(f64::MIN_POSITIVE)
 }
 
 /// Every eigenvalue of a general complex matrix: faer's Schur QR, checked against the trace,
@@ -48,13 +47,7 @@ fn faer_complex_eigenvalues(a: MatRef<'_, c64>) -> Result<Vec<c64>, DelayError> 
     }
     let par = Par::Seq;
     let mut s = Diag::<c64>::zeros(n);
-    let mut mem = MemBuffer::new(evd::evd_scratch::<c64>(
-        n,
-        ComputeEigenvectors::No,
-        ComputeEigenvectors::No,
-        par,
-        Default::default(),
-    ));
+    let mut mem = MemBuffer::new(evd::evd_scratch::<c64>(n, ComputeEigenvectors::No, ComputeEigenvectors::No, par, Default::default()));
     evd::evd_cplx(a, s.as_mut(), None, None, par, MemStack::new(&mut mem), Default::default())
         .map_err(|e| DelayError::Eigen(format!("{e:?}")))?;
     Ok(s.column_vector().iter().copied().collect())
@@ -89,13 +82,7 @@ fn faer_real_eigenvalues(a: MatRef<'_, f64>) -> Result<Vec<c64>, DelayError> {
     let par = Par::Seq;
     let mut re = Diag::<f64>::zeros(n);
     let mut im = Diag::<f64>::zeros(n);
-    let mut mem = MemBuffer::new(evd::evd_scratch::<f64>(
-        n,
-        ComputeEigenvectors::No,
-        ComputeEigenvectors::No,
-        par,
-        Default::default(),
-    ));
+    let mut mem = MemBuffer::new(evd::evd_scratch::<f64>(n, ComputeEigenvectors::No, ComputeEigenvectors::No, par, Default::default()));
     evd::evd_real(a, re.as_mut(), im.as_mut(), None, None, par, MemStack::new(&mut mem), Default::default())
         .map_err(|e| DelayError::Eigen(format!("{e:?}")))?;
     Ok(re.column_vector().iter().zip(im.column_vector().iter()).map(|(&r, &i)| c64::new(r, i)).collect())
@@ -162,7 +149,11 @@ pub(crate) fn mobius_mu(y: MatRef<'_, c64>, x: MatRef<'_, c64>) -> Result<Vec<c6
         .into_iter()
         .map(|nu| {
             let den = c64::new(1.0, 0.0) + a.conj() * nu;
-            if den == c64::new(0.0, 0.0) { c64::new(f64::INFINITY, 0.0) } else { (nu + a) / den }
+            if den == c64::new(0.0, 0.0) {
+                c64::new(f64::INFINITY, 0.0)
+            } else {
+                (nu + a) / den
+            }
         })
         .collect())
 }
@@ -177,7 +168,8 @@ pub(crate) fn smallest_singular_value(a: MatRef<'_, c64>) -> Result<f64, DelayEr
     }
     let frobenius2 = a.norm_l2().powi(2);
     let consistent = |s: &[f64]| {
-        s.iter().all(|v| v.is_finite()) && (s.iter().map(|v| v * v).sum::<f64>() - frobenius2).abs() <= 1e-9 * frobenius2.max(f64::MIN_POSITIVE)
+        s.iter().all(|v| v.is_finite())
+            && (s.iter().map(|v| v * v).sum::<f64>() - frobenius2).abs() <= 1e-9 * frobenius2.max(f64::MIN_POSITIVE)
     };
     let par = Par::Seq;
     let mut s = Diag::<c64>::zeros(m.min(n));

@@ -20,10 +20,7 @@ mod spectral;
 mod system;
 mod tracking;
 
-pub use exact::{
-    exact_delay_margin, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, StabilityWindow,
-    SweepStats,
-};
+pub use exact::{exact_delay_margin, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, StabilityWindow, SweepStats};
 pub use spectral::{rightmost_roots, spectral_abscissa};
 pub use system::DelaySystem;
 pub use tracking::{tracking_delay_system, tracking_exact_margin};

@@ -138,7 +138,11 @@ impl MuProblem for TrackingProblem {
                 .iter()
                 .map(|&l| {
                     let z = (shift - l) / *b;
-                    if z == c64::new(0.0, 0.0) { c64::new(f64::INFINITY, 0.0) } else { z.inv() }
+                    if z == c64::new(0.0, 0.0) {
+                        c64::new(f64::INFINITY, 0.0)
+                    } else {
+                        z.inv()
+                    }
                 })
                 .collect());
         }
@@ -203,4 +207,3 @@ impl MuProblem for TrackingProblem {
 pub fn tracking_exact_margin(graph: &Graph, kp: f64, kv: f64) -> Result<DelayMarginReport, DelayError> {
     analyze(&TrackingProblem::new(graph, kp, kv)?)
 }
-

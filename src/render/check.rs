@@ -11,11 +11,7 @@ impl Render for CheckReport {
         let _ = writeln!(out, "  condition        max eigenvalue   requested margin  status");
         for c in &self.conditions {
             let status = if c.satisfied { "ok" } else { "VIOLATED" };
-            let _ = writeln!(
-                out,
-                "  {:<16} {:>14.6e}   {:>14.3e}  {status}   ({})",
-                c.name, c.max_eig, c.requested_margin, c.description
-            );
+            let _ = writeln!(out, "  {:<16} {:>14.6e}   {:>14.3e}  {status}   ({})", c.name, c.max_eig, c.requested_margin, c.description);
         }
         if let Some(s) = &self.solver {
             let _ = writeln!(out, "  solver: Clarabel {} in {} iterations, {:.3} s", s.status, s.iterations, s.solve_time_s);

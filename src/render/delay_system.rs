@@ -34,10 +34,9 @@ fn exact_report(source: &str, report: &DelayMarginReport) -> String {
         DelayMargin::Finite { tau, omega } => {
             writeln!(s, "Exact delay margin: h* = {tau:.9} (roots +/-j{omega:.9} reach the imaginary axis)")
         }
-        DelayMargin::StableForAllDelays => writeln!(
-            s,
-            "Exact delay margin: none, stable for every delay h >= 0 (no root ever reaches the imaginary axis)"
-        ),
+        DelayMargin::StableForAllDelays => {
+            writeln!(s, "Exact delay margin: none, stable for every delay h >= 0 (no root ever reaches the imaginary axis)")
+        }
         DelayMargin::UnstableAtZero => writeln!(s, "Exact delay margin: not defined (unstable at h = 0)"),
     };
     let _ = writeln!(s, "Stability windows: {}", windows_text(&report.stability_windows));
@@ -52,11 +51,8 @@ fn exact_report(source: &str, report: &DelayMarginReport) -> String {
         }
     }
     let sw = &report.sweep;
-    let unresolved = if sw.unresolved_cells > 0 {
-        format!(", {} cells unresolved (tangential touches?)", sw.unresolved_cells)
-    } else {
-        String::new()
-    };
+    let unresolved =
+        if sw.unresolved_cells > 0 { format!(", {} cells unresolved (tangential touches?)", sw.unresolved_cells) } else { String::new() };
     let _ = writeln!(
         s,
         "Sweep: omega in [{:.3e}, {:.6}], {} eigenvalue problems, {} cells split by the pair guard{unresolved}",

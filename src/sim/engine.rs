@@ -109,7 +109,11 @@ fn column_names(n: usize, nbx: usize, nby: usize) -> Vec<String> {
 
 fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::PI;
-    if (-PI..PI).contains(&a) { a } else { (a + PI).rem_euclid(2.0 * PI) - PI }
+    if (-PI..PI).contains(&a) {
+        a
+    } else {
+        (a + PI).rem_euclid(2.0 * PI) - PI
+    }
 }
 
 /// The closed-loop right-hand side with its precomputed data and scratch space.
@@ -383,9 +387,7 @@ impl ClosedLoop {
                         let bi = self.b[i];
                         let own_vs_delayed_target_p = bi * (m[4 * i + ax] - md[4 * n + ax]);
                         let own_vs_delayed_target_v = bi * (m[4 * i + 2 + ax] - md[4 * n + 2 + ax]);
-                        let g = self.tau
-                            * self.r
-                            * (self.kp * (self.tgt_p[k] + self.nbr_p[k]) + self.kv * (self.tgt_v[k] + self.nbr_v[k]))
+                        let g = self.tau * self.r * (self.kp * (self.tgt_p[k] + self.nbr_p[k]) + self.kv * (self.tgt_v[k] + self.nbr_v[k]))
                             - self.p12 * (self.nbr_p[k] + own_vs_delayed_target_p)
                             - self.p22 * (self.nbr_v[k] + own_vs_delayed_target_v);
                         for (q, p) in phi.iter().enumerate() {
@@ -540,7 +542,12 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
         mismatch: scenario.mismatch.clone(),
         current: scenario.current,
         thrust_limit: scenario.thrust_limit,
-        target_initial: [scenario.target.position[0], scenario.target.position[1], scenario.target.velocity[0], scenario.target.velocity[1]],
+        target_initial: [
+            scenario.target.position[0],
+            scenario.target.position[1],
+            scenario.target.velocity[0],
+            scenario.target.velocity[1],
+        ],
         vehicles: metrics.per_vehicle,
     };
     Ok(Run { summary, trajectory: Trajectory { columns, data } })

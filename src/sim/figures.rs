@@ -9,13 +9,8 @@ use plotters::prelude::*;
 use super::{Run, SimError};
 
 /// File names written by [`write_figures`], in order.
-pub const FIGURE_FILES: [&str; 5] = [
-    "position-error-north.svg",
-    "position-error-east.svg",
-    "velocity-error-north.svg",
-    "velocity-error-east.svg",
-    "trajectories.svg",
-];
+pub const FIGURE_FILES: [&str; 5] =
+    ["position-error-north.svg", "position-error-east.svg", "velocity-error-north.svg", "velocity-error-east.svg", "trajectories.svg"];
 
 const COLORS: [RGBColor; 6] = [
     RGBColor(0x1f, 0x77, 0xb4),
@@ -52,31 +47,26 @@ fn time_plot(run: &Run, dir: &Path, file: &str, suffix: &str, title: &str, unit:
     let (y0, y1) = range(series.iter().flatten().copied());
     let x1 = t.last().copied().unwrap_or(1.0).max(1e-9);
     {
-    let root = SVGBackend::new(&path, (800, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| out_err(&path, e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(64)
-        .build_cartesian_2d(0.0..x1, y0..y1)
-        .map_err(|e| out_err(&path, e))?;
-    chart.configure_mesh().x_desc("t [s]").y_desc(unit).draw().map_err(|e| out_err(&path, e))?;
-    for (i, s) in series.iter().enumerate() {
-        let c = color(i);
-        chart
-            .draw_series(LineSeries::new(t.iter().copied().zip(s.iter().copied()), c.stroke_width(2)))
-            .map_err(|e| out_err(&path, e))?
-            .label(format!("UUV{}", i + 1))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| out_err(&path, e))?;
-    root.present().map_err(|e| out_err(&path, e))?;
+        let root = SVGBackend::new(&path, (800, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| out_err(&path, e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..x1, y0..y1)
+            .map_err(|e| out_err(&path, e))?;
+        chart.configure_mesh().x_desc("t [s]").y_desc(unit).draw().map_err(|e| out_err(&path, e))?;
+        for (i, s) in series.iter().enumerate() {
+            let c = color(i);
+            chart
+                .draw_series(LineSeries::new(t.iter().copied().zip(s.iter().copied()), c.stroke_width(2)))
+                .map_err(|e| out_err(&path, e))?
+                .label(format!("UUV{}", i + 1))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+        chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw().map_err(|e| out_err(&path, e))?;
+        root.present().map_err(|e| out_err(&path, e))?;
     }
     Ok(path)
 }
@@ -93,35 +83,30 @@ fn trajectory_plot(run: &Run, dir: &Path) -> Result<PathBuf, SimError> {
     let (e0, e1) = range(paths.iter().flat_map(|p| p.1.iter().copied()));
     let (n0, n1) = range(paths.iter().flat_map(|p| p.2.iter().copied()));
     {
-    let root = SVGBackend::new(&path, (720, 720)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| out_err(&path, e))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Trajectories of the target and the vehicles", ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(64)
-        .build_cartesian_2d(e0..e1, n0..n1)
-        .map_err(|e| out_err(&path, e))?;
-    chart.configure_mesh().x_desc("east y [m]").y_desc("north x [m]").draw().map_err(|e| out_err(&path, e))?;
-    for (k, (label, east, north)) in paths.iter().enumerate() {
-        let c = if k == 0 { BLACK } else { color(k - 1) };
-        let width = if k == 0 { 3 } else { 2 };
-        chart
-            .draw_series(LineSeries::new(east.iter().copied().zip(north.iter().copied()), c.stroke_width(width)))
-            .map_err(|e| out_err(&path, e))?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(width)));
-        if let (Some(&x), Some(&y)) = (east.first(), north.first()) {
-            chart.draw_series(std::iter::once(Circle::new((x, y), 4, c.filled()))).map_err(|e| out_err(&path, e))?;
+        let root = SVGBackend::new(&path, (720, 720)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| out_err(&path, e))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Trajectories of the target and the vehicles", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(e0..e1, n0..n1)
+            .map_err(|e| out_err(&path, e))?;
+        chart.configure_mesh().x_desc("east y [m]").y_desc("north x [m]").draw().map_err(|e| out_err(&path, e))?;
+        for (k, (label, east, north)) in paths.iter().enumerate() {
+            let c = if k == 0 { BLACK } else { color(k - 1) };
+            let width = if k == 0 { 3 } else { 2 };
+            chart
+                .draw_series(LineSeries::new(east.iter().copied().zip(north.iter().copied()), c.stroke_width(width)))
+                .map_err(|e| out_err(&path, e))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(width)));
+            if let (Some(&x), Some(&y)) = (east.first(), north.first()) {
+                chart.draw_series(std::iter::once(Circle::new((x, y), 4, c.filled()))).map_err(|e| out_err(&path, e))?;
+            }
         }
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| out_err(&path, e))?;
-    root.present().map_err(|e| out_err(&path, e))?;
+        chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw().map_err(|e| out_err(&path, e))?;
+        root.present().map_err(|e| out_err(&path, e))?;
     }
     Ok(path)
 }

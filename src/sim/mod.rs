@@ -22,8 +22,7 @@ pub mod vehicle;
 
 pub use engine::{simulate_with_progress, Run, Trajectory};
 pub use scenario::{
-    Estimator, HeadingControl, Law, PPrime, Scenario, TargetSetup, Thresholds, ThrustLimit, VehicleInitial,
-    DEFAULT_SAMPLE_DT,
+    Estimator, HeadingControl, Law, PPrime, Scenario, TargetSetup, Thresholds, ThrustLimit, VehicleInitial, DEFAULT_SAMPLE_DT,
 };
 pub use summary::{Summary, VehicleSummary, Verdict};
 pub use target::{AxisBasis, BasisKind, BasisTerm};

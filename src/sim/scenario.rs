@@ -95,11 +95,7 @@ impl PPrime {
     /// undelayed mode `A = [[0, 1], [−Kp, −Kv]]`:
     /// `p12 = 1/(2Kp)`, `p22 = (1 + Kp)/(2 Kp Kv)`, `p11 = Kv/(2Kp) + (1 + Kp)/(2Kv)`.
     pub fn lyapunov_default(kp: f64, kv: f64) -> Self {
-        Self {
-            p11: Some(kv / (2.0 * kp) + (1.0 + kp) / (2.0 * kv)),
-            p12: 1.0 / (2.0 * kp),
-            p22: (1.0 + kp) / (2.0 * kp * kv),
-        }
+        Self { p11: Some(kv / (2.0 * kp) + (1.0 + kp) / (2.0 * kv)), p12: 1.0 / (2.0 * kp), p22: (1.0 + kp) / (2.0 * kp * kv) }
     }
 }
 
@@ -269,15 +265,18 @@ fn bad(message: impl Into<String>) -> SimError {
 
 fn resolve_path(base: &Path, relative: &str) -> PathBuf {
     let p = Path::new(relative);
-    if p.is_absolute() { p.to_path_buf() } else { base.join(p) }
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        base.join(p)
+    }
 }
 
 impl Scenario {
     /// Reads a scenario file; relative paths inside it are resolved against its directory.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, SimError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| bad(format!("cannot read scenario file {}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read scenario file {}: {e}", path.display())))?;
         let base = path.parent().unwrap_or(Path::new("."));
         Self::from_json_str(&text, base).map_err(|e| match e {
             SimError::Input(m) => bad(format!("scenario {}: {m}", path.display())),
@@ -347,7 +346,11 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), SimError> {
         let n = self.graph.n();
         let finite_pos = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(bad(format!("`{name}` = {v} must be finite and > 0"))) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(format!("`{name}` = {v} must be finite and > 0")))
+            }
         };
         finite_pos("dt", self.dt)?;
         finite_pos("duration", self.duration)?;
@@ -357,10 +360,7 @@ impl Scenario {
         }
         let steps = self.duration / self.dt;
         if steps < 1.0 || (steps - steps.round()).abs() > 1e-6 * steps.max(1.0) {
-            return Err(bad(format!(
-                "`duration` = {} must be a positive multiple of `dt` = {}",
-                self.duration, self.dt
-            )));
+            return Err(bad(format!("`duration` = {} must be a positive multiple of `dt` = {}", self.duration, self.dt)));
         }
         if self.tau > 0.0 && self.tau < self.dt * (1.0 - 1e-9) {
             return Err(bad(format!(
@@ -386,9 +386,7 @@ impl Scenario {
         }
         if self.estimator == Estimator::Adaptive {
             let need = |name: &str, v: Option<f64>| {
-                v.map(|_| ()).ok_or_else(|| {
-                    bad(format!("the adaptive estimator of law {:?} needs gain `{name}` in `gains`", self.law))
-                })
+                v.map(|_| ()).ok_or_else(|| bad(format!("the adaptive estimator of law {:?} needs gain `{name}` in `gains`", self.law)))
             };
             match self.law {
                 Law::Theorem1 => {
@@ -405,7 +403,11 @@ impl Scenario {
         if !(self.p_prime.p12.is_finite() && self.p_prime.p22.is_finite()) {
             return Err(bad("`p_prime` entries must be finite"));
         }
-        if !(self.heading.kp.is_finite() && self.heading.kp > 0.0 && self.heading.kd.is_finite() && self.heading.kd > 0.0 && self.heading.psi.is_finite())
+        if !(self.heading.kp.is_finite()
+            && self.heading.kp > 0.0
+            && self.heading.kd.is_finite()
+            && self.heading.kd > 0.0
+            && self.heading.psi.is_finite())
         {
             return Err(bad("`heading`: kp and kd must be finite and > 0, psi finite"));
         }
@@ -458,10 +460,5 @@ fn resolve_target(file: &TargetFile) -> Result<TargetSetup, SimError> {
     let axis = |name: &str, specs: &[BasisTermSpec]| -> Result<AxisBasis, SimError> {
         Ok(AxisBasis { terms: specs.iter().enumerate().map(|(k, s)| s.resolve(name, k)).collect::<Result<_, _>>()? })
     };
-    Ok(TargetSetup {
-        position,
-        velocity,
-        x: axis("x", &file.acceleration.x)?,
-        y: axis("y", &file.acceleration.y)?,
-    })
+    Ok(TargetSetup { position, velocity, x: axis("x", &file.acceleration.x)?, y: axis("y", &file.acceleration.y)? })
 }

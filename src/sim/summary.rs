@@ -156,9 +156,7 @@ impl Metrics {
 
     /// The verdict and its reason.
     pub fn verdict(&self, thresholds: &Thresholds) -> (Verdict, String, Option<f64>, Option<f64>) {
-        let max = |f: fn(&VehicleSummary) -> Option<f64>| {
-            self.per_vehicle.iter().map(f).try_fold(0.0f64, |acc, v| v.map(|v| acc.max(v)))
-        };
+        let max = |f: fn(&VehicleSummary) -> Option<f64>| self.per_vehicle.iter().map(f).try_fold(0.0f64, |acc, v| v.map(|v| acc.max(v)));
         let (ubp_opt, ubv_opt) = (max(|s| s.ultimate_position_bound), max(|s| s.ultimate_velocity_bound));
         if let Some(t) = self.nonfinite_at {
             return (

@@ -45,17 +45,11 @@ impl BasisTermSpec {
         }
         let omega = match (self.kind, self.omega, self.omega_pi) {
             (BasisKind::Const, None, None) => 0.0,
-            (BasisKind::Const, _, _) => {
-                return Err(SimError::Input(format!("{}: a `const` term takes no `omega`/`omega_pi`", at())))
-            }
+            (BasisKind::Const, _, _) => return Err(SimError::Input(format!("{}: a `const` term takes no `omega`/`omega_pi`", at()))),
             (_, Some(w), None) => w,
             (_, None, Some(w)) => w * std::f64::consts::PI,
-            (_, Some(_), Some(_)) => {
-                return Err(SimError::Input(format!("{}: give `omega` or `omega_pi`, not both", at())))
-            }
-            (_, None, None) => {
-                return Err(SimError::Input(format!("{}: a `sin`/`cos` term needs `omega` or `omega_pi`", at())))
-            }
+            (_, Some(_), Some(_)) => return Err(SimError::Input(format!("{}: give `omega` or `omega_pi`, not both", at()))),
+            (_, None, None) => return Err(SimError::Input(format!("{}: a `sin`/`cos` term needs `omega` or `omega_pi`", at()))),
         };
         if !omega.is_finite() {
             return Err(SimError::Input(format!("{}: angular frequency {omega} is not finite", at())));

@@ -20,8 +20,7 @@ use super::SimError;
 pub const BLUEROV2_JSON: &str = include_str!("../../examples/vehicles/bluerov2.json");
 
 /// Names of the coefficients, in file order; `mismatch` keys must be among them.
-pub const COEFFICIENTS: [&str; 11] =
-    ["mass", "iz", "x_udot", "y_vdot", "n_rdot", "x_u", "y_v", "n_r", "x_uu", "y_vv", "n_rr"];
+pub const COEFFICIENTS: [&str; 11] = ["mass", "iz", "x_udot", "y_vdot", "n_rdot", "x_u", "y_v", "n_r", "x_uu", "y_vv", "n_rr"];
 
 /// A vehicle parameter file: Fossen-signed coefficients plus documentation fields.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -71,16 +70,15 @@ impl VehicleParams {
 
     /// Parses and validates a parameter file's text.
     pub fn from_json_str(text: &str) -> Result<Self, SimError> {
-        let params: VehicleParams =
-            serde_json::from_str(text).map_err(|e| SimError::Input(format!("vehicle parameters: {e}")))?;
+        let params: VehicleParams = serde_json::from_str(text).map_err(|e| SimError::Input(format!("vehicle parameters: {e}")))?;
         params.validate()?;
         Ok(params)
     }
 
     /// Reads, parses and validates a parameter file.
     pub fn from_path(path: &Path) -> Result<Self, SimError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SimError::Input(format!("cannot read vehicle file {}: {e}", path.display())))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| SimError::Input(format!("cannot read vehicle file {}: {e}", path.display())))?;
         Self::from_json_str(&text).map_err(|e| SimError::Input(format!("{}: {e}", path.display())))
     }
 
@@ -205,11 +203,7 @@ impl Model {
     pub fn coriolis_plus_damping(&self, nu: [f64; 3]) -> [f64; 3] {
         let [u, v, r] = nu;
         let d = self.damping(nu);
-        [
-            -self.m22 * v * r + d[0] * u,
-            self.m11 * u * r + d[1] * v,
-            (self.m22 - self.m11) * u * v + d[2] * r,
-        ]
+        [-self.m22 * v * r + d[0] * u, self.m11 * u * r + d[1] * v, (self.m22 - self.m11) * u * v + d[2] * r]
     }
 
     /// `ν̇ = M⁻¹ (τ − C(ν)ν − D(ν)ν)`.

@@ -30,9 +30,11 @@ pub fn parse(name: &str) -> Option<Result<Box<dyn Criterion>, String>> {
     let order = match rest.strip_prefix(':') {
         None if rest.is_empty() => Ok(crate::app::criterion::DEFAULT_CRITERION_ORDER),
         None => return None,
-        Some(n) => n.parse::<usize>().ok().filter(|&n| n <= MAX_ORDER).ok_or_else(|| {
-            format!("`{name}`: the Bessel-Legendre order must be 0, 1, 2 or 3")
-        }),
+        Some(n) => n
+            .parse::<usize>()
+            .ok()
+            .filter(|&n| n <= MAX_ORDER)
+            .ok_or_else(|| format!("`{name}`: the Bessel-Legendre order must be 0, 1, 2 or 3")),
     };
     Some(order.map(|order| Box::new(BesselLegendre { order }) as Box<dyn Criterion>))
 }
@@ -66,12 +68,7 @@ impl Criterion for BesselLegendre {
     fn supports_screened(&self) -> bool {
         true
     }
-    fn screened_search(
-        &self,
-        graph: &Graph,
-        request: &DesignRequest,
-        progress: &(dyn Fn(Progress) + Sync),
-    ) -> Result<Found, AppError> {
+    fn screened_search(&self, graph: &Graph, request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> Result<Found, AppError> {
         let started = Instant::now();
         let settings = LkfSettings::default();
         let screen = ScreenSettings::default();
@@ -108,7 +105,9 @@ impl Criterion for BesselLegendre {
                     request.rho1_safety
                 ),
             ),
-            _ => (None, "Theorem 2 certifies no delay for these gains, so the file has no r, rho1 (the adaptive law is uncertified)".into()),
+            _ => {
+                (None, "Theorem 2 certifies no delay for these gains, so the file has no r, rho1 (the adaptive law is uncertified)".into())
+            }
         };
         let gains = Gains {
             r: law.map(|l| l.0),

@@ -77,9 +77,7 @@ impl Criterion for Theorem2 {
                 "certified: Theorem 2 holds at tau = {tau} (and every tau <= {:.9}) with the gains file; re-checked from the file",
                 d.value
             ),
-            None => format!(
-                "NOT CERTIFIED: Theorem 2 certifies no tau > 0 for any gains evaluated in the box ({evaluations} evaluations)"
-            ),
+            None => format!("NOT CERTIFIED: Theorem 2 certifies no tau > 0 for any gains evaluated in the box ({evaluations} evaluations)"),
             _ => crate::app::criterion::conclusion(&self.label(), designed, tau, evaluations),
         }
     }
