@@ -1,4 +1,4 @@
-//! Theorem 2 timings (issue 3, section 4). Run:
+//! Theorem 2 timings (docs/performance.md). Run:
 //! `cargo run --release --example bench_theorem2 [-- max_n]`
 //!
 //! Path graph, every vehicle informed, Kp = 1.5, Kv = 3:

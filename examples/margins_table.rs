@@ -9,8 +9,9 @@
 
 use std::path::PathBuf;
 
-use uuvlmi::delay::{tracking_exact_margin, DelayMarginReport};
-use uuvlmi::design::{self, SearchSettings};
+use uuvlmi::app::design::{search, DesignOptions, DesignRequest};
+use uuvlmi::delay::{tracking_exact_margin, windows_text};
+use uuvlmi::design::SearchSettings;
 use uuvlmi::gains::DEFAULT_PHI_SQ_MAX;
 use uuvlmi::theorem2::{self, MaxDelayOptions};
 use uuvlmi::Graph;
@@ -23,22 +24,6 @@ fn fmt(x: Option<f64>) -> String {
     x.map_or("none".into(), |t| format!("{t:.6}"))
 }
 
-fn windows(r: &DelayMarginReport) -> String {
-    let w: Vec<String> = r
-        .stability_windows
-        .iter()
-        .map(|w| match w.end {
-            Some(e) => format!("[{:.4}, {:.4})", w.start, e),
-            None => format!("[{:.4}, ∞)", w.start),
-        })
-        .collect();
-    if w.is_empty() {
-        "none".into()
-    } else {
-        w.join(" ∪ ")
-    }
-}
-
 fn row(name: &str, g: &Graph, kp: f64, kv: f64) -> anyhow::Result<String> {
     let t2 = theorem2::max_delay(g, kp, kv, DEFAULT_PHI_SQ_MAX, &MaxDelayOptions::default())?.tau;
     let exact = tracking_exact_margin(g, kp, kv)?;
@@ -49,7 +34,7 @@ fn row(name: &str, g: &Graph, kp: f64, kv: f64) -> anyhow::Result<String> {
         fmt(exact.max_tau()),
         fmt(exact.crossing_omega()),
         ratio.map_or("-".into(), |r| format!("{r:.4}")),
-        windows(&exact)
+        windows_text(&exact.stability_windows, 4)
     ))
 }
 
@@ -69,11 +54,10 @@ fn main() -> anyhow::Result<()> {
         s.bounds.kp.0, s.bounds.kp.1, s.grid, s.grid
     );
     for (name, g) in &graphs {
-        let found = design::search(
-            |kp, kv| theorem2::max_delay(g, kp, kv, DEFAULT_PHI_SQ_MAX, &MaxDelayOptions::default()).map(|m| m.tau),
-            &s,
-            |_| {},
-        )??;
+        // The search `uuvlmi design --criterion theorem2` runs (the requested tau does not
+        // enter the objective).
+        let options = DesignOptions { criterion: Some("theorem2".into()), ..DesignOptions::default() };
+        let found = search(&DesignRequest::new(g.clone(), 0.1, &options)?, &|_| {})?;
         let b = found.best;
         if b.value.is_some() {
             println!("{}", row(name, g, b.kp, b.kv)?);

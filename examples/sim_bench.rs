@@ -1,16 +1,15 @@
 //! Benchmark of the simulator on the paper's Example 2 (3 vehicles, 200 s, dt = 1 ms).
 //!
-//! `cargo build --release --bin uuvlmi && cargo run --release --example sim_bench [runs]`
+//! `cargo run --release --example sim_bench [runs]`
 //!
-//! Reports medians (the machine is noisy) of: the in-process simulation alone, the CSV write,
-//! the figures; and, when `target/release/uuvlmi` exists, the whole `uuvlmi simulate` process
-//! with `--no-figures` and with figures. Targets (issue 4): whole process < 0.5 s without
-//! figures, < 1.5 s with figures.
+//! Reports medians (the machine is noisy) of: the simulation alone, the CSV write, the figures;
+//! and the whole job `uuvlmi simulate` runs (`app::simulate` + `write_outputs`) without and
+//! with figures. Targets: < 0.5 s without figures, < 1.5 s with figures.
 
 use std::path::Path;
-use std::process::Command;
 use std::time::Instant;
 
+use uuvlmi::app::simulate::{simulate, write_outputs, SimulateRequest};
 use uuvlmi::sim::{self, figures, Scenario};
 
 fn median(mut xs: Vec<f64>) -> f64 {
@@ -54,26 +53,15 @@ fn main() {
     report("in-process trajectory.csv write", csv_t);
     report("in-process five SVG figures", fig_t);
 
-    let exe = root.join("target/release/uuvlmi");
-    if !exe.exists() {
-        println!("(build `cargo build --release --bin uuvlmi` to time the whole process)");
-        return;
-    }
-    for (label, extra) in [("whole process, --no-figures", vec!["--no-figures"]), ("whole process, with figures", vec![])] {
+    // What `uuvlmi simulate` runs, through the library: simulate, then write every output.
+    let request = SimulateRequest { scenario: scenario.clone() };
+    for (label, with_figures) in [("app::simulate + outputs, no figures", false), ("app::simulate + outputs, with figures", true)] {
         let mut times = Vec::new();
         for _ in 0..runs {
             let t0 = Instant::now();
-            let status = Command::new(&exe)
-                .args(["simulate", "--json", "--scenario"])
-                .arg(&scenario_path)
-                .arg("--out")
-                .arg(&out)
-                .args(&extra)
-                .stdout(std::process::Stdio::null())
-                .status()
-                .expect("spawn uuvlmi");
+            let mut outcome = simulate(&request, &mut |_| {}).expect("runs");
+            write_outputs(&mut outcome, &out, with_figures).expect("writes");
             times.push(t0.elapsed().as_secs_f64());
-            assert!(status.success());
         }
         report(label, times);
     }

@@ -421,12 +421,80 @@ impl MaxDelay {
     }
 }
 
-/// Bisection for the largest certified `h` of order `N` on `(lo, hi]`.
+/// Bisection steps at most in one search (the tolerance stops it long before: 2⁻¹⁰⁰ relative).
+pub const MAX_BISECTIONS: usize = 100;
+
+/// One order's search for the largest certified `h`: every solve is recorded, the last `h` that
+/// passed verification is the certified value, nothing untested is ever claimed.
+struct DelaySearch<'a> {
+    system: &'a LkfSystem,
+    settings: &'a LkfSettings,
+    out: MaxDelay,
+    started: Instant,
+}
+
+impl<'a> DelaySearch<'a> {
+    fn new(system: &'a LkfSystem, order: usize, upper: UpperBracket, settings: &'a LkfSettings) -> Self {
+        let out = MaxDelay {
+            order,
+            certified: None,
+            failed_above: None,
+            upper: Some(upper),
+            margin: settings.margin,
+            rel_tol: settings.rel_tol,
+            tested: Vec::new(),
+            seconds: 0.0,
+            note: None,
+        };
+        DelaySearch { system, settings, out, started: Instant::now() }
+    }
+
+    /// Solves and verifies the order-`N` LMI at `h`.
+    fn passes(&mut self, h: f64) -> Result<bool, LkfError> {
+        let ok = check_bessel_legendre(self.system, self.out.order, h, self.settings)?.certified;
+        self.out.tested.push((h, ok));
+        if ok {
+            self.out.certified = Some(h);
+        }
+        Ok(ok)
+    }
+
+    /// Bisects `(lo, hi]` (a pass at `lo` or `lo = 0`, a failure or the bracket at `hi`) until
+    /// `hi − lo ≤ rel_tol · hi`, or [`MAX_BISECTIONS`] steps. Assumes the certified set is an
+    /// interval below `hi` (module docs); only verified points are ever reported.
+    fn bisect(&mut self, mut lo: f64, mut hi: f64) -> Result<(), LkfError> {
+        for _ in 0..MAX_BISECTIONS {
+            if hi - lo <= self.settings.rel_tol * hi {
+                break;
+            }
+            let h = 0.5 * (lo + hi);
+            if self.passes(h)? {
+                lo = h;
+            } else {
+                hi = h;
+            }
+        }
+        Ok(())
+    }
+
+    /// The result; `failed_above` is the smallest failure above the certified value.
+    fn finish(mut self) -> MaxDelay {
+        let certified = self.out.certified;
+        self.out.failed_above =
+            self.out.tested.iter().filter(|&&(h, ok)| !ok && certified.is_none_or(|c| h > c)).map(|t| t.0).reduce(f64::min);
+        self.out.seconds = self.started.elapsed().as_secs_f64();
+        self.out
+    }
+}
+
+/// Bisection for the largest certified `h` of order `N` on `(0, upper]`.
 ///
 /// `lo_hint`, if given, is tried first (e.g. the certified value of order `N − 1`, which the
 /// hierarchy's nesting makes feasible at order `N` too); it is used as the lower bracket only if
-/// it passes verification at this order, otherwise the bisection starts from 0. Then `hi` itself
-/// is never claimed without being tested: the loop tests midpoints until `hi − lo ≤ rel_tol · hi`.
+/// it passes verification at this order, otherwise the bisection starts from 0. The exact
+/// margin is an upper bracket and high orders come within the tolerance of it, so the top of the
+/// bracket is tried next (one solve decides then); else midpoints are tested until
+/// `hi − lo ≤ rel_tol · hi`.
 pub fn max_certified_delay_in(
     system: &LkfSystem,
     order: usize,
@@ -439,50 +507,23 @@ pub fn max_certified_delay_in(
     if !(hi0.is_finite() && hi0 > 0.0) {
         return Err(LkfError::InvalidBracket { lo: 0.0, hi: hi0 });
     }
-    let t0 = Instant::now();
-    let mut tested = Vec::new();
-    let mut certified = None;
+    let mut search = DelaySearch::new(system, order, upper, settings);
     let (mut lo, mut hi) = (0.0, hi0);
-    let mut failed_above = None;
-    // Solves at `h`; a pass raises `lo` (and is the new certified value), a failure lowers `hi`
-    // when `bracket` (the hint's failure says nothing about the bracket).
-    let mut probe = |h: f64, bracket: bool, lo: &mut f64, hi: &mut f64| -> Result<(), LkfError> {
-        let ok = check_bessel_legendre(system, order, h, settings)?.certified;
-        tested.push((h, ok));
-        if ok {
-            *lo = h;
-            certified = Some(h);
-        } else if bracket {
-            *hi = h;
-            failed_above = Some(h);
-        }
-        Ok(())
-    };
     if let Some(h) = lo_hint.filter(|&h| h > 0.0 && h < hi0) {
-        probe(h, false, &mut lo, &mut hi)?;
+        if search.passes(h)? {
+            lo = h;
+        }
     }
-    // The exact margin is an upper bracket, and high orders come within the tolerance of it:
-    // try the top of the bracket first (one solve decides then), else bisect below it.
     let top = hi * (1.0 - settings.rel_tol);
     if top > lo {
-        probe(top, true, &mut lo, &mut hi)?;
+        if search.passes(top)? {
+            lo = top;
+        } else {
+            hi = top;
+        }
     }
-    // Assumes the certified set is an interval below hi (module docs); only verified points are
-    // ever reported.
-    while hi - lo > settings.rel_tol * hi {
-        probe(0.5 * (lo + hi), true, &mut lo, &mut hi)?;
-    }
-    Ok(MaxDelay {
-        order,
-        certified,
-        failed_above,
-        upper: Some(upper),
-        margin: settings.margin,
-        rel_tol: settings.rel_tol,
-        tested,
-        seconds: t0.elapsed().as_secs_f64(),
-        note: None,
-    })
+    search.bisect(lo, hi)?;
+    Ok(search.finish())
 }
 
 /// The largest certified `h` of order `N` **if it exceeds `floor`**: for searches that only need to
@@ -506,65 +547,33 @@ pub fn max_certified_delay_above(
     if !(hi0.is_finite() && hi0 > 0.0 && floor.is_finite() && floor >= 0.0) {
         return Err(LkfError::InvalidBracket { lo: floor, hi: hi0 });
     }
-    let t0 = Instant::now();
-    let mut out = MaxDelay {
-        order,
-        certified: None,
-        failed_above: None,
-        upper: Some(upper),
-        margin: settings.margin,
-        rel_tol: settings.rel_tol,
-        tested: Vec::new(),
-        seconds: 0.0,
-        note: None,
-    };
+    let mut search = DelaySearch::new(system, order, upper, settings);
     if floor >= hi0 {
+        let mut out = search.finish();
         out.note = Some(format!("the floor {floor} is at or above the upper bracket {hi0}: nothing above it can be certified"));
         out.failed_above = Some(floor);
-        out.seconds = t0.elapsed().as_secs_f64();
         return Ok(out);
     }
-    let probe = |h: f64, out: &mut MaxDelay| -> Result<bool, LkfError> {
-        let ok = check_bessel_legendre(system, order, h, settings)?.certified;
-        out.tested.push((h, ok));
-        if ok {
-            out.certified = Some(h);
-        } else {
-            out.failed_above = Some(h);
-        }
-        Ok(ok)
-    };
-    let (mut lo, mut hi) = (floor, hi0);
-    if floor > 0.0 && !probe(floor, &mut out)? {
-        out.seconds = t0.elapsed().as_secs_f64();
-        return Ok(out);
+    if floor > 0.0 && !search.passes(floor)? {
+        return Ok(search.finish());
     }
     // Narrow from the top: the first pass is the lower bracket, the failures above it the upper.
+    let (mut lo, mut hi) = (floor, hi0);
     let mut gap = settings.rel_tol;
     while gap < 1.0 {
         let h = hi0 * (1.0 - gap);
         if h <= lo {
             break;
         }
-        if probe(h, &mut out)? {
+        if search.passes(h)? {
             lo = h;
             break;
         }
         hi = h;
         gap *= 10.0;
     }
-    while hi - lo > settings.rel_tol * hi {
-        let h = 0.5 * (lo + hi);
-        if probe(h, &mut out)? {
-            lo = h;
-        } else {
-            hi = h;
-        }
-    }
-    // `failed_above` is the smallest failure above the certified value.
-    out.failed_above = out.tested.iter().filter(|&&(h, ok)| !ok && out.certified.is_none_or(|c| h > c)).map(|t| t.0).reduce(f64::min);
-    out.seconds = t0.elapsed().as_secs_f64();
-    Ok(out)
+    search.bisect(lo, hi)?;
+    Ok(search.finish())
 }
 
 /// The upper bracket for a system: its exact delay margin, the cap if it is stable for every

@@ -79,32 +79,14 @@ pub fn weights_of(p0: &DMatrix<f64>) -> (f64, f64, f64) {
     (p0[(1, 1)], 0.5 * (p0[(0, 1)] + p0[(1, 0)]), p0[(0, 0)])
 }
 
-/// `M = [[0, 1], [0, 0]]`.
-fn m_small() -> DMatrix<f64> {
-    DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0])
-}
-
-/// `N K = [[0, 0], [Kp, Kv]]`.
-fn nk_small(kp: f64, kv: f64) -> DMatrix<f64> {
-    DMatrix::from_row_slice(2, 2, &[0.0, 0.0, kp, kv])
-}
-
 /// The closed-loop matrix of (12), `E = M ⊗ I_n − (N K) ⊗ H` (2n×2n, state `[ξ; ζ]`).
 pub fn error_matrix(graph: &Graph, kp: f64, kv: f64) -> DMatrix<f64> {
-    let n = graph.n();
-    m_small().kronecker(&DMatrix::identity(n, n)) - nk_small(kp, kv).kronecker(&graph.h())
+    crate::closed_loop::closed_loop(kp, kv, &graph.h())
 }
 
-/// [`error_matrix`] in sparse form, for the LMI (H is sparse for sparse graphs).
+/// [`error_matrix`] in sparse form, for the LMI.
 fn error_matrix_sparse(graph: &Graph, kp: f64, kv: f64) -> SparseMatrix {
-    let n = graph.n();
-    let h = SparseMatrix::from_dense(&graph.h());
-    SparseMatrix::lin_comb(
-        1.0,
-        &SparseMatrix::kron(&SparseMatrix::from_dense(&m_small()), &SparseMatrix::identity(n)),
-        -1.0,
-        &SparseMatrix::kron(&SparseMatrix::from_dense(&nk_small(kp, kv)), &h),
-    )
+    SparseMatrix::from_dense(&error_matrix(graph, kp, kv))
 }
 
 /// `E_λ = [[0, 1], [−Kp λ, −Kv λ]]`, the 2×2 block of E on the eigenvector of H for λ.

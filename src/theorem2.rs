@@ -1,7 +1,7 @@
 //! Theorem 2 of the paper (detection delay τ): conditions C1–C3 as SDPs, the check of given
 //! gains at a τ, and the largest τ the theorem certifies for given `Kp`, `Kv`.
 //!
-//! Conventions (DESIGN.md): state `E = [E_p; E_v] ∈ R^{2n}`, matrices `kron(small 2×2, n×n)`,
+//! Conventions (docs/derivations.md#states-and-kronecker-ordering): state `E = [E_p; E_v] ∈ R^{2n}`, matrices `kron(small 2×2, n×n)`,
 //! `M = [[0,1],[0,0]]`, `N = [0;1]`, `K = [Kp Kv]`, `H = L + B`. Error dynamics (33):
 //! `Ė = (M⊗I − NK⊗L)E − (NK⊗B)E(t−τ) + (N⊗I)ΦᵀW̃`. Conditions, with `R = rI`, `P'` 2×2:
 //!
@@ -13,8 +13,8 @@
 //! How they become LMIs here:
 //! * `KKᵀ = Kp² + Kv²` is a scalar, so the τ/r term is `XXᵀ` with the 2n×n factor
 //!   `X = √(Kp²+Kv²) (P'N)⊗(HB)`, and C1 is the Schur block
-//!   `[[T + Q + τ r S, √τ X], [√τ Xᵀ, −r I]] ≺ 0` of side 3n. (DESIGN.md's `X = (P'NK)⊗(HB)`
-//!   is 2n×2n and gives side 4n; both have the same Schur complement. The 3n form is used
+//!   `[[T + Q + τ r S, √τ X], [√τ Xᵀ, −r I]] ≺ 0` of side 3n. (A 2n×2n factor `X = (P'NK)⊗(HB)`
+//!   gives the same Schur complement with side 4n, docs/derivations.md#theorem-2-schur-form-of-c1. The 3n form is used
 //!   because PSD-cone work in Clarabel grows fast with the block side.)
 //! * Q is eliminated: C1 only grows with Q and C2 only asks `Q ≻ τ r C2m`, so if any
 //!   `(P', Q, r)` is feasible, so is `(P', τ r C2m + δI, r)` with `δ = λ_min(Q − τ r C2m) > 0`.
@@ -98,8 +98,6 @@ impl Theorem2Data {
         let b = SparseMatrix::from_dense(&graph.pinning());
         let h = SparseMatrix::lin_comb(1.0, &l, 1.0, &b);
         let i_n = SparseMatrix::identity(n);
-        let m = SparseMatrix::from_dense(&small(2, 2, &[0.0, 1.0, 0.0, 0.0]));
-        let nk = SparseMatrix::from_dense(&small(2, 2, &[0.0, 0.0, kp, kv]));
         let k = small(1, 2, &[kp, kv]);
         let ktk = &k.transpose() * &k;
         let mtm = SparseMatrix::from_dense(&small(2, 2, &[0.0, 0.0, 0.0, 1.0]));
@@ -109,7 +107,7 @@ impl Theorem2Data {
         let ktk_s = SparseMatrix::from_dense(&ktk);
         // KᵀK KᵀK = Kᵀ(KKᵀ)K = (Kp²+Kv²) KᵀK.
         let ktkktk = SparseMatrix::from_dense(&(&ktk * &ktk));
-        let a_h = SparseMatrix::lin_comb(1.0, &SparseMatrix::kron(&m, &i_n), -1.0, &SparseMatrix::kron(&nk, &h));
+        let a_h = SparseMatrix::from_dense(&crate::closed_loop::closed_loop(kp, kv, &graph.h()));
         let s = SparseMatrix::lin_comb(
             1.0,
             &SparseMatrix::lin_comb(1.0, &SparseMatrix::kron(&mtm, &i_n), 1.0, &SparseMatrix::kron(&ktk_s, &ll)),
@@ -134,6 +132,12 @@ impl Theorem2Data {
     /// `X = √(KKᵀ) (P'N)⊗(HB)` (2n×n), so that `XXᵀ = (P'NKKᵀNᵀP')⊗(HBBᵀH)`.
     fn x_expr(&self, p: &Expr) -> Result<Expr, LmiError> {
         Ok(p.right_mul(small(2, 1, &[0.0, 1.0]))?.kron_right(&self.hb).scale(self.kkt().sqrt()))
+    }
+
+    /// C1's Schur block `[[T + Q + τ r S, √τ X], [√τ Xᵀ, corner]]` from its top-left block, the
+    /// (scaled) `X` and the corner (`−r I`, `−I`, or `−γ I` after the congruence of [`max_delay`]).
+    fn c1_schur(top_left: &Expr, x: &Expr, corner: &Expr) -> Result<Expr, LmiError> {
+        Expr::block(&[&[Some(top_left), Some(x)], &[Some(&x.transpose()), Some(corner)]])
     }
 
     /// C1 as printed, rebuilt in f64 at `(P', Q, r)` and τ (the independent check):
@@ -309,7 +313,7 @@ pub fn check_with(
     let top_left = Expr::sum(&[&data.t_expr(&pe)?, &q, &r.times(&data.s.scaled(tau))])?;
     let x = data.x_expr(&pe)?.scale(tau.sqrt());
     let minus_r = r.times(&SparseMatrix::identity(n)).neg();
-    let c1 = Expr::block(&[&[Some(&top_left), Some(&x)], &[Some(&x.transpose()), Some(&minus_r)]])?;
+    let c1 = Theorem2Data::c1_schur(&top_left, &x, &minus_r)?;
     let c2 = r.times(&data.c2m.scaled(tau)).sub(&q)?;
     // C3: [[ρ1 − τ r s, √(τs)(P'N)ᵀ], [√(τs) P'N, I₂]] ≻ 0.
     let one = SparseMatrix::identity(1);
@@ -383,7 +387,7 @@ pub fn check_with(
     if sol.certified() && !all_ok {
         notes.push("the Schur-form LMIs passed but a rebuilt printed condition did not: not certified".into());
     }
-    let pn2 = pm[(0, 1)].powi(2) + pm[(1, 1)].powi(2);
+    let pn2 = pn_norm_sq(&pm);
     let mut cert = Certificate::new()
         .matrix_entry("P'", &pm)
         .text_entry("Q_form", "Q = tau*r*C2m + delta*I")
@@ -408,6 +412,11 @@ pub fn check_with(
         solver: Some(solver_info(&sol)),
         notes,
     })
+}
+
+/// `‖P'N‖² = p12² + p22²` (`N = [0; 1]`), what C3 asks of ρ1 beyond `r`.
+pub fn pn_norm_sq(p: &DMatrix<f64>) -> f64 {
+    p[(0, 1)].powi(2) + p[(1, 1)].powi(2)
 }
 
 /// Settings of the maximum-delay computations.
@@ -472,15 +481,15 @@ impl MaxDelay {
     pub fn rho1_needed_at(&self, r: f64) -> Option<f64> {
         let (tau, p) = (self.tau?, self.p_prime.as_ref()?);
         let alpha = r * tau;
-        let pn2 = p[(0, 1)].powi(2) + p[(1, 1)].powi(2);
+        let pn2 = pn_norm_sq(p);
         Some(tau * (r + alpha * alpha * pn2) * self.phi_sq_max)
     }
 }
 
-/// Largest τ certified by C1–C2 as ONE SDP (DESIGN.md, Theorem 2).
+/// Largest τ certified by C1–C2 as ONE SDP (docs/derivations.md#theorem-2-largest-certified-delay-as-one-sdp).
 ///
 /// By the scaling invariance fix `r = 1/τ`; then τ r = 1, `Q = C2m + δI` is optimal, and the
-/// congruence `diag(I, I/τ)` of the Schur form of C1 gives
+/// congruence `diag(I, τ^{-1/2} I)` of the Schur form of C1 gives
 /// `[[T(P') + C2m + δI + S, X], [Xᵀ, −γ I]] ⪯ −εI`, `γ = 1/τ²`, linear in `(P', δ, γ)`.
 /// Minimize γ subject to that, `P' ⪰ εI`, `δ ≥ ε`; τ* = 1/√γ*. The result is then verified
 /// independently at τ*: C1 (without Schur complement), C2, P' > 0, Q > 0 are rebuilt in f64 at
@@ -505,8 +514,8 @@ pub fn max_delay(graph: &Graph, kp: f64, kv: f64, phi_sq_max: f64, opts: &MaxDel
     ])?;
     let x = data.x_expr(&pe)?;
     let corner = gamma.times(SparseMatrix::identity(n)).neg();
-    let c1 = Expr::block(&[&[Some(&top_left), Some(&x)], &[Some(&x.transpose()), Some(&corner)]])?;
-    pb.negative_definite("C1 (Schur form, r = 1/tau, scaled by diag(I, I/tau))", c1, eps)?;
+    let c1 = Theorem2Data::c1_schur(&top_left, &x, &corner)?;
+    pb.negative_definite("C1 (Schur form, r = 1/tau, congruence diag(I, tau^-1/2 I))", c1, eps)?;
     pb.positive_definite("P' > 0", pe, eps)?;
     pb.bound("delta >= eps (C2, Q > 0)", delta.expr(), lmi::Relation::Ge, eps)?;
     pb.minimize(gamma.expr())?;
@@ -581,7 +590,7 @@ pub fn max_delay(graph: &Graph, kp: f64, kv: f64, phi_sq_max: f64, opts: &MaxDel
         ));
     }
     if let Some(tau) = certified_tau {
-        let pn2 = pm[(0, 1)].powi(2) + pm[(1, 1)].powi(2);
+        let pn2 = pn_norm_sq(&pm);
         out.rho1_needed = Some((1.0 + tau * pn2) * phi_sq);
         out.r = Some(1.0 / tau);
         notes.push(format!(
@@ -637,7 +646,7 @@ pub fn feasible_at(graph: &Graph, kp: f64, kv: f64, tau: f64, opts: &MaxDelayOpt
     };
     let top_left = Expr::sum(&[&data.t_expr(&pe)?, &qe, &Expr::constant(data.s.scaled(tau))])?;
     let x = data.x_expr(&pe)?.scale(tau.sqrt());
-    let c1 = Expr::block(&[&[Some(&top_left), Some(&x)], &[Some(&x.transpose()), Some(&Expr::identity(n).neg())]])?;
+    let c1 = Theorem2Data::c1_schur(&top_left, &x, &Expr::identity(n).neg())?;
     pb.negative_definite("C1 (Schur form, r = 1)", c1, eps)?;
     match &q_var {
         QVar::Free(_) => {

@@ -9,7 +9,7 @@
 use serde::Serialize;
 
 use crate::app::AppError;
-use crate::delay::{tracking_exact_margin, DelayMargin, DelayMarginReport, StabilityWindow};
+use crate::delay::{tracking_exact_margin, windows_text, DelayMargin, DelayMarginReport, StabilityWindow};
 use crate::lkf::{self, LkfSettings, OrderReport};
 use crate::report::{Certificate, Condition, SolverInfo};
 use crate::theorem2::{self, MaxDelayOptions};
@@ -205,21 +205,6 @@ pub fn bounds(request: &BoundsRequest) -> Result<BoundsOutcome, AppError> {
     Ok(BoundsOutcome { graph: None, n: request.graph.n(), kp: request.gains.kp, kv: request.gains.kv, bounds })
 }
 
-/// The stability windows as delay intervals, e.g. `[0, 0.43) U (1.2, 1.5)`.
-pub fn windows_text(windows: &[StabilityWindow]) -> String {
-    if windows.is_empty() {
-        return "none (unstable for every delay)".into();
-    }
-    let interval = |w: &StabilityWindow| {
-        let open = if w.start == 0.0 { "[" } else { "(" };
-        match w.end {
-            Some(e) => format!("{open}{:.6}, {:.6})", w.start, e),
-            None => format!("{open}{:.6}, inf)", w.start),
-        }
-    };
-    windows.iter().map(interval).collect::<Vec<_>>().join(" U ")
-}
-
 fn ratio(tau: Option<f64>, exact: Option<f64>) -> Option<f64> {
     tau.zip(exact).map(|(t, e)| t / e)
 }
@@ -242,7 +227,7 @@ pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -
 }
 
 fn exact_row(report: DelayMarginReport, out: &mut Bounds) -> BoundRow {
-    let mut notes = vec![format!("stability windows (delay intervals): {}", windows_text(&report.stability_windows))];
+    let mut notes = vec![format!("stability windows (delay intervals): {}", windows_text(&report.stability_windows, 6))];
     if let Some(h) = report.windows_horizon {
         notes.push(format!("windows established up to tau = {h:.6} only"));
     }

@@ -852,6 +852,25 @@ impl serde::Serialize for DelayMarginReport {
     }
 }
 
+impl StabilityWindow {
+    /// The window as an interval with `decimals` decimals, e.g. `[0.000000, 0.430000)`.
+    pub fn text(&self, decimals: usize) -> String {
+        let open = if self.start == 0.0 { "[" } else { "(" };
+        match self.end {
+            Some(e) => format!("{open}{:.*}, {:.*})", decimals, self.start, decimals, e),
+            None => format!("{open}{:.*}, inf)", decimals, self.start),
+        }
+    }
+}
+
+/// Stability windows as delay intervals, e.g. `[0, 0.43) U (1.2, 1.5)`.
+pub fn windows_text(windows: &[StabilityWindow], decimals: usize) -> String {
+    if windows.is_empty() {
+        return "none (unstable for every delay)".into();
+    }
+    windows.iter().map(|w| w.text(decimals)).collect::<Vec<_>>().join(" U ")
+}
+
 /// JSON `[start, end|null]`.
 impl serde::Serialize for StabilityWindow {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {

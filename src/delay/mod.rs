@@ -1,5 +1,5 @@
-//! The physical limit: exact delay margins of linear time-delay systems (DESIGN.md, "The physical
-//! limit: exact delay margin").
+//! The physical limit: exact delay margins of linear time-delay systems
+//! (docs/derivations.md#exact-delay-margin).
 //!
 //! - [`DelaySystem`]: `ẋ = A x + A_d x(t − h)`, validated, with a JSON form.
 //! - [`exact_delay_margin`]: every imaginary-axis crossing of the characteristic roots, the first
@@ -20,7 +20,9 @@ mod spectral;
 mod system;
 mod tracking;
 
-pub use exact::{exact_delay_margin, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, StabilityWindow, SweepStats};
+pub use exact::{
+    exact_delay_margin, windows_text, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, StabilityWindow, SweepStats,
+};
 pub use spectral::{rightmost_roots, spectral_abscissa};
 pub use system::DelaySystem;
 pub use tracking::{tracking_delay_system, tracking_exact_margin};

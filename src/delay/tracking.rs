@@ -7,8 +7,8 @@
 //! the commuting block `sI`). With `c = Kp + Kv s` and `X(s) = s²I + cL`, a root with delay τ is
 //! an `s` at which `μ = e^{sτ}` is an eigenvalue of `−c X^{−1} B`. At `s = jω`, ω > 0,
 //! `X = −ω²I + cL` is invertible (`Im(cλ) = Kv ω λ ≠ 0` for λ > 0, and `−ω² ≠ 0` for λ = 0). The
-//! crossing values `z = 1/μ` are the finite generalized eigenvalues of `(−ω²I + cL, −cB)` of
-//! DESIGN.md; they are computed without a generalized eigensolver, as the eigenvalues of an m×m
+//! crossing values `z = 1/μ` are the finite generalized eigenvalues of `(−ω²I + cL, −cB)`
+//! (docs/derivations.md#characteristic-equation-and-the-n-by-n-reduction); they are computed without a generalized eigensolver, as the eigenvalues of an m×m
 //! matrix (m informed vehicles, `b_i > 0`) built from the Schur complement of the uninformed block
 //! (see `TrackingProblem::mu`). The z form stays bounded as ω → 0, where the λ = 0 mode's μ blows
 //! up, so no accuracy is lost there.
@@ -37,20 +37,9 @@ fn check_gains(kp: f64, kv: f64) -> Result<(), DelayError> {
 /// The 2n-dimensional delay system `Ė = A0 E + A1 E(t − τ)` of the nominal loop (31)/(33).
 pub fn tracking_delay_system(graph: &Graph, kp: f64, kv: f64) -> Result<DelaySystem, DelayError> {
     check_gains(kp, kv)?;
-    let n = graph.n();
-    let l = graph.laplacian();
-    let b = graph.pinning();
-    let mut a0 = DMatrix::zeros(2 * n, 2 * n);
-    let mut a1 = DMatrix::zeros(2 * n, 2 * n);
-    for i in 0..n {
-        a0[(i, n + i)] = 1.0;
-        for j in 0..n {
-            a0[(n + i, j)] = -kp * l[(i, j)];
-            a0[(n + i, n + j)] = -kv * l[(i, j)];
-            a1[(n + i, j)] = -kp * b[(i, j)];
-            a1[(n + i, n + j)] = -kv * b[(i, j)];
-        }
-    }
+    // A0 = M ⊗ I − NK ⊗ L (neighbours, undelayed), A1 = −NK ⊗ B (the delayed target term).
+    let a0 = crate::closed_loop::closed_loop(kp, kv, &graph.laplacian());
+    let a1 = -crate::closed_loop::feedback(kp, kv, &graph.pinning());
     DelaySystem::new(a0, a1)
 }
 

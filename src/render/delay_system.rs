@@ -1,9 +1,8 @@
 use std::fmt::Write;
 
 use super::{opt6, Render};
-use crate::app::bounds::windows_text;
 use crate::app::delay_system::DelaySystemOutcome;
-use crate::delay::{DelayMargin, DelayMarginReport};
+use crate::delay::{windows_text, DelayMargin, DelayMarginReport};
 use crate::lkf::{MaxDelay, UpperBracket};
 
 impl Render for DelaySystemOutcome {
@@ -39,7 +38,7 @@ fn exact_report(source: &str, report: &DelayMarginReport) -> String {
         }
         DelayMargin::UnstableAtZero => writeln!(s, "Exact delay margin: not defined (unstable at h = 0)"),
     };
-    let _ = writeln!(s, "Stability windows: {}", windows_text(&report.stability_windows));
+    let _ = writeln!(s, "Stability windows: {}", windows_text(&report.stability_windows, 6));
     if let Some(h) = report.windows_horizon {
         let _ = writeln!(s, "  (windows established up to h = {h:.6} only)");
     }

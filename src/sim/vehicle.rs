@@ -239,7 +239,7 @@ mod tests {
     #[test]
     fn bluerov2_file_gives_positive_inertia_and_damping() {
         let m = VehicleParams::bluerov2().model();
-        // m11 = 11.5 + 5.5, m22 = 11.5 + 12.7, m33 = 0.16 + 0.12 (DESIGN.md, Wu 2018).
+        // m11 = 11.5 + 5.5, m22 = 11.5 + 12.7, m33 = 0.16 + 0.12 (Wu 2018; docs/derivations.md#vehicle-model-and-parameters).
         assert_eq!((m.m11, m.m22), (17.0, 24.2));
         assert!((m.m33 - 0.28).abs() < 1e-15);
         let d = m.damping([0.5, -0.3, 0.2]);

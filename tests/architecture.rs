@@ -1,0 +1,126 @@
+//! The invariants of ARCHITECTURE.md that are absences, held by reading the source tree.
+
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Every `.rs` file under `dir` (relative to the repository root), recursively.
+fn rust_files(dir: &str) -> Vec<PathBuf> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                walk(&p, out);
+            } else if p.extension().is_some_and(|e| e == "rs") {
+                out.push(p);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(&root().join(dir), &mut out);
+    assert!(!out.is_empty(), "no Rust files under {dir}");
+    out
+}
+
+/// Lines of code (comments stripped) of `file` that contain `needle`.
+fn code_lines_with(file: &Path, needle: &str) -> Vec<String> {
+    let text = std::fs::read_to_string(file).unwrap();
+    text.lines()
+        .filter(|l| {
+            let code = l.split("//").next().unwrap_or("");
+            code.contains(needle)
+        })
+        .map(|l| format!("{}: {}", file.strip_prefix(root()).unwrap().display(), l.trim()))
+        .collect()
+}
+
+fn offenders(dirs: &[&str], needles: &[&str], except: &[&str]) -> Vec<String> {
+    let mut found = Vec::new();
+    for dir in dirs {
+        for file in rust_files(dir) {
+            let rel = file.strip_prefix(root()).unwrap().to_string_lossy().to_string();
+            if except.iter().any(|e| rel.starts_with(e)) {
+                continue;
+            }
+            for needle in needles {
+                found.extend(code_lines_with(&file, needle));
+            }
+        }
+    }
+    found
+}
+
+#[test]
+fn the_simulator_and_the_exact_analysis_never_call_the_solver() {
+    let found = offenders(&["src/sim", "src/delay"], &["lmi::", "use lmi", "clarabel"], &[]);
+    assert!(found.is_empty(), "src/sim and src/delay must not use lmi or clarabel:\n{}", found.join("\n"));
+}
+
+#[test]
+fn only_the_command_line_uses_clap_and_anyhow() {
+    let found = offenders(&["src", "lmi/src", "lapack-faer/src"], &["clap", "anyhow"], &["src/cli/", "src/main.rs"]);
+    assert!(found.is_empty(), "clap and anyhow belong to src/cli and src/main.rs:\n{}", found.join("\n"));
+}
+
+#[test]
+fn lmi_knows_nothing_about_vehicles_or_graphs() {
+    let found = offenders(&["lmi/src"], &["uuvlmi", "Graph", "Gains", "Vehicle", "theorem"], &[]);
+    assert!(found.is_empty(), "lmi must stay generic:\n{}", found.join("\n"));
+}
+
+#[test]
+fn only_svec_writes_the_square_root_of_two() {
+    // canon.rs's tests spell one hand-derived fixture out.
+    let found = offenders(&["src", "lmi/src"], &["SQRT_2", "FRAC_1_SQRT_2", "2f64.sqrt", "2.0f64.sqrt", "2.0_f64.sqrt"], &["lmi/src/svec.rs"]);
+    let found: Vec<String> = found.into_iter().filter(|l| !l.starts_with("lmi/src/canon.rs")).collect();
+    assert!(found.is_empty(), "Clarabel's PSD-triangle scaling belongs to lmi/src/svec.rs:\n{}", found.join("\n"));
+}
+
+#[test]
+fn library_outcomes_hold_no_untyped_json() {
+    // The scenario file's private `graph`/`gains`/`vehicle` fields are "a path or an inline
+    // object" while parsing; nothing else in the library holds or returns a JSON value.
+    let found = offenders(&["src", "lmi/src"], &["serde_json::Value", "serde_json::json!", "json!("], &["src/cli/", "src/sim/scenario.rs"]);
+    assert!(found.is_empty(), "library types are typed and serialize themselves:\n{}", found.join("\n"));
+    let scenario = code_lines_with(&root().join("src/sim/scenario.rs"), "pub ");
+    assert!(scenario.iter().all(|l| !l.contains("Value")), "a public scenario item holds a JSON value:\n{}", scenario.join("\n"));
+}
+
+#[test]
+fn the_command_line_only_parses_and_renders() {
+    let mut total = 0;
+    for file in rust_files("src/cli") {
+        let lines = std::fs::read_to_string(&file).unwrap().lines().count();
+        assert!(lines <= 300, "{} has {lines} lines (the CLI parses and renders; logic goes to src/app)", file.display());
+        total += lines;
+    }
+    assert!(total <= 800, "src/cli has {total} lines in all");
+}
+
+#[test]
+fn the_repository_cites_nothing_outside_itself() {
+    let mut found = Vec::new();
+    for dir in ["src", "lmi/src", "lapack-faer/src", "examples", "tests", "docs"] {
+        let mut stack = vec![root().join(dir)];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else if p.extension().is_some_and(|x| x == "rs" || x == "md" || x == "json") {
+                    let text = std::fs::read_to_string(&p).unwrap();
+                    // Spelled in two pieces so this file does not cite itself.
+                    for needle in [concat!("DESIGN", ".md"), concat!("../", "shared/seeds")] {
+                        if text.contains(needle) {
+                            found.push(format!("{}: {needle}", p.display()));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(found.is_empty(), "cite docs/ instead:\n{}", found.join("\n"));
+}
