@@ -34,9 +34,10 @@
 //! bounded margin), maximizing the common margin t of `P0 ⪰ t I` and `P E + Eᵀ P ⪯ −t I`. Two
 //! formulations: the full 2n×2n LMI ([`Formulation::Full`]) and the exact reduction
 //! ([`Formulation::Reduced`], two 2×2 LMIs at `λ_min(H)`, `λ_max(H)`). They have the same optimum
-//! by the reduction above. Since `Kp, Kv > 0` and `H ≻ 0` make `E` Hurwitz (each `E_λ` has
-//! characteristic polynomial `s² + Kv λ s + Kp λ`), the search is always feasible; its margin
-//! may be small for badly conditioned H.
+//! by the reduction above. `Kp, Kv > 0` and `H ≻ 0` make `E` Hurwitz (each `E_λ` has
+//! characteristic polynomial `s² + Kv λ s + Kp λ`), but that does not make the search feasible:
+//! it needs one `P0` common to `E_λmin` and `E_λmax`, which small `Kv` or a wide spectrum of H
+//! rule out (docs/derivations.md#theorem-1-when-the-condition-is-feasible).
 
 use lmi::{Definiteness, Expr, Margin, Problem, SolverSettings, SparseMatrix};
 use nalgebra::{DMatrix, SymmetricEigen};
@@ -444,8 +445,9 @@ pub fn check_with(graph: &Graph, gains: &Gains, settings: &SearchSettings) -> Re
     ];
     if !certified {
         notes.push(format!(
-            "the search did not return a certificate with margin >= {:e}; Kp, Kv > 0 always admit \
-             one in exact arithmetic, so H is badly conditioned or the solver stopped ({})",
+            "the search did not return a certificate with margin >= {:e}: no common P0 for E at \
+             lambda_min(H) and lambda_max(H) exists for these Kp, Kv (a larger Kv helps), or the \
+             solver stopped ({})",
             settings.min_margin, search.status
         ));
     }

@@ -120,7 +120,7 @@ fn tau_rules_are_enforced() {
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let o = run(&["check", "--graph", &g, "--gains", &example("gains/paper-example2.json"), "--theorem", "2"]);
     assert_eq!(code(&o), 2);
-    assert!(stderr(&o).contains("--tau is required"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--tau") && stderr(&o).contains("required"), "{}", stderr(&o));
     let o = run(&["check", "--graph", &g, "--gains", &f, "--theorem", "3"]);
     assert_eq!(code(&o), 2, "clap usage errors exit 2");
 }

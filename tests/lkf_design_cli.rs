@@ -32,7 +32,7 @@ fn designed_gains_are_lkf_certified_below_the_exact_margin() {
     let (kp, kv) = (v["gains"]["kp"].as_f64().unwrap(), v["gains"]["kv"].as_f64().unwrap());
     let g = Graph::from_path(&graph).unwrap();
     // Second route: the library at the designed gains.
-    let tau_star = v["certificate"]["tau_star"].as_f64().unwrap();
+    let tau_star = v["tau_star"].as_f64().unwrap();
     let lib = tracking_max_delay(&g, kp, kv, 1, &LkfSettings::default()).unwrap();
     assert_eq!(lib.certified, Some(tau_star));
     let exact = tracking_exact_margin(&g, kp, kv).unwrap().max_tau().unwrap();
@@ -41,7 +41,7 @@ fn designed_gains_are_lkf_certified_below_the_exact_margin() {
     let check = tracking_check(&g, kp, kv, 1, 0.5, &LkfSettings::default()).unwrap();
     assert!(check.certified);
     assert_eq!(v["certificate"]["certified"], true);
-    assert!(v["certificate"]["lmis"].as_array().unwrap().iter().all(|l| l["max_eig"].as_f64().unwrap() < 0.0));
+    assert!(v["certificate"]["conditions"].as_array().unwrap().iter().all(|l| l["max_eig"].as_f64().unwrap() < 0.0));
     // Reported beside it: the hierarchy of orders 0..1 and Theorem 2 (adaptive loop).
     assert_eq!(v["max_tau"]["bessel_legendre"].as_array().unwrap().len(), 2);
     assert!(v["max_tau"].get("theorem2").is_some());
@@ -115,8 +115,8 @@ fn screened_search_certifies_at_least_the_full_search() {
         let (code, full, err) = design(&full_args);
         assert_eq!(code, Some(0), "{name}: {err}");
         assert_eq!(full["search"]["method"], "full");
-        let t_fast = fast["certificate"]["tau_star"].as_f64().unwrap();
-        let t_full = full["certificate"]["tau_star"].as_f64().unwrap();
+        let t_fast = fast["tau_star"].as_f64().unwrap();
+        let t_full = full["tau_star"].as_f64().unwrap();
         eprintln!("{name}: screened {t_fast} ({} LKF evaluations), full {t_full} ({} evaluations)",
             fast["search"]["objective_evaluations"], full["search"]["evaluations"]);
         assert!(t_fast >= t_full * (1.0 - 1e-3), "{name}: screened {t_fast} < full {t_full}");
@@ -138,5 +138,5 @@ fn screened_search_is_for_the_lkf_criterion_only() {
     let graph = example("graphs/path-ends.json");
     let (code, _, err) = design(&["--graph", graph.as_str(), "--tau", "0.1", "--criterion", "theorem2", "--search", "screened"]);
     assert_eq!(code, Some(2));
-    assert!(err.contains("--search screened"), "{err}");
+    assert!(err.contains("--search") && err.contains("screened is for bessel-legendre"), "{err}");
 }

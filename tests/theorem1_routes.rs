@@ -109,8 +109,10 @@ proptest! {
         let full = theorem1::search_weights(&g, kp, kv, &SearchSettings { formulation: Formulation::Full, ..Default::default() }).unwrap();
         let reduced = theorem1::search_weights(&g, kp, kv, &settings).unwrap();
         let (tf, tr) = (full.margin.unwrap(), reduced.margin.unwrap());
-        // Absolute 1e-8: Clarabel's feasibility tolerance on the O(1) normalization P0 ⪯ I.
-        prop_assert!((tf - tr).abs() <= OPT_TOL * tf.abs().max(tr.abs()).max(1e-3) + 1e-8, "full t = {} vs reduced t = {}", tf, tr);
+        // Absolute 5e-8: each solve's optimum is accurate to Clarabel's gap and feasibility
+        // tolerances (1e-8 each) on the O(1) normalization P0 ⪯ I, and two solves may err in
+        // opposite directions (a recorded case differs by 2.3e-8 at t = 3.3e-3).
+        prop_assert!((tf - tr).abs() <= OPT_TOL * tf.abs().max(tr.abs()).max(1e-3) + 5e-8, "full t = {} vs reduced t = {}", tf, tr);
         // Within a factor 10 of the required margin the two solves may fall either side of it.
         prop_assume!(tf.min(tr) > 10.0 * settings.min_margin || tf.max(tr) < 0.1 * settings.min_margin);
         if tf.max(tr) < 0.1 * settings.min_margin {

@@ -310,6 +310,9 @@ pub struct DesignOutcome {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub validation: Option<Summary>,
     pub notes: Vec<String>,
+    /// The largest delay the criterion certifies for the designed gains (absent for Theorem 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tau_star: Option<f64>,
     /// The objective at the designed gains (τ*, or Theorem 1's margin).
     #[serde(skip)]
     pub value: Option<f64>,
@@ -363,6 +366,7 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
         tau: request.tau,
         certified: designed.as_ref().is_some_and(|d| d.certified),
         value: designed.as_ref().map(|d| d.value),
+        tau_star: designed.as_ref().filter(|_| request.tau > 0.0).map(|d| d.value),
         gains: designed.as_ref().map(|d| d.gains.clone()),
         bounds,
         certificate: designed.map(|d| d.certificate),

@@ -1,0 +1,176 @@
+//! The application layer (`uuvlmi::app`) against second routes: the theorem modules called
+//! directly, the binary's JSON (one renderer), request validation naming the field, and the
+//! command line's behaviour on a closed or full stdout.
+
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+
+use uuvlmi::app::bounds::{bounds, BoundsRequest};
+use uuvlmi::app::check::{check, CheckRequest};
+use uuvlmi::app::delay_system::DelaySystemRequest;
+use uuvlmi::app::design::{design, DesignOptions, DesignRequest};
+use uuvlmi::app::AppError;
+use uuvlmi::delay::DelaySystem;
+use uuvlmi::lkf::{self, LkfSettings};
+use uuvlmi::{theorem2, Gains, Graph};
+
+fn example(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples").join(rel)
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_uuvlmi"))
+}
+
+fn field_of(e: AppError) -> String {
+    match e {
+        AppError::Invalid { field, .. } => field,
+        other => panic!("expected an input error naming a field, got {other}"),
+    }
+}
+
+#[test]
+fn check_dispatches_to_the_theorem_it_names() {
+    let g = Graph::from_path(example("graphs/path-all.json")).unwrap();
+    let gains = Gains::from_path(example("gains/paper-example2.json")).unwrap();
+    let via_app = check(&CheckRequest::new(g.clone(), gains.clone(), "theorem2", Some(0.1)).unwrap()).unwrap();
+    let direct = theorem2::check(&g, &gains, 0.1).unwrap();
+    assert_eq!(via_app.criterion, "theorem2");
+    assert_eq!(via_app.certified, direct.certified);
+    for (a, b) in via_app.conditions.iter().zip(&direct.conditions) {
+        assert_eq!((a.name.as_str(), a.max_eig), (b.name.as_str(), b.max_eig));
+    }
+    assert_eq!(via_app.certificate.matrix("P'"), direct.certificate.matrix("P'"));
+}
+
+#[test]
+fn the_bessel_legendre_check_agrees_with_the_lkf_bisection() {
+    // Below the LKF's largest certified delay the check passes; well above it, it fails.
+    let g = Graph::from_path(example("graphs/path-end.json")).unwrap();
+    let m = lkf::tracking_max_delay(&g, 1.5, 3.0, 2, &LkfSettings::default()).unwrap();
+    let tau_star = m.certified.expect("the paper's gains are certified for some delay");
+    let gains = Gains::pd(1.5, 3.0);
+    let below = check(&CheckRequest::new(g.clone(), gains.clone(), "bessel-legendre:2", Some(0.9 * tau_star)).unwrap()).unwrap();
+    assert!(below.certified, "{:?}", below.conditions);
+    assert!(below.conditions.iter().all(|c| c.satisfied && c.max_eig < 0.0));
+    assert!(below.certificate.matrix("P").is_some());
+    let above = check(&CheckRequest::new(g, gains, "bessel-legendre:2", Some(1.5 * tau_star)).unwrap()).unwrap();
+    assert!(!above.certified);
+}
+
+#[test]
+fn designed_gains_pass_the_check_of_their_criterion() {
+    let g = Graph::from_path(example("graphs/path-ends.json")).unwrap();
+    let options = DesignOptions { grid: 4, starts: 1, ..DesignOptions::default() };
+    let out = design(&DesignRequest::new(g.clone(), 0.1, &options).unwrap(), &|_| {}).unwrap();
+    assert_eq!(out.criterion, "bessel-legendre:2");
+    assert!(out.certified);
+    let gains = out.gains.clone().unwrap();
+    let tau_star = out.tau_star.unwrap();
+    // The reported tau* is the LKF's largest certified delay for the file's gains, below the exact margin.
+    let again = lkf::tracking_max_delay(&g, gains.kp, gains.kv, 2, &LkfSettings::default()).unwrap();
+    assert_eq!(again.certified, Some(tau_star));
+    assert!(tau_star <= out.bounds.max_tau.exact.flatten().unwrap());
+    let report = check(&CheckRequest::new(g, gains, "bessel-legendre:2", Some(0.1)).unwrap()).unwrap();
+    assert!(report.certified);
+}
+
+#[test]
+fn requests_name_the_field_they_reject() {
+    let g = Graph::from_path(example("graphs/path-end.json")).unwrap();
+    let gains = Gains::pd(1.5, 3.0);
+    assert_eq!(field_of(CheckRequest::new(g.clone(), gains.clone(), "theorem9", None).unwrap_err()), "criterion");
+    assert_eq!(field_of(CheckRequest::new(g.clone(), gains.clone(), "theorem2", None).unwrap_err()), "tau");
+    assert_eq!(field_of(CheckRequest::new(g.clone(), gains.clone(), "theorem1", Some(0.1)).unwrap_err()), "tau");
+    assert_eq!(field_of(CheckRequest::new(g.clone(), gains.clone(), "bessel-legendre:7", Some(0.1)).unwrap_err()), "criterion");
+    assert_eq!(field_of(BoundsRequest::new(g.clone(), gains.clone(), Some(&["exact", "psychic"]), None).unwrap_err()), "methods");
+    let design_field = |options: DesignOptions, tau: f64| field_of(DesignRequest::new(g.clone(), tau, &options).unwrap_err());
+    assert_eq!(design_field(DesignOptions::default(), -1.0), "tau");
+    assert_eq!(design_field(DesignOptions { grid: 99_999_999_999, ..Default::default() }, 0.1), "grid");
+    assert_eq!(design_field(DesignOptions { starts: 0, ..Default::default() }, 0.1), "starts");
+    assert_eq!(design_field(DesignOptions { kp_range: (2.0, 1.0), ..Default::default() }, 0.1), "kp_range");
+    assert_eq!(design_field(DesignOptions { rho1_safety: 1.0, ..Default::default() }, 0.1), "rho1_safety");
+    assert_eq!(design_field(DesignOptions { criterion: Some("theorem1".into()), ..Default::default() }, 0.1), "tau");
+    let sys = DelaySystem::from_path(example("systems/textbook.json")).unwrap();
+    assert_eq!(field_of(DelaySystemRequest::new(sys.clone(), Some(1), None, Some(1e-17)).unwrap_err()), "rel_tol");
+    assert_eq!(field_of(DelaySystemRequest::new(sys, Some(1), Some(f64::INFINITY), None).unwrap_err()), "lkf_margin");
+}
+
+#[test]
+fn the_binary_prints_what_the_library_serializes() {
+    let g = Graph::from_path(example("graphs/path-end.json")).unwrap();
+    let gains = Gains::from_path(example("gains/paper-example2.json")).unwrap();
+    let lib = bounds(&BoundsRequest::new(g, gains, Some(&["exact", "theorem2"]), None).unwrap()).unwrap();
+    let out = bin()
+        .args(["margin", "--graph"])
+        .arg(example("graphs/path-end.json"))
+        .arg("--gains")
+        .arg(example("gains/paper-example2.json"))
+        .args(["--methods", "exact,theorem2", "--json"])
+        .output()
+        .unwrap();
+    let mut cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    cli.as_object_mut().unwrap().remove("graph");
+    let mut lib = serde_json::to_value(&lib).unwrap();
+    // Timings differ from run to run; everything else is deterministic.
+    for v in [&mut cli, &mut lib] {
+        let t2 = v["details"]["theorem2"].as_object_mut().unwrap();
+        t2.remove("verify_time_s");
+        t2.get_mut("solver").unwrap().as_object_mut().unwrap().remove("solve_time_s");
+    }
+    assert_eq!(cli, lib);
+}
+
+#[test]
+fn the_theorem_alias_is_the_criterion() {
+    let run = |flag: &[&str]| {
+        let out = bin()
+            .arg("check")
+            .arg("--graph")
+            .arg(example("graphs/path-all.json"))
+            .arg("--gains")
+            .arg(example("gains/paper-example1-pd.json"))
+            .args(flag)
+            .arg("--json")
+            .output()
+            .unwrap();
+        let mut v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["solver"]["solve_time_s"] = serde_json::Value::Null;
+        (out.status.code(), v)
+    };
+    assert_eq!(run(&["--theorem", "1"]), run(&["--criterion", "theorem1"]));
+}
+
+#[test]
+fn a_closed_stdout_is_not_a_crash() {
+    // The reader goes away after 10 bytes: exit with the answer (0 here), no panic.
+    let mut child = bin()
+        .arg("margin")
+        .arg("--graph")
+        .arg(example("graphs/path-end.json"))
+        .arg("--gains")
+        .arg(example("gains/paper-example2.json"))
+        .args(["--methods", "exact", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(matches!(out.status.code(), Some(0 | 1)), "exit {:?}: {stderr}", out.status.code());
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn a_full_disk_is_one_line_and_exit_2() {
+    let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+        eprintln!("skipped: no /dev/full on this machine");
+        return;
+    };
+    let out = bin().args(["delay-system", "--system"]).arg(example("systems/textbook.json")).stdout(full).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("cannot write to stdout"), "{stderr}");
+}
