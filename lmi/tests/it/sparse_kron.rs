@@ -2,8 +2,7 @@
 //! Cholesky route, with the achieved margins checked against the closed form
 //! `spec(S ⊗ T) = {σᵢ τⱼ}`.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lmi::*;
 use nalgebra::DMatrix;
 

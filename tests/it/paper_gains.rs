@@ -14,7 +14,7 @@
 //!
 //! The numbers are tabled in `docs/paper-gains.md` by `examples/paper_gains_table.rs`.
 
-mod common;
+use crate::common;
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use uuvlmi::delay::tracking_exact_margin;

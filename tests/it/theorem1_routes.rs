@@ -1,6 +1,8 @@
 //! Theorem 1 by two routes: the full 2n×2n matrices and the exact reduction to
 //! `λ_min(H)`, `λ_max(H)` (DESIGN.md "Theorem 1"), for checks and for the SDP search.
 
+use crate::common;
+
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
 use uuvlmi::theorem1::{self, Formulation, SearchSettings};
@@ -54,7 +56,7 @@ fn graph_strategy() -> impl Strategy<Value = Graph> {
 const OPT_TOL: f64 = 1e-6;
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 24, ..common::proptest_config() })]
 
     /// The reduction's λ_max(PE + E'P) equals the assembled matrix's, for any P0 (not only the
     /// sign): λ_max S(λ) is convex in λ, so its maximum over spec(H) sits at an endpoint.
@@ -95,7 +97,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 8, ..common::proptest_config() })]
 
     /// Both formulations reach the same optimal margin; where it clears the required margin,
     /// each certificate passes the other formulation's check and the rebuilt 2n×2n matrices

@@ -5,8 +5,7 @@
 
 use std::f64::consts::PI;
 
-mod lkf_common;
-use lkf_common::{lambda_max, lambda_min, rebuild};
+use crate::lkf_common::{lambda_max, lambda_min, rebuild};
 use uuvlmi::delay::{exact_delay_margin, DelaySystem};
 use uuvlmi::lkf::{
     check_bessel_legendre, hierarchy, max_certified_delay, max_certified_delay_above, max_certified_delay_in, LkfError, LkfSettings, LkfSystem, UpperBracket,

@@ -1,6 +1,8 @@
 //! Exact delay margin of generic `ẋ = A x + A_d x(t − h)`: closed forms, the textbook system by
 //! its factorization, stability windows, and the spectral (Breda–Maset–Vermiglio) cross-check.
 
+use crate::common;
+
 use std::f64::consts::PI;
 
 use nalgebra::{dmatrix, DMatrix};
@@ -200,7 +202,7 @@ fn random_system(n: usize) -> impl Strategy<Value = DelaySystem> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 24, ..common::proptest_config() })]
 
     /// The sweep against the spectral discretization: stable at sample delays below the margin,
     /// a root on the axis at ±jω at the margin; stable at sample delays when no crossing exists;

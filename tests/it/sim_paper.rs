@@ -1,5 +1,7 @@
 //! The paper's examples, the damping sign, determinism, the command's contract and input errors.
 
+use crate::common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -72,6 +74,8 @@ fn rk4_unforced(model: &Model, nu: [f64; 3], h: f64) -> [f64; 3] {
 }
 
 proptest! {
+    #![proptest_config(common::proptest_config())]
+
     /// With τ = 0, d/dt ½νᵀMν = −νᵀD(ν)ν ≤ 0 (C(ν) is skew-symmetric); the Fossen-signed file
     /// must make D positive, so the energy never increases along RK4 steps either.
     #[test]

@@ -3,8 +3,7 @@
 //! dimensions, both `uplo` variants (the unreferenced triangle holds NaN or must come back
 //! bit-for-bit), workspace queries and `info` codes.
 
-mod common;
-use common::*;
+use crate::common::*;
 use faer::{Mat, Side};
 use lapack_faer::*;
 

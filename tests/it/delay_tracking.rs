@@ -2,6 +2,8 @@
 //! against the generic 2n computation, the all-informed closed form per mode, the spectral
 //! discretization, and the paper's gains on every connected 3-vehicle topology.
 
+use crate::common;
+
 use std::f64::consts::PI;
 
 use num_complex::Complex64;
@@ -301,7 +303,7 @@ fn random_graph() -> impl Strategy<Value = Graph> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 16, ..common::proptest_config() })]
 
     #[test]
     fn reduction_agrees_with_generic_on_random_graphs(graph in random_graph(), kp in 0.2f64..5.0, kv in 0.2f64..5.0) {

@@ -4,8 +4,7 @@
 //! passes an independent dense re-assembly, and the factored and full functionals agree in
 //! ordering with the exact bound.
 
-mod lkf_common;
-use lkf_common::{lambda_max, lambda_min, rebuild};
+use crate::lkf_common::{lambda_max, lambda_min, rebuild};
 
 use std::path::PathBuf;
 

@@ -2,7 +2,7 @@
 //! printed conditions rebuilt by a second, dense route (nalgebra Kronecker products written
 //! out from the paper's formulas), and the failure paths.
 
-mod common;
+use crate::common;
 
 use nalgebra::DMatrix;
 use uuvlmi::theorem2::{self, EigRoute, Theorem2Data, Theorem2Error};

@@ -1,7 +1,6 @@
 //! Small SDPs with known optima.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lmi::*;
 use nalgebra::DMatrix;
 

@@ -1,6 +1,5 @@
 //! Helpers shared by the routine tests: a deterministic generator, column-major matrices
 //! with padding (non-trivial leading dimensions), and naive reference products.
-#![allow(dead_code)]
 
 /// xorshift64*: reproducible pseudo-random numbers without a dependency.
 pub struct Rng(u64);
@@ -61,9 +60,6 @@ impl Padded {
     }
     pub fn ld_i32(&self) -> i32 {
         self.ld as i32
-    }
-    pub fn transpose(&self) -> Padded {
-        Padded::from_fn(self.cols, self.rows, 0, |i, j| self.get(j, i))
     }
     /// True if every padding entry still holds the sentinel.
     pub fn padding_intact(&self) -> bool {

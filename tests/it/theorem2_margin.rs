@@ -3,7 +3,7 @@
 //! on every shipped 3-vehicle topology and on random connected graphs; the exact delay margin
 //! as an upper bound; dense eigenvalues and sparse Cholesky agreeing on the verification.
 
-mod common;
+use crate::common;
 
 use uuvlmi::theorem2::{self, EigRoute, MaxDelayOptions};
 use uuvlmi::{Gains, Graph};

@@ -1,7 +1,6 @@
 //! Shared helpers of the integration tests.
-#![allow(dead_code)]
 
-use lmi::{Expr, Problem, SymMatrixVar};
+use lmi::{Problem, SymMatrixVar};
 use nalgebra::DMatrix;
 
 /// Spectral abscissa `max Re λ(A)`, by nalgebra's eigenvalues (the "by eigenvalues" route,
@@ -30,4 +29,13 @@ pub fn lambda_min(m: &DMatrix<f64>) -> f64 {
     m.clone().symmetric_eigen().eigenvalues.min()
 }
 
-pub fn unused(_: Expr) {}
+/// proptest's default configuration, with failing cases persisted beside the test's module as
+/// `<module>.proptest-regressions` and replayed from there (proptest's own default,
+/// `SourceParallel`, would use `tests/proptest-regressions/<module>.txt` here, since the modules
+/// sit beside a `main.rs`).
+pub fn proptest_config() -> proptest::test_runner::Config {
+    proptest::test_runner::Config {
+        failure_persistence: Some(Box::new(proptest::test_runner::FileFailurePersistence::WithSource("proptest-regressions"))),
+        ..proptest::test_runner::Config::default()
+    }
+}

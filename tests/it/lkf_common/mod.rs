@@ -1,7 +1,5 @@
 //! Shared by the LKF tests: an independent dense re-assembly of the Bessel–Legendre LMI.
 
-#![allow(dead_code)]
-
 use nalgebra::{DMatrix, SymmetricEigen};
 
 pub fn lambda_max(m: &DMatrix<f64>) -> f64 {

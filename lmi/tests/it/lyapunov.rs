@@ -1,8 +1,7 @@
 //! The Lyapunov LMI `AᵀP + PA ⪯ −εI, P ⪰ εI` is certified exactly when `A` is Hurwitz,
 //! and an unstable `A` yields a checked infeasibility certificate.
 
-mod common;
-use common::*;
+use crate::common::*;
 use lmi::*;
 use nalgebra::DMatrix;
 use proptest::prelude::*;
@@ -61,7 +60,7 @@ fn matrix_strategy() -> impl Strategy<Value = (DMatrix<f64>, f64)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 48, ..proptest_config() })]
 
     #[test]
     fn certified_exactly_when_hurwitz((a0, target) in matrix_strategy()) {

@@ -2,6 +2,8 @@
 //! (one SDP, verified by rebuilt matrices) never exceeds the exact delay margin of the nominal
 //! loop (frequency sweep). A certified τ above the physical limit would be a bug in one of them.
 
+use crate::common;
+
 use proptest::prelude::*;
 use uuvlmi::delay::{tracking_exact_margin, DelayMargin};
 use uuvlmi::theorem2::{self, MaxDelayOptions};
@@ -46,7 +48,7 @@ fn build_graph((n, tree, extra, pins, always): &GraphParts) -> Graph {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 32, ..common::proptest_config() })]
 
     #[test]
     fn theorem2_never_exceeds_the_exact_margin(parts in graph_parts(), kp in 0.2f64..5.0, kv in 0.2f64..6.0) {

@@ -2,8 +2,7 @@
 //! dimensions, every trans/uplo combination, the α/β special cases (β = 0 must not read
 //! `C`, which holds NaN), and illegal arguments (outputs untouched).
 
-mod common;
-use common::*;
+use crate::common::*;
 use lapack_faer::*;
 
 /// Round-off bound for a length-k dot product of entries in [-1, 1] (with β C added):

@@ -1,0 +1,10 @@
+//! The integration tests of `lapack-faer`, in one test binary (one link instead of one per test
+//! file). Each module below was a file `tests/<module>.rs`; `common` holds the fixtures they
+//! share. A new test file belongs here as a module too: a file `tests/*.rs` would be a binary of
+//! its own.
+
+mod common;
+
+mod blas;
+mod clarabel_sdp;
+mod lapack;
