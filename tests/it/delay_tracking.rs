@@ -2,7 +2,7 @@
 //! against the generic 2n computation, the all-informed closed form per mode, the spectral
 //! discretization, and the paper's gains on every connected 3-vehicle topology.
 
-use crate::common;
+use crate::common::{self, EnsureInformed, GraphLaw, Pinning};
 
 use std::f64::consts::PI;
 
@@ -272,33 +272,13 @@ fn invalid_gains_are_errors() {
 /// A random connected graph: a random spanning tree plus random extra edges, random weights, and
 /// a nonempty random informed set.
 fn random_graph() -> impl Strategy<Value = Graph> {
-    (2usize..=5).prop_flat_map(|n| {
-        (
-            proptest::collection::vec(0usize..1000, n),
-            proptest::collection::vec(0.2f64..2.0, n * n),
-            proptest::collection::vec(proptest::bool::weighted(0.3), n * n),
-            proptest::collection::vec(prop_oneof![Just(0.0), 0.3f64..2.0], n),
-        )
-            .prop_map(move |(parents, weights, extra, mut informed)| {
-                let mut adj = vec![vec![0.0; n]; n];
-                for i in 1..n {
-                    let p = parents[i] % i;
-                    adj[i][p] = weights[i * n + p];
-                    adj[p][i] = adj[i][p];
-                }
-                for i in 0..n {
-                    for j in (i + 1)..n {
-                        if extra[i * n + j] {
-                            adj[i][j] = weights[i * n + j];
-                            adj[j][i] = adj[i][j];
-                        }
-                    }
-                }
-                if informed.iter().all(|&b| b == 0.0) {
-                    informed[0] = 1.0;
-                }
-                Graph::new(adj, informed).unwrap()
-            })
+    common::connected_graph(GraphLaw {
+        vehicles: 2..=5,
+        weights: 0.2..2.0,
+        extra_edge: 0.3,
+        informed: 0.5,
+        pinning: Pinning::Uniform(0.3..2.0),
+        ensure_informed: EnsureInformed::FirstIfNone,
     })
 }
 

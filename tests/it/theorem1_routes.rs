@@ -1,7 +1,7 @@
 //! Theorem 1 by two routes: the full 2n×2n matrices and the exact reduction to
 //! `λ_min(H)`, `λ_max(H)` (DESIGN.md "Theorem 1"), for checks and for the SDP search.
 
-use crate::common;
+use crate::common::{self, EnsureInformed, GraphLaw, Pinning};
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
@@ -18,35 +18,13 @@ fn lambda_min(m: &DMatrix<f64>) -> f64 {
 /// A random connected weighted graph: a random spanning tree plus random extra edges, weights
 /// in [0.2, 2], and a random nonempty informed set with b_i in [0.3, 1.5].
 fn graph_strategy() -> impl Strategy<Value = Graph> {
-    (2usize..=7).prop_flat_map(|n| {
-        (
-            prop::collection::vec(0usize..1000, n),
-            prop::collection::vec(0.2f64..2.0, n * n),
-            prop::collection::vec(prop::bool::weighted(0.3), n * n),
-            prop::collection::vec(prop::option::weighted(0.4, 0.3f64..1.5), n),
-            0usize..n,
-        )
-            .prop_map(move |(parents, weights, extra, informed, forced)| {
-                let mut a = vec![vec![0.0; n]; n];
-                for i in 1..n {
-                    let j = parents[i] % i;
-                    a[i][j] = weights[i * n + j];
-                    a[j][i] = a[i][j];
-                }
-                for i in 0..n {
-                    for j in (i + 1)..n {
-                        if extra[i * n + j] && a[i][j] == 0.0 {
-                            a[i][j] = weights[j * n + i];
-                            a[j][i] = a[i][j];
-                        }
-                    }
-                }
-                let mut b: Vec<f64> = informed.iter().map(|x| x.unwrap_or(0.0)).collect();
-                if b.iter().all(|&x| x == 0.0) {
-                    b[forced] = 1.0;
-                }
-                Graph::new(a, b).expect("connected by construction")
-            })
+    common::connected_graph(GraphLaw {
+        vehicles: 2..=7,
+        weights: 0.2..2.0,
+        extra_edge: 0.3,
+        informed: 0.4,
+        pinning: Pinning::Uniform(0.3..1.5),
+        ensure_informed: EnsureInformed::RandomIfNone,
     })
 }
 

@@ -3,8 +3,9 @@
 //! on every shipped 3-vehicle topology and on random connected graphs; the exact delay margin
 //! as an upper bound; dense eigenvalues and sparse Cholesky agreeing on the verification.
 
-use crate::common;
+use crate::common::{self, Draws, EnsureInformed, GraphLaw, Pinning};
 
+use proptest::strategy::Strategy;
 use uuvlmi::theorem2::{self, EigRoute, MaxDelayOptions};
 use uuvlmi::{Gains, Graph};
 
@@ -15,40 +16,17 @@ fn graphs() -> Vec<(String, Graph)> {
     common::shipped_topologies()
 }
 
-/// A small deterministic generator (xorshift), so the "random" graphs are reproducible.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// A random connected graph: a random spanning tree plus extra edges, random weights in
-/// [0.5, 1.5], a random nonempty informed set.
-#[allow(clippy::needless_range_loop, reason = "symmetric writes a[i][j] = a[j][i] read clearer with indices")]
-fn random_graph(rng: &mut Rng, n: usize) -> Graph {
-    let mut a = vec![vec![0.0; n]; n];
-    for i in 1..n {
-        let j = (rng.next() * i as f64) as usize;
-        let w = 0.5 + rng.next();
-        a[i][j] = w;
-        a[j][i] = w;
-    }
-    for i in 0..n {
-        for j in 0..i {
-            if a[i][j] == 0.0 && rng.next() < 0.3 {
-                let w = 0.5 + rng.next();
-                a[i][j] = w;
-                a[j][i] = w;
-            }
-        }
-    }
-    let mut informed: Vec<f64> = (0..n).map(|_| if rng.next() < 0.4 { 1.0 } else { 0.0 }).collect();
-    informed[(rng.next() * n as f64) as usize] = 1.0;
-    Graph::new(a, informed).unwrap()
+/// A random connected graph on `n` vehicles: a random spanning tree plus extra edges, random
+/// weights in [0.5, 1.5], a random nonempty informed set (b_i = 1).
+fn random_graph(n: usize) -> impl Strategy<Value = Graph> {
+    common::connected_graph(GraphLaw {
+        vehicles: n..=n,
+        weights: 0.5..1.5,
+        extra_edge: 0.3,
+        informed: 0.4,
+        pinning: Pinning::Unit,
+        ensure_informed: EnsureInformed::RandomAlways,
+    })
 }
 
 /// Both routes on one graph; returns (one-SDP τ*, bisection τ) or None if neither certifies.
@@ -89,12 +67,13 @@ fn one_sdp_agrees_with_bisection_on_every_shipped_topology() {
 
 #[test]
 fn one_sdp_agrees_with_bisection_on_random_connected_graphs() {
-    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    // A seed whose four cases all certify a delay, so that each compares two values of tau*.
+    let mut draws = Draws::new(0x9e37_79b9_7f4a_7c18);
     for case in 0..4 {
         let n = 3 + case;
-        let g = random_graph(&mut rng, n);
-        let kp = 0.5 + 2.0 * rng.next();
-        let kv = 1.0 + 3.0 * rng.next();
+        let g = draws.draw(random_graph(n));
+        let kp = draws.draw(0.5..2.5);
+        let kv = draws.draw(1.0..4.0);
         both_routes(&format!("random n={n}"), &g, kp, kv);
     }
 }
@@ -162,9 +141,9 @@ fn eliminating_q_in_the_bisection_loses_nothing() {
     use uuvlmi::theorem2::QForm;
     let free = MaxDelayOptions::default();
     let elim = MaxDelayOptions { q_form: QForm::Eliminated, ..Default::default() };
-    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let mut draws = Draws::new(0x2545_f491_4f6c_dd1d);
     let mut cases: Vec<(String, Graph)> = graphs();
-    cases.extend((0..3).map(|k| (format!("random n={}", 4 + k), random_graph(&mut rng, 4 + k))));
+    cases.extend((0..3).map(|k| (format!("random n={}", 4 + k), draws.draw(random_graph(4 + k)))));
     for (name, g) in cases {
         let a = theorem2::bisect_max_delay(&g, 1.5, 3.0, BISECT_TOL, &free).unwrap();
         let b = theorem2::bisect_max_delay(&g, 1.5, 3.0, BISECT_TOL, &elim).unwrap();
