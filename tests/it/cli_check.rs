@@ -1,19 +1,8 @@
 //! `uuvlmi check` end to end: exit codes, human and JSON output, input errors.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn example(rel: &str) -> String {
-    root().join("examples").join(rel).display().to_string()
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_uuvlmi")).args(args).output().expect("binary runs")
-}
+use crate::common::{self, example, uuvlmi as run};
 
 fn code(o: &Output) -> i32 {
     o.status.code().expect("exited normally")
@@ -28,11 +17,7 @@ fn stderr(o: &Output) -> String {
 }
 
 fn tmp_file(name: &str, text: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("uuvlmi-cli-check-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    std::fs::write(&path, text).unwrap();
-    path.display().to_string()
+    common::temp_file("cli_check", name, text)
 }
 
 #[test]

@@ -2,19 +2,11 @@
 //! second route), bounded below by the paper's gains and above by the exact margin, the
 //! not-certifiable path, bad inputs, determinism.
 
-use std::process::Command;
-
 use serde_json::Value;
 use uuvlmi::theorem2::{self, MaxDelayOptions};
 use uuvlmi::Graph;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_uuvlmi"))
-}
-
-fn example(rel: &str) -> String {
-    format!("{}/examples/{rel}", env!("CARGO_MANIFEST_DIR"))
-}
+use crate::common::{bin, example};
 
 fn tmp_path(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("uuvlmi-cli-design-{}", std::process::id()));

@@ -1,24 +1,12 @@
 //! `uuvlmi margin` end to end: JSON contract, human table, exit codes, input errors.
 
-use std::process::Command;
-
 use uuvlmi::theorem2::{self, MaxDelayOptions};
 use uuvlmi::Graph;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_uuvlmi"))
-}
-
-fn example(rel: &str) -> String {
-    format!("{}/examples/{rel}", env!("CARGO_MANIFEST_DIR"))
-}
+use crate::common::{self, bin, example};
 
 fn tmp_file(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("uuvlmi-cli-margin-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    common::temp_file("cli_margin", name, text).into()
 }
 
 #[test]

@@ -1,24 +1,13 @@
 //! `uuvlmi delay-system` end to end: the shipped example systems, the JSON contract, exit codes.
 
 use std::f64::consts::PI;
-use std::path::PathBuf;
-use std::process::Command;
 
 use serde_json::Value;
 
-fn uuvlmi(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_uuvlmi")).args(args).output().expect("the binary runs")
-}
-
-fn example(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/systems").join(name).display().to_string()
-}
+use crate::common::{self, example, uuvlmi};
 
 fn temp_file(name: &str, contents: &str) -> String {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-    let path = dir.join(format!("delay_cli_{}_{name}", std::process::id()));
-    std::fs::write(&path, contents).unwrap();
-    path.display().to_string()
+    common::temp_file("delay_cli", name, contents)
 }
 
 fn json_of(output: &std::process::Output) -> Value {
@@ -27,7 +16,7 @@ fn json_of(output: &std::process::Output) -> Value {
 
 #[test]
 fn textbook_json() {
-    let out = uuvlmi(&["delay-system", "--system", &example("textbook.json"), "--json"]);
+    let out = uuvlmi(&["delay-system", "--system", &example("systems/textbook.json"), "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let v = json_of(&out);
     let tau = v["max_tau"]["exact"].as_f64().unwrap();
@@ -44,7 +33,7 @@ fn textbook_json() {
 
 #[test]
 fn scalar_human_output() {
-    let out = uuvlmi(&["delay-system", "--system", &example("scalar.json")]);
+    let out = uuvlmi(&["delay-system", "--system", &example("systems/scalar.json")]);
     assert_eq!(out.status.code(), Some(0));
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains(&format!("{:.9}", PI / 2.0)), "{text}");

@@ -1,30 +1,19 @@
 //! `uuvlmi delay-system --order N` end to end: the Bessel–Legendre keys beside the exact margin,
 //! the human table, exit codes, and the library route as the second computation.
 
-use std::path::PathBuf;
-use std::process::Command;
-
 use serde_json::Value;
 use uuvlmi::delay::DelaySystem;
 use uuvlmi::lkf::{hierarchy, LkfSettings, LkfSystem};
 
-fn uuvlmi(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_uuvlmi")).args(args).output().expect("the binary runs")
-}
-
-fn example(name: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/systems").join(name).display().to_string()
-}
+use crate::common::{self, example, uuvlmi};
 
 fn temp_file(name: &str, contents: &str) -> String {
-    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("lkf_cli_{}_{name}", std::process::id()));
-    std::fs::write(&path, contents).unwrap();
-    path.display().to_string()
+    common::temp_file("lkf_cli", name, contents)
 }
 
 #[test]
 fn textbook_json_order_3() {
-    let out = uuvlmi(&["delay-system", "--system", &example("textbook.json"), "--order", "3", "--json"]);
+    let out = uuvlmi(&["delay-system", "--system", &example("systems/textbook.json"), "--order", "3", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let exact = v["max_tau"]["exact"].as_f64().unwrap();
@@ -32,7 +21,7 @@ fn textbook_json_order_3() {
     assert_eq!(bl.len(), 4);
     let ratios = v["ratio_to_exact"]["bessel_legendre"].as_array().unwrap();
     // The library computes the same numbers (same deterministic bisection).
-    let system = DelaySystem::from_path(example("textbook.json")).unwrap();
+    let system = DelaySystem::from_path(example("systems/textbook.json")).unwrap();
     let lib = hierarchy(&LkfSystem::full(&system), 3, &LkfSettings::default()).unwrap();
     for (order, h) in bl.iter().enumerate() {
         assert!(*h <= exact, "order {order}");
@@ -51,7 +40,7 @@ fn textbook_json_order_3() {
 
 #[test]
 fn without_order_no_lkf_keys() {
-    let out = uuvlmi(&["delay-system", "--system", &example("scalar.json"), "--json"]);
+    let out = uuvlmi(&["delay-system", "--system", &example("systems/scalar.json"), "--json"]);
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["max_tau"].get("bessel_legendre").is_none());
     assert!(v.get("bessel_legendre").is_none());
@@ -59,7 +48,7 @@ fn without_order_no_lkf_keys() {
 
 #[test]
 fn human_table() {
-    let out = uuvlmi(&["delay-system", "--system", &example("scalar.json"), "--order", "1"]);
+    let out = uuvlmi(&["delay-system", "--system", &example("systems/scalar.json"), "--order", "1"]);
     assert_eq!(out.status.code(), Some(0));
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("Bessel-Legendre LKF certificates"), "{text}");
@@ -81,9 +70,9 @@ fn unstable_at_zero_exits_1_with_message() {
 
 #[test]
 fn order_out_of_range_exits_2() {
-    let out = uuvlmi(&["delay-system", "--system", &example("scalar.json"), "--order", "4"]);
+    let out = uuvlmi(&["delay-system", "--system", &example("systems/scalar.json"), "--order", "4"]);
     assert_eq!(out.status.code(), Some(2));
-    let out = uuvlmi(&["delay-system", "--system", &example("scalar.json"), "--order", "1", "--lkf-margin", "0"]);
+    let out = uuvlmi(&["delay-system", "--system", &example("systems/scalar.json"), "--order", "1", "--lkf-margin", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8(out.stderr).unwrap().contains("margin"));
 }

@@ -8,9 +8,7 @@ use uuvlmi::delay::tracking_exact_margin;
 use uuvlmi::lkf::{tracking_check, tracking_max_delay, LkfSettings};
 use uuvlmi::Graph;
 
-fn example(rel: &str) -> String {
-    format!("{}/examples/{rel}", env!("CARGO_MANIFEST_DIR"))
-}
+use crate::common::example;
 
 fn design(args: &[&str]) -> (Option<i32>, Value, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_uuvlmi")).arg("design").args(args).output().unwrap();

@@ -5,7 +5,8 @@
 
 use std::f64::consts::PI;
 
-use crate::lkf_common::{lambda_max, lambda_min, rebuild};
+use crate::common::{lambda_max, lambda_min};
+use crate::lkf_common::rebuild;
 use uuvlmi::delay::{exact_delay_margin, DelaySystem};
 use uuvlmi::lkf::{
     check_bessel_legendre, hierarchy, max_certified_delay, max_certified_delay_above, max_certified_delay_in, LkfError, LkfSettings, LkfSystem, UpperBracket,

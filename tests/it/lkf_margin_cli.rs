@@ -7,9 +7,7 @@ use serde_json::Value;
 use uuvlmi::lkf::{tracking_hierarchy, LkfSettings};
 use uuvlmi::Graph;
 
-fn example(rel: &str) -> String {
-    format!("{}/examples/{rel}", env!("CARGO_MANIFEST_DIR"))
-}
+use crate::common::example;
 
 fn margin(args: &[&str]) -> (Option<i32>, Value) {
     let out = Command::new(env!("CARGO_BIN_EXE_uuvlmi")).arg("margin").args(args).output().unwrap();

@@ -4,9 +4,8 @@
 //! passes an independent dense re-assembly, and the factored and full functionals agree in
 //! ordering with the exact bound.
 
-use crate::lkf_common::{lambda_max, lambda_min, rebuild};
-
-use std::path::PathBuf;
+use crate::common::{self, lambda_max, lambda_min};
+use crate::lkf_common::rebuild;
 
 use uuvlmi::delay::{exact_delay_margin, tracking_delay_system, tracking_exact_margin};
 use uuvlmi::lkf::{check_bessel_legendre, hierarchy_with_margin, tracking_hierarchy, LkfSettings, LkfSystem};
@@ -16,10 +15,7 @@ const KP: f64 = 1.5;
 const KV: f64 = 3.0;
 
 fn graphs() -> Vec<(String, Graph)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/graphs");
-    let mut paths: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
-    paths.sort();
-    paths.into_iter().map(|p| (p.file_name().unwrap().to_string_lossy().to_string(), Graph::from_path(&p).unwrap())).collect()
+    common::shipped_topologies()
 }
 
 #[test]
@@ -78,7 +74,7 @@ fn certificate_rechecked_by_independent_assembly() {
 #[test]
 fn full_functional_also_below_exact() {
     // The full-state functional (C = I) on one topology: below the exact margin, non-decreasing.
-    let (_, graph) = graphs().into_iter().find(|(n, _)| n == "path-end.json").unwrap();
+    let (_, graph) = graphs().into_iter().find(|(n, _)| n == "path-end").unwrap();
     let report = tracking_exact_margin(&graph, KP, KV).unwrap();
     let exact = report.max_tau().unwrap();
     let full = LkfSystem::full(&tracking_delay_system(&graph, KP, KV).unwrap());

@@ -1,19 +1,12 @@
 //! Theorem 1 by two routes: the full 2n×2n matrices and the exact reduction to
 //! `λ_min(H)`, `λ_max(H)` (DESIGN.md "Theorem 1"), for checks and for the SDP search.
 
-use crate::common::{self, EnsureInformed, GraphLaw, Pinning};
+use crate::common::{self, lambda_max, lambda_min, EnsureInformed, GraphLaw, Pinning};
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
 use uuvlmi::theorem1::{self, Formulation, SearchSettings};
 use uuvlmi::{Gains, Graph};
-
-fn lambda_max(m: &DMatrix<f64>) -> f64 {
-    SymmetricEigen::new(m.clone()).eigenvalues.max()
-}
-fn lambda_min(m: &DMatrix<f64>) -> f64 {
-    SymmetricEigen::new(m.clone()).eigenvalues.min()
-}
 
 /// A random connected weighted graph: a random spanning tree plus random extra edges, weights
 /// in [0.2, 2], and a random nonempty informed set with b_i in [0.3, 1.5].

@@ -1,7 +1,10 @@
 //! Shared fixtures of the integration tests.
 
 use std::ops::{Range, RangeInclusive};
+use std::path::PathBuf;
+use std::process::{Command, Output};
 
+use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{FileFailurePersistence, RngAlgorithm, TestRng, TestRunner};
@@ -19,6 +22,42 @@ pub fn shipped_topologies() -> Vec<(String, Graph)> {
         .collect();
     out.sort_by(|a, b| a.0.cmp(&b.0));
     out
+}
+
+/// The path of a shipped input, `rel` relative to `examples/` (e.g. `graphs/path-end.json`).
+pub fn example(rel: &str) -> String {
+    format!("{}/examples/{rel}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The `uuvlmi` binary, ready for arguments.
+pub fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_uuvlmi"))
+}
+
+/// Runs the `uuvlmi` binary with `args` to completion.
+pub fn uuvlmi(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+/// Writes `contents` to the file `name` in a folder of this test binary's temporary directory
+/// named by `tag` and the process id, and returns its path. Every module runs in the same
+/// process, so each passes its own `tag` (its name) to keep its files apart.
+pub fn temp_file(tag: &str, name: &str, contents: &str) -> String {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, contents).unwrap();
+    path.display().to_string()
+}
+
+/// Largest eigenvalue of a symmetric matrix (nalgebra).
+pub fn lambda_max(m: &DMatrix<f64>) -> f64 {
+    SymmetricEigen::new(m.clone()).eigenvalues.max()
+}
+
+/// Smallest eigenvalue of a symmetric matrix (nalgebra).
+pub fn lambda_min(m: &DMatrix<f64>) -> f64 {
+    SymmetricEigen::new(m.clone()).eigenvalues.min()
 }
 
 /// proptest's default configuration, with failing cases persisted beside the test's module as

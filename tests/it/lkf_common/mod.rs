@@ -1,14 +1,6 @@
 //! Shared by the LKF tests: an independent dense re-assembly of the Bessel–Legendre LMI.
 
-use nalgebra::{DMatrix, SymmetricEigen};
-
-pub fn lambda_max(m: &DMatrix<f64>) -> f64 {
-    SymmetricEigen::new(m.clone()).eigenvalues.max()
-}
-
-pub fn lambda_min(m: &DMatrix<f64>) -> f64 {
-    SymmetricEigen::new(m.clone()).eigenvalues.min()
-}
+use nalgebra::DMatrix;
 
 /// `Φ_N(h)` and `P + diag(0_n, S, 3S, …)/h` for `ẋ = A x + B_d y(t−h)`, `y = C x`, rebuilt
 /// block by block from the derivation in src/lkf.rs's docs with dense nalgebra code, independent
