@@ -23,7 +23,8 @@ pub struct SolverSettings {
     pub tol_infeas_abs: f64,
     pub tol_infeas_rel: f64,
     /// Clarabel's chordal decomposition of PSD cones (exploits the aggregate sparsity of
-    /// the LMIs; DESIGN.md measured it decisive for large sparse LMIs).
+    /// the LMIs; on by default: a planning prototype found it decisive for large sparse LMIs,
+    /// docs/derivations.md#solver-psd-cone-and-chordal-decomposition).
     pub chordal_decomposition: bool,
     pub verify: VerifySettings,
 }
