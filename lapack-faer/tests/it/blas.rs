@@ -15,7 +15,11 @@ fn tol32(k: usize) -> f64 {
 }
 
 fn opget(a: &Padded, trans: u8, i: usize, j: usize) -> f64 {
-    if trans == b'N' { a.get(i, j) } else { a.get(j, i) }
+    if trans == b'N' {
+        a.get(i, j)
+    } else {
+        a.get(j, i)
+    }
 }
 
 #[test]
@@ -49,9 +53,37 @@ fn gemm_all_transposes_matches_naive() {
                     let (mi, ni, ki) = (m as i32, n as i32, k as i32);
                     let mut c32 = cm.to_f32();
                     unsafe {
-                        dgemm_(&c(ta), &c(tb), &mi, &ni, &ki, &alpha, a.data.as_ptr(), &a.ld_i32(), b.data.as_ptr(), &b.ld_i32(), &beta, cm.data.as_mut_ptr(), &cm.ld_i32());
+                        dgemm_(
+                            &c(ta),
+                            &c(tb),
+                            &mi,
+                            &ni,
+                            &ki,
+                            &alpha,
+                            a.data.as_ptr(),
+                            &a.ld_i32(),
+                            b.data.as_ptr(),
+                            &b.ld_i32(),
+                            &beta,
+                            cm.data.as_mut_ptr(),
+                            &cm.ld_i32(),
+                        );
                         let (al, be) = (alpha as f32, beta as f32);
-                        sgemm_(&c(ta), &c(tb), &mi, &ni, &ki, &al, a.to_f32().as_ptr(), &a.ld_i32(), b.to_f32().as_ptr(), &b.ld_i32(), &be, c32.as_mut_ptr(), &cm.ld_i32());
+                        sgemm_(
+                            &c(ta),
+                            &c(tb),
+                            &mi,
+                            &ni,
+                            &ki,
+                            &al,
+                            a.to_f32().as_ptr(),
+                            &a.ld_i32(),
+                            b.to_f32().as_ptr(),
+                            &b.ld_i32(),
+                            &be,
+                            c32.as_mut_ptr(),
+                            &cm.ld_i32(),
+                        );
                     }
                     for i in 0..m {
                         for j in 0..n {
@@ -77,7 +109,21 @@ fn gemm_large_uses_fast_path_correctly() {
     let c0 = cm.clone();
     let want = naive_mul(m, n, k, |i, l| a.get(i, l), |l, j| b.get(j, l));
     unsafe {
-        dgemm_(&c(b'N'), &c(b'T'), &(m as i32), &(n as i32), &(k as i32), &1.5, a.data.as_ptr(), &a.ld_i32(), b.data.as_ptr(), &b.ld_i32(), &-0.5, cm.data.as_mut_ptr(), &cm.ld_i32());
+        dgemm_(
+            &c(b'N'),
+            &c(b'T'),
+            &(m as i32),
+            &(n as i32),
+            &(k as i32),
+            &1.5,
+            a.data.as_ptr(),
+            &a.ld_i32(),
+            b.data.as_ptr(),
+            &b.ld_i32(),
+            &-0.5,
+            cm.data.as_mut_ptr(),
+            &cm.ld_i32(),
+        );
     }
     for i in 0..m {
         for j in 0..n {
@@ -93,12 +139,12 @@ fn gemm_illegal_arguments_leave_c_untouched() {
     // (transa, transb, m, n, k, lda, ldb, ldc)
     type Case = (u8, u8, i32, i32, i32, i32, i32, i32);
     let cases: [Case; 6] = [
-        (b'X', b'N', 2, 2, 2, 2, 2, 2), // transa
-        (b'N', b'Q', 2, 2, 2, 2, 2, 2), // transb
+        (b'X', b'N', 2, 2, 2, 2, 2, 2),  // transa
+        (b'N', b'Q', 2, 2, 2, 2, 2, 2),  // transb
         (b'N', b'N', -1, 2, 2, 2, 2, 2), // m
-        (b'N', b'N', 3, 2, 2, 2, 2, 3), // lda < m
-        (b'N', b'N', 2, 2, 3, 2, 2, 2), // ldb < k
-        (b'N', b'N', 3, 2, 2, 3, 2, 2), // ldc < m
+        (b'N', b'N', 3, 2, 2, 2, 2, 3),  // lda < m
+        (b'N', b'N', 2, 2, 3, 2, 2, 2),  // ldb < k
+        (b'N', b'N', 3, 2, 2, 3, 2, 2),  // ldc < m
     ];
     for (ta, tb, m, n, k, lda, ldb, ldc) in cases {
         unsafe { dgemm_(&c(ta), &c(tb), &m, &n, &k, &1.0, a.as_ptr(), &lda, a.as_ptr(), &ldb, &0.0, cm.as_mut_ptr(), &ldc) };
@@ -148,10 +194,15 @@ fn syrk_and_syr2k_match_naive_on_their_triangle_only() {
                         }
                     }
                     let base = |i: usize, j: usize| if beta == 0.0 { 0.0 } else { beta * c0.get(i, j) };
-                    let want_rk: Vec<Vec<f64>> =
-                        (0..n).map(|i| (0..n).map(|j| alpha * (0..k).map(|l| x(i, l) * x(j, l)).sum::<f64>() + base(i, j)).collect()).collect();
+                    let want_rk: Vec<Vec<f64>> = (0..n)
+                        .map(|i| (0..n).map(|j| alpha * (0..k).map(|l| x(i, l) * x(j, l)).sum::<f64>() + base(i, j)).collect())
+                        .collect();
                     let want_r2k: Vec<Vec<f64>> = (0..n)
-                        .map(|i| (0..n).map(|j| alpha * (0..k).map(|l| x(i, l) * y(j, l) + y(i, l) * x(j, l)).sum::<f64>() + base(i, j)).collect())
+                        .map(|i| {
+                            (0..n)
+                                .map(|j| alpha * (0..k).map(|l| x(i, l) * y(j, l) + y(i, l) * x(j, l)).sum::<f64>() + base(i, j))
+                                .collect()
+                        })
                         .collect();
                     let (ni, ki) = (n as i32, k as i32);
                     let mut c1 = c0.clone();
@@ -159,11 +210,48 @@ fn syrk_and_syr2k_match_naive_on_their_triangle_only() {
                     let mut s1 = c0.to_f32();
                     let mut s2 = c0.to_f32();
                     unsafe {
-                        dsyrk_(&c(uplo), &c(trans), &ni, &ki, &alpha, a.data.as_ptr(), &a.ld_i32(), &beta, c1.data.as_mut_ptr(), &c1.ld_i32());
-                        dsyr2k_(&c(uplo), &c(trans), &ni, &ki, &alpha, a.data.as_ptr(), &a.ld_i32(), b.data.as_ptr(), &b.ld_i32(), &beta, c2.data.as_mut_ptr(), &c2.ld_i32());
+                        dsyrk_(
+                            &c(uplo),
+                            &c(trans),
+                            &ni,
+                            &ki,
+                            &alpha,
+                            a.data.as_ptr(),
+                            &a.ld_i32(),
+                            &beta,
+                            c1.data.as_mut_ptr(),
+                            &c1.ld_i32(),
+                        );
+                        dsyr2k_(
+                            &c(uplo),
+                            &c(trans),
+                            &ni,
+                            &ki,
+                            &alpha,
+                            a.data.as_ptr(),
+                            &a.ld_i32(),
+                            b.data.as_ptr(),
+                            &b.ld_i32(),
+                            &beta,
+                            c2.data.as_mut_ptr(),
+                            &c2.ld_i32(),
+                        );
                         let (al, be) = (alpha as f32, beta as f32);
                         ssyrk_(&c(uplo), &c(trans), &ni, &ki, &al, a.to_f32().as_ptr(), &a.ld_i32(), &be, s1.as_mut_ptr(), &c0.ld_i32());
-                        ssyr2k_(&c(uplo), &c(trans), &ni, &ki, &al, a.to_f32().as_ptr(), &a.ld_i32(), b.to_f32().as_ptr(), &b.ld_i32(), &be, s2.as_mut_ptr(), &c0.ld_i32());
+                        ssyr2k_(
+                            &c(uplo),
+                            &c(trans),
+                            &ni,
+                            &ki,
+                            &al,
+                            a.to_f32().as_ptr(),
+                            &a.ld_i32(),
+                            b.to_f32().as_ptr(),
+                            &b.ld_i32(),
+                            &be,
+                            s2.as_mut_ptr(),
+                            &c0.ld_i32(),
+                        );
                     }
                     check_triangle(&c1, &c0, uplo, &want_rk, tol64(k), "dsyrk");
                     check_triangle(&c2, &c0, uplo, &want_r2k, tol64(2 * k), "dsyr2k");
@@ -204,13 +292,28 @@ fn gemv_and_symv_match_naive_with_strides() {
                     let x: Vec<f64> = (0..lx).map(|_| rng.next()).collect();
                     let y0: Vec<f64> = (0..ly).map(|_| if beta == 0.0 { f64::NAN } else { rng.next() }).collect();
                     let want: Vec<f64> = (0..ly)
-                        .map(|i| alpha * (0..lx).map(|l| opget(&a, trans, i, l) * x[l]).sum::<f64>() + if beta == 0.0 { 0.0 } else { beta * y0[i] })
+                        .map(|i| {
+                            alpha * (0..lx).map(|l| opget(&a, trans, i, l) * x[l]).sum::<f64>()
+                                + if beta == 0.0 { 0.0 } else { beta * y0[i] }
+                        })
                         .collect();
                     let xs = strided(&x, incx);
                     let mut ys = strided(&y0, incy);
                     let sentinel_slots: Vec<usize> = (0..ys.len()).filter(|&k| ys[k] == SENTINEL).collect();
                     unsafe {
-                        dgemv_(&c(trans), &(m as i32), &(n as i32), &alpha, a.data.as_ptr(), &a.ld_i32(), xs.as_ptr(), &incx, &beta, ys.as_mut_ptr(), &incy);
+                        dgemv_(
+                            &c(trans),
+                            &(m as i32),
+                            &(n as i32),
+                            &alpha,
+                            a.data.as_ptr(),
+                            &a.ld_i32(),
+                            xs.as_ptr(),
+                            &incx,
+                            &beta,
+                            ys.as_mut_ptr(),
+                            &incy,
+                        );
                     }
                     let got = unstrided(&ys, ly, incy);
                     if m == 0 || n == 0 {
@@ -225,7 +328,19 @@ fn gemv_and_symv_match_naive_with_strides() {
                     let mut y32: Vec<f32> = strided(&y0, incy).iter().map(|&v| v as f32).collect();
                     let xs32: Vec<f32> = xs.iter().map(|&v| v as f32).collect();
                     unsafe {
-                        sgemv_(&c(trans), &(m as i32), &(n as i32), &(alpha as f32), a.to_f32().as_ptr(), &a.ld_i32(), xs32.as_ptr(), &incx, &(beta as f32), y32.as_mut_ptr(), &incy);
+                        sgemv_(
+                            &c(trans),
+                            &(m as i32),
+                            &(n as i32),
+                            &(alpha as f32),
+                            a.to_f32().as_ptr(),
+                            &a.ld_i32(),
+                            xs32.as_ptr(),
+                            &incx,
+                            &(beta as f32),
+                            y32.as_mut_ptr(),
+                            &incy,
+                        );
                     }
                     let got32 = unstrided(&y32.iter().map(|&v| v as f64).collect::<Vec<_>>(), ly, incy);
                     for i in 0..ly {
@@ -251,15 +366,38 @@ fn gemv_and_symv_match_naive_with_strides() {
                     }
                     let x: Vec<f64> = (0..n).map(|_| rng.next()).collect();
                     let y0: Vec<f64> = (0..n).map(|_| if beta == 0.0 { f64::NAN } else { rng.next() }).collect();
-                    let want: Vec<f64> =
-                        (0..n).map(|i| alpha * (0..n).map(|l| s.get(i, l) * x[l]).sum::<f64>() + if beta == 0.0 { 0.0 } else { beta * y0[i] }).collect();
+                    let want: Vec<f64> = (0..n)
+                        .map(|i| alpha * (0..n).map(|l| s.get(i, l) * x[l]).sum::<f64>() + if beta == 0.0 { 0.0 } else { beta * y0[i] })
+                        .collect();
                     let xs = strided(&x, incx);
                     let mut ys = strided(&y0, incy);
                     let mut y32: Vec<f32> = ys.iter().map(|&v| v as f32).collect();
                     let xs32: Vec<f32> = xs.iter().map(|&v| v as f32).collect();
                     unsafe {
-                        dsymv_(&c(uplo), &(n as i32), &alpha, a.data.as_ptr(), &a.ld_i32(), xs.as_ptr(), &incx, &beta, ys.as_mut_ptr(), &incy);
-                        ssymv_(&c(uplo), &(n as i32), &(alpha as f32), a.to_f32().as_ptr(), &a.ld_i32(), xs32.as_ptr(), &incx, &(beta as f32), y32.as_mut_ptr(), &incy);
+                        dsymv_(
+                            &c(uplo),
+                            &(n as i32),
+                            &alpha,
+                            a.data.as_ptr(),
+                            &a.ld_i32(),
+                            xs.as_ptr(),
+                            &incx,
+                            &beta,
+                            ys.as_mut_ptr(),
+                            &incy,
+                        );
+                        ssymv_(
+                            &c(uplo),
+                            &(n as i32),
+                            &(alpha as f32),
+                            a.to_f32().as_ptr(),
+                            &a.ld_i32(),
+                            xs32.as_ptr(),
+                            &incx,
+                            &(beta as f32),
+                            y32.as_mut_ptr(),
+                            &incy,
+                        );
                     }
                     let got = unstrided(&ys, n, incy);
                     let got32 = unstrided(&y32.iter().map(|&v| v as f64).collect::<Vec<_>>(), n, incy);

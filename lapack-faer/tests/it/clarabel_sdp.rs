@@ -121,7 +121,8 @@ fn clarabel_basic_sdp_reference_solution() {
     let settings = DefaultSettings { verbose: false, ..DefaultSettings::default() };
     let mut solver = DefaultSolver::<f64>::new(&P, &c, &A, &b, &cones, settings).unwrap();
     solver.solve();
-    let refsol = [-3.0729833267361095, 0.3696004167288786, -0.022226685581313674, 0.31441213129613066, -0.026739700851545107, -0.016084530571308823];
+    let refsol =
+        [-3.0729833267361095, 0.3696004167288786, -0.022226685581313674, 0.31441213129613066, -0.026739700851545107, -0.016084530571308823];
     assert_eq!(solver.solution.status, SolverStatus::Solved);
     let dist: f64 = solver.solution.x.iter().zip(refsol).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
     assert!(dist <= 1e-6, "distance to reference {dist}");

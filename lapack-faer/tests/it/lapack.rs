@@ -17,7 +17,11 @@ fn to_faer(a: &Padded) -> Mat<f64> {
 }
 
 fn in_triangle(uplo: u8, i: usize, j: usize) -> bool {
-    if uplo == b'U' { i <= j } else { i >= j }
+    if uplo == b'U' {
+        i <= j
+    } else {
+        i >= j
+    }
 }
 
 // ---------------------------------------------------------------- potrf / potrs
@@ -53,7 +57,11 @@ fn potrf_factor_reconstructs_and_keeps_other_triangle() {
             // Factor G (lower) with A = G Gᵀ: G = L, or G = Uᵀ.
             let g = |i: usize, j: usize| {
                 let (r, s) = if ul == b'L' { (i, j) } else { (j, i) };
-                if in_triangle(ul, r, s) { a.get(r, s) } else { 0.0 }
+                if in_triangle(ul, r, s) {
+                    a.get(r, s)
+                } else {
+                    0.0
+                }
             };
             if ul == b'L' {
                 // Lower case: compare to faer's own Cholesky factor directly.
@@ -148,7 +156,18 @@ fn potrs_solves_with_both_factor_layouts() {
                 assert_eq!(info, 0);
                 let b = Padded::random(&mut rng, n, nrhs, 3);
                 let mut x = b.clone();
-                unsafe { dpotrs_(&c(uplo), &(n as i32), &(nrhs as i32), f.data.as_ptr(), &f.ld_i32(), x.data.as_mut_ptr(), &x.ld_i32(), &mut info) };
+                unsafe {
+                    dpotrs_(
+                        &c(uplo),
+                        &(n as i32),
+                        &(nrhs as i32),
+                        f.data.as_ptr(),
+                        &f.ld_i32(),
+                        x.data.as_mut_ptr(),
+                        &x.ld_i32(),
+                        &mut info,
+                    )
+                };
                 assert_eq!(info, 0);
                 assert!(x.padding_intact());
                 for r in 0..nrhs {
@@ -187,7 +206,29 @@ fn syevr(jobz: u8, range: u8, uplo: u8, a: &mut Padded, vl: f64, vu: f64, il: i3
     let mut work = vec![0.0; 1];
     let mut iwork = vec![0; 1];
     unsafe {
-        dsyevr_(&c(jobz), &c(range), &c(uplo), &(n as i32), a.data.as_mut_ptr(), &a.ld_i32(), &vl, &vu, &il, &iu, &-1.0, &mut m, w.as_mut_ptr(), z.data.as_mut_ptr(), &z.ld_i32(), isuppz.as_mut_ptr(), work.as_mut_ptr(), &-1, iwork.as_mut_ptr(), &-1, &mut info);
+        dsyevr_(
+            &c(jobz),
+            &c(range),
+            &c(uplo),
+            &(n as i32),
+            a.data.as_mut_ptr(),
+            &a.ld_i32(),
+            &vl,
+            &vu,
+            &il,
+            &iu,
+            &-1.0,
+            &mut m,
+            w.as_mut_ptr(),
+            z.data.as_mut_ptr(),
+            &z.ld_i32(),
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            &-1,
+            iwork.as_mut_ptr(),
+            &-1,
+            &mut info,
+        );
     }
     assert_eq!(info, 0, "query");
     assert_eq!(work[0], (26 * n).max(1) as f64);
@@ -196,7 +237,29 @@ fn syevr(jobz: u8, range: u8, uplo: u8, a: &mut Padded, vl: f64, vu: f64, il: i3
     work.resize(lwork as usize, 0.0);
     iwork.resize(liwork as usize, 0);
     unsafe {
-        dsyevr_(&c(jobz), &c(range), &c(uplo), &(n as i32), a.data.as_mut_ptr(), &a.ld_i32(), &vl, &vu, &il, &iu, &-1.0, &mut m, w.as_mut_ptr(), z.data.as_mut_ptr(), &z.ld_i32(), isuppz.as_mut_ptr(), work.as_mut_ptr(), &lwork, iwork.as_mut_ptr(), &liwork, &mut info);
+        dsyevr_(
+            &c(jobz),
+            &c(range),
+            &c(uplo),
+            &(n as i32),
+            a.data.as_mut_ptr(),
+            &a.ld_i32(),
+            &vl,
+            &vu,
+            &il,
+            &iu,
+            &-1.0,
+            &mut m,
+            w.as_mut_ptr(),
+            z.data.as_mut_ptr(),
+            &z.ld_i32(),
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            &lwork,
+            iwork.as_mut_ptr(),
+            &liwork,
+            &mut info,
+        );
     }
     (m, w, z, isuppz, info)
 }
@@ -286,11 +349,49 @@ fn syevr_argument_errors_and_small_workspace() {
     let mut isuppz = vec![0; 8];
     let mut work = vec![0.0; 26 * n];
     let mut iwork = vec![0; 10 * n];
-    let run = |jobz: u8, range: u8, uplo: u8, nn: i32, lda: i32, vl: f64, vu: f64, il: i32, iu: i32, ldz: i32, lwork: i32, liwork: i32,
-               a: &mut [f64], w: &mut [f64], z: &mut [f64], isuppz: &mut [i32], work: &mut [f64], iwork: &mut [i32]| {
+    let run = |jobz: u8,
+               range: u8,
+               uplo: u8,
+               nn: i32,
+               lda: i32,
+               vl: f64,
+               vu: f64,
+               il: i32,
+               iu: i32,
+               ldz: i32,
+               lwork: i32,
+               liwork: i32,
+               a: &mut [f64],
+               w: &mut [f64],
+               z: &mut [f64],
+               isuppz: &mut [i32],
+               work: &mut [f64],
+               iwork: &mut [i32]| {
         let (mut m, mut info) = (0, 0);
         unsafe {
-            dsyevr_(&c(jobz), &c(range), &c(uplo), &nn, a.as_mut_ptr(), &lda, &vl, &vu, &il, &iu, &0.0, &mut m, w.as_mut_ptr(), z.as_mut_ptr(), &ldz, isuppz.as_mut_ptr(), work.as_mut_ptr(), &lwork, iwork.as_mut_ptr(), &liwork, &mut info);
+            dsyevr_(
+                &c(jobz),
+                &c(range),
+                &c(uplo),
+                &nn,
+                a.as_mut_ptr(),
+                &lda,
+                &vl,
+                &vu,
+                &il,
+                &iu,
+                &0.0,
+                &mut m,
+                w.as_mut_ptr(),
+                z.as_mut_ptr(),
+                &ldz,
+                isuppz.as_mut_ptr(),
+                work.as_mut_ptr(),
+                &lwork,
+                iwork.as_mut_ptr(),
+                &liwork,
+                &mut info,
+            );
         }
         info
     };
@@ -311,7 +412,8 @@ fn syevr_argument_errors_and_small_workspace() {
         (b'N', b'A', b'U', 4, 4, 0., 0., 0, 0, 4, lw - 1, liw, -18),
     ];
     for (jobz, range, uplo, nn, lda, vl, vu, il, iu, ldz, lwork, liwork, want) in cases {
-        let info = run(jobz, range, uplo, nn, lda, vl, vu, il, iu, ldz, lwork, liwork, &mut a, &mut w, &mut z, &mut isuppz, &mut work, &mut iwork);
+        let info =
+            run(jobz, range, uplo, nn, lda, vl, vu, il, iu, ldz, lwork, liwork, &mut a, &mut w, &mut z, &mut isuppz, &mut work, &mut iwork);
         assert_eq!(info, want, "case jobz={} range={} uplo={}", jobz as char, range as char, uplo as char);
     }
     let info = run(b'N', b'A', b'U', 4, 4, 0., 0., 0, 0, 4, lw, liw - 1, &mut a, &mut w, &mut z, &mut isuppz, &mut work, &mut iwork);
@@ -337,12 +439,56 @@ fn ssyevr_matches_dsyevr() {
     let (mut m, mut info) = (0, 0);
     let ni = n as i32;
     unsafe {
-        ssyevr_(&c(b'N'), &c(b'A'), &c(b'U'), &ni, a32.as_mut_ptr(), &ni, &0.0, &0.0, &0, &0, &-1.0, &mut m, w.as_mut_ptr(), z.as_mut_ptr(), &ni, isuppz.as_mut_ptr(), work.as_mut_ptr(), &-1, iwork.as_mut_ptr(), &-1, &mut info);
+        ssyevr_(
+            &c(b'N'),
+            &c(b'A'),
+            &c(b'U'),
+            &ni,
+            a32.as_mut_ptr(),
+            &ni,
+            &0.0,
+            &0.0,
+            &0,
+            &0,
+            &-1.0,
+            &mut m,
+            w.as_mut_ptr(),
+            z.as_mut_ptr(),
+            &ni,
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            &-1,
+            iwork.as_mut_ptr(),
+            &-1,
+            &mut info,
+        );
         assert_eq!(info, 0);
         let (lw, liw) = (work[0] as i32, iwork[0]);
         work.resize(lw as usize, 0.0);
         iwork.resize(liw as usize, 0);
-        ssyevr_(&c(b'N'), &c(b'A'), &c(b'U'), &ni, a32.as_mut_ptr(), &ni, &0.0, &0.0, &0, &0, &-1.0, &mut m, w.as_mut_ptr(), z.as_mut_ptr(), &ni, isuppz.as_mut_ptr(), work.as_mut_ptr(), &lw, iwork.as_mut_ptr(), &liw, &mut info);
+        ssyevr_(
+            &c(b'N'),
+            &c(b'A'),
+            &c(b'U'),
+            &ni,
+            a32.as_mut_ptr(),
+            &ni,
+            &0.0,
+            &0.0,
+            &0,
+            &0,
+            &-1.0,
+            &mut m,
+            w.as_mut_ptr(),
+            z.as_mut_ptr(),
+            &ni,
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            &lw,
+            iwork.as_mut_ptr(),
+            &liw,
+            &mut info,
+        );
     }
     assert_eq!((info, m), (0, ni));
     for i in 0..n {
@@ -411,7 +557,22 @@ fn gesdd_all_jobs_and_shapes() {
             let mut info = 0;
             let (mi, ni) = (m as i32, n as i32);
             unsafe {
-                dgesdd_(&c(jobz), &mi, &ni, a.data.as_mut_ptr(), &a.ld_i32(), s.as_mut_ptr(), u.data.as_mut_ptr(), &u.ld_i32(), vt.data.as_mut_ptr(), &vt.ld_i32(), work.as_mut_ptr(), &-1, iwork.as_mut_ptr(), &mut info);
+                dgesdd_(
+                    &c(jobz),
+                    &mi,
+                    &ni,
+                    a.data.as_mut_ptr(),
+                    &a.ld_i32(),
+                    s.as_mut_ptr(),
+                    u.data.as_mut_ptr(),
+                    &u.ld_i32(),
+                    vt.data.as_mut_ptr(),
+                    &vt.ld_i32(),
+                    work.as_mut_ptr(),
+                    &-1,
+                    iwork.as_mut_ptr(),
+                    &mut info,
+                );
             }
             assert_eq!(info, 0);
             let lwork = work[0] as i32;
@@ -425,7 +586,22 @@ fn gesdd_all_jobs_and_shapes() {
             assert_eq!(lwork, documented, "LAPACK's minimal lwork");
             work.resize(lwork as usize, 0.0);
             unsafe {
-                dgesdd_(&c(jobz), &mi, &ni, a.data.as_mut_ptr(), &a.ld_i32(), s.as_mut_ptr(), u.data.as_mut_ptr(), &u.ld_i32(), vt.data.as_mut_ptr(), &vt.ld_i32(), work.as_mut_ptr(), &lwork, iwork.as_mut_ptr(), &mut info);
+                dgesdd_(
+                    &c(jobz),
+                    &mi,
+                    &ni,
+                    a.data.as_mut_ptr(),
+                    &a.ld_i32(),
+                    s.as_mut_ptr(),
+                    u.data.as_mut_ptr(),
+                    &u.ld_i32(),
+                    vt.data.as_mut_ptr(),
+                    &vt.ld_i32(),
+                    work.as_mut_ptr(),
+                    &lwork,
+                    iwork.as_mut_ptr(),
+                    &mut info,
+                );
             }
             assert_eq!(info, 0);
             assert!(u.padding_intact() && vt.padding_intact() && a.padding_intact());
@@ -438,7 +614,22 @@ fn gesdd_all_jobs_and_shapes() {
             // One lwork short of the minimum is an argument error.
             let short = lwork - 1;
             unsafe {
-                dgesdd_(&c(jobz), &mi, &ni, a.data.as_mut_ptr(), &a.ld_i32(), s.as_mut_ptr(), u.data.as_mut_ptr(), &u.ld_i32(), vt.data.as_mut_ptr(), &vt.ld_i32(), work.as_mut_ptr(), &short, iwork.as_mut_ptr(), &mut info);
+                dgesdd_(
+                    &c(jobz),
+                    &mi,
+                    &ni,
+                    a.data.as_mut_ptr(),
+                    &a.ld_i32(),
+                    s.as_mut_ptr(),
+                    u.data.as_mut_ptr(),
+                    &u.ld_i32(),
+                    vt.data.as_mut_ptr(),
+                    &vt.ld_i32(),
+                    work.as_mut_ptr(),
+                    &short,
+                    iwork.as_mut_ptr(),
+                    &mut info,
+                );
             }
             assert_eq!(info, -12);
         }
@@ -462,7 +653,22 @@ fn gesvd_job_combinations() {
                 let mut info = 0;
                 let (mi, ni) = (m as i32, n as i32);
                 unsafe {
-                    dgesvd_(&c(ju), &c(jv), &mi, &ni, a.data.as_mut_ptr(), &a.ld_i32(), s.as_mut_ptr(), u.data.as_mut_ptr(), &u.ld_i32(), vt.data.as_mut_ptr(), &vt.ld_i32(), work.as_mut_ptr(), &-1, &mut info);
+                    dgesvd_(
+                        &c(ju),
+                        &c(jv),
+                        &mi,
+                        &ni,
+                        a.data.as_mut_ptr(),
+                        &a.ld_i32(),
+                        s.as_mut_ptr(),
+                        u.data.as_mut_ptr(),
+                        &u.ld_i32(),
+                        vt.data.as_mut_ptr(),
+                        &vt.ld_i32(),
+                        work.as_mut_ptr(),
+                        &-1,
+                        &mut info,
+                    );
                 }
                 if ju == b'O' && jv == b'O' {
                     assert_eq!(info, -2);
@@ -473,7 +679,22 @@ fn gesvd_job_combinations() {
                 assert_eq!(lwork, (3 * k + m.max(n)).max(5 * k) as i32);
                 work.resize(lwork as usize, 0.0);
                 unsafe {
-                    dgesvd_(&c(ju), &c(jv), &mi, &ni, a.data.as_mut_ptr(), &a.ld_i32(), s.as_mut_ptr(), u.data.as_mut_ptr(), &u.ld_i32(), vt.data.as_mut_ptr(), &vt.ld_i32(), work.as_mut_ptr(), &lwork, &mut info);
+                    dgesvd_(
+                        &c(ju),
+                        &c(jv),
+                        &mi,
+                        &ni,
+                        a.data.as_mut_ptr(),
+                        &a.ld_i32(),
+                        s.as_mut_ptr(),
+                        u.data.as_mut_ptr(),
+                        &u.ld_i32(),
+                        vt.data.as_mut_ptr(),
+                        &vt.ld_i32(),
+                        work.as_mut_ptr(),
+                        &lwork,
+                        &mut info,
+                    );
                 }
                 assert_eq!(info, 0);
                 let uu = match ju {
@@ -504,19 +725,124 @@ fn svd_argument_errors_and_f32() {
     let mut iwork = vec![0; 24];
     let mut info = 0;
     unsafe {
-        dgesdd_(&c(b'X'), &4, &3, a.as_mut_ptr(), &4, s.as_mut_ptr(), u.as_mut_ptr(), &4, vt.as_mut_ptr(), &3, work.as_mut_ptr(), &200, iwork.as_mut_ptr(), &mut info);
+        dgesdd_(
+            &c(b'X'),
+            &4,
+            &3,
+            a.as_mut_ptr(),
+            &4,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &4,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &200,
+            iwork.as_mut_ptr(),
+            &mut info,
+        );
         assert_eq!(info, -1);
-        dgesdd_(&c(b'S'), &4, &3, a.as_mut_ptr(), &3, s.as_mut_ptr(), u.as_mut_ptr(), &4, vt.as_mut_ptr(), &3, work.as_mut_ptr(), &200, iwork.as_mut_ptr(), &mut info);
+        dgesdd_(
+            &c(b'S'),
+            &4,
+            &3,
+            a.as_mut_ptr(),
+            &3,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &4,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &200,
+            iwork.as_mut_ptr(),
+            &mut info,
+        );
         assert_eq!(info, -5);
-        dgesdd_(&c(b'S'), &4, &3, a.as_mut_ptr(), &4, s.as_mut_ptr(), u.as_mut_ptr(), &3, vt.as_mut_ptr(), &3, work.as_mut_ptr(), &200, iwork.as_mut_ptr(), &mut info);
+        dgesdd_(
+            &c(b'S'),
+            &4,
+            &3,
+            a.as_mut_ptr(),
+            &4,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &3,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &200,
+            iwork.as_mut_ptr(),
+            &mut info,
+        );
         assert_eq!(info, -8);
-        dgesdd_(&c(b'S'), &4, &3, a.as_mut_ptr(), &4, s.as_mut_ptr(), u.as_mut_ptr(), &4, vt.as_mut_ptr(), &2, work.as_mut_ptr(), &200, iwork.as_mut_ptr(), &mut info);
+        dgesdd_(
+            &c(b'S'),
+            &4,
+            &3,
+            a.as_mut_ptr(),
+            &4,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &4,
+            vt.as_mut_ptr(),
+            &2,
+            work.as_mut_ptr(),
+            &200,
+            iwork.as_mut_ptr(),
+            &mut info,
+        );
         assert_eq!(info, -10);
-        dgesvd_(&c(b'S'), &c(b'X'), &4, &3, a.as_mut_ptr(), &4, s.as_mut_ptr(), u.as_mut_ptr(), &4, vt.as_mut_ptr(), &3, work.as_mut_ptr(), &200, &mut info);
+        dgesvd_(
+            &c(b'S'),
+            &c(b'X'),
+            &4,
+            &3,
+            a.as_mut_ptr(),
+            &4,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &4,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &200,
+            &mut info,
+        );
         assert_eq!(info, -2);
-        dgesvd_(&c(b'A'), &c(b'A'), &4, &3, a.as_mut_ptr(), &4, s.as_mut_ptr(), u.as_mut_ptr(), &4, vt.as_mut_ptr(), &2, work.as_mut_ptr(), &200, &mut info);
+        dgesvd_(
+            &c(b'A'),
+            &c(b'A'),
+            &4,
+            &3,
+            a.as_mut_ptr(),
+            &4,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &4,
+            vt.as_mut_ptr(),
+            &2,
+            work.as_mut_ptr(),
+            &200,
+            &mut info,
+        );
         assert_eq!(info, -11);
-        dgesvd_(&c(b'A'), &c(b'A'), &4, &3, a.as_mut_ptr(), &4, s.as_mut_ptr(), u.as_mut_ptr(), &4, vt.as_mut_ptr(), &3, work.as_mut_ptr(), &2, &mut info);
+        dgesvd_(
+            &c(b'A'),
+            &c(b'A'),
+            &4,
+            &3,
+            a.as_mut_ptr(),
+            &4,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &4,
+            vt.as_mut_ptr(),
+            &3,
+            work.as_mut_ptr(),
+            &2,
+            &mut info,
+        );
         assert_eq!(info, -13);
     }
     // f32: singular values of a known diagonal-times-permutation matrix.
@@ -526,11 +852,41 @@ fn svd_argument_errors_and_f32() {
     let mut vt32 = vec![0f32; 9];
     let mut w32 = vec![0f32; 200];
     unsafe {
-        sgesdd_(&c(b'S'), &3, &3, a32.as_mut_ptr(), &3, s32.as_mut_ptr(), u32.as_mut_ptr(), &3, vt32.as_mut_ptr(), &3, w32.as_mut_ptr(), &200, iwork.as_mut_ptr(), &mut info);
+        sgesdd_(
+            &c(b'S'),
+            &3,
+            &3,
+            a32.as_mut_ptr(),
+            &3,
+            s32.as_mut_ptr(),
+            u32.as_mut_ptr(),
+            &3,
+            vt32.as_mut_ptr(),
+            &3,
+            w32.as_mut_ptr(),
+            &200,
+            iwork.as_mut_ptr(),
+            &mut info,
+        );
         assert_eq!(info, 0);
         assert!((s32[0] - 5.0).abs() < 1e-5 && (s32[1] - 3.0).abs() < 1e-5 && (s32[2] - 2.0).abs() < 1e-5);
         let mut a32 = vec![0f32, 3.0, 0.0, 0.0, 0.0, -5.0, 2.0, 0.0, 0.0];
-        sgesvd_(&c(b'N'), &c(b'N'), &3, &3, a32.as_mut_ptr(), &3, s32.as_mut_ptr(), u32.as_mut_ptr(), &1, vt32.as_mut_ptr(), &1, w32.as_mut_ptr(), &200, &mut info);
+        sgesvd_(
+            &c(b'N'),
+            &c(b'N'),
+            &3,
+            &3,
+            a32.as_mut_ptr(),
+            &3,
+            s32.as_mut_ptr(),
+            u32.as_mut_ptr(),
+            &1,
+            vt32.as_mut_ptr(),
+            &1,
+            w32.as_mut_ptr(),
+            &200,
+            &mut info,
+        );
         assert_eq!(info, 0);
         assert!((s32[0] - 5.0).abs() < 1e-5 && (s32[2] - 2.0).abs() < 1e-5);
     }
@@ -548,7 +904,18 @@ fn gesv_solves_and_ipiv_reproduces_p_l_u() {
             let (mut a, mut b) = (a0.clone(), b0.clone());
             let mut ipiv = vec![0; n];
             let mut info = 0;
-            unsafe { dgesv_(&(n as i32), &(nrhs as i32), a.data.as_mut_ptr(), &a.ld_i32(), ipiv.as_mut_ptr(), b.data.as_mut_ptr(), &b.ld_i32(), &mut info) };
+            unsafe {
+                dgesv_(
+                    &(n as i32),
+                    &(nrhs as i32),
+                    a.data.as_mut_ptr(),
+                    &a.ld_i32(),
+                    ipiv.as_mut_ptr(),
+                    b.data.as_mut_ptr(),
+                    &b.ld_i32(),
+                    &mut info,
+                )
+            };
             assert_eq!(info, 0);
             assert!(a.padding_intact() && b.padding_intact());
             for r in 0..nrhs {

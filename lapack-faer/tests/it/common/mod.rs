@@ -89,10 +89,7 @@ pub fn random_sym(rng: &mut Rng, n: usize, pad: usize) -> Padded {
 }
 
 pub fn assert_close(got: f64, want: f64, tol: f64, what: &str) {
-    assert!(
-        (got - want).abs() <= tol * (1.0 + want.abs()),
-        "{what}: got {got}, want {want} (tol {tol})"
-    );
+    assert!((got - want).abs() <= tol * (1.0 + want.abs()), "{what}: got {got}, want {want} (tol {tol})");
 }
 
 pub fn c(ch: u8) -> core::ffi::c_char {
