@@ -1,0 +1,349 @@
+"""uuvlmi: LMI certificates, exact delay margins, gain design and simulation for
+consensus-based target tracking by a team of underwater vehicles.
+
+Every function here runs one job of the ``uuvlmi`` command line in-process and returns
+the same dictionary as the command's ``--json`` output:
+
+========================  ==============================  ==========================
+function                  command line                    returns
+========================  ==============================  ==========================
+:func:`check`             ``uuvlmi check --json``         the certificate report
+:func:`margin`            ``uuvlmi margin --json``        delay bounds side by side
+:func:`design`            ``uuvlmi design --json``        designed gains and bounds
+:func:`simulate`          ``uuvlmi simulate --json``      summary (+ ``trajectory``)
+:func:`delay_margin`      ``uuvlmi delay-system --json``  exact margin (+ LKF)
+========================  ==============================  ==========================
+
+Matrices and vectors may be nested lists or numpy arrays. A graph is its symmetric
+adjacency matrix (nonnegative weights, zero diagonal, connected) and the vector
+``informed`` of pinning weights b_i (b_i > 0 for the vehicles that see the target).
+
+Bad input raises :class:`ValueError` whose message names the argument or field (e.g.
+``"adjacency is not symmetric: ..."``, ``"tau: -1 must be finite and >= 0"``); a solver or
+numerical failure raises :class:`RuntimeError`. The computations release the GIL, so they
+may run in threads.
+
+Example::
+
+    import uuvlmi
+    path = [[0, 1, 0], [1, 0, 1], [0, 1, 0]]
+    m = uuvlmi.margin(path, [1, 0, 0], kp=1.5, kv=3)
+    m["max_tau"]["exact"]        # the exact delay margin of the nominal loop, in seconds
+"""
+
+import json
+import math
+import os
+from collections.abc import Mapping
+
+import numpy as np
+
+from . import _uuvlmi
+from ._uuvlmi import __version__
+
+__all__ = ["check", "margin", "design", "simulate", "delay_margin", "__version__"]
+
+
+# ---------------------------------------------------------------------------------------
+# Input conversion: every check names the argument it is about.
+
+
+def _array(value, name):
+    """``value`` as a float array, every entry finite."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}: expected an array of numbers ({e})") from None
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        index = "".join(f"[{i}]" for i in bad[0])
+        raise ValueError(f"{name}{index} = {arr[tuple(bad[0])]} is not finite")
+    return arr
+
+
+def _matrix(value, name, scalar_ok=False):
+    """A square matrix as nested lists of floats (with ``scalar_ok``, a number is 1x1)."""
+    arr = _array(value, name)
+    if scalar_ok and arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1]:
+        raise ValueError(f"{name}: expected a square 2-D array, got shape {tuple(arr.shape)}")
+    return arr.tolist()
+
+
+def _vector(value, name):
+    """A vector as a list of floats."""
+    arr = _array(value, name)
+    if arr.ndim != 1:
+        raise ValueError(f"{name}: expected a 1-D array, got shape {tuple(arr.shape)}")
+    return arr.tolist()
+
+
+def _number(value, name):
+    """A real number (not a bool); non-finite values are left to the library's checks."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a number, got {value!r}") from None
+
+
+def _count(value, name):
+    """A nonnegative integer, or None."""
+    if value is None:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name}: expected a nonnegative integer, got {value!r}")
+    if value < 0:
+        raise ValueError(f"{name}: expected a nonnegative integer, got {value}")
+    return int(value)
+
+
+def _plain(value, name):
+    """``value`` as plain JSON data: numpy arrays and scalars become lists and numbers,
+    paths become strings; a non-finite number (JSON has none) raises naming its place."""
+    if isinstance(value, Mapping):
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str):
+                raise ValueError(f"{name}: keys must be strings, got {key!r}")
+            out[key] = _plain(item, f"{name}.{key}")
+        return out
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(item, f"{name}[{i}]") for i, item in enumerate(value)]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{name}: {value} is not finite")
+    if value is None or isinstance(value, (str, bool, int, float)):
+        return value
+    raise ValueError(f"{name}: {value!r} ({type(value).__name__}) is not JSON data")
+
+
+def _json(value, name):
+    return json.dumps(_plain(value, name), allow_nan=False)
+
+
+def _gains(gains):
+    """A gains dict (or the path of a gains file) as JSON text."""
+    if isinstance(gains, (str, os.PathLike)):
+        with open(gains, encoding="utf-8") as f:
+            try:
+                gains = json.load(f)
+            except json.JSONDecodeError as e:
+                raise ValueError(f"gains file {os.fspath(gains)}: malformed JSON: {e}") from None
+    if not isinstance(gains, Mapping):
+        raise ValueError(f"gains: expected a dict (or the path of a gains file), got {type(gains).__name__}")
+    return _json(gains, "gains")
+
+
+def _methods(methods):
+    if methods is None:
+        return None
+    if isinstance(methods, str):
+        methods = methods.split(",")
+    try:
+        methods = list(methods)
+    except TypeError:
+        raise ValueError(f"methods: expected a list of method names, got {methods!r}") from None
+    for m in methods:
+        if not isinstance(m, str):
+            raise ValueError(f"methods: expected method names (str), got {m!r}")
+    return [m.strip() for m in methods]
+
+
+# ---------------------------------------------------------------------------------------
+# The jobs.
+
+
+def check(adjacency, informed, gains, criterion, tau=None):
+    """Certify gains on a graph with one criterion (``uuvlmi check --json``).
+
+    Parameters
+    ----------
+    adjacency : (n, n) array_like
+        Symmetric nonnegative weights, zero diagonal, connected graph.
+    informed : (n,) array_like
+        Pinning weights b_i (at least one > 0).
+    gains : dict or path
+        ``kp``, ``kv`` and optionally ``k1``, ``k2``, ``k3`` (Theorem 1 checks them; absent,
+        they are searched), ``r``, ``rho1``, ``rho2``, ``phi_sq_max`` (Theorem 2), ``note``;
+        or the path of a gains file with these keys.
+    criterion : str
+        ``"theorem1"`` (no delay), ``"theorem2"`` or ``"bessel-legendre[:N]"`` (N = 0..3,
+        default 2) at delay ``tau``.
+    tau : float, optional
+        The delay in seconds; required by ``theorem2`` and ``bessel-legendre``, absent or 0
+        for ``theorem1``.
+
+    Returns
+    -------
+    dict
+        ``criterion``, ``certified`` (True only when the independent re-check passed),
+        ``tau``, ``conditions`` (each condition's largest eigenvalue in "M < 0" form),
+        ``certificate``, ``solver``, ``covers``, ``notes``, ...
+    """
+    tau = None if tau is None else _number(tau, "tau")
+    if not isinstance(criterion, str):
+        raise ValueError(f"criterion: expected a name such as 'theorem2', got {criterion!r}")
+    text = _uuvlmi.check(_matrix(adjacency, "adjacency"), _vector(informed, "informed"), _gains(gains), criterion, tau)
+    return json.loads(text)
+
+
+def margin(adjacency, informed, kp, kv, methods=("exact", "theorem2"), order=None, **gains):
+    """The largest tolerable delay for Kp, Kv by each bound (``uuvlmi margin --json``).
+
+    Parameters
+    ----------
+    adjacency, informed : array_like
+        The graph (see :func:`check`).
+    kp, kv : float
+        The tracking-law gains (> 0).
+    methods : sequence of str or str, optional
+        Among ``"exact"`` (the exact delay margin of the nominal loop), ``"theorem2"``
+        (Theorem 2's sufficient bound) and ``"bessel-legendre"`` (the LKF hierarchy of
+        orders 0..``order``); a comma-separated string is accepted. ``None`` means all
+        three (the command line's default); the default here skips the slower hierarchy.
+    order : int, optional
+        Highest Bessel-Legendre order (0..3, default 3).
+    **gains
+        Further gains keys: ``r``, ``rho1``, ``rho2``, ``phi_sq_max`` (Theorem 2 uses
+        ``phi_sq_max`` and reports the rho1 needed at ``r``), ``k1``, ``k2``, ``k3``,
+        ``note``.
+
+    Returns
+    -------
+    dict
+        ``n``, ``kp``, ``kv``, ``methods``, ``max_tau`` (``exact``: seconds, ``None`` when
+        stable for every delay; ``theorem2``; ``bessel_legendre``: a list by order),
+        ``ratio_to_exact``, ``crossing_omega``, ``stability_windows`` (``[[start, end]]``,
+        ``end`` None for unbounded), ``details``.
+    """
+    all_gains = dict(gains, kp=_number(kp, "kp"), kv=_number(kv, "kv"))
+    text = _uuvlmi.margin(
+        _matrix(adjacency, "adjacency"),
+        _vector(informed, "informed"),
+        _gains(all_gains),
+        _methods(methods),
+        _count(order, "order"),
+    )
+    return json.loads(text)
+
+
+def design(adjacency, informed, tau, **options):
+    """Search Kp, Kv (and complete the gains) for a required delay (``uuvlmi design --json``).
+
+    Parameters
+    ----------
+    adjacency, informed : array_like
+        The graph (see :func:`check`).
+    tau : float
+        The required delay in seconds (>= 0).
+    **options
+        ``criterion`` (``"theorem1"``, ``"theorem2"``, ``"bessel-legendre[:N]"``; default
+        theorem1 at tau = 0, else bessel-legendre), ``kp_range`` and ``kv_range``
+        (``(lo, hi)``, default ``(0.05, 20)``), ``grid`` (points per axis, default 12),
+        ``starts`` (Nelder-Mead starts, default 3), ``search`` (``"full"`` or
+        ``"screened"``), ``phi_sq_max`` (default 2), ``rho1_safety`` (default 1.1),
+        ``rho2`` (default 1), ``methods`` (bounds reported for the designed gains),
+        ``validate`` (also simulate the designed gains; default False). An unknown option
+        raises ValueError naming it.
+
+    Returns
+    -------
+    dict
+        ``criterion``, ``tau``, ``certified``, ``gains`` (a gains dict ready for
+        :func:`check` and scenarios; None when nothing was certified), the delay bounds of
+        the designed gains as in :func:`margin` (``max_tau``, ...), ``certificate``,
+        ``search``, ``notes`` (and ``validation`` with ``validate=True``).
+    """
+    if "methods" in options:
+        options["methods"] = _methods(options["methods"])
+    text = _uuvlmi.design(
+        _matrix(adjacency, "adjacency"),
+        _vector(informed, "informed"),
+        _number(tau, "tau"),
+        _json(options, "options"),
+    )
+    return json.loads(text)
+
+
+def simulate(scenario, out=None, figures=True):
+    """Run one closed-loop scenario (``uuvlmi simulate --json``).
+
+    Parameters
+    ----------
+    scenario : dict or path
+        A scenario (the keys of a scenario file: ``graph``, ``gains``, ``law``, ``tau``,
+        ``duration``, ``dt``, ``initial``, ``target``, ...; ``graph``, ``gains`` and
+        ``vehicle`` may be dicts or paths), or the path of a scenario file. Relative paths
+        inside a dict resolve against the current directory, inside a file against the
+        file's folder.
+    out : path, optional
+        Also write ``trajectory.csv``, ``summary.json`` and (with ``figures``) the SVG
+        figures into this folder, as the command line does.
+    figures : bool
+        Write the figures too (only with ``out``).
+
+    Returns
+    -------
+    dict
+        The summary (``verdict``: ``"converged"``, ``"bounded"`` or ``"diverged"``,
+        ``reason``, ``ultimate_position_bound``, ``vehicles``, ...) plus ``"trajectory"``:
+        a dict column name -> 1-D numpy array, the columns of ``trajectory.csv`` (``"t"``,
+        ``"target_x"``, ``"uuv1_ex"``, ...).
+    """
+    out = None if out is None else os.fspath(out)
+    if isinstance(scenario, (str, os.PathLike)):
+        result = _uuvlmi.simulate_path(os.fspath(scenario), out, bool(figures))
+    elif isinstance(scenario, Mapping):
+        result = _uuvlmi.simulate_json(_json(scenario, "scenario"), os.getcwd(), out, bool(figures))
+    else:
+        raise ValueError(f"scenario: expected a dict or the path of a scenario file, got {type(scenario).__name__}")
+    summary_text, columns, data, rows = result
+    summary = json.loads(summary_text)
+    samples = np.frombuffer(data, dtype=np.float64).reshape(rows, len(columns))
+    summary["trajectory"] = {name: samples[:, j].copy() for j, name in enumerate(columns)}
+    return summary
+
+
+def delay_margin(a, ad, order=None, lkf_margin=None, rel_tol=None):
+    """The exact delay margin of ``x' = A x + Ad x(t - h)`` (``uuvlmi delay-system --json``).
+
+    Parameters
+    ----------
+    a, ad : (n, n) array_like
+        The system matrices (a number is a 1x1 matrix).
+    order : int, optional
+        Also certify with the Bessel-Legendre hierarchy of orders 0..order (0..3).
+    lkf_margin : float, optional
+        The epsilon of every LKF LMI (default 1; it only fixes the scale).
+    rel_tol : float, optional
+        Relative tolerance of the LKF delay bisection (default 1e-4).
+
+    Returns
+    -------
+    dict
+        ``max_tau`` (``exact``: the margin, None when stable for every delay or unstable at
+        h = 0; with ``order``, ``bessel_legendre`` by order), ``stable_at_zero``, ``margin``,
+        ``crossing_omega``, ``stability_windows``, ``crossings``, ... (and with ``order``,
+        ``ratio_to_exact``, ``bessel_legendre``, ``covers``).
+    """
+    a_rows = _matrix(a, "a", scalar_ok=True)
+    ad_rows = _matrix(ad, "ad", scalar_ok=True)
+    if len(ad_rows) != len(a_rows):
+        n, m = len(a_rows), len(ad_rows)
+        raise ValueError(f"ad: expected shape ({n}, {n}) like a, got shape ({m}, {m})")
+    text = _uuvlmi.delay_system(
+        a_rows,
+        ad_rows,
+        _count(order, "order"),
+        None if lkf_margin is None else _number(lkf_margin, "lkf_margin"),
+        None if rel_tol is None else _number(rel_tol, "rel_tol"),
+    )
+    return json.loads(text)

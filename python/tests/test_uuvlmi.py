@@ -1,0 +1,481 @@
+"""The Python bindings against the command line: for the shipped example files, every
+function must return what ``uuvlmi ... --json`` prints (same keys, same verdicts, the same
+deterministic delay values), and bad input must raise ValueError naming the argument.
+
+The CLI binary is $UUVLMI_BIN, default <repo>/target/release/uuvlmi (build it with
+``cargo build --release --bin uuvlmi``)."""
+
+import copy
+import json
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import uuvlmi
+
+REPO = Path(__file__).resolve().parents[2]
+EXAMPLES = REPO / "examples"
+GRAPHS = sorted((EXAMPLES / "graphs").glob("*.json"))
+GAINS = {p.stem: p for p in sorted((EXAMPLES / "gains").glob("*.json"))}
+SYSTEMS = sorted((EXAMPLES / "systems").glob("*.json"))
+PATH3 = [[0, 1, 0], [1, 0, 1], [0, 1, 0]]
+# Keys the CLI fills from its file arguments (the Python functions take no file).
+SOURCE_KEYS = {"graph", "source"}
+REL = 1e-9
+
+
+def cli_bin():
+    path = Path(os.environ.get("UUVLMI_BIN", REPO / "target" / "release" / "uuvlmi"))
+    if not path.is_file() or not os.access(path, os.X_OK):
+        pytest.fail(
+            f"the uuvlmi CLI binary {path} is missing: build it with `cargo build --release --bin uuvlmi` "
+            "in the repository root, or set UUVLMI_BIN",
+            pytrace=False,
+        )
+    return path
+
+
+def cli(*args):
+    """Runs ``uuvlmi ARGS --json``; exit 0 and 1 are both answers, 2 is an error."""
+    run = subprocess.run([str(cli_bin()), *map(str, args), "--json"], capture_output=True, text=True)
+    assert run.returncode in (0, 1), f"uuvlmi {' '.join(map(str, args))} failed ({run.returncode}): {run.stderr}"
+    return json.loads(run.stdout)
+
+
+def load(path):
+    with open(path, encoding="utf-8") as f:
+        return json.load(f)
+
+
+def graph_args(path):
+    g = load(path)
+    return g["adjacency"], g["informed"]
+
+
+def same_keys(py, ref, where="result", skip=SOURCE_KEYS):
+    """The same keys at every level of nested dicts (and the same list lengths)."""
+    if isinstance(ref, dict):
+        assert isinstance(py, dict), f"{where}: {type(py).__name__}, CLI has a dict"
+        assert set(py) - skip == set(ref) - skip, f"{where}: keys {sorted(py)} vs CLI {sorted(ref)}"
+        for k in set(ref) - skip:
+            same_keys(py[k], ref[k], f"{where}.{k}", skip=set())
+    elif isinstance(ref, list):
+        assert isinstance(py, list) and len(py) == len(ref), f"{where}: list lengths differ"
+        for i, (a, b) in enumerate(zip(py, ref)):
+            same_keys(a, b, f"{where}[{i}]", skip=set())
+
+
+def close(a, b, where):
+    """Equal delays: both None, or equal to REL relative."""
+    if isinstance(b, list):
+        assert isinstance(a, list) and len(a) == len(b), f"{where}: {a} vs CLI {b}"
+        for i, (x, y) in enumerate(zip(a, b)):
+            close(x, y, f"{where}[{i}]")
+    elif b is None:
+        assert a is None, f"{where}: {a} vs CLI None"
+    else:
+        assert a == pytest.approx(b, rel=REL), f"{where}: {a} vs CLI {b}"
+
+
+def same_max_tau(py, ref):
+    assert set(py["max_tau"]) == set(ref["max_tau"])
+    for k, v in ref["max_tau"].items():
+        close(py["max_tau"][k], v, f"max_tau.{k}")
+
+
+# --- check ---------------------------------------------------------------------------------
+
+CHECK_CASES = [
+    ("paper-example1", "theorem1", None),
+    ("paper-example1-pd", "theorem1", None),
+    ("paper-example2", "theorem2", 0.1),
+    ("paper-example2", "theorem2", 0.02),
+    ("paper-example2", "bessel-legendre:2", 0.1),
+]
+
+
+@pytest.mark.parametrize("graph", GRAPHS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("gains,criterion,tau", CHECK_CASES, ids=lambda x: str(x))
+def test_check_matches_cli(graph, gains, criterion, tau):
+    args = ["check", "--graph", graph, "--gains", GAINS[gains], "--criterion", criterion]
+    if tau is not None:
+        args += ["--tau", tau]
+    ref = cli(*args)
+    adjacency, informed = graph_args(graph)
+    py = uuvlmi.check(adjacency, informed, load(GAINS[gains]), criterion, tau=tau)
+    same_keys(py, ref)
+    assert py["certified"] is ref["certified"]
+    assert py["criterion"] == ref["criterion"]
+    assert py["tau"] == ref["tau"]
+    assert [c["name"] for c in py["conditions"]] == [c["name"] for c in ref["conditions"]]
+    assert [c["satisfied"] for c in py["conditions"]] == [c["satisfied"] for c in ref["conditions"]]
+
+
+def test_check_accepts_a_gains_path():
+    adjacency, informed = graph_args(EXAMPLES / "graphs" / "path-end.json")
+    by_path = uuvlmi.check(adjacency, informed, GAINS["paper-example1-pd"], "theorem1")
+    by_dict = uuvlmi.check(adjacency, informed, load(GAINS["paper-example1-pd"]), "theorem1")
+    assert by_path["certified"] is by_dict["certified"] is True
+    assert by_path["conditions"] == by_dict["conditions"]
+
+
+# --- margin --------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("graph", GRAPHS, ids=lambda p: p.stem)
+def test_margin_matches_cli(graph):
+    gains = load(GAINS["paper-example2"])
+    ref = cli("margin", "--graph", graph, "--gains", GAINS["paper-example2"])
+    adjacency, informed = graph_args(graph)
+    extra = {k: v for k, v in gains.items() if k not in ("kp", "kv")}
+    py = uuvlmi.margin(adjacency, informed, gains["kp"], gains["kv"], methods=None, **extra)
+    same_keys(py, ref)
+    assert py["methods"] == ref["methods"] == ["exact", "theorem2", "bessel-legendre"]
+    same_max_tau(py, ref)
+    close(py["crossing_omega"], ref["crossing_omega"], "crossing_omega")
+    close(py["stability_windows"], ref["stability_windows"], "stability_windows")
+
+
+def test_margin_default_methods_and_order_match_cli():
+    graph = EXAMPLES / "graphs" / "path-end.json"
+    ref = cli("margin", "--graph", graph, "--gains", GAINS["paper-example2"], "--methods", "exact,theorem2")
+    adjacency, informed = graph_args(graph)
+    py = uuvlmi.margin(adjacency, informed, kp=1.5, kv=3, r=0.1, rho1=6, rho2=2, phi_sq_max=2.0)
+    assert py["methods"] == ["exact", "theorem2"]
+    same_keys(py, ref)
+    same_max_tau(py, ref)
+
+    ref = cli("margin", "--graph", graph, "--gains", GAINS["paper-example2"], "--methods", "bessel-legendre", "--order", 1)
+    py = uuvlmi.margin(adjacency, informed, 1.5, 3, methods="bessel-legendre", order=1)
+    assert len(py["max_tau"]["bessel_legendre"]) == 2
+    same_max_tau(py, ref)
+
+
+def test_margin_of_the_readme_example_is_the_exact_margin():
+    ref = cli("margin", "--graph", EXAMPLES / "graphs" / "path-end.json", "--gains", GAINS["paper-example2"], "--methods", "exact")
+    tau = uuvlmi.margin(PATH3, [1, 0, 0], kp=1.5, kv=3)["max_tau"]["exact"]
+    assert tau == pytest.approx(ref["max_tau"]["exact"], rel=REL)
+    assert 1.0 < tau < 2.0
+
+
+# --- design --------------------------------------------------------------------------------
+
+
+def test_design_matches_cli():
+    graph = EXAMPLES / "graphs" / "path-ends.json"
+    ref = cli("design", "--graph", graph, "--tau", 0.1, "--grid", 4, "--starts", 1)
+    adjacency, informed = graph_args(graph)
+    py = uuvlmi.design(adjacency, informed, 0.1, grid=4, starts=1)
+    same_keys(py, ref, skip=SOURCE_KEYS | {"search"})
+    assert set(py["search"]) == set(ref["search"])
+    assert py["certified"] is ref["certified"] is True
+    assert py["criterion"] == ref["criterion"]
+    assert set(py["gains"]) == set(ref["gains"])
+    for k, v in ref["gains"].items():
+        if isinstance(v, float):
+            assert py["gains"][k] == pytest.approx(v, rel=REL), k
+        else:
+            assert py["gains"][k] == v, k
+    same_max_tau(py, ref)
+    # The designed gains are a gains dict check accepts, certified at the required delay.
+    again = uuvlmi.check(adjacency, informed, py["gains"], py["criterion"], tau=0.1)
+    assert again["certified"] is True
+
+
+def test_design_options_match_cli_flags():
+    graph = EXAMPLES / "graphs" / "path-end.json"
+    ref = cli(
+        "design", "--graph", graph, "--tau", 0.05, "--criterion", "theorem2",
+        "--grid", 3, "--starts", 1, "--kp-range", "0.5:5", "--kv-range", "1:8",
+    )  # fmt: skip
+    adjacency, informed = graph_args(graph)
+    py = uuvlmi.design(
+        np.array(adjacency), np.array(informed), 0.05, criterion="theorem2", grid=3, starts=1, kp_range=(0.5, 5), kv_range=[1, 8]
+    )
+    assert py["certified"] is ref["certified"]
+    assert py["search"]["box"] == ref["search"]["box"]
+    same_max_tau(py, ref)
+
+
+# --- delay_margin --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("system", SYSTEMS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("order", [None, 2])
+def test_delay_margin_matches_cli(system, order):
+    args = ["delay-system", "--system", system] + ([] if order is None else ["--order", order])
+    ref = cli(*args)
+    s = load(system)
+    py = uuvlmi.delay_margin(s["a"], s["ad"], order=order)
+    same_keys(py, ref)
+    same_max_tau(py, ref)
+    close(py["crossing_omega"], ref["crossing_omega"], "crossing_omega")
+
+
+def test_delay_margin_of_known_systems():
+    assert uuvlmi.delay_margin([[0.0]], [[-1.0]])["max_tau"]["exact"] == pytest.approx(np.pi / 2, rel=1e-9)
+    assert uuvlmi.delay_margin(0, -1)["max_tau"]["exact"] == pytest.approx(np.pi / 2, rel=1e-9)
+    s = load(EXAMPLES / "systems" / "textbook.json")
+    assert uuvlmi.delay_margin(np.array(s["a"]), np.array(s["ad"]))["max_tau"]["exact"] == pytest.approx(6.17258, rel=1e-5)
+
+
+# --- simulate ------------------------------------------------------------------------------
+
+
+def short_scenario(duration=3.0):
+    scenario = load(EXAMPLES / "paper-example2.json")
+    scenario["duration"] = duration
+    return scenario
+
+
+def absolute_paths(scenario):
+    s = copy.deepcopy(scenario)
+    for key in ("graph", "gains", "vehicle"):
+        if isinstance(s.get(key), str):
+            s[key] = str(EXAMPLES / s[key])
+    return s
+
+
+def read_csv(path):
+    with open(path, encoding="utf-8") as f:
+        header = f.readline().strip().split(",")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def test_simulate_matches_cli(tmp_path, monkeypatch):
+    scenario = short_scenario()
+    file = tmp_path / "short.json"
+    file.write_text(json.dumps(absolute_paths(scenario)))
+    ref = cli("simulate", "--scenario", file, "--out", tmp_path / "cli", "--no-figures")
+    header, csv = read_csv(tmp_path / "cli" / "trajectory.csv")
+
+    # A dict: its relative paths resolve against the current directory.
+    monkeypatch.chdir(EXAMPLES)
+    py = uuvlmi.simulate(scenario)
+    traj = py.pop("trajectory")
+    same_keys(py, ref)
+    assert py["verdict"] == ref["verdict"]
+    assert py["steps"] == ref["steps"] == 3000
+    assert py["ultimate_position_bound"] == pytest.approx(ref["ultimate_position_bound"], rel=REL)
+
+    assert list(traj) == header
+    assert "t" in traj and "uuv1_ex" in traj
+    for name, column in traj.items():
+        assert isinstance(column, np.ndarray) and column.dtype == np.float64 and column.shape == (csv.shape[0],), name
+    np.testing.assert_allclose(np.column_stack(list(traj.values())), csv, rtol=1e-12, atol=1e-12)
+    assert traj["t"][0] == 0.0 and traj["t"][-1] == pytest.approx(3.0)
+
+
+def test_simulate_a_file_and_write_outputs(tmp_path):
+    file = tmp_path / "short.json"
+    file.write_text(json.dumps(absolute_paths(short_scenario(2.0))))
+    py = uuvlmi.simulate(file, out=tmp_path / "run", figures=False)
+    assert (tmp_path / "run" / "trajectory.csv").is_file()
+    written = load(tmp_path / "run" / "summary.json")
+    assert written["verdict"] == py["verdict"]
+    assert len(py["trajectory"]["t"]) == 21  # sample_dt = 0.1 s over 2 s
+
+
+def test_simulate_file_paths_resolve_against_its_folder(tmp_path, monkeypatch):
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    (folder / "g.json").write_text((EXAMPLES / "graphs" / "path-end.json").read_text())
+    scenario = absolute_paths(short_scenario(1.0))
+    scenario["graph"] = "g.json"
+    (folder / "s.json").write_text(json.dumps(scenario))
+    monkeypatch.chdir(tmp_path)
+    py = uuvlmi.simulate(Path("scenarios") / "s.json")
+    assert py["steps"] == 1000 and len(py["trajectory"]["t"]) == 11
+
+
+def test_simulate_relative_paths_in_a_dict_use_the_cwd(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError, match="graph"):
+        uuvlmi.simulate(short_scenario())
+
+
+# --- numpy inputs --------------------------------------------------------------------------
+
+
+def test_numpy_inputs_equal_list_inputs():
+    a = np.array(PATH3, dtype=np.int64)
+    b = np.array([1.0, 0.0, 0.0])
+    from_np = uuvlmi.margin(a, b, np.float64(1.5), np.int32(3), phi_sq_max=np.float64(2.0), order=np.int64(2))
+    from_lists = uuvlmi.margin(PATH3, [1, 0, 0], 1.5, 3, phi_sq_max=2.0, order=2)
+    assert from_np["max_tau"] == from_lists["max_tau"]
+    gains = {"kp": np.float64(1.5), "kv": np.int64(4)}
+    assert uuvlmi.check(a, b, gains, "theorem1")["certified"] is True
+    gains = {"kp": np.float64(1.5), "kv": np.int64(4), "k1": 4, "k2": 1.0, "k3": np.float64(0.4)}
+    from_file = uuvlmi.check(PATH3, [1, 0, 0], load(GAINS["paper-example1"]), "theorem1")
+    assert uuvlmi.check(a, b, gains, "theorem1")["conditions"] == from_file["conditions"]
+
+
+def test_computations_release_the_gil():
+    done = threading.Event()
+
+    def work():
+        try:
+            uuvlmi.design(PATH3, [1, 0, 1], 0.1, grid=4, starts=1)
+        finally:
+            done.set()
+
+    worker = threading.Thread(target=work)
+    worker.start()
+    ticks = 0
+    while not done.is_set():  # runs only if the design does not hold the GIL
+        ticks += 1
+        time.sleep(0.001)
+    worker.join()
+    assert ticks > 20
+
+
+def test_version():
+    assert isinstance(uuvlmi.__version__, str) and uuvlmi.__version__.count(".") == 2
+
+
+# --- errors --------------------------------------------------------------------------------
+
+
+def test_non_symmetric_adjacency():
+    with pytest.raises(ValueError, match=r"adjacency is not symmetric: adjacency\[0\]\[1\]"):
+        uuvlmi.margin([[0, 1, 0], [0, 0, 1], [0, 1, 0]], [1, 0, 0], kp=1.5, kv=3)
+
+
+@pytest.mark.parametrize(
+    "adjacency,message",
+    [
+        ([[0, 1, 0], [1, 0, 1]], r"adjacency: expected a square 2-D array, got shape \(2, 3\)"),
+        ([0, 1, 0], r"adjacency: expected a square 2-D array, got shape \(3,\)"),
+        ([[0, 1], [1]], "adjacency: expected an array of numbers"),
+        ([[0, float("nan")], [1, 0]], r"adjacency\[0\]\[1\] = nan is not finite"),
+        ([[0, "x"], ["x", 0]], "adjacency: expected an array of numbers"),
+        ([[0, 0], [0, 0]], "disconnected"),
+    ],
+)
+def test_bad_adjacency(adjacency, message):
+    with pytest.raises(ValueError, match=message):
+        uuvlmi.check(adjacency, [1, 0], {"kp": 1.5, "kv": 4}, "theorem1")
+
+
+def test_bad_informed():
+    with pytest.raises(ValueError, match="informed"):
+        uuvlmi.check(PATH3, [1, 0], {"kp": 1.5, "kv": 4}, "theorem1")
+    with pytest.raises(ValueError, match="informed: expected a 1-D array"):
+        uuvlmi.check(PATH3, [[1, 0, 0]], {"kp": 1.5, "kv": 4}, "theorem1")
+
+
+def test_unknown_gains_key():
+    with pytest.raises(ValueError, match="unknown field `kd`"):
+        uuvlmi.check(PATH3, [1, 0, 0], {"kp": 1.5, "kv": 4, "kd": 2}, "theorem1")
+    with pytest.raises(ValueError, match="unknown field `kd`"):
+        uuvlmi.margin(PATH3, [1, 0, 0], 1.5, 3, kd=2)
+
+
+def test_bad_gains_values():
+    with pytest.raises(ValueError, match="gains: kv: invalid type"):
+        uuvlmi.check(PATH3, [1, 0, 0], {"kp": 1.5, "kv": "4"}, "theorem1")
+    with pytest.raises(ValueError, match="missing field `kp`"):
+        uuvlmi.check(PATH3, [1, 0, 0], {"kv": 4}, "theorem1")
+    with pytest.raises(ValueError, match="`kp`"):
+        uuvlmi.margin(PATH3, [1, 0, 0], kp=-1, kv=3)
+    with pytest.raises(ValueError, match=r"gains.rho1: inf is not finite"):
+        uuvlmi.margin(PATH3, [1, 0, 0], kp=1, kv=3, rho1=float("inf"))
+    with pytest.raises(ValueError, match="kv: expected a number"):
+        uuvlmi.margin(PATH3, [1, 0, 0], kp=1, kv="fast")
+
+
+def test_bad_criterion():
+    with pytest.raises(ValueError, match="criterion"):
+        uuvlmi.check(PATH3, [1, 0, 0], {"kp": 1.5, "kv": 4}, "theorem3")
+    with pytest.raises(ValueError, match="criterion"):
+        uuvlmi.design(PATH3, [1, 0, 0], 0.1, criterion="lyapunov")
+
+
+def test_bad_tau():
+    with pytest.raises(ValueError, match="tau"):
+        uuvlmi.check(PATH3, [1, 0, 0], {"kp": 1.5, "kv": 3}, "theorem2", tau=-0.1)
+    with pytest.raises(ValueError, match="tau"):
+        uuvlmi.check(PATH3, [1, 0, 0], {"kp": 1.5, "kv": 3}, "theorem2")
+    with pytest.raises(ValueError, match="tau"):
+        uuvlmi.design(PATH3, [1, 0, 0], -0.1)
+    with pytest.raises(ValueError, match="tau"):
+        uuvlmi.design(PATH3, [1, 0, 0], float("nan"))
+
+
+def test_bad_design_options():
+    with pytest.raises(ValueError, match="unknown field `gird`"):
+        uuvlmi.design(PATH3, [1, 0, 0], 0.1, gird=4)
+    with pytest.raises(ValueError, match="options: grid: invalid type"):
+        uuvlmi.design(PATH3, [1, 0, 0], 0.1, grid="many")
+    with pytest.raises(ValueError, match="grid"):
+        uuvlmi.design(PATH3, [1, 0, 0], 0.1, grid=1)
+    with pytest.raises(ValueError, match="kp_range"):
+        uuvlmi.design(PATH3, [1, 0, 0], 0.1, kp_range=(5, 1))
+    with pytest.raises(ValueError, match="methods"):
+        uuvlmi.design(PATH3, [1, 0, 0], 0.1, methods=["exact", "bogus"], grid=2, starts=1)
+
+
+def test_bad_margin_arguments():
+    with pytest.raises(ValueError, match="methods"):
+        uuvlmi.margin(PATH3, [1, 0, 0], 1.5, 3, methods=["exact", "fast"])
+    with pytest.raises(ValueError, match="order"):
+        uuvlmi.margin(PATH3, [1, 0, 0], 1.5, 3, order=7)
+    with pytest.raises(ValueError, match="order"):
+        uuvlmi.margin(PATH3, [1, 0, 0], 1.5, 3, order=-1)
+
+
+@pytest.mark.parametrize(
+    "a,ad,message",
+    [
+        ([[0, 1]], [[1]], r"a: expected a square 2-D array, got shape \(1, 2\)"),
+        ([[0]], [[1, 2], [3, 4]], r"ad: expected shape \(1, 1\) like a, got shape \(2, 2\)"),
+        ([[0]], [1, 2], r"ad: expected a square 2-D array, got shape \(2,\)"),
+        ([[0, 1], [2, 3]], [[0, 0], [0, float("inf")]], r"ad\[1\]\[1\] = inf is not finite"),
+        ([], [], r"a: expected a square 2-D array, got shape \(0,\)"),
+    ],
+)
+def test_bad_delay_system(a, ad, message):
+    with pytest.raises(ValueError, match=message):
+        uuvlmi.delay_margin(a, ad)
+
+
+def test_bad_delay_system_options():
+    with pytest.raises(ValueError, match="order"):
+        uuvlmi.delay_margin(0, -1, order=4)
+    with pytest.raises(ValueError, match="rel_tol"):
+        uuvlmi.delay_margin(0, -1, order=1, rel_tol=2.0)
+    with pytest.raises(ValueError, match="lkf_margin"):
+        uuvlmi.delay_margin(0, -1, order=1, lkf_margin=-1)
+
+
+def test_bad_scenarios(tmp_path):
+    with pytest.raises(ValueError, match="scenario"):
+        uuvlmi.simulate(42)
+    bad = short_scenario()
+    bad["duratoin"] = bad.pop("duration")
+    with pytest.raises(ValueError, match="duratoin"):
+        uuvlmi.simulate(absolute_paths(bad))
+    bad = absolute_paths(short_scenario())
+    bad["dt"] = -1
+    with pytest.raises(ValueError, match="dt"):
+        uuvlmi.simulate(bad)
+    with pytest.raises(ValueError, match="cannot read|No such file|missing"):
+        uuvlmi.simulate(tmp_path / "missing.json")
+
+
+def test_native_module_raises_value_error_on_bad_json():
+    from uuvlmi import _uuvlmi
+
+    with pytest.raises(ValueError, match="gains: malformed JSON"):
+        _uuvlmi.check(PATH3, [1, 0, 0], "{", "theorem1", None)
+    with pytest.raises(ValueError, match="gains: expected an object"):
+        _uuvlmi.check(PATH3, [1, 0, 0], "[1, 2]", "theorem1", None)
+    with pytest.raises(TypeError, match="positional arguments only"):
+        _uuvlmi.check(PATH3, [1, 0, 0], "{}", "theorem1", tau=None)
+    with pytest.raises(TypeError, match="_uuvlmi.margin"):
+        _uuvlmi.margin(PATH3, [1, 0, 0], "{}")
