@@ -16,7 +16,7 @@ pub enum GainsError {
     #[error("cannot read gains file {path}: {source}")]
     Io { path: String, source: std::io::Error },
     #[error("gains JSON is malformed: {0}")]
-    Json(#[from] serde_json::Error),
+    Json(#[from] crate::json::JsonError),
     #[error("gain `{name}` = {value} must be {requirement}")]
     Invalid { name: &'static str, value: f64, requirement: &'static str },
 }
@@ -81,7 +81,7 @@ impl Gains {
 
     /// Parses and validates the JSON form.
     pub fn from_json_str(text: &str) -> Result<Self, GainsError> {
-        let gains: Gains = serde_json::from_str(text)?;
+        let gains: Gains = crate::json::from_str(text)?;
         gains.validate()?;
         Ok(gains)
     }

@@ -9,6 +9,7 @@ pub mod delay;
 pub mod design;
 pub mod gains;
 pub mod graph;
+pub mod json;
 pub mod lkf;
 pub mod render;
 pub mod report;

@@ -424,6 +424,10 @@ impl MaxDelay {
 /// Bisection steps at most in one search (the tolerance stops it long before: 2⁻¹⁰⁰ relative).
 pub const MAX_BISECTIONS: usize = 100;
 
+/// A search whose every test failed stops once `h` is below this fraction of the upper bracket:
+/// nothing that small is worth certifying (the LMI's margin, not the system, is then at fault).
+pub const MIN_RELATIVE_DELAY: f64 = 1e-6;
+
 /// One order's search for the largest certified `h`: every solve is recorded, the last `h` that
 /// passed verification is the certified value, nothing untested is ever claimed.
 struct DelaySearch<'a> {
@@ -463,8 +467,9 @@ impl<'a> DelaySearch<'a> {
     /// `hi − lo ≤ rel_tol · hi`, or [`MAX_BISECTIONS`] steps. Assumes the certified set is an
     /// interval below `hi` (module docs); only verified points are ever reported.
     fn bisect(&mut self, mut lo: f64, mut hi: f64) -> Result<(), LkfError> {
+        let smallest = MIN_RELATIVE_DELAY * hi;
         for _ in 0..MAX_BISECTIONS {
-            if hi - lo <= self.settings.rel_tol * hi {
+            if hi - lo <= self.settings.rel_tol * hi || (lo == 0.0 && hi < smallest) {
                 break;
             }
             let h = 0.5 * (lo + hi);

@@ -53,8 +53,24 @@ fn main() -> ExitCode {
         Ok(cli::Outcome::Negative) => ExitCode::from(1),
         Err(error) => {
             use std::io::Write;
-            let _ = writeln!(std::io::stderr(), "error: {error:#}");
+            let _ = writeln!(std::io::stderr(), "error: {}", one_line(&error));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error and its causes on one line, each said once: a message already quoted by another
+/// (a library error that quotes its OS error, a context that a deeper message repeats) is
+/// left out.
+fn one_line(error: &anyhow::Error) -> String {
+    let texts: Vec<String> = error.chain().map(|c| c.to_string()).collect();
+    let mut parts: Vec<&str> = Vec::new();
+    for (i, text) in texts.iter().enumerate() {
+        let quoted_later = texts[i + 1..].iter().any(|t| t.contains(text.as_str()));
+        let quoted_before = parts.iter().any(|p| p.contains(text.as_str()));
+        if !quoted_later && !quoted_before {
+            parts.push(text);
+        }
+    }
+    parts.join(": ")
 }

@@ -41,6 +41,31 @@ impl AppError {
     pub fn invalid(field: &str, message: impl Into<String>) -> Self {
         AppError::Invalid { field: field.to_string(), message: message.into() }
     }
+
+    /// Whether the caller's input is at fault (bad or inconsistent values: Python's
+    /// `ValueError`) rather than a solver or numerical failure. Every variant is classified
+    /// here, so a new one must be.
+    pub fn is_input_error(&self) -> bool {
+        use crate::lkf::LkfError as L;
+        match self {
+            AppError::Invalid { .. } | AppError::Graph(_) | AppError::Gains(_) | AppError::Design(_) => true,
+            AppError::Theorem1(t) => !matches!(t, Theorem1Error::Lmi(_)),
+            AppError::Theorem2(t) => !matches!(t, Theorem2Error::Model(_)),
+            AppError::Lkf(l) => matches!(l, L::InvalidDelay(_) | L::InvalidMargin(_) | L::InvalidTolerance(_)),
+            AppError::Delay(d) => !matches!(d, DelayError::Eigen(_) | DelayError::InconsistentCrossings { .. }),
+            AppError::Sim(s) => matches!(s, SimError::Input(_)),
+            AppError::Inconsistent(_) => false,
+        }
+    }
+}
+
+/// A number as a person would write it in a message: `0.1`, `-1`, `1e308`, `1e-17`.
+pub(crate) fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && (x.abs() >= 1e6 || x.abs() < 1e-4) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 /// Checks that `value` is finite and at least `min` (`strict`: greater than).
@@ -49,6 +74,6 @@ pub(crate) fn require(field: &str, value: f64, min: f64, strict: bool) -> Result
     if ok {
         Ok(value)
     } else {
-        Err(AppError::invalid(field, format!("{value} must be finite and {} {min}", if strict { ">" } else { ">=" })))
+        Err(AppError::invalid(field, format!("{} must be finite and {} {min}", num(value), if strict { ">" } else { ">=" })))
     }
 }

@@ -63,7 +63,7 @@ impl DelaySystem {
 
     /// Parses and validates the JSON form.
     pub fn from_json_str(text: &str) -> Result<Self, DelayError> {
-        let file: DelaySystemFile = serde_json::from_str(text)?;
+        let file: DelaySystemFile = crate::json::from_str(text)?;
         Self::from_rows(&file.a, &file.ad)
     }
 

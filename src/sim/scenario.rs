@@ -286,7 +286,7 @@ impl Scenario {
 
     /// Parses and validates scenario text; `base` is the directory relative paths refer to.
     pub fn from_json_str(text: &str, base: &Path) -> Result<Self, SimError> {
-        let file: ScenarioFile = serde_json::from_str(text).map_err(|e| bad(format!("malformed JSON: {e}")))?;
+        let file: ScenarioFile = crate::json::from_str(text).map_err(|e| bad(format!("malformed JSON: {e}")))?;
         let graph = match &file.graph {
             Value::String(p) => Graph::from_path(resolve_path(base, p)),
             v @ Value::Object(_) => Graph::from_json_str(&v.to_string()),
