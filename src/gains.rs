@@ -10,6 +10,12 @@ use serde::{Deserialize, Serialize};
 /// unit-amplitude sinusoids (Example 2's y axis attains it; its x axis peaks at 25/16).
 pub const DEFAULT_PHI_SQ_MAX: f64 = 2.0;
 
+/// Largest Kp, Kv and sup‖φ‖² accepted (documented in the README): beyond, the LMIs' data span
+/// more than the solver's 1e-8 tolerances can resolve, and no answer would be about the loop.
+pub const MAX_GAIN: f64 = 1e6;
+/// Largest r, ρ1, ρ2 accepted (Theorem 2's ρ1 for real delays reaches 1e4–1e5).
+pub const MAX_UPDATE_GAIN: f64 = 1e9;
+
 /// Why a gains file was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum GainsError {
@@ -17,7 +23,7 @@ pub enum GainsError {
     Io { path: String, source: std::io::Error },
     #[error("gains JSON is malformed: {0}")]
     Json(#[from] crate::json::JsonError),
-    #[error("gain `{name}` = {value} must be {requirement}")]
+    #[error("gain `{name}` = {value:e} must be {requirement}")]
     Invalid { name: &'static str, value: f64, requirement: &'static str },
 }
 
@@ -63,19 +69,19 @@ impl Gains {
 
     /// Checks every given value is finite and in range; run on every gains value from outside.
     pub fn validate(&self) -> Result<(), GainsError> {
-        let positive = "finite and > 0";
-        let nonnegative = "finite and >= 0";
-        check("kp", Some(self.kp), positive, |v| v > 0.0)?;
-        check("kv", Some(self.kv), positive, |v| v > 0.0)?;
+        let positive = "in (0, 1e6]";
+        let nonnegative = "in [0, 1e9]";
+        check("kp", Some(self.kp), positive, |v| v > 0.0 && v <= MAX_GAIN)?;
+        check("kv", Some(self.kv), positive, |v| v > 0.0 && v <= MAX_GAIN)?;
         // k1..k3 may be any finite numbers: a P that is not positive definite is a failed
         // certificate, reported as such, not an input error.
         check("k1", self.k1, "finite", |_| true)?;
         check("k2", self.k2, "finite", |_| true)?;
         check("k3", self.k3, "finite", |_| true)?;
-        check("r", self.r, positive, |v| v > 0.0)?;
-        check("rho1", self.rho1, nonnegative, |v| v >= 0.0)?;
-        check("rho2", self.rho2, nonnegative, |v| v >= 0.0)?;
-        check("phi_sq_max", self.phi_sq_max, nonnegative, |v| v >= 0.0)?;
+        check("r", self.r, "in (0, 1e9]", |v| v > 0.0 && v <= MAX_UPDATE_GAIN)?;
+        check("rho1", self.rho1, nonnegative, |v| (0.0..=MAX_UPDATE_GAIN).contains(&v))?;
+        check("rho2", self.rho2, nonnegative, |v| (0.0..=MAX_UPDATE_GAIN).contains(&v))?;
+        check("phi_sq_max", self.phi_sq_max, "in [0, 1e6]", |v| (0.0..=MAX_GAIN).contains(&v))?;
         Ok(())
     }
 

@@ -11,6 +11,10 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::Deserialize;
 
 /// Why a graph was rejected.
+/// Largest edge weight and b_i accepted: the analyses square and multiply them (H², Kp² H B),
+/// and far beyond this the conditioning, not the vehicles, would decide every answer.
+pub const MAX_WEIGHT: f64 = 1e6;
+
 #[derive(Debug, thiserror::Error)]
 pub enum GraphError {
     #[error("cannot read graph file {path}: {source}")]
@@ -21,7 +25,7 @@ pub enum GraphError {
     Empty,
     #[error("adjacency is not square: row {row} has {len} entries, expected {n}")]
     NotSquare { row: usize, len: usize, n: usize },
-    #[error("adjacency[{i}][{j}] = {value} is not a finite nonnegative weight")]
+    #[error("adjacency[{i}][{j}] = {value:e} is not a weight in [0, {MAX_WEIGHT:e}]")]
     InvalidWeight { i: usize, j: usize, value: f64 },
     #[error("adjacency[{i}][{i}] = {value}: self-loops are not allowed (the diagonal must be 0)")]
     SelfLoop { i: usize, value: f64 },
@@ -32,7 +36,7 @@ pub enum GraphError {
     Asymmetric { i: usize, j: usize, aij: f64, aji: f64 },
     #[error("`informed` has {got} entries but the graph has {n} vehicles")]
     InformedLength { got: usize, n: usize },
-    #[error("informed[{i}] = {value} is not a finite nonnegative weight b_i")]
+    #[error("informed[{i}] = {value:e} is not a weight b_i in [0, {MAX_WEIGHT:e}]")]
     InvalidInformed { i: usize, value: f64 },
     #[error("no vehicle is informed (all b_i = 0): this breaks Assumption 2, H = L + B is singular")]
     NoInformed,
@@ -81,7 +85,7 @@ impl Graph {
         }
         for (i, row) in adjacency.iter().enumerate() {
             for (j, &value) in row.iter().enumerate() {
-                if !value.is_finite() || value < 0.0 {
+                if !(0.0..=MAX_WEIGHT).contains(&value) {
                     return Err(GraphError::InvalidWeight { i, j, value });
                 }
             }
@@ -103,7 +107,7 @@ impl Graph {
             return Err(GraphError::InformedLength { got: informed.len(), n });
         }
         for (i, &value) in informed.iter().enumerate() {
-            if !value.is_finite() || value < 0.0 {
+            if !(0.0..=MAX_WEIGHT).contains(&value) {
                 return Err(GraphError::InvalidInformed { i, value });
             }
         }

@@ -30,6 +30,8 @@ pub enum LmiError {
     BlockEmpty,
     #[error("constraint '{name}': the matrix is {shape}, not square")]
     ConstraintNotSquare { name: String, shape: Shape },
+    #[error("'{name}': a constant or coefficient is not finite (NaN or infinity)")]
+    NonFinite { name: String },
     #[error("constraint '{name}': the matrix is not symmetric (largest |F_ij - F_ji| = {asymmetry:e} in the {which})")]
     NotSymmetric { name: String, asymmetry: f64, which: String },
     #[error("'{name}': a scalar bound or objective needs a 1x1 expression, got {shape}")]

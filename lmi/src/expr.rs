@@ -432,6 +432,11 @@ impl Expr {
     }
 
     /// Largest absolute entry over the constant and the coefficients (a scale for tolerances).
+    /// Whether every constant and coefficient is finite (no NaN, no infinity).
+    pub(crate) fn all_finite(&self) -> bool {
+        std::iter::once(&self.constant).chain(self.terms.values()).all(|m| m.values().iter().all(|v| v.is_finite()))
+    }
+
     pub(crate) fn scale_estimate(&self) -> f64 {
         self.terms.values().fold(self.constant.max_abs(), |m, c| m.max(c.max_abs()))
     }

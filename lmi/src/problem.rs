@@ -164,6 +164,9 @@ impl Problem {
         if f.nrows() != f.ncols() {
             return Err(LmiError::ConstraintNotSquare { name: name.into(), shape: Shape(f.nrows(), f.ncols()) });
         }
+        if !f.all_finite() {
+            return Err(LmiError::NonFinite { name: name.into() });
+        }
         let (asym, which) = f.asymmetry();
         if asym > 1e-12 * f.scale_estimate() {
             return Err(LmiError::NotSymmetric { name: name.into(), asymmetry: asym, which });
@@ -189,6 +192,9 @@ impl Problem {
     /// Adds the scalar bound `expr ⋈ rhs` (`expr` 1×1); returns its index.
     pub fn bound(&mut self, name: &str, expr: Expr, relation: Relation, rhs: f64) -> Result<usize> {
         self.check_owner(name, &expr)?;
+        if !expr.all_finite() {
+            return Err(LmiError::NonFinite { name: name.into() });
+        }
         if expr.shape() != (1, 1) {
             return Err(LmiError::NotScalar { name: name.into(), shape: Shape(expr.nrows(), expr.ncols()) });
         }
@@ -202,6 +208,9 @@ impl Problem {
     /// Objective: minimize the 1×1 expression `e`.
     pub fn minimize(&mut self, e: Expr) -> Result<()> {
         self.check_owner("objective", &e)?;
+        if !e.all_finite() {
+            return Err(LmiError::NonFinite { name: "objective".into() });
+        }
         if e.shape() != (1, 1) {
             return Err(LmiError::NotScalar { name: "objective".into(), shape: Shape(e.nrows(), e.ncols()) });
         }

@@ -138,7 +138,8 @@ pub(crate) fn lambda_min_dense(m: &SparseMatrix) -> f64 {
         return f64::INFINITY;
     }
     let d = dense_faer(m);
-    let eig = d.self_adjoint_eigenvalues(Side::Lower).expect("symmetric eigenvalues converge");
+    // Without converged eigenvalues nothing is proved: NaN fails every margin comparison.
+    let Ok(eig) = d.self_adjoint_eigenvalues(Side::Lower) else { return f64::NAN };
     let fro = m.values().iter().map(|v| v * v).sum::<f64>().sqrt();
     eig[0] - n as f64 * U * fro
 }

@@ -171,6 +171,10 @@ pub struct BoundRow {
 pub struct Bounds {
     pub methods: Vec<&'static str>,
     pub max_tau: MaxTau,
+    /// Why `max_tau.exact` is what it is: `finite`, `stable_for_all_delays` (null: no delay
+    /// destabilizes) or `unstable_at_zero` (null: nothing to certify).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_tau_exact_kind: Option<&'static str>,
     pub ratio_to_exact: Ratios,
     pub crossing_omega: Option<f64>,
     pub stability_windows: Option<Vec<StabilityWindow>>,
@@ -237,6 +241,7 @@ fn exact_row(report: DelayMarginReport, out: &mut Bounds) -> BoundRow {
         DelayMargin::UnstableAtZero => "UNSTABLE at tau = 0 (nominal loop)".into(),
     };
     out.max_tau.exact = Some(report.max_tau());
+    out.max_tau_exact_kind = Some(report.margin.kind());
     out.crossing_omega = report.crossing_omega();
     out.stability_windows = Some(report.stability_windows.clone());
     let row = BoundRow {

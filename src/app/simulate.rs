@@ -89,6 +89,14 @@ pub fn write_outputs(outcome: &mut SimulationOutcome, dir: &Path, with_figures: 
     if with_figures {
         let run = Run { summary: outcome.summary.clone(), trajectory: outcome.trajectory.clone() };
         outcome.written.extend(figures::write_figures(&run, dir)?);
+    } else {
+        // The folder describes one run: figures of an earlier run would contradict it.
+        for name in figures::FIGURE_FILES {
+            let stale = dir.join(name);
+            if stale.exists() {
+                std::fs::remove_file(&stale).map_err(|e| output_error(&stale, e))?;
+            }
+        }
     }
     Ok(())
 }

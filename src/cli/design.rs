@@ -62,9 +62,13 @@ pub struct Args {
     /// exact,theorem2, and bessel-legendre for that criterion).
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,
-    /// Write the designed gains file (for `check` and `simulate`) here.
+    /// Write the designed gains file (for `check` and `simulate`) here, when the requested tau
+    /// is certified.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// With --out: write the best gains found even when the requested tau is not certified.
+    #[arg(long, requires = "out")]
+    pub out_anyway: bool,
     /// Also simulate the designed gains on the default scenario for the graph.
     #[arg(long)]
     pub validate: bool,
@@ -124,10 +128,17 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         bar.finish_and_clear();
     }
     outcome.graph = Some(args.graph.display().to_string());
-    if let (Some(gains), Some(path)) = (&outcome.gains, &args.out) {
-        let text = serde_json::to_string_pretty(gains)? + "\n";
-        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
-        outcome.notes.push(format!("wrote the gains file {}", path.display()));
+    match (&outcome.gains, &args.out) {
+        (Some(gains), Some(path)) if outcome.certified || args.out_anyway => {
+            let text = serde_json::to_string_pretty(gains)? + "\n";
+            std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+            outcome.notes.push(format!("wrote the gains file {}", path.display()));
+        }
+        (_, Some(path)) => outcome.notes.push(format!(
+            "did not write {}: the requested tau is not certified (--out-anyway writes the best gains found)",
+            path.display()
+        )),
+        _ => {}
     }
     super::emit(&outcome, args.json)?;
     Ok(Outcome::from_bool(outcome.certified))

@@ -816,11 +816,7 @@ impl serde::Serialize for DelayMarginReport {
             crossings: Vec<CrossingJson>,
             sweep: Sweep,
         }
-        let margin = match self.margin {
-            DelayMargin::Finite { .. } => "finite",
-            DelayMargin::StableForAllDelays => "stable_for_all_delays",
-            DelayMargin::UnstableAtZero => "unstable_at_zero",
-        };
+        let margin = self.margin.kind();
         let crossings = self
             .crossings
             .iter()
@@ -849,6 +845,17 @@ impl serde::Serialize for DelayMarginReport {
             sweep: Sweep { stats: self.sweep, residual_tolerance: CROSSING_RESIDUAL_TOL },
         }
         .serialize(s)
+    }
+}
+
+impl DelayMargin {
+    /// The JSON name: `finite`, `stable_for_all_delays`, `unstable_at_zero`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            DelayMargin::Finite { .. } => "finite",
+            DelayMargin::StableForAllDelays => "stable_for_all_delays",
+            DelayMargin::UnstableAtZero => "unstable_at_zero",
+        }
     }
 }
 

@@ -47,7 +47,7 @@ impl DelaySystem {
         for (name, m) in [("a", &a), ("ad", &ad)] {
             for i in 0..m.nrows() {
                 for j in 0..m.ncols() {
-                    if !m[(i, j)].is_finite() {
+                    if !(-MAX_ENTRY..=MAX_ENTRY).contains(&m[(i, j)]) {
                         return Err(DelayError::NonFinite { name, i, j, value: m[(i, j)] });
                     }
                 }
@@ -84,6 +84,10 @@ impl DelaySystem {
         &self.a + &self.ad
     }
 }
+
+/// Largest |entry| of A and A_d accepted: the frequency sweep squares the data, and beyond this
+/// its eigenvalue problems lose every digit (documented in the README).
+pub const MAX_ENTRY: f64 = 1e6;
 
 /// The JSON form `{"a": rows, "ad": rows}`, so that `from_json_str` round-trips.
 impl serde::Serialize for DelaySystem {

@@ -225,6 +225,13 @@ pub struct TargetSetup {
 /// Default CSV/figure sampling interval [s].
 pub const DEFAULT_SAMPLE_DT: f64 = 0.1;
 
+/// Most integration steps one run takes (200 s at dt = 1 ms is 2e5).
+pub const MAX_STEPS: usize = 50_000_000;
+/// Most steps of delayed history one run keeps (τ / dt).
+pub const MAX_DELAY_STEPS: usize = 10_000_000;
+/// Most numbers a recorded trajectory may hold (rows × columns, ~8 bytes each in memory).
+pub const MAX_SAMPLES: usize = 200_000_000;
+
 /// A validated scenario, ready to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -341,7 +348,8 @@ impl Scenario {
         ((self.sample_dt / self.dt).round() as usize).max(1)
     }
 
-    /// Every consistency rule, with the offending field named. Run by the constructors; call it
+    /// Every consistency rule, with the offending field named, and the size limits
+    /// ([`MAX_STEPS`], [`MAX_DELAY_STEPS`], [`MAX_SAMPLES`]) checked before anything is allocated. Run by the constructors; call it
     /// again after editing a scenario in code.
     pub fn validate(&self) -> Result<(), SimError> {
         let n = self.graph.n();
@@ -359,6 +367,24 @@ impl Scenario {
             return Err(bad(format!("`tau` = {} must be finite and >= 0", self.tau)));
         }
         let steps = self.duration / self.dt;
+        if !(0.0..=MAX_STEPS as f64).contains(&steps) {
+            return Err(bad(format!(
+                "`duration` / `dt` = {steps:e} steps: at most {MAX_STEPS:e} are run (a longer `dt` or a shorter `duration`)"
+            )));
+        }
+        let delay_steps = self.tau / self.dt;
+        if !(0.0..=MAX_DELAY_STEPS as f64).contains(&delay_steps) {
+            return Err(bad(format!(
+                "`tau` / `dt` = {delay_steps:e} steps of history: at most {MAX_DELAY_STEPS:e} are kept (a longer `dt` or a shorter `tau`)"
+            )));
+        }
+        let samples = steps / self.sample_every() as f64 * (1.0 + 15.0 * n as f64);
+        if !(0.0..=MAX_SAMPLES as f64).contains(&samples) {
+            return Err(bad(format!(
+                "the trajectory would hold {samples:e} numbers (steps / sample_every x columns): at most {MAX_SAMPLES:e}; \
+                 raise `sample_dt`"
+            )));
+        }
         if steps < 1.0 || (steps - steps.round()).abs() > 1e-6 * steps.max(1.0) {
             return Err(bad(format!("`duration` = {} must be a positive multiple of `dt` = {}", self.duration, self.dt)));
         }

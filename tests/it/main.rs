@@ -15,6 +15,7 @@ mod delay_cli;
 mod delay_exact;
 mod delay_tracking;
 mod examples_parse;
+mod hostile_inputs;
 mod lkf_cli;
 mod lkf_design_cli;
 mod lkf_hierarchy;

@@ -31,6 +31,22 @@ fn constraint_shape_and_symmetry_errors() {
 }
 
 #[test]
+fn non_finite_constants_are_rejected_by_name() {
+    let mut pb = Problem::new();
+    let p = pb.symmetric("P", 2);
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, bad, -3.0]);
+        let lyap = p.expr().right_mul(&a).unwrap().he().unwrap();
+        assert_eq!(pb.negative_definite("PA", lyap, 1e-6).unwrap_err(), LmiError::NonFinite { name: "PA".into() });
+        let shifted = p.expr().add(&Expr::constant(SparseMatrix::from_dense(&DMatrix::from_element(2, 2, bad)))).unwrap();
+        assert!(matches!(pb.positive_definite("P+c", shifted, 1e-6), Err(LmiError::NonFinite { .. })));
+        let x = pb.scalar("x");
+        assert!(matches!(pb.bound("x", x.expr().scale(bad), Relation::Le, 1.0), Err(LmiError::NonFinite { .. })));
+        assert!(matches!(pb.minimize(x.expr().scale(bad)), Err(LmiError::NonFinite { .. })));
+    }
+}
+
+#[test]
 fn expression_shape_errors() {
     let mut pb = Problem::new();
     let p = pb.symmetric("P", 2);

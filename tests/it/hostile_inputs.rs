@@ -1,0 +1,130 @@
+//! Inputs an audit used to break the tool with: every one must end in exit 2 with one line that
+//! names what is wrong (never a panic, an abort or a hang), and the tool must not write what
+//! it was not asked to.
+
+use std::process::Output;
+
+use crate::common::{example, temp_file, uuvlmi};
+
+const TAG: &str = "hostile_inputs";
+
+fn refused(o: &Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "expected exit 2, stderr: {err}");
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "stderr lacks {n:?}: {err}");
+    }
+}
+
+#[test]
+fn absurd_magnitudes_are_refused_at_the_boundary() {
+    let graph = temp_file(TAG, "huge-weight.json", r#"{"adjacency": [[0, 1e308], [1e308, 0]], "informed": [1, 0]}"#);
+    let gains = example("gains/paper-example2.json");
+    refused(&uuvlmi(&["check", "--graph", &graph, "--gains", &gains, "--theorem", "2", "--tau", "0.1"]), &["adjacency[0][1]", "1e308"]);
+    let informed = temp_file(TAG, "huge-b.json", r#"{"adjacency": [[0, 1], [1, 0]], "informed": [1e308, 0]}"#);
+    refused(&uuvlmi(&["check", "--graph", &informed, "--gains", &gains, "--theorem", "2", "--tau", "0.1"]), &["informed[0]"]);
+    let system = temp_file(TAG, "huge-system.json", r#"{"a": [[-1e308, 0], [0, -1]], "ad": [[0, 0], [0, 1e308]]}"#);
+    refused(&uuvlmi(&["delay-system", "--system", &system]), &["a[0][0]"]);
+    let phi = temp_file(TAG, "huge-phi.json", r#"{"kp": 1.5, "kv": 3, "phi_sq_max": 1e308}"#);
+    refused(
+        &uuvlmi(&["check", "--graph", &example("graphs/path-end.json"), "--gains", &phi, "--theorem", "2", "--tau", "0.1"]),
+        &["phi_sq_max"],
+    );
+}
+
+#[test]
+fn tolerances_and_sizes_are_bounded() {
+    let system = example("systems/textbook.json");
+    refused(&uuvlmi(&["delay-system", "--system", &system, "--order", "1", "--rel-tol", "1e-17"]), &["--rel-tol", "1e-17"]);
+    refused(&uuvlmi(&["delay-system", "--system", &system, "--order", "1", "--lkf-margin", "1e308"]), &["--lkf-margin", "scale"]);
+    let graph = example("graphs/path-end.json");
+    refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--grid", "99999999999"]), &["--grid"]);
+    refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--starts", "100000"]), &["--starts"]);
+    refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "-1"]), &["--tau", "-1", ">= 0"]);
+}
+
+#[test]
+fn json_type_errors_name_the_field() {
+    let graph = temp_file(TAG, "typed.json", r#"{"adjacency": [[0, 1], [1, "x"]], "informed": [1, 0]}"#);
+    let gains = example("gains/paper-example1-pd.json");
+    refused(&uuvlmi(&["check", "--graph", &graph, "--gains", &gains, "--theorem", "1"]), &["adjacency[1][1]", "invalid type"]);
+    let gains = temp_file(TAG, "typed-gains.json", r#"{"kp": [1], "kv": 3}"#);
+    refused(&uuvlmi(&["check", "--graph", &example("graphs/path-end.json"), "--gains", &gains, "--theorem", "1"]), &["kp: invalid type"]);
+}
+
+#[test]
+fn missing_files_say_the_os_error_once() {
+    let o = uuvlmi(&["check", "--graph", "/nonexistent/g.json", "--gains", &example("gains/paper-example1-pd.json"), "--theorem", "1"]);
+    refused(&o, &["/nonexistent/g.json"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
+}
+
+#[test]
+fn simulation_sizes_are_checked_before_allocating() {
+    let base: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(example("paper-example2.json")).unwrap()).unwrap();
+    for (field, value, says) in [("duration", 1e9, "`duration`"), ("tau", 1e6, "`tau`"), ("dt", 1e-300, "`duration` / `dt`")] {
+        let mut s = base.clone();
+        s[field] = serde_json::json!(value);
+        // Relative paths in the scenario resolve against its folder: keep it in examples/.
+        let path = format!("{}/examples/.hostile-{field}-{}.json", env!("CARGO_MANIFEST_DIR"), std::process::id());
+        std::fs::write(&path, s.to_string()).unwrap();
+        let out = temp_file(&format!("{TAG}-sim-{field}"), ".keep", "");
+        let o = uuvlmi(&["simulate", "--scenario", &path, "--out", out.trim_end_matches("/.keep")]);
+        std::fs::remove_file(&path).unwrap();
+        refused(&o, &[says]);
+    }
+}
+
+#[test]
+fn design_out_writes_only_a_certified_design() {
+    let graph = example("graphs/path-end.json");
+    let path = temp_file(TAG, "not-certified.json", "");
+    std::fs::remove_file(&path).unwrap();
+    // 1000 s is beyond the exact margin of every gains in the box: nothing can certify it.
+    let o = uuvlmi(&["design", "--graph", &graph, "--tau", "1000", "--grid", "4", "--starts", "1", "--out", &path]);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!std::path::Path::new(&path).exists(), "a gains file was written for an uncertified design");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("did not write"));
+    let o = uuvlmi(&["design", "--graph", &graph, "--tau", "1000", "--grid", "4", "--starts", "1", "--out", &path, "--out-anyway"]);
+    assert_eq!(o.status.code(), Some(1));
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert!(written["kp"].as_f64().is_some());
+}
+
+#[test]
+fn no_figures_leaves_no_stale_figures() {
+    let out = temp_file(&format!("{TAG}-stale"), "position-error-north.svg", "<svg/>");
+    let dir = std::path::Path::new(&out).parent().unwrap().to_path_buf();
+    let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(example("paper-example2.json")).unwrap()).unwrap();
+    s["duration"] = serde_json::json!(2.0);
+    let path = format!("{}/examples/.hostile-short-{}.json", env!("CARGO_MANIFEST_DIR"), std::process::id());
+    std::fs::write(&path, s.to_string()).unwrap();
+    let o = uuvlmi(&["simulate", "--scenario", &path, "--out", dir.to_str().unwrap(), "--no-figures"]);
+    std::fs::remove_file(&path).unwrap();
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
+    let svgs: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.path().extension().is_some_and(|x| x == "svg")).collect();
+    assert!(svgs.is_empty(), "stale figures remain: {svgs:?}");
+    assert!(dir.join("summary.json").exists() && dir.join("trajectory.csv").exists());
+    assert!(!std::fs::read_dir(&dir).unwrap().any(|e| e.unwrap().path().extension().is_some_and(|x| x == "partial")));
+}
+
+#[test]
+fn the_exact_margin_says_why_it_is_null() {
+    let o = uuvlmi(&[
+        "margin",
+        "--graph",
+        &example("graphs/path-end.json"),
+        "--gains",
+        &example("gains/paper-example2.json"),
+        "--methods",
+        "exact",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["max_tau_exact_kind"], "finite");
+    assert!(v["max_tau"]["exact"].as_f64().is_some());
+}
