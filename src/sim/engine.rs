@@ -28,6 +28,7 @@
 
 use super::history::DelayLine;
 use super::scenario::{Estimator, Law, Scenario};
+use super::stiff::LinearFlow;
 use super::summary::{Metrics, Summary};
 use super::target::AxisBasis;
 use super::vehicle::Model;
@@ -128,8 +129,6 @@ struct ClosedLoop {
     k1: f64,
     k2: f64,
     r: f64,
-    rho1: f64,
-    rho2: f64,
     p12: f64,
     p22: f64,
     tau: f64,
@@ -163,6 +162,9 @@ struct ClosedLoop {
     /// True weights w per axis.
     wx: Vec<f64>,
     wy: Vec<f64>,
+    /// The exact flow of (37)'s −ρ1 ŵ − ρ2 (L ⊗ I) ŵ (adaptive law (29)/(37) only); those terms
+    /// are then left out of `deriv` and integrated exactly (`stiff.rs`).
+    flow: Option<LinearFlow>,
 }
 
 impl ClosedLoop {
@@ -186,8 +188,6 @@ impl ClosedLoop {
             k1: s.gains.k1.unwrap_or(0.0),
             k2: s.gains.k2.unwrap_or(0.0),
             r: s.gains.r.unwrap_or(0.0),
-            rho1: s.gains.rho1.unwrap_or(0.0),
-            rho2: s.gains.rho2.unwrap_or(0.0),
             p12: s.p_prime.p12,
             p22: s.p_prime.p22,
             tau: s.tau,
@@ -218,6 +218,10 @@ impl ClosedLoop {
             phi_time: f64::NAN,
             wx: s.target.x.weights(),
             wy: s.target.y.weights(),
+            flow: (s.law == Law::Theorem2 && s.estimator == Estimator::Adaptive).then(|| {
+                let channels = s.target.x.len() + s.target.y.len();
+                LinearFlow::new(&s.graph.laplacian(), s.gains.rho1.unwrap_or(0.0), s.gains.rho2.unwrap_or(0.0), s.dt, channels)
+            }),
         }
     }
 
@@ -332,7 +336,7 @@ impl ClosedLoop {
 
         let w_start = 6 * n + 4;
         if self.estimator == Estimator::Adaptive {
-            self.update_law(y, dy);
+            self.update_law(dy);
         } else {
             dy[w_start..].fill(0.0);
         }
@@ -360,7 +364,7 @@ impl ClosedLoop {
         }
     }
 
-    fn update_law(&self, y: &[f64], dy: &mut [f64]) {
+    fn update_law(&self, dy: &mut [f64]) {
         let n = self.n;
         let (m, md) = (&self.m_now, &self.m_del);
         for i in 0..n {
@@ -390,13 +394,9 @@ impl ClosedLoop {
                         let g = self.tau * self.r * (self.kp * (self.tgt_p[k] + self.nbr_p[k]) + self.kv * (self.tgt_v[k] + self.nbr_v[k]))
                             - self.p12 * (self.nbr_p[k] + own_vs_delayed_target_p)
                             - self.p22 * (self.nbr_v[k] + own_vs_delayed_target_v);
+                        // −ρ1 ŵ − ρ2 (L ⊗ I) ŵ is integrated exactly by `self.flow`.
                         for (q, p) in phi.iter().enumerate() {
-                            let wi = y[o + q];
-                            let mut consensus = 0.0;
-                            for &(j, a) in &self.neighbours[i] {
-                                consensus += a * (wi - y[self.w_offset(j, ax) + q]);
-                            }
-                            dy[o + q] = p * g - self.rho1 * wi - self.rho2 * consensus;
+                            dy[o + q] = p * g;
                         }
                     }
                 }
@@ -465,6 +465,9 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
     let mut y = sys.initial_state(scenario);
     let (mut k1, mut k2, mut k3, mut k4) = (vec![0.0; len], vec![0.0; len], vec![0.0; len], vec![0.0; len]);
     let mut stage = vec![0.0; len];
+    let (mut y_half, mut y_full) = (vec![0.0; len], vec![0.0; len]);
+    let w_start = sys.w_offset(0, 0);
+    let linear_flow = sys.flow.take();
     let mut rate = vec![0.0; 4 * sys.n + 4];
     let progress_every = (steps / 100).max(1);
 
@@ -486,9 +489,16 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
             break;
         }
         let h = dt;
+        // RK4, with the estimator block advanced by Cox–Matthews' ETDRK4 (stiff.rs) when the
+        // adaptive law runs: the same stages and weights wherever the linear part is absent.
+        let w = w_start..len;
         for q in 0..len {
             stage[q] = y[q] + 0.5 * h * k1[q];
         }
+        if let Some(f) = &linear_flow {
+            f.half_stage(&y[w.clone()], &k1[w.clone()], &mut stage[w.clone()]);
+        }
+        y_half.copy_from_slice(&stage);
         // Stage times as (s + c) dt, so the full-step stage and the next step's first stage
         // share the same t bit for bit (the basis is then evaluated once for both).
         let t_half = (s + 0.5) * dt;
@@ -496,14 +506,27 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
         for q in 0..len {
             stage[q] = y[q] + 0.5 * h * k2[q];
         }
+        if let Some(f) = &linear_flow {
+            f.half_stage(&y[w.clone()], &k2[w.clone()], &mut stage[w.clone()]);
+        }
         sys.deriv(t_half, s + 0.5, &stage, &mut k3);
         for q in 0..len {
             stage[q] = y[q] + h * k3[q];
         }
+        if let Some(f) = &linear_flow {
+            // c = e^{A h/2} a + (h/2) φ1(A h/2) (2 k3 − k1).
+            for q in w.clone() {
+                y_full[q] = 2.0 * k3[q] - k1[q];
+            }
+            f.half_stage(&y_half[w.clone()], &y_full[w.clone()], &mut stage[w.clone()]);
+        }
         sys.deriv((s + 1.0) * dt, s + 1.0, &stage, &mut k4);
+        if let Some(f) = &linear_flow {
+            f.full_step(&y[w.clone()], [&k1[w.clone()], &k2[w.clone()], &k3[w.clone()], &k4[w.clone()]], &mut y_full[w.clone()]);
+        }
         let mut healthy = true;
         for q in 0..len {
-            y[q] += h / 6.0 * (k1[q] + 2.0 * (k2[q] + k3[q]) + k4[q]);
+            y[q] = if linear_flow.is_some() && q >= w_start { y_full[q] } else { y[q] + h / 6.0 * (k1[q] + 2.0 * (k2[q] + k3[q]) + k4[q]) };
             healthy &= y[q].is_finite() && y[q].abs() < BLOW_UP;
         }
         if !healthy {

@@ -16,6 +16,7 @@ pub mod figures;
 mod history;
 pub mod rng;
 mod scenario;
+mod stiff;
 mod summary;
 pub mod target;
 pub mod vehicle;

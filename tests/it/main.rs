@@ -25,6 +25,7 @@ mod margin_invariant;
 mod paper_gains;
 mod sim_linear;
 mod sim_paper;
+mod sim_stiff;
 mod theorem1_routes;
 mod theorem2_check;
 mod theorem2_margin;
