@@ -8,10 +8,12 @@ repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
 
 # maturin builds through cargo, which honours CARGO_TARGET_DIR. With the repository's target/,
-# most registry crates compiled by the root's `--workspace --all-targets` build are reused
-# (same versions: python/Cargo.lock started as a copy of Cargo.lock; same features: see
-# python/Cargo.toml). Still compiled here: pyo3, the crates whose build hash pyo3 changes
-# (it enables once_cell's default features: gemm, faer, clarabel) and the repository's own
+# the registry crates compiled by the root's `--workspace --all-targets` release build are
+# reused where their build hash matches (same versions: python/Cargo.lock started as a copy of
+# Cargo.lock; same features: see python/Cargo.toml). Still compiled here (about 25 crates):
+# pyo3 with its macros; the crates whose hash PyO3's macros change (they enable features of
+# `syn` 3 that the root's graph lacks, so every proc macro built on it compiles again, and the
+# crates using those: serde, thiserror, clap, npyz, faer, clarabel); the repository's own
 # crates (lapack-faer, lmi, uuvlmi: cargo hashes path crates by their path relative to the
 # workspace root, so each workspace gets its own copy). Later runs reuse all of it.
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$repo/target}"

@@ -475,7 +475,8 @@ def test_native_module_raises_value_error_on_bad_json():
         _uuvlmi.check(PATH3, [1, 0, 0], "{", "theorem1", None)
     with pytest.raises(ValueError, match="gains: expected an object"):
         _uuvlmi.check(PATH3, [1, 0, 0], "[1, 2]", "theorem1", None)
-    with pytest.raises(TypeError, match="positional arguments only"):
+    # The arguments are positional-only; PyO3 names the function and the arguments.
+    with pytest.raises(TypeError, match=r"check\(\) got some positional-only arguments passed as keyword arguments: 'tau'"):
         _uuvlmi.check(PATH3, [1, 0, 0], "{}", "theorem1", tau=None)
-    with pytest.raises(TypeError, match="_uuvlmi.margin"):
+    with pytest.raises(TypeError, match=r"margin\(\) missing 2 required positional arguments: 'methods' and 'order'"):
         _uuvlmi.margin(PATH3, [1, 0, 0], "{}")
