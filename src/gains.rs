@@ -23,7 +23,7 @@ pub enum GainsError {
     Io { path: String, source: std::io::Error },
     #[error("gains JSON is malformed: {0}")]
     Json(#[from] crate::json::JsonError),
-    #[error("gain `{name}` = {value:e} must be {requirement}")]
+    #[error("gain `{name}` = {} must be {requirement}", crate::report::number(*.value))]
     Invalid { name: &'static str, value: f64, requirement: &'static str },
 }
 

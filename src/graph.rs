@@ -25,7 +25,7 @@ pub enum GraphError {
     Empty,
     #[error("adjacency is not square: row {row} has {len} entries, expected {n}")]
     NotSquare { row: usize, len: usize, n: usize },
-    #[error("adjacency[{i}][{j}] = {value:e} is not a weight in [0, {MAX_WEIGHT:e}]")]
+    #[error("adjacency[{i}][{j}] = {} is not a weight in [0, 1e6]", crate::report::number(*.value))]
     InvalidWeight { i: usize, j: usize, value: f64 },
     #[error("adjacency[{i}][{i}] = {value}: self-loops are not allowed (the diagonal must be 0)")]
     SelfLoop { i: usize, value: f64 },
@@ -36,7 +36,7 @@ pub enum GraphError {
     Asymmetric { i: usize, j: usize, aij: f64, aji: f64 },
     #[error("`informed` has {got} entries but the graph has {n} vehicles")]
     InformedLength { got: usize, n: usize },
-    #[error("informed[{i}] = {value:e} is not a weight b_i in [0, {MAX_WEIGHT:e}]")]
+    #[error("informed[{i}] = {} is not a weight b_i in [0, 1e6]", crate::report::number(*.value))]
     InvalidInformed { i: usize, value: f64 },
     #[error("no vehicle is informed (all b_i = 0): this breaks Assumption 2, H = L + B is singular")]
     NoInformed,
@@ -252,7 +252,7 @@ mod tests {
         assert!(err(r#"{"adjacency": [], "informed": []}"#).contains("empty"));
         assert!(err(r#"{"adjacency": [[0,1],[1]], "informed": [1,0]}"#).contains("row 1 has 1 entries"));
         assert!(err(r#"{"adjacency": [[0,1],[0,0]], "informed": [1,0]}"#).contains("adjacency[0][1] = 1 but adjacency[1][0] = 0"));
-        assert!(err(r#"{"adjacency": [[0,-1],[-1,0]], "informed": [1,0]}"#).contains("nonnegative"));
+        assert!(err(r#"{"adjacency": [[0,-1],[-1,0]], "informed": [1,0]}"#).contains("not a weight in [0, 1e6]"));
         assert!(err(r#"{"adjacency": [[1,1],[1,0]], "informed": [1,0]}"#).contains("self-loops"));
         assert!(err(r#"{"adjacency": [[0,1,0],[1,0,0],[0,0,0]], "informed": [1,0,1]}"#).contains("{0, 1} and {2}"));
         assert!(err(r#"{"adjacency": [[0,1],[1,0]], "informed": [0,0]}"#).contains("Assumption 2"));

@@ -173,3 +173,12 @@ impl CheckReport {
         }
     }
 }
+
+/// A number as a person writes it in a message: `0.1`, `-1`, `1e308`, `1e-17`.
+pub fn number(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && (x.abs() >= 1e6 || x.abs() < 1e-4) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}

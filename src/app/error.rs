@@ -59,14 +59,7 @@ impl AppError {
     }
 }
 
-/// A number as a person would write it in a message: `0.1`, `-1`, `1e308`, `1e-17`.
-pub(crate) fn num(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && (x.abs() >= 1e6 || x.abs() < 1e-4) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}
+pub(crate) use crate::report::number as num;
 
 /// Checks that `value` is finite and at least `min` (`strict`: greater than).
 pub(crate) fn require(field: &str, value: f64, min: f64, strict: bool) -> Result<f64, AppError> {

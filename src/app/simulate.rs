@@ -54,49 +54,82 @@ fn output_error(path: &Path, e: impl std::fmt::Display) -> AppError {
     AppError::Sim(SimError::Output(format!("cannot write {}: {e}", path.display())))
 }
 
-/// Writes `bytes` to a temporary name beside `path`, then renames it: an interrupted run never
-/// leaves a file that parses as a complete one.
-fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
-) -> Result<(), AppError> {
-    use std::io::Write;
-    let tmp = path.with_extension("partial");
-    let result = std::fs::File::create(&tmp).and_then(|f| {
-        let mut w = std::io::BufWriter::new(f);
-        write(&mut w)?;
-        w.flush()
-    });
-    match result.and_then(|()| std::fs::rename(&tmp, path)) {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(output_error(path, e))
-        }
+/// Where a run's outputs are written before they are renamed into place (inside the output
+/// folder, so the renames never cross file systems). An interrupted run leaves only this folder
+/// and `*.partial` files, which [`remove_partial_outputs`] deletes.
+pub const PARTIAL_DIR: &str = ".uuvlmi-partial";
+
+/// Deletes what an interrupted or failed [`write_outputs`] into `dir` left behind.
+pub fn remove_partial_outputs(dir: &Path) {
+    let _ = std::fs::remove_dir_all(dir.join(PARTIAL_DIR));
+    for name in ["trajectory.partial", "summary.partial"] {
+        let _ = std::fs::remove_file(dir.join(name));
     }
 }
 
 /// Writes `trajectory.csv`, `summary.json` and (with `figures`) the SVG figures into `dir`
-/// (created if missing); records the paths in `outcome.written`.
+/// (created if missing), each first under a temporary name and renamed into place at the end,
+/// `summary.json` last (an earlier run's is removed first, so a folder with a `summary.json` holds
+/// one complete run); records the paths in `outcome.written`. Without figures, figures of an
+/// earlier run in `dir` are removed: the folder describes one run. A rename replaces a symbolic
+/// link at an output name instead of writing through it.
 pub fn write_outputs(outcome: &mut SimulationOutcome, dir: &Path, with_figures: bool) -> Result<(), AppError> {
+    let result = write_all(outcome, dir, with_figures);
+    if result.is_err() {
+        remove_partial_outputs(dir);
+    }
+    result
+}
+
+fn write_all(outcome: &mut SimulationOutcome, dir: &Path, with_figures: bool) -> Result<(), AppError> {
     std::fs::create_dir_all(dir).map_err(|e| output_error(dir, e))?;
-    let csv = dir.join("trajectory.csv");
-    write_atomically(&csv, |w| outcome.trajectory.write_csv(w))?;
+    // A folder holds a complete run exactly when it has a summary.json: the old one goes first.
     let summary = dir.join("summary.json");
+    if summary.symlink_metadata().is_ok() {
+        std::fs::remove_file(&summary).map_err(|e| output_error(&summary, e))?;
+    }
+    let csv = dir.join("trajectory.csv");
+    let csv_tmp = dir.join("trajectory.partial");
+    write_file(&csv_tmp, |w| outcome.trajectory.write_csv(w))?;
+    let summary_tmp = dir.join("summary.partial");
     let text = serde_json::to_string_pretty(&outcome.summary).map_err(|e| output_error(&summary, e))? + "\n";
-    write_atomically(&summary, |w| std::io::Write::write_all(w, text.as_bytes()))?;
-    outcome.written = vec![csv, summary];
+    write_file(&summary_tmp, |w| std::io::Write::write_all(w, text.as_bytes()))?;
+    let mut figures_written = Vec::new();
     if with_figures {
+        let tmp = dir.join(PARTIAL_DIR);
+        std::fs::create_dir_all(&tmp).map_err(|e| output_error(&tmp, e))?;
         let run = Run { summary: outcome.summary.clone(), trajectory: outcome.trajectory.clone() };
-        outcome.written.extend(figures::write_figures(&run, dir)?);
-    } else {
-        // The folder describes one run: figures of an earlier run would contradict it.
+        for drawn in figures::write_figures(&run, &tmp)? {
+            let name = drawn.file_name().map(PathBuf::from).unwrap_or_default();
+            figures_written.push((drawn, dir.join(name)));
+        }
+    }
+    rename(&csv_tmp, &csv)?;
+    for (from, to) in &figures_written {
+        rename(from, to)?;
+    }
+    if !with_figures {
         for name in figures::FIGURE_FILES {
             let stale = dir.join(name);
-            if stale.exists() {
+            if stale.symlink_metadata().is_ok() {
                 std::fs::remove_file(&stale).map_err(|e| output_error(&stale, e))?;
             }
         }
     }
+    rename(&summary_tmp, &summary)?;
+    let _ = std::fs::remove_dir(dir.join(PARTIAL_DIR));
+    outcome.written = std::iter::once(csv).chain(std::iter::once(summary)).chain(figures_written.into_iter().map(|(_, to)| to)).collect();
     Ok(())
+}
+
+fn write_file(path: &Path, write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>) -> Result<(), AppError> {
+    use std::io::Write;
+    let _ = std::fs::remove_file(path);
+    let file = std::fs::OpenOptions::new().write(true).create_new(true).open(path).map_err(|e| output_error(path, e))?;
+    let mut w = std::io::BufWriter::new(file);
+    write(&mut w).and_then(|()| w.flush()).map_err(|e| output_error(path, e))
+}
+
+fn rename(from: &Path, to: &Path) -> Result<(), AppError> {
+    std::fs::rename(from, to).map_err(|e| output_error(to, e))
 }

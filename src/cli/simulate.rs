@@ -1,11 +1,14 @@
 //! `uuvlmi simulate --scenario S.json --out DIR [--json] [--no-figures]`: runs one closed-loop
 //! scenario and writes `trajectory.csv`, `summary.json` and the SVG figures into DIR.
-//! Exit 0 when the verdict is "converged" or "bounded", 1 when "diverged", 2 on errors.
+//! Exit 0 when the verdict is "converged" or "bounded", 1 when "diverged", 2 on errors,
+//! 130 when interrupted (then no partial output is left).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use uuvlmi::app::simulate::{simulate, write_outputs, SimulateRequest};
+use std::io::Write;
+
+use uuvlmi::app::simulate::{remove_partial_outputs, simulate, write_outputs, SimulateRequest};
 
 use super::Outcome;
 
@@ -28,6 +31,13 @@ pub struct Args {
 pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     let started = Instant::now();
     let request = SimulateRequest::from_path(&args.scenario)?;
+    let out_dir = args.out.clone();
+    // Ctrl-C: leave no partial output behind and say so in one line (exit 130, as shells do).
+    let _ = ctrlc::set_handler(move || {
+        remove_partial_outputs(&out_dir);
+        let _ = writeln!(std::io::stderr(), "interrupted: no complete run was written to {}", out_dir.display());
+        std::process::exit(130);
+    });
     let long = request.scenario.steps() >= 100_000;
     let bar = long.then(|| super::progress_bar(1000, "simulating {bar:40} {percent:>3}% ({elapsed} / ~{duration})", args.json)).flatten();
     let mut outcome = simulate(&request, &mut |fraction| {

@@ -42,7 +42,7 @@ pub enum DelayError {
     NotSquare { name: &'static str, rows: usize, cols: usize },
     #[error("`a` is {a}x{a} but `ad` is {ad}x{ad}: both must have the same size")]
     SizeMismatch { a: usize, ad: usize },
-    #[error("{name}[{i}][{j}] = {value:e} is not a finite number of magnitude <= 1e6")]
+    #[error("{name}[{i}][{j}] = {} is not a finite number of magnitude <= 1e6", crate::report::number(*.value))]
     NonFinite { name: &'static str, i: usize, j: usize, value: f64 },
     #[error("gain {name} = {value} must be finite and > 0 (the tracking loop needs Kp > 0, Kv > 0)")]
     InvalidGain { name: &'static str, value: f64 },

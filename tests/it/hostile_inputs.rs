@@ -128,3 +128,58 @@ fn the_exact_margin_says_why_it_is_null() {
     assert_eq!(v["max_tau_exact_kind"], "finite");
     assert!(v["max_tau"]["exact"].as_f64().is_some());
 }
+
+/// A scenario file beside the shipped ones (its relative paths resolve there), removed on drop.
+struct ScenarioCopy(String);
+
+impl ScenarioCopy {
+    fn new(tag: &str, edit: impl Fn(&mut serde_json::Value)) -> Self {
+        let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(example("paper-example2.json")).unwrap()).unwrap();
+        edit(&mut s);
+        let path = format!("{}/examples/.hostile-{tag}-{}.json", env!("CARGO_MANIFEST_DIR"), std::process::id());
+        std::fs::write(&path, s.to_string()).unwrap();
+        ScenarioCopy(path)
+    }
+}
+
+impl Drop for ScenarioCopy {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+#[test]
+fn an_interrupted_simulation_leaves_no_partial_run() {
+    // 2e7 steps: far longer than the second it is given.
+    let scenario = ScenarioCopy::new("long", |s| s["dt"] = serde_json::json!(1e-5));
+    let dir = std::path::PathBuf::from(temp_file(&format!("{TAG}-sigint"), ".keep", "")).parent().unwrap().to_path_buf();
+    let child = crate::common::bin()
+        .args(["simulate", "--scenario", &scenario.0, "--out", dir.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!dir.join("summary.json").exists() && !dir.join("trajectory.csv").exists());
+}
+
+#[test]
+fn an_output_name_that_is_a_link_is_replaced_not_followed() {
+    let scenario = ScenarioCopy::new("link", |s| s["duration"] = serde_json::json!(1.0));
+    let victim = temp_file(&format!("{TAG}-victim"), "precious.txt", "keep me");
+    let dir = std::path::PathBuf::from(temp_file(&format!("{TAG}-link"), ".keep", "")).parent().unwrap().to_path_buf();
+    let link = dir.join("summary.json");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(&victim, &link).unwrap();
+    let o = uuvlmi(&["simulate", "--scenario", &scenario.0, "--out", dir.to_str().unwrap(), "--no-figures"]);
+    assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
+    assert!(!link.symlink_metadata().unwrap().file_type().is_symlink());
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&link).unwrap()).unwrap();
+    assert!(summary["verdict"].is_string());
+}
