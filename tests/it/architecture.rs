@@ -125,3 +125,23 @@ fn the_repository_cites_nothing_outside_itself() {
     }
     assert!(found.is_empty(), "cite docs/ instead:\n{}", found.join("\n"));
 }
+
+#[test]
+fn every_cited_test_file_exists() {
+    let mut missing = Vec::new();
+    let mut files: Vec<PathBuf> = ["README.md", "ARCHITECTURE.md"].iter().map(|f| root().join(f)).collect();
+    files.extend(std::fs::read_dir(root().join("docs")).unwrap().map(|e| e.unwrap().path()));
+    for dir in ["src", "lmi/src", "examples"] {
+        files.extend(rust_files(dir));
+    }
+    for file in files {
+        let text = std::fs::read_to_string(&file).unwrap();
+        let tokens = text.split(|c: char| !(c.is_ascii_alphanumeric() || matches!(c, '/' | '_' | '.' | '-')));
+        for name in tokens.map(|t| t.trim_end_matches('.')).filter(|t| t.contains("tests/it/") && t.ends_with(".rs")) {
+            if !root().join(name).exists() {
+                missing.push(format!("{}: {name}", file.display()));
+            }
+        }
+    }
+    assert!(missing.is_empty(), "cited test files that do not exist:\n{}", missing.join("\n"));
+}
