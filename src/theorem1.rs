@@ -136,6 +136,30 @@ pub struct Evaluation {
     pub reduced_p_max_eig: f64,
     /// `λ_max S(λ_min(H))` and `λ_max S(λ_max(H))` (the reduction).
     pub reduced_at_endpoints: (f64, f64),
+    /// Whether the 2n×2n matrices were assembled (n ≤ [`FULL_ROUTE_MAX_N`]); otherwise
+    /// `p_max_eig` and `lyapunov_max_eig` are the exact reduction's.
+    pub full_route: bool,
+}
+
+/// Largest n for which [`evaluate`] also assembles the 2n×2n matrices (two dense symmetric
+/// eigenproblems of side 600 here, ~0.1 s). Above it the exact reduction decides alone: the
+/// spectrum of `P0 ⊗ I` is that of `P0`, and `λ_max S(λ)` is convex in λ, so its maximum over the
+/// spectrum of H is at `λ_min(H)` or `λ_max(H)` (docs/derivations.md#theorem-1-exact-reduction),
+/// which costs one n×n eigenproblem instead of two of side 2n.
+pub const FULL_ROUTE_MAX_N: usize = 300;
+
+/// The description of how the conditions were evaluated, for notes.
+fn route_note(ev: &Evaluation) -> String {
+    if ev.full_route {
+        "evaluated by eigenvalues of the assembled 2n x 2n matrices (no solver), cross-checked by the exact reduction to \
+         lambda_min(H), lambda_max(H)"
+            .into()
+    } else {
+        format!(
+            "n > {FULL_ROUTE_MAX_N}: evaluated by the exact reduction to lambda_min(H), lambda_max(H) alone (eigenvalues of P0 \
+             and of two 2x2 matrices; the 2n x 2n matrices are not assembled), no solver"
+        )
+    }
 }
 
 impl Evaluation {
@@ -150,18 +174,37 @@ impl Evaluation {
 pub fn evaluate(graph: &Graph, kp: f64, kv: f64, p0: &DMatrix<f64>) -> Evaluation {
     let n = graph.n();
     let h_range = graph.h_eigen_range();
+    let (p0_eig, p0_roundoff) = symmetric_spectrum(p0);
+    let at = |lambda: f64| symmetric_spectrum(&reduced_condition_matrix(kp, kv, lambda, p0));
+    let (lo, hi) = (at(h_range.0), at(h_range.1));
+    let reduced_at_endpoints = (lo.0[1], hi.0[1]);
+    let reduced_p_max_eig = -p0_eig[0];
+    if n > FULL_ROUTE_MAX_N {
+        // S(λ) is affine in λ, so an error δ in λ_min/λ_max(H) moves it by ‖S(1) − S(0)‖ δ.
+        let slope = (reduced_condition_matrix(kp, kv, 1.0, p0) - reduced_condition_matrix(kp, kv, 0.0, p0)).norm();
+        let h_error = n as f64 * UNIT_ROUNDOFF * graph.h().norm();
+        return Evaluation {
+            h_range,
+            p_max_eig: reduced_p_max_eig,
+            p_roundoff: p0_roundoff,
+            lyapunov_max_eig: reduced_at_endpoints.0.max(reduced_at_endpoints.1),
+            lyapunov_roundoff: lo.1.max(hi.1) + slope * h_error,
+            reduced_p_max_eig,
+            reduced_at_endpoints,
+            full_route: false,
+        };
+    }
     let (p_eig, p_roundoff) = symmetric_spectrum(&p0.kronecker(&DMatrix::identity(n, n)));
     let (lyap_eig, lyapunov_roundoff) = symmetric_spectrum(&full_condition_matrix(graph, kp, kv, p0));
-    let (p0_eig, _) = symmetric_spectrum(p0);
-    let at = |lambda: f64| *symmetric_spectrum(&reduced_condition_matrix(kp, kv, lambda, p0)).0.last().expect("2x2");
     Evaluation {
         h_range,
         p_max_eig: -p_eig[0],
         p_roundoff,
-        lyapunov_max_eig: *lyap_eig.last().expect("n >= 1"),
+        lyapunov_max_eig: lyap_eig[lyap_eig.len() - 1],
         lyapunov_roundoff,
-        reduced_p_max_eig: -p0_eig[0],
-        reduced_at_endpoints: (at(h_range.0), at(h_range.1)),
+        reduced_p_max_eig,
+        reduced_at_endpoints,
+        full_route: true,
     }
 }
 
@@ -325,14 +368,20 @@ fn conditions(ev: &Evaluation, p0: &DMatrix<f64>, requested: f64) -> Vec<Conditi
     vec![
         Condition {
             name: "P > 0".into(),
-            description: "-lambda_min(P), P = [[k3,k2],[k2,k1]] (x) I_n, 2n x 2n".into(),
+            description: format!(
+                "-lambda_min(P), P = [[k3,k2],[k2,k1]] (x) I_n, {}",
+                if ev.full_route { "2n x 2n" } else { "= -lambda_min(P0)" }
+            ),
             max_eig: ev.p_max_eig,
             requested_margin: requested,
             satisfied: proves(ev.p_max_eig, ev.p_roundoff, requested, scale),
         },
         Condition {
             name: "PE + E'P < 0".into(),
-            description: "lambda_max(P E + E'P), E = [[0,I],[-Kp H,-Kv H]], 2n x 2n".into(),
+            description: format!(
+                "lambda_max(P E + E'P), E = [[0,I],[-Kp H,-Kv H]], {}",
+                if ev.full_route { "2n x 2n" } else { "by the exact reduction at lambda_min(H), lambda_max(H)" }
+            ),
             max_eig: ev.lyapunov_max_eig,
             requested_margin: requested,
             satisfied: proves(ev.lyapunov_max_eig, ev.lyapunov_roundoff, requested, scale),
@@ -392,12 +441,7 @@ pub fn check_with(graph: &Graph, gains: &Gains, settings: &SearchSettings) -> Re
         let ev = evaluate(graph, kp, kv, &p0);
         let conds = conditions(&ev, &p0, 0.0);
         let certified = conds.iter().all(|c| c.satisfied);
-        let mut notes = vec![
-            "k1, k2, k3 given: evaluated by eigenvalues of the assembled 2n x 2n matrices (no solver), \
-             cross-checked by the exact reduction to lambda_min(H), lambda_max(H)"
-                .to_string(),
-            interval_note(kp, kv, (k1, k2, k3), ev.h_range),
-        ];
+        let mut notes = vec![format!("k1, k2, k3 given: {}", route_note(&ev)), interval_note(kp, kv, (k1, k2, k3), ev.h_range)];
         if !certified {
             notes.push(format!(
                 "the given gains do not satisfy Theorem 1 on this graph; omit k1, k2, k3 to search \
@@ -433,9 +477,10 @@ pub fn check_with(graph: &Graph, gains: &Gains, settings: &SearchSettings) -> Re
         format!(
             "k1, k2, k3 searched for Kp = {kp}, Kv = {kv}: P0 = [[k3,k2],[k2,k1]] normalized by P0 <= I, \
              maximizing the common margin t of P > t I and PE + E'P < -t I ({}); the point is then \
-             rebuilt and checked by eigenvalues of the 2n x 2n matrices with required margin {:e}",
+             rebuilt and checked with required margin {:e}: {}",
             search.formulation.name(),
-            settings.min_margin
+            settings.min_margin,
+            route_note(&ev)
         ),
         format!(
             "solver margin t = {}; lmi crate verdict {}",

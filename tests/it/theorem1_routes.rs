@@ -184,3 +184,25 @@ fn bad_min_margin_is_rejected() {
     let s = SearchSettings { min_margin: 0.0, ..Default::default() };
     assert!(theorem1::search_weights(&g, 1.0, 1.0, &s).unwrap_err().to_string().contains("min_margin"));
 }
+
+/// Above `FULL_ROUTE_MAX_N` the check is the exact reduction alone; on a graph just above it the
+/// assembled 2n×2n matrices (built here) agree with it to roundoff, and n = 1000 is a fast check.
+#[test]
+fn large_graphs_are_checked_by_the_reduction_and_it_matches_the_full_matrices() {
+    let n = theorem1::FULL_ROUTE_MAX_N + 1;
+    let g = Graph::path(n, &[0, n / 2]).unwrap();
+    let (kp, kv, (k1, k2, k3)) = (1.5, 4.0, (4.0, 1.0, 0.4));
+    let p0 = theorem1::lyapunov_weight(k1, k2, k3);
+    let ev = theorem1::evaluate(&g, kp, kv, &p0);
+    assert!(!ev.full_route);
+    let full = lambda_max(&theorem1::full_condition_matrix(&g, kp, kv, &p0));
+    assert!((full - ev.lyapunov_max_eig).abs() <= 1e-9 * (1.0 + full.abs()), "full {full} vs reduced {}", ev.lyapunov_max_eig);
+    let p_full = -lambda_min(&p0.kronecker(&DMatrix::identity(n, n)));
+    assert!((p_full - ev.p_max_eig).abs() <= 1e-12);
+
+    let big = Graph::path(1000, &[0]).unwrap();
+    let gains = Gains { k1: Some(k1), k2: Some(k2), k3: Some(k3), ..Gains::pd(kp, kv) };
+    let report = theorem1::check(&big, &gains).unwrap();
+    assert_eq!(report.conditions.len(), 2);
+    assert!(report.notes.iter().any(|n| n.contains("exact reduction") && n.contains("alone")));
+}
