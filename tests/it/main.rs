@@ -16,6 +16,7 @@ mod delay_exact;
 mod delay_tracking;
 mod examples_parse;
 mod hostile_inputs;
+mod input_fuzz;
 mod lkf_cli;
 mod lkf_design_cli;
 mod lkf_hierarchy;

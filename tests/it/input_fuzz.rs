@@ -1,0 +1,116 @@
+//! A structured fuzz run of every input-file parser (graph, gains, delay system, vehicle,
+//! scenario): 10⁵ generated documents, valid and malformed, with hostile numbers (±1e308,
+//! subnormals, huge integers), wrong types, ragged and empty arrays, unknown keys. Each parser must
+//! return a value or a typed error, never panic; a graph or system that parses must be usable
+//! (its H spectrum, its undelayed matrix are finite). Failing seeds persist beside this module.
+
+use proptest::prelude::*;
+use serde_json::{json, Value};
+
+use crate::common::proptest_config;
+
+/// Numbers an adversary would pick, and ordinary ones.
+fn number() -> impl Strategy<Value = Value> + Clone {
+    prop_oneof![
+        3 => (0.0f64..3.0).prop_map(|x| json!(x)),
+        1 => Just(json!(0)),
+        1 => Just(json!(-1)),
+        1 => Just(json!(1e308)),
+        1 => Just(json!(-1e308)),
+        1 => Just(json!(5e-324)),
+        1 => Just(json!(1e-320)),
+        1 => Just(json!(1e20)),
+        1 => Just(json!(u64::MAX)),
+        1 => Just(json!(i64::MIN)),
+    ]
+}
+
+/// A number, or sometimes something that is not one.
+fn entry() -> impl Strategy<Value = Value> + Clone {
+    prop_oneof![
+        12 => number(),
+        1 => Just(json!("x")),
+        1 => Just(Value::Null),
+        1 => Just(json!([1])),
+        1 => Just(json!({"a": 1})),
+        1 => Just(json!(true)),
+    ]
+}
+
+fn row(max: usize) -> impl Strategy<Value = Value> {
+    prop::collection::vec(entry(), 0..=max).prop_map(Value::Array)
+}
+
+fn matrix(max: usize) -> impl Strategy<Value = Value> {
+    prop_oneof![
+        8 => prop::collection::vec(row(max), 0..=max).prop_map(Value::Array),
+        1 => entry(),
+    ]
+}
+
+/// An object with some of `keys` (each an arbitrary value) and maybe an unknown key.
+fn object(keys: &'static [&'static str], value: impl Strategy<Value = Value> + Clone) -> impl Strategy<Value = Value> {
+    (prop::collection::vec(prop::option::of(value), keys.len()), any::<bool>()).prop_map(move |(vals, extra)| {
+        let mut m = serde_json::Map::new();
+        for (k, v) in keys.iter().zip(vals) {
+            if let Some(v) = v {
+                m.insert((*k).into(), v);
+            }
+        }
+        if extra {
+            m.insert("unexpected".into(), json!(1));
+        }
+        Value::Object(m)
+    })
+}
+
+fn cases(n: u32) -> ProptestConfig {
+    ProptestConfig { cases: n, ..proptest_config() }
+}
+
+proptest! {
+    #![proptest_config(cases(25_000))]
+
+    #[test]
+    fn graph_files_parse_or_say_why(adjacency in matrix(4), informed in row(4), drop in 0..3usize) {
+        let mut doc = json!({"adjacency": adjacency, "informed": informed});
+        if drop == 1 {
+            doc.as_object_mut().unwrap().remove("informed");
+        }
+        if let Ok(g) = uuvlmi::Graph::from_json_str(&doc.to_string()) {
+            let (lo, hi) = g.h_eigen_range();
+            prop_assert!(lo.is_finite() && hi.is_finite() && lo > 0.0, "valid graph with H spectrum [{lo}, {hi}]");
+        }
+    }
+
+    #[test]
+    fn delay_system_files_parse_or_say_why(a in matrix(3), ad in matrix(3)) {
+        let doc = json!({"a": a, "ad": ad});
+        if let Ok(s) = uuvlmi::delay::DelaySystem::from_json_str(&doc.to_string()) {
+            prop_assert!(s.undelayed().iter().all(|x| x.is_finite()));
+        }
+    }
+
+    #[test]
+    fn gains_files_parse_or_say_why(doc in object(&["kp", "kv", "k1", "k2", "k3", "r", "rho1", "rho2", "phi_sq_max"], entry())) {
+        if let Ok(g) = uuvlmi::Gains::from_json_str(&doc.to_string()) {
+            prop_assert!(g.validate().is_ok());
+        }
+    }
+
+    #[test]
+    fn scenario_and_vehicle_files_parse_or_say_why(
+        top in object(&["law", "tau", "duration", "dt", "sample_dt", "estimator", "seed"], entry()),
+        vehicle in object(&["m11", "m22", "m33", "d11", "d22", "d33"], entry()),
+        law in prop_oneof![Just("theorem1"), Just("theorem2"), Just("psychic")],
+    ) {
+        let mut doc = top;
+        let m = doc.as_object_mut().unwrap();
+        m.insert("graph".into(), json!("graphs/path-end.json"));
+        m.insert("gains".into(), json!("gains/paper-example2.json"));
+        m.entry("law").or_insert(json!(law));
+        let base = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples"));
+        let _ = uuvlmi::sim::Scenario::from_json_str(&doc.to_string(), base);
+        let _ = uuvlmi::sim::VehicleParams::from_json_str(&vehicle.to_string());
+    }
+}
