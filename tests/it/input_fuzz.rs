@@ -114,3 +114,49 @@ proptest! {
         let _ = uuvlmi::sim::VehicleParams::from_json_str(&vehicle.to_string());
     }
 }
+
+/// A hostile value for a numeric flag.
+fn flag_value() -> impl Strategy<Value = &'static str> {
+    prop::sample::select(vec!["nan", "inf", "-inf", "1e308", "-1e308", "-1", "0", "1e-320", "abc", "", "0.1", "2", "1e6", "3:1", "0:0"])
+}
+
+/// Every numeric flag of every command, with the rest of the command line valid and cheap.
+fn command_line() -> impl Strategy<Value = Vec<String>> {
+    let g = crate::common::example("graphs/path-end.json");
+    let gains = crate::common::example("gains/paper-example2.json");
+    let system = crate::common::example("systems/textbook.json");
+    let lines: Vec<(Vec<String>, &'static str)> = vec![
+        (vec!["check", "--graph", &g, "--gains", &gains, "--theorem", "2"].into_iter().map(String::from).collect(), "--tau"),
+        (vec!["margin", "--graph", &g, "--gains", &gains, "--methods", "exact"].into_iter().map(String::from).collect(), "--order"),
+        (vec!["delay-system", "--system", &system, "--order", "0"].into_iter().map(String::from).collect(), "--rel-tol"),
+        (vec!["delay-system", "--system", &system, "--order", "0"].into_iter().map(String::from).collect(), "--lkf-margin"),
+    ];
+    let design = |flag: &'static str| {
+        (
+            vec!["design", "--graph", &g, "--tau", "0.1", "--grid", "2", "--starts", "1"].into_iter().map(String::from).collect::<Vec<_>>(),
+            flag,
+        )
+    };
+    let mut all = lines;
+    for flag in ["--tau", "--grid", "--starts", "--kp-range", "--kv-range", "--phi-sq-max", "--rho1-safety", "--rho2"] {
+        all.push(design(flag));
+    }
+    (prop::sample::select(all), flag_value()).prop_map(|((mut args, flag), value)| {
+        args.push(flag.to_string());
+        args.push(value.to_string());
+        args
+    })
+}
+
+proptest! {
+    #![proptest_config(cases(120))]
+
+    /// Through the binary: exit 0, 1 or 2, never a panic (101) or a signal.
+    #[test]
+    fn every_numeric_flag_exits_0_1_or_2(args in command_line()) {
+        let out = crate::common::bin().args(&args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        prop_assert!(matches!(out.status.code(), Some(0..=2)), "{args:?}: exit {:?}: {err}", out.status.code());
+        prop_assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
