@@ -217,11 +217,11 @@ fn ratio(tau: Option<f64>, exact: Option<f64>) -> Option<f64> {
 pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -> Result<Bounds, AppError> {
     let mut out = Bounds { methods: methods.iter().map(|m| m.name()).collect(), ..Bounds::default() };
     // The exact margin first: every other bound's ratio refers to it.
-    let exact = if methods.contains(&Method::Exact) { Some(tracking_exact_margin(graph, gains.kp, gains.kv)?) } else { None };
+    let mut exact = if methods.contains(&Method::Exact) { Some(tracking_exact_margin(graph, gains.kp, gains.kv)?) } else { None };
     let exact_tau = exact.as_ref().and_then(DelayMarginReport::max_tau);
     for &method in methods {
         let row = match method {
-            Method::Exact => exact_row(exact.clone().expect("computed above"), &mut out),
+            Method::Exact => exact_row(exact.take().expect("computed above, and methods are distinct"), &mut out),
             Method::Theorem2 => theorem2_row(graph, gains, exact_tau, &mut out)?,
             Method::BesselLegendre => bessel_legendre_row(graph, gains, order, exact_tau, &mut out)?,
         };

@@ -4,10 +4,11 @@
 
 use serde::Serialize;
 
-use crate::app::error::{num, require};
+use crate::app::error::require;
 use crate::app::AppError;
 use crate::delay::{exact_delay_margin, DelayMarginReport, DelaySystem};
 use crate::lkf::{hierarchy_with_margin, LkfSettings, LkfSystem, MaxDelay, OrderReport};
+use crate::report::number;
 
 /// A validated request.
 #[derive(Debug, Clone)]
@@ -30,12 +31,12 @@ impl DelaySystemRequest {
         if !(1e-6..=1e6).contains(&margin) {
             return Err(AppError::invalid(
                 "lkf_margin",
-                format!("{} must be in [1e-6, 1e6] (the LMIs are homogeneous: the margin only fixes their scale)", num(margin)),
+                format!("{} must be in [1e-6, 1e6] (the LMIs are homogeneous: the margin only fixes their scale)", number(margin)),
             ));
         }
         let rel_tol = require("rel_tol", rel_tol.unwrap_or(defaults.rel_tol), 0.0, true)?;
         if !(1e-12..1.0).contains(&rel_tol) {
-            return Err(AppError::invalid("rel_tol", format!("{} must be in [1e-12, 1)", num(rel_tol))));
+            return Err(AppError::invalid("rel_tol", format!("{} must be in [1e-12, 1)", number(rel_tol))));
         }
         Ok(DelaySystemRequest { system, order, lkf: LkfSettings { margin, rel_tol, ..defaults } })
     }

@@ -59,14 +59,15 @@ impl AppError {
     }
 }
 
-pub(crate) use crate::report::number as num;
-
 /// Checks that `value` is finite and at least `min` (`strict`: greater than).
 pub(crate) fn require(field: &str, value: f64, min: f64, strict: bool) -> Result<f64, AppError> {
     let ok = value.is_finite() && if strict { value > min } else { value >= min };
     if ok {
         Ok(value)
     } else {
-        Err(AppError::invalid(field, format!("{} must be finite and {} {min}", num(value), if strict { ">" } else { ">=" })))
+        Err(AppError::invalid(
+            field,
+            format!("{} must be finite and {} {min}", crate::report::number(value), if strict { ">" } else { ">=" }),
+        ))
     }
 }

@@ -491,26 +491,29 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
         let h = dt;
         // RK4, with the estimator block advanced by Cox–Matthews' ETDRK4 (stiff.rs) when the
         // adaptive law runs: the same stages and weights wherever the linear part is absent.
-        let w = w_start..len;
-        for q in 0..len {
+        // RK4 on the states before `explicit`; the estimator block after it (when the adaptive
+        // law runs) by ETDRK4, whose stages are RK4's with exact propagators (stiff.rs).
+        let explicit = if linear_flow.is_some() { w_start } else { len };
+        let w = explicit..len;
+        for q in 0..explicit {
             stage[q] = y[q] + 0.5 * h * k1[q];
         }
         if let Some(f) = &linear_flow {
             f.half_stage(&y[w.clone()], &k1[w.clone()], &mut stage[w.clone()]);
+            y_half[w.clone()].copy_from_slice(&stage[w.clone()]);
         }
-        y_half.copy_from_slice(&stage);
         // Stage times as (s + c) dt, so the full-step stage and the next step's first stage
         // share the same t bit for bit (the basis is then evaluated once for both).
         let t_half = (s + 0.5) * dt;
         sys.deriv(t_half, s + 0.5, &stage, &mut k2);
-        for q in 0..len {
+        for q in 0..explicit {
             stage[q] = y[q] + 0.5 * h * k2[q];
         }
         if let Some(f) = &linear_flow {
             f.half_stage(&y[w.clone()], &k2[w.clone()], &mut stage[w.clone()]);
         }
         sys.deriv(t_half, s + 0.5, &stage, &mut k3);
-        for q in 0..len {
+        for q in 0..explicit {
             stage[q] = y[q] + h * k3[q];
         }
         if let Some(f) = &linear_flow {
@@ -521,14 +524,14 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
             f.half_stage(&y_half[w.clone()], &y_full[w.clone()], &mut stage[w.clone()]);
         }
         sys.deriv((s + 1.0) * dt, s + 1.0, &stage, &mut k4);
+        for q in 0..explicit {
+            y[q] += h / 6.0 * (k1[q] + 2.0 * (k2[q] + k3[q]) + k4[q]);
+        }
         if let Some(f) = &linear_flow {
             f.full_step(&y[w.clone()], [&k1[w.clone()], &k2[w.clone()], &k3[w.clone()], &k4[w.clone()]], &mut y_full[w.clone()]);
+            y[w.clone()].copy_from_slice(&y_full[w.clone()]);
         }
-        let mut healthy = true;
-        for q in 0..len {
-            y[q] = if linear_flow.is_some() && q >= w_start { y_full[q] } else { y[q] + h / 6.0 * (k1[q] + 2.0 * (k2[q] + k3[q]) + k4[q]) };
-            healthy &= y[q].is_finite() && y[q].abs() < BLOW_UP;
-        }
+        let healthy = y.iter().all(|v| v.is_finite() && v.abs() < BLOW_UP);
         if !healthy {
             metrics.nonfinite_at = Some((step + 1) as f64 * dt);
             completed = step + 1;

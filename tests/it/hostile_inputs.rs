@@ -64,16 +64,10 @@ fn missing_files_say_the_os_error_once() {
 
 #[test]
 fn simulation_sizes_are_checked_before_allocating() {
-    let base: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(example("paper-example2.json")).unwrap()).unwrap();
     for (field, value, says) in [("duration", 1e9, "`duration`"), ("tau", 1e6, "`tau`"), ("dt", 1e-300, "`duration` / `dt`")] {
-        let mut s = base.clone();
-        s[field] = serde_json::json!(value);
-        // Relative paths in the scenario resolve against its folder: keep it in examples/.
-        let path = format!("{}/examples/.hostile-{field}-{}.json", env!("CARGO_MANIFEST_DIR"), std::process::id());
-        std::fs::write(&path, s.to_string()).unwrap();
+        let scenario = ScenarioCopy::new(field, |s| s[field] = serde_json::json!(value));
         let out = temp_file(&format!("{TAG}-sim-{field}"), ".keep", "");
-        let o = uuvlmi(&["simulate", "--scenario", &path, "--out", out.trim_end_matches("/.keep")]);
-        std::fs::remove_file(&path).unwrap();
+        let o = uuvlmi(&["simulate", "--scenario", &scenario.0, "--out", out.trim_end_matches("/.keep")]);
         refused(&o, &[says]);
     }
 }
@@ -98,12 +92,8 @@ fn design_out_writes_only_a_certified_design() {
 fn no_figures_leaves_no_stale_figures() {
     let out = temp_file(&format!("{TAG}-stale"), "position-error-north.svg", "<svg/>");
     let dir = std::path::Path::new(&out).parent().unwrap().to_path_buf();
-    let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(example("paper-example2.json")).unwrap()).unwrap();
-    s["duration"] = serde_json::json!(2.0);
-    let path = format!("{}/examples/.hostile-short-{}.json", env!("CARGO_MANIFEST_DIR"), std::process::id());
-    std::fs::write(&path, s.to_string()).unwrap();
-    let o = uuvlmi(&["simulate", "--scenario", &path, "--out", dir.to_str().unwrap(), "--no-figures"]);
-    std::fs::remove_file(&path).unwrap();
+    let scenario = ScenarioCopy::new("short", |s| s["duration"] = serde_json::json!(2.0));
+    let o = uuvlmi(&["simulate", "--scenario", &scenario.0, "--out", dir.to_str().unwrap(), "--no-figures"]);
     assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
     let svgs: Vec<_> =
         std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.path().extension().is_some_and(|x| x == "svg")).collect();
@@ -129,7 +119,8 @@ fn the_exact_margin_says_why_it_is_null() {
     assert!(v["max_tau"]["exact"].as_f64().is_some());
 }
 
-/// A scenario file beside the shipped ones (its relative paths resolve there), removed on drop.
+/// A copy of the paper's Example 2 scenario, edited, beside the shipped ones (its relative paths
+/// resolve there), removed on drop.
 struct ScenarioCopy(String);
 
 impl ScenarioCopy {
