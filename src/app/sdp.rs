@@ -54,6 +54,9 @@ impl SdpRequest {
 pub struct PointCheck {
     /// Which model the solver was given: `primal` (unknowns x) or `dual` (unknowns Y).
     pub formulation: &'static str,
+    /// The point is the facially reduced problem's (`facial_reduction`), lifted and checked on
+    /// this problem's data.
+    pub reduced: bool,
     /// Clarabel's status on that model (not a proof of anything).
     pub solver_status: String,
     pub iterations: u32,
@@ -121,6 +124,10 @@ pub struct SdpOutcome {
     pub checks: Vec<PointCheck>,
     pub certificate: Option<CertificateCheck>,
     pub tolerances: Tolerances,
+    /// The face of the PSD cone the data expose exactly, when the checked points come from the
+    /// facially reduced problem (docs/sdplib.md#facial-reduction).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub facial_reduction: Option<FacialReduction>,
     /// The returned x (when the status is `optimal`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub x: Option<Vec<f64>>,
@@ -140,6 +147,7 @@ fn point_check(r: &lmi::sdpa::RouteCheck) -> PointCheck {
             Formulation::Primal => "primal",
             Formulation::Dual => "dual",
         },
+        reduced: r.reduced,
         solver_status: r.status.to_string(),
         iterations: r.iterations,
         primal_objective: c.primal_objective,
@@ -164,6 +172,26 @@ fn certificate(s: &SdpaSolution) -> Option<CertificateCheck> {
     s.farkas
         .map(|f| CertificateCheck { kind: "farkas", radius: finite(f.radius), required_radius, verified: f.verified })
         .or(s.ray.map(|r| CertificateCheck { kind: "ray", radius: finite(r.radius), required_radius, verified: r.verified }))
+}
+
+/// `tr(F_k Y) = 0` with `F_k = a u uᵀ` on one block forces `Y u = 0` (1-based indices, as in
+/// the file): the SDP was solved on that face, with block `block` of side `reduced_side`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FacialReduction {
+    pub constraint: usize,
+    pub block: usize,
+    pub reduced_side: usize,
+    /// How many entries of `u` are nonzero (each is ±1).
+    pub u_support: usize,
+}
+
+fn facial_reduction(face: &lmi::sdpa::DataFace) -> FacialReduction {
+    FacialReduction {
+        constraint: face.constraint,
+        block: face.block + 1,
+        reduced_side: face.u.len() - 1,
+        u_support: face.u.iter().filter(|v| **v != 0.0).count(),
+    }
 }
 
 /// Both sides of the proved enclosure (`null`: not proved).
@@ -200,6 +228,7 @@ pub fn sdp(request: &SdpRequest) -> Result<SdpOutcome, AppError> {
         checks: s.routes.iter().map(point_check).collect(),
         certificate: certificate(&s),
         tolerances: Tolerances { feasibility: t.feasibility, gap: t.gap, infeasibility_radius: t.infeasibility_radius },
+        facial_reduction: s.face.as_ref().map(facial_reduction),
         x: if optimal { s.route().map(|r| r.x.clone()) } else { None },
     })
 }

@@ -59,6 +59,9 @@ pub enum BoundSource {
     /// `(1 − weight)` times the point of route `route` plus `weight` times the proved feasible
     /// point found before (module docs).
     Blend { route: usize, weight: f64 },
+    /// The facially reduced problem's proved bound ([`super::facial`]), which holds for this
+    /// problem: the reduced dual feasible set is this one's, exactly.
+    Reduced { constraint: usize },
 }
 
 /// A proved upper bound `min cᵀx ≤ value`.
@@ -460,7 +463,7 @@ impl SdpaProblem {
     /// [`Self::interior_direction`]), perturbed problems, then each route's point blended with
     /// the proved feasible one just enough to make up its deficit (`λ_min` is concave, so
     /// `(1 − θ) x + θ x_f` has `λ_min ≥ −(1 − θ) ε + θ μ`; the blend is proved afresh).
-    fn enclose_upper(
+    pub(super) fn enclose_upper(
         &self,
         e: &mut Enclosure,
         points: &[(Vec<f64>, Vec<BlockValue>)],
@@ -553,7 +556,7 @@ impl SdpaProblem {
     }
 
     /// Proved `λ_min(X(x))` over the blocks.
-    fn slack_min_eig(&self, x: &[f64]) -> f64 {
+    pub(super) fn slack_min_eig(&self, x: &[f64]) -> f64 {
         let w: Vec<f64> = std::iter::once(-1.0).chain(x.iter().copied()).collect();
         self.proved_combination_min_eig(&w)
     }

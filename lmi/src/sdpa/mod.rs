@@ -23,6 +23,7 @@
 mod dual_form;
 pub mod enclosure;
 pub(crate) mod export;
+pub mod facial;
 mod parse;
 mod rigorous;
 pub mod solve;
@@ -30,6 +31,7 @@ mod write;
 
 pub use enclosure::{BoundSource, ConditionalLower, Enclosure, ProvedLower, ProvedUpper};
 pub use export::{ExportScope, SdpaExport};
+pub use facial::DataFace;
 pub use solve::{DualRay, FarkasCertificate, Formulation, OptimalityCheck, RouteCheck, SdpaOutcome, SdpaSolution, SdpaTolerances};
 
 use crate::canon::{CanonicalForm, Cone};

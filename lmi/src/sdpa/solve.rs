@@ -32,6 +32,7 @@
 //! Eigenvalues are faer's, less the backward-error allowance of [`crate::verify`].
 
 use super::enclosure::Enclosure;
+use super::facial::DataFace;
 use super::{Block, SdpaProblem};
 use crate::error::Result;
 use crate::solve::{Solution, SolverSettings, Status};
@@ -81,6 +82,11 @@ pub struct RouteCheck {
     /// is one, until `X(x)` is proved `⪰ 0`. The solver's status and iterations are those of
     /// the route it came from.
     pub projected: bool,
+    /// The point is that of the facially reduced problem ([`SdpaSolution::face`]), lifted to
+    /// this one and checked on this problem's data.
+    pub reduced: bool,
+    /// The checked `Y`, block by block.
+    pub(super) y: Vec<BlockValue>,
 }
 
 /// The dual formulation is tried only up to this many unknowns (entries of `Y`): its PSD
@@ -201,6 +207,9 @@ pub struct SdpaSolution {
     /// returned points: from the routes' points, and, unless the outcome is optimal, from
     /// perturbed problems.
     pub enclosure: Option<Enclosure>,
+    /// The face the data expose exactly, when the points checked are those of the reduced
+    /// problem ([`super::facial`]).
+    pub face: Option<DataFace>,
 }
 
 impl SdpaSolution {
@@ -375,6 +384,10 @@ impl SdpaProblem {
     /// Solves with Clarabel and proves what it can (module docs of [`solve`](self)).
     pub fn solve(&self, settings: &SolverSettings, tolerances: &SdpaTolerances) -> Result<SdpaSolution> {
         let t0 = Instant::now();
+        if let Some(mut on_face) = self.solve_on_face(settings, tolerances)? {
+            on_face.seconds = t0.elapsed().as_secs_f64();
+            return Ok(on_face);
+        }
         let sol = self.to_problem()?.solve(settings)?;
         let mut out = SdpaSolution {
             outcome: SdpaOutcome::Unverified,
@@ -386,6 +399,7 @@ impl SdpaProblem {
             ray: None,
             routes: Vec::new(),
             enclosure: None,
+            face: None,
         };
         match sol.status {
             Status::PrimalInfeasible | Status::AlmostPrimalInfeasible => {
@@ -410,7 +424,7 @@ impl SdpaProblem {
         let y = self.dual_blocks(sol);
         let check = self.check_optimality(sol.point(), &y, tolerances);
         let x = sol.point().to_vec();
-        let mut points = vec![(x.clone(), y)];
+        let mut points = vec![(x.clone(), y.clone())];
         out.routes.push(RouteCheck {
             formulation: Formulation::Primal,
             status: sol.status,
@@ -418,6 +432,8 @@ impl SdpaProblem {
             check,
             x,
             projected: false,
+            reduced: false,
+            y,
         });
         if !check.verified() && self.dual_form_unknowns() <= MAX_DUAL_FORM_UNKNOWNS {
             if let Some((route, y)) = self.solve_dual_form(settings, tolerances)? {
@@ -433,7 +449,8 @@ impl SdpaProblem {
                 .zip(&out.routes)
                 .map(|((x, y), route)| {
                     let x = direction.as_ref().map_or_else(|| x.clone(), |d| self.repair_primal(x, d));
-                    RouteCheck { check: self.check_optimality(&x, &self.project(y, gram), tolerances), projected: true, x, ..route.clone() }
+                    let y = self.project(y, gram);
+                    RouteCheck { check: self.check_optimality(&x, &y, tolerances), projected: true, x, y, ..route.clone() }
                 })
                 .collect();
             out.routes.extend(refined);
@@ -471,13 +488,22 @@ impl SdpaProblem {
         let y = form.y(&sol);
         let check = self.check_optimality(&x, &y, tolerances);
         Ok(Some((
-            RouteCheck { formulation: Formulation::Dual, status: sol.status, iterations: sol.iterations, check, x, projected: false },
+            RouteCheck {
+                formulation: Formulation::Dual,
+                status: sol.status,
+                iterations: sol.iterations,
+                check,
+                x,
+                projected: false,
+                reduced: false,
+                y: y.clone(),
+            },
             y,
         )))
     }
 
     /// The optimality check of `x` and `Y` (module docs).
-    fn check_optimality(&self, x: &[f64], y: &[BlockValue], tol: &SdpaTolerances) -> OptimalityCheck {
+    pub(super) fn check_optimality(&self, x: &[f64], y: &[BlockValue], tol: &SdpaTolerances) -> OptimalityCheck {
         let slack = self.slack(x);
         let a = self.inner_products(y);
         let primal_objective: f64 = self.c.iter().zip(x).map(|(c, x)| c * x).sum();

@@ -206,3 +206,45 @@ fn exported_problem_resolves_to_the_same_optimum() {
     assert!((direct.objective.unwrap() - o.primal_objective).abs() < 1e-7);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A graph-partitioning SDP on three nodes (SDPLIB's gpp form): `max tr(W Y)` s.t. `Yᵢᵢ = 1`,
+/// `tr(𝟙𝟙ᵀ Y) = 0`, `Y ⪰ 0`. Its only feasible `Y` is `(3/2) I − (1/2) 𝟙𝟙ᵀ`, so the optimum is
+/// `(3/2) tr W − (1/2) 𝟙ᵀW𝟙 = 3 − 2 = 1` for this `W`. The dual has no interior (`Y𝟙 = 0`), which
+/// the data state exactly, so it is solved on that face (`lmi::sdpa::facial`) and the lifted
+/// points pass the check on the original data.
+const GPP3: &str = "\"gpp on 3 nodes: optimum 1
+4 =mdim
+1 =nblocks
+{3}
+0 1 1 1
+0 1 1 1 1
+0 1 1 2 0.5
+0 1 1 3 -0.25
+0 1 2 2 2
+0 1 2 3 0.75
+0 1 3 3 -1
+1 1 1 1 1
+1 1 1 2 1
+1 1 1 3 1
+1 1 2 2 1
+1 1 2 3 1
+1 1 3 3 1
+2 1 1 1 1
+3 1 2 2 1
+4 1 3 3 1
+";
+
+#[test]
+fn a_face_exposed_by_the_data_is_reduced_and_the_lifted_optimum_verified() {
+    let s = solve(GPP3);
+    assert_eq!(s.outcome, SdpaOutcome::Optimal, "{s:?}");
+    let face = s.face.as_ref().expect("solved on the face");
+    assert_eq!((face.constraint, face.block, &face.u), (1, 0, &vec![1.0; 3]));
+    let route = s.route().unwrap();
+    assert!(route.reduced && route.check.verified());
+    // Gap and feasibility tolerances 1e-7 (relative to the data's scale, about 3): within 1e-6.
+    let o = route.check;
+    assert!((o.primal_objective - 1.0).abs() < 1e-6 && (o.dual_objective - 1.0).abs() < 1e-6, "{o:?}");
+    let e = s.enclosure.as_ref().unwrap();
+    assert!(e.upper.is_none_or(|u| u.value >= 1.0) && e.lower.is_none_or(|l| l.value <= 1.0), "{e:?}");
+}

@@ -18,7 +18,9 @@
 //! What is proved per problem, measured at Clarabel's default tolerances (1e-8) and the
 //! check's (1e-7, data-scaled), is the floor [`AT_LEAST`]. hinf4 and hinf6 pass the tolerance
 //! check, but at a `tr(F₀ Y)` above a proved upper bound (by 3e-4 and 4e-2), so they are not
-//! called optimal. The H∞ problems other than hinf1, hinf2 and hinf9, and gpp100, have a dual
+//! called optimal. gpp100's dual has no strictly feasible point either, but its data say so
+//! exactly (`tr(𝟙𝟙ᵀ Y) = 0`): it is solved on that face (`lmi::sdpa::facial`) and verified
+//! optimal on the original data. The H∞ problems other than hinf1, hinf2 and hinf9 have a dual
 //! (`Y` side) without a strictly feasible point: the perturbed duals `Y ⪰ η I` are infeasible down to `η = 1e-9` relative,
 //! so no floating-point `Y` can be proved feasible and only the upper bound is proved (with a
 //! lower bound conditional on an a-priori trace bound, also checked here). hinf12's published
@@ -133,7 +135,6 @@ fn proved(s: &SdpaSolution) -> Proved {
 /// must be optimal. Measured at Clarabel's default settings and the check's default
 /// tolerances; a problem falling below its level is a regression.
 const AT_LEAST: &[(&str, Proved)] = &[
-    ("gpp100", Proved::Upper),
     ("hinf2", Proved::Enclosed),
     ("hinf3", Proved::Upper),
     ("hinf4", Proved::Upper),
