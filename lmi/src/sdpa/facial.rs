@@ -36,6 +36,10 @@ use std::collections::BTreeMap;
 
 /// Largest side of a block reduced (the lift forms `V Z Vᵀ` densely).
 pub const MAX_REDUCED_SIDE: usize = 2000;
+/// Most products `V[r, j] A[r, c] V[c, l]` the reduction may form (an entry on the pivot's row
+/// spreads over the support of `u`, one on its diagonal over its square); above, the problem is
+/// solved unreduced.
+pub const MAX_REDUCED_TERMS: usize = 20_000_000;
 /// Doublings of the lifted `x_k` (from 1) before giving up.
 const LIFT_DOUBLINGS: usize = 64;
 
@@ -124,9 +128,21 @@ impl SdpaProblem {
     }
 
     /// The reduced problem of the module docs (constraint `k` dropped, block `b` of side
-    /// `n − 1`), or `None` when a reduced entry is not an exact sum of the data.
+    /// `n − 1`), or `None` when a reduced entry is not an exact sum of the data or the reduction
+    /// would form more than [`MAX_REDUCED_TERMS`] products.
     pub fn reduced(&self, face: &DataFace) -> Result<Option<SdpaProblem>> {
         let (k, b) = (face.constraint, face.block);
+        let support = face.u.iter().filter(|v| **v != 0.0).count();
+        let spread = |r: usize| if r == face.pivot { support } else { 1 };
+        let products: usize = self
+            .entries
+            .iter()
+            .filter(|e| e.matrix != k && e.block == b)
+            .map(|e| spread(e.row) * spread(e.col) * if e.row == e.col { 1 } else { 2 })
+            .sum();
+        if products > MAX_REDUCED_TERMS {
+            return Ok(None);
+        }
         let mut terms: BTreeMap<(usize, usize, usize), f64> = BTreeMap::new();
         let mut entries = Vec::with_capacity(self.entries.len());
         for e in self.entries.iter().filter(|e| e.matrix != k) {
