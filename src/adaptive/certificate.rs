@@ -48,11 +48,68 @@ pub struct InputBounds {
     pub delta_max: f64,
 }
 
-/// The unknowns of the robust functional.
+/// How the LMIs are posed (docs/adaptive.md#symmetry).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Form {
+    /// A free `P` and the vertex LMI at every vertex of the box.
+    Full,
+    /// `P` block-diagonal over the sign classes of the box's symmetric sides and the vertex LMI
+    /// at one vertex per orbit of their sign flips ([`BasisBox::orbit_vertices`]): the same
+    /// optimum as [`Form::Full`] (every flip `φ_k → −φ_k` is a symmetry of the loop), with fewer
+    /// and smaller blocks. Its point is lifted to the full form and checked there: the
+    /// certificate is always the full form's.
+    Symmetric,
+}
+
+/// The unknowns of the robust functional: `P = Σ_c Π_cᵀ P_c Π_c` over the sign classes `c`
+/// (one class, a free `P`, in [`Form::Full`]).
 struct Functional {
-    p: SymMatrixVar,
+    p: Expr,
+    p_blocks: Vec<SymMatrixVar>,
+    classes: Vec<Vec<usize>>,
     s: SymMatrixVar,
     r: SymMatrixVar,
+}
+
+/// A posed problem and its unknowns.
+struct Posed {
+    pb: Problem,
+    f: Functional,
+    t: Option<Scalar>,
+    lambdas: Option<(Scalar, Scalar)>,
+}
+
+/// The rows of `I_nz` that pick the entries `idx`.
+fn picker(idx: &[usize], nz: usize) -> SparseMatrix {
+    SparseMatrix::from_triplets(idx.len(), nz, idx.iter().enumerate().map(|(a, &j)| (a, j, 1.0)))
+}
+
+/// The entries of `z = [E_p; E_v; Ŵ; Legendre blocks]` grouped by how the sign flips of the
+/// box's symmetric sides act on them: class 0 (first) is left alone by every flip (the errors,
+/// the delayed output's Legendre states, the estimates of non-symmetric sides); for each
+/// symmetric side `k`, the estimates `ŵ_{i,k}` form one class, negated by the flip of `k` only.
+/// [`Form::Full`]: one class.
+fn sign_classes(setting: &Setting, basis: &BasisBox) -> Vec<Vec<usize>> {
+    let axis = setting.axis;
+    let (n, m, nx) = (axis.n, axis.m, axis.dim());
+    let nz = nx + setting.order * axis.c.nrows();
+    if setting.form == Form::Full {
+        return vec![(0..nz).collect()];
+    }
+    let flipped: Vec<usize> = (0..m).filter(|&k| basis.is_symmetric(k)).collect();
+    let mut classes = vec![Vec::new(); 1 + flipped.len()];
+    for j in 0..nz {
+        let class = if (2 * n..nx).contains(&j) { flipped.iter().position(|&k| k == (j - 2 * n) % m).map_or(0, |c| c + 1) } else { 0 };
+        classes[class].push(j);
+    }
+    classes.retain(|c| !c.is_empty());
+    classes
+}
+
+/// Whether [`Form::Symmetric`] differs from [`Form::Full`] on this box.
+fn reducible(basis: &BasisBox) -> bool {
+    (0..basis.upper.len()).any(|k| basis.is_symmetric(k))
 }
 
 /// What the LMIs need besides the unknowns.
@@ -64,6 +121,7 @@ struct Setting<'a> {
     margin: f64,
     /// The input bounds that normalize `B_f`'s columns; `None`: unforced.
     inputs: Option<InputBounds>,
+    form: Form,
 }
 
 impl Setting<'_> {
@@ -103,7 +161,7 @@ fn lower_form(f: &Functional, setting: &Setting) -> Result<Expr, LmiError> {
     let h = setting.axis.tau;
     let nz = nx + setting.order * mi;
     let weight = (-setting.alpha * h).exp();
-    let mut pos = f.p.expr();
+    let mut pos = f.p.clone();
     for k in 0..setting.order {
         let pick = SparseMatrix::from_triplets(mi, nz, (0..mi).map(|i| (i, nx + k * mi + i, 1.0)));
         pos = pos.add(&f.s.expr().congruence(pick)?.scale(weight * (2 * k + 1) as f64 / h))?;
@@ -124,7 +182,7 @@ fn vertex_lmi(f: &Functional, setting: &Setting, phi: &[f64], lambdas: Option<(S
     let cbf_t = bf.as_ref().map(|b| dense_triplets(&(&axis.c * b), 0, cols)).unwrap_or_default();
     let g = widen(&sel.g, q);
     let fmat = widen_with(&sel.f, q, bf_t);
-    let (pe, se, re) = (f.p.expr(), f.s.expr(), f.r.expr());
+    let (pe, se, re) = (&f.p, f.s.expr(), f.r.expr());
     let decay = (-setting.alpha * h).exp();
     let mut psi = pe.sandwich(g.transpose(), &fmat)?.he()?;
     if setting.alpha > 0.0 {
@@ -147,7 +205,8 @@ fn vertex_lmi(f: &Functional, setting: &Setting, phi: &[f64], lambdas: Option<(S
     Expr::block(&[&[Some(&psi), Some(&xt_r)], &[Some(&rx), Some(&neg_r)]])
 }
 
-/// Adds the functional's unknowns and its LMIs at every vertex of `basis`.
+/// Adds the functional's unknowns and its LMIs at every vertex of `basis` ([`Form::Full`]) or at
+/// one vertex per orbit ([`Form::Symmetric`]).
 fn add_functional(
     pb: &mut Problem,
     setting: &Setting,
@@ -156,17 +215,92 @@ fn add_functional(
 ) -> Result<Functional, LkfError> {
     let (nx, mi) = (setting.axis.dim(), setting.axis.c.nrows());
     let nz = nx + setting.order * mi;
-    let f = Functional { p: pb.symmetric("P", nz), s: pb.symmetric("S", mi), r: pb.symmetric("R", mi) };
-    for (v, phi) in basis.vertices().iter().enumerate() {
+    let classes = sign_classes(setting, basis);
+    let mut p = Expr::zeros(nz, nz);
+    let mut p_blocks = Vec::new();
+    for (c, idx) in classes.iter().enumerate() {
+        let block = if classes.len() == 1 { pb.symmetric("P", nz) } else { pb.symmetric(&format!("P{c}"), idx.len()) };
+        p = if classes.len() == 1 { block.expr() } else { p.add(&block.expr().congruence(picker(idx, nz))?)? };
+        p_blocks.push(block);
+    }
+    let f = Functional { p, p_blocks, classes, s: pb.symmetric("S", mi), r: pb.symmetric("R", mi) };
+    let vertices = if setting.form == Form::Full { basis.vertices() } else { basis.orbit_vertices() };
+    for (v, phi) in vertices.iter().enumerate() {
         pb.negative_definite(&format!("dV/dt+aV at vertex {v}"), vertex_lmi(&f, setting, phi, lambdas)?, setting.margin)?;
     }
     // With inputs, the bound's corner LMIs `[[P̃, c], [cᵀ, t]] ⪰ εI` contain `P̃ ⪰ εI`.
     if setting.inputs.is_none() {
-        pb.positive_definite("V>0", lower_form(&f, setting)?, setting.margin)?;
+        let lower = lower_form(&f, setting)?;
+        if f.classes.len() == 1 {
+            pb.positive_definite("V>0", lower, setting.margin)?;
+        } else {
+            // P̃ is block-diagonal over the classes: positive exactly when every block is.
+            for (c, idx) in f.classes.iter().enumerate() {
+                pb.positive_definite(&format!("V>0 block {c}"), lower.congruence(picker(idx, nz).transpose())?, setting.margin)?;
+            }
+        }
     }
     pb.positive_definite("S", f.s.expr(), setting.margin)?;
     pb.positive_definite("R", f.r.expr(), setting.margin)?;
     Ok(f)
+}
+
+/// The point of `from` (a [`Form::Symmetric`] problem) as a point of `to` (the same problem in
+/// [`Form::Full`]): the same `t`, multipliers, `S`, `R`, and `P`'s value.
+fn lift(from: &Posed, solution: &Solution, to: &Posed) -> Vec<f64> {
+    let mut x = vec![0.0; to.pb.num_unknowns()];
+    let mut put = |var: &SymMatrixVar, value: &DMatrix<f64>| {
+        for j in 0..var.size() {
+            for i in 0..=j {
+                x[var.index(i, j)] = value[(i, j)];
+            }
+        }
+    };
+    put(&to.f.p_blocks[0], &solution.value(&from.f.p));
+    put(&to.f.s, &solution.symmetric(&from.f.s));
+    put(&to.f.r, &solution.symmetric(&from.f.r));
+    if let (Some(a), Some(b)) = (from.t, to.t) {
+        x[b.index()] = solution.scalar(a);
+    }
+    if let (Some((la, ld)), Some((ma, md))) = (from.lambdas, to.lambdas) {
+        x[ma.index()] = solution.scalar(la);
+        x[md.index()] = solution.scalar(ld);
+    }
+    x
+}
+
+/// Whether the solve returned a point (not an infeasibility or unboundedness certificate).
+fn has_point(solution: &Solution) -> bool {
+    !matches!(
+        solution.status,
+        Status::PrimalInfeasible | Status::AlmostPrimalInfeasible | Status::DualInfeasible | Status::AlmostDualInfeasible
+    )
+}
+
+/// Solves the problem `build` poses: in `setting.form` = [`Form::Symmetric`] (on a box with a
+/// symmetric side) the reduced problem is solved and its point, lifted, is checked on the full
+/// form's own LMIs, so the returned solution is always the full form's (`Posed`) — except
+/// without a point (infeasible), when it is the reduced solve's, with no LMI reports.
+fn solve_posed(
+    setting: &Setting,
+    basis: &BasisBox,
+    build: impl Fn(&Setting) -> Result<Posed, LkfError>,
+    solver: &SolverSettings,
+) -> Result<(Posed, Solution), LkfError> {
+    let full_setting = Setting { form: Form::Full, ..*setting };
+    let full = build(&full_setting)?;
+    if setting.form == Form::Full || !reducible(basis) {
+        let solution = full.pb.solve(solver)?;
+        return Ok((full, solution));
+    }
+    let reduced = build(setting)?;
+    let solution = reduced.pb.solve(solver)?;
+    if !has_point(&solution) {
+        return Ok((full, solution));
+    }
+    let x = lift(&reduced, &solution, &full);
+    let checked = full.pb.check_point(x, &solution, &solver.verify)?;
+    Ok((full, checked))
 }
 
 /// One robust stability solve of the unforced loop.
@@ -185,14 +319,29 @@ pub struct StabilityCheck {
     pub seconds: f64,
 }
 
-/// Robust exponential stability of the unforced loop (53) at its delay for every φ(t) in `basis`.
+/// Robust exponential stability of the unforced loop (53) at its delay for every φ(t) in `basis`
+/// (solved in [`Form::Symmetric`], checked in full).
 pub fn check_stability(axis: &AugmentedAxis, basis: &BasisBox, order: usize, solver: &SolverSettings) -> Result<StabilityCheck, LkfError> {
+    check_stability_in(axis, basis, order, Form::Symmetric, solver)
+}
+
+/// [`check_stability`] solved in `form`.
+pub fn check_stability_in(
+    axis: &AugmentedAxis,
+    basis: &BasisBox,
+    order: usize,
+    form: Form,
+    solver: &SolverSettings,
+) -> Result<StabilityCheck, LkfError> {
     validate(axis, basis)?;
     let t0 = Instant::now();
-    let setting = Setting { axis, order, alpha: 0.0, margin: STABILITY_MARGIN, inputs: None };
-    let mut pb = Problem::new();
-    add_functional(&mut pb, &setting, basis, None)?;
-    let solution = pb.solve(solver)?;
+    let setting = Setting { axis, order, alpha: 0.0, margin: STABILITY_MARGIN, inputs: None, form };
+    let build = |setting: &Setting| -> Result<Posed, LkfError> {
+        let mut pb = Problem::new();
+        let f = add_functional(&mut pb, setting, basis, None)?;
+        Ok(Posed { pb, f, t: None, lambdas: None })
+    };
+    let (_, solution) = solve_posed(&setting, basis, build, solver)?;
     Ok(StabilityCheck {
         order,
         tau: axis.tau,
@@ -269,6 +418,8 @@ pub struct AxisBound {
 struct Witness {
     /// The LMIs were posed for the real inputs divided by this.
     multiplier: f64,
+    /// The input norm at which this axis's bound LMI has `t ≈ 1` (see [`T_WINDOW`]).
+    unit: f64,
     fixed_t: Option<f64>,
     solution: Solution,
 }
@@ -285,10 +436,19 @@ impl AxisBound {
             ..self
         }
     }
+
+    fn with_unit(self, unit: f64) -> AxisBound {
+        AxisBound { witness: Witness { unit, ..self.witness }, ..self }
+    }
 }
 
 /// The bound LMI at decay rate `alpha`: `t` minimized when `fixed_t` is `None`, else fixed.
-fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option<f64>) -> Result<(Problem, Functional, Option<Scalar>), LkfError> {
+///
+/// In [`Form::Symmetric`], `P̃` is block-diagonal over the sign classes and the positions lie in
+/// class 0, so each corner LMI is posed on class 0's block, and the other blocks are
+/// `P̃_c ⪰ εI` (the same condition, as a block-diagonal matrix is positive exactly when its
+/// blocks are).
+fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option<f64>) -> Result<Posed, LkfError> {
     let mut pb = Problem::new();
     let t = if fixed_t.is_none() { Some(pb.scalar("t")) } else { None };
     let (la, ld) = (pb.scalar("lambda_a"), pb.scalar("lambda_delta"));
@@ -296,7 +456,15 @@ fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option<f64>) -> R
     pb.bound("lambda_a >= 0", la.expr(), Relation::Ge, 0.0)?;
     pb.bound("lambda_delta >= 0", ld.expr(), Relation::Ge, 0.0)?;
     pb.bound("lambda_a + lambda_delta <= alpha", la.expr().add(&ld.expr())?, Relation::Le, setting.alpha)?;
-    let lower = lower_form(&f, setting)?;
+    let mut lower = lower_form(&f, setting)?;
+    if f.classes.len() > 1 {
+        let nz = lower.nrows();
+        for (c, idx) in f.classes.iter().enumerate().skip(1) {
+            pb.positive_definite(&format!("V>0 block {c}"), lower.congruence(picker(idx, nz).transpose())?, BOUND_MARGIN)?;
+        }
+        // Class 0 lists the positions first (entries 0..n of z, in order).
+        lower = lower.congruence(picker(&f.classes[0], nz).transpose())?;
+    }
     let nz = lower.nrows();
     let n = setting.axis.n;
     for i in 0..n {
@@ -314,7 +482,7 @@ fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option<f64>) -> R
     if let Some(t) = t {
         pb.minimize(t.expr())?;
     }
-    Ok((pb, f, t))
+    Ok(Posed { pb, f, t, lambdas: Some((la, ld)) })
 }
 
 /// `cᵀ P̃⁻¹ c` for every unit `c` at the first `2n` entries of `z` (position then velocity).
@@ -354,7 +522,12 @@ fn certified_bound(
         solves: 1,
         verified_by: if fixed_t.is_some() { Verification::FixedT } else { Verification::SearchPoint },
         backoff: None,
-        witness: Witness { multiplier: 1.0, fixed_t, solution: solution.clone() },
+        witness: Witness {
+            multiplier: 1.0,
+            unit: input_norm(setting.inputs.expect("a bound setting has inputs")).unwrap_or(1.0),
+            fixed_t,
+            solution: solution.clone(),
+        },
     }))
 }
 
@@ -367,9 +540,12 @@ struct Attempt {
 }
 
 fn attempt(setting: &Setting, basis: &BasisBox, fixed_t: Option<f64>, solver: &SolverSettings) -> Result<Attempt, LkfError> {
-    let (pb, f, t) = bound_problem(setting, basis, fixed_t)?;
-    let solution = pb.solve(solver)?;
-    let bound = if solution.certified() { certified_bound(setting, &f, &solution, t, fixed_t)? } else { None };
+    let (posed, solution) = solve_posed(setting, basis, |s| bound_problem(s, basis, fixed_t), solver)?;
+    if !has_point(&solution) {
+        return Ok(Attempt { t: None, bound: None });
+    }
+    let (f, t) = (&posed.f, posed.t);
+    let bound = if solution.certified() { certified_bound(setting, f, &solution, t, fixed_t)? } else { None };
     let converged = matches!(solution.status, Status::Solved | Status::AlmostSolved) || bound.is_some();
     let value = fixed_t.or(t.map(|t| solution.scalar(t)));
     Ok(Attempt { t: value.filter(|v| converged && v.is_finite() && *v > 0.0), bound })
@@ -379,7 +555,8 @@ fn attempt(setting: &Setting, basis: &BasisBox, fixed_t: Option<f64>, solver: &S
 /// needs `t` to a few digits, and a point short of the optimum is strictly inside the feasible
 /// set, where the independent check (margin [`BOUND_MARGIN`]) usually accepts it without a
 /// second solve. Measured on Example 2 (path-end, order 1): 20 instead of 26 iterations, and 8
-/// of 10 search points verified instead of 3.
+/// of 10 search points verified instead of 3. These tolerances are relative only for `t` of
+/// order 1 (see [`T_WINDOW`]).
 pub const SEARCH_GAP_REL: f64 = 1e-4;
 /// See [`SEARCH_GAP_REL`].
 pub const SEARCH_FEAS: f64 = 1e-6;
@@ -388,13 +565,39 @@ fn search_solver(solver: &SolverSettings) -> SolverSettings {
     SolverSettings { tol_gap_rel: solver.tol_gap_rel.max(SEARCH_GAP_REL), tol_feas: solver.tol_feas.max(SEARCH_FEAS), ..solver.clone() }
 }
 
-/// Verifies a bound near the solver's optimum `t_opt`: the LMI with `t` fixed slightly above it
-/// is solved for a well-centred point, which the `lmi` crate's check must accept.
+/// The range of the bound LMI's optimum `t` that a search solve accepts; outside it the solve is
+/// repeated once with the inputs rescaled for `t ≈ 1`.
 ///
-/// The loop is linear, so `x` is a trajectory for the inputs `d` exactly when `x/s` is one for
-/// `d/s`: the LMI is posed for the inputs divided by `s = √t_opt` (its optimum is then `t ≈ 1`,
-/// and `P` is of order 1 rather than `1/t`, which the solver needs to converge), and the bounds it
-/// proves are multiplied by `s`.
+/// The loop is linear (`x` is a trajectory for the inputs `d` exactly when `x/s` is one for
+/// `d/s`), so the LMI is posed for the inputs scaled to a norm `u` and the bounds are multiplied
+/// back; its optimum `t` grows as `u²`. Clarabel solves it well only for `t` of order 1: its
+/// stopping test divides the duality gap by `max(1, |objective|)`, so below 1 the relative gap
+/// tolerance acts as an absolute one, and a search solve stopped at `t ≈ 0.02` (path-all with
+/// the inputs at norm 0.2) 16 % above the optimum `t` — 7 % on the bound — while its dual
+/// residual was still within the loose [`SEARCH_FEAS`] and its dual objective no lower bound;
+/// above about 30 the solves stall. `u` starts from [`unit_norm_estimate`] and is corrected
+/// after every solve to `u/√t`.
+pub const T_WINDOW: (f64, f64) = (0.3, 3.0);
+/// The range `u` is kept in.
+const UNIT_RANGE: (f64, f64) = (1e-4, 1e4);
+
+/// A first guess of the input norm `u` at which the bound LMI's optimum is `t ≈ 1` at decay rate
+/// `alpha`: measured on Example 2 (all shipped topologies, α near the loop's decay rate σ), the
+/// position bound is 0.19–0.59 times `|d|/σ²`, so `u = α²/0.6` puts `t` in about 0.1–1, where the
+/// solves converge (those below [`T_WINDOW`] are repeated at the corrected norm).
+fn unit_norm_estimate(alpha: f64) -> f64 {
+    let u = alpha * alpha / 0.6;
+    if u.is_finite() {
+        u.clamp(UNIT_RANGE.0, UNIT_RANGE.1)
+    } else {
+        1.0
+    }
+}
+
+/// Verifies a bound near the solver's optimum `t_opt`: the LMI with `t` fixed slightly above it
+/// is solved for a well-centred point, which the `lmi` crate's check must accept. The LMI is
+/// posed for the inputs divided by `s = √t_opt` (its optimum is then `t ≈ 1`, see [`T_WINDOW`]),
+/// and the bounds it proves are multiplied by `s`.
 fn verified_bound(setting: &Setting, basis: &BasisBox, t_opt: f64, solver: &SolverSettings) -> Result<Option<AxisBound>, LkfError> {
     let inputs = setting.inputs.expect("a bound setting has inputs");
     let scale = t_opt.sqrt();
@@ -408,7 +611,35 @@ fn verified_bound(setting: &Setting, basis: &BasisBox, t_opt: f64, solver: &Solv
     Ok(None)
 }
 
-/// The smallest certified position bound at decay rate `alpha` (`None` when no point verified).
+/// `|d|` when the inputs can be bounded (finite and not both 0), else `None`.
+fn input_norm(inputs: InputBounds) -> Option<f64> {
+    Some(inputs.a_max.hypot(inputs.delta_max)).filter(|n| n.is_finite() && *n > 0.0)
+}
+
+/// A solve of the bound LMI (with `search`'s settings) for the real inputs of `setting`, posed
+/// for the inputs scaled to norm `*unit` and once more at the corrected norm when its `t` lands
+/// outside [`T_WINDOW`]; `*unit` is left at the norm for `t ≈ 1`. The attempt is in real units
+/// (`t` times the scale squared, the bound multiplied back); also returns the solves used.
+fn scaled_attempt(setting: &Setting, basis: &BasisBox, unit: &mut f64, search: &SolverSettings) -> Result<(Attempt, usize), LkfError> {
+    let inputs = setting.inputs.expect("a bound setting has inputs");
+    let Some(norm) = input_norm(inputs) else { return Ok((Attempt { t: None, bound: None }, 0)) };
+    let mut solves = 0;
+    loop {
+        let scale = norm / *unit;
+        let posed = InputBounds { a_max: inputs.a_max / scale, delta_max: inputs.delta_max / scale };
+        let a = attempt(&Setting { inputs: Some(posed), ..*setting }, basis, None, search)?;
+        solves += 1;
+        let Some(t) = a.t else { return Ok((a, solves)) };
+        *unit = (*unit / t.sqrt()).clamp(UNIT_RANGE.0, UNIT_RANGE.1);
+        let real = Attempt { t: Some(t * scale * scale), bound: a.bound.map(|b| b.scaled(scale, inputs).with_unit(*unit)) };
+        if solves >= 2 || (T_WINDOW.0..=T_WINDOW.1).contains(&t) {
+            return Ok((real, solves));
+        }
+    }
+}
+
+/// The smallest certified position bound at decay rate `alpha` (`None` when no point verified;
+/// solved in [`Form::Symmetric`], checked in full).
 pub fn bound_at_alpha(
     axis: &AugmentedAxis,
     basis: &BasisBox,
@@ -417,42 +648,72 @@ pub fn bound_at_alpha(
     alpha: f64,
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
-    normalized(inputs, |unit| bound_at_alpha_unscaled(axis, basis, unit, order, alpha, solver))
+    bound_at_alpha_in(axis, basis, inputs, order, alpha, BoundOptions::default(), solver)
 }
 
-/// The norm the inputs are scaled to before solving: measured on the paper's Example 2 loop,
-/// Clarabel converges on the bound LMI for input norms 0.03–0.6 and stalls from about 1.
-const NORMALIZED_INPUT_NORM: f64 = 0.2;
+/// How a bound is solved: [`bound_at_alpha`] uses `Form::Symmetric` and the search tolerances.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BoundOptions {
+    pub form: Form,
+    /// Stop at [`SEARCH_GAP_REL`] / [`SEARCH_FEAS`] when the solver's own tolerances are
+    /// tighter (`false`: the solver's settings as given, e.g. a reference solve).
+    pub search_tolerances: bool,
+}
 
-/// Solves for the inputs scaled to norm [`NORMALIZED_INPUT_NORM`] and multiplies the bounds back (the loop is
-/// linear, so the bounds scale with the inputs).
-fn normalized(
-    inputs: InputBounds,
-    solve: impl FnOnce(InputBounds) -> Result<Option<AxisBound>, LkfError>,
-) -> Result<Option<AxisBound>, LkfError> {
-    let scale = inputs.a_max.hypot(inputs.delta_max) / NORMALIZED_INPUT_NORM;
-    if !(scale.is_finite() && scale > 0.0) {
-        // No input (or an unbounded one): nothing for an invariant set to bound.
-        return Ok(None);
+impl Default for BoundOptions {
+    fn default() -> Self {
+        BoundOptions { form: Form::Symmetric, search_tolerances: true }
     }
-    let unit = InputBounds { a_max: inputs.a_max / scale, delta_max: inputs.delta_max / scale };
-    Ok(solve(unit)?.map(|b| b.scaled(scale, inputs)))
 }
 
-fn bound_at_alpha_unscaled(
+/// [`bound_at_alpha`] with `options`.
+pub fn bound_at_alpha_in(
     axis: &AugmentedAxis,
     basis: &BasisBox,
     inputs: InputBounds,
     order: usize,
     alpha: f64,
+    options: BoundOptions,
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
-    validate(axis, basis)?;
-    let setting = Setting { axis, order, alpha, margin: BOUND_MARGIN, inputs: Some(inputs) };
-    let first = attempt(&setting, basis, None, &search_solver(solver))?;
+    let search = if options.search_tolerances { search_solver(solver) } else { solver.clone() };
+    let setting = Setting { axis, order, alpha, margin: BOUND_MARGIN, inputs: Some(inputs), form: options.form };
+    scaled_bound(&setting, basis, unit_norm_estimate(alpha), &search, solver)
+}
+
+/// The bound of another axis's loop `like` carried to `axis` at its order and decay rate, with
+/// its input scaling as the first guess (for a twin axis: the same loop, other inputs).
+pub fn bound_at_alpha_like(
+    like: &AxisBound,
+    axis: &AugmentedAxis,
+    basis: &BasisBox,
+    inputs: InputBounds,
+    solver: &SolverSettings,
+) -> Result<Option<AxisBound>, LkfError> {
+    let setting = Setting { axis, order: like.order, alpha: like.alpha, margin: BOUND_MARGIN, inputs: Some(inputs), form: Form::Symmetric };
+    scaled_bound(&setting, basis, like.witness.unit, &search_solver(solver), solver)
+}
+
+/// One bound at `setting` (real inputs): a solve with `search`'s tolerances from the input
+/// scaling `unit`, verified at its own point or else by [`verified_bound`].
+fn scaled_bound(
+    setting: &Setting,
+    basis: &BasisBox,
+    mut unit: f64,
+    search: &SolverSettings,
+    solver: &SolverSettings,
+) -> Result<Option<AxisBound>, LkfError> {
+    validate(setting.axis, basis)?;
+    if setting.inputs.and_then(input_norm).is_none() {
+        // No input (or an unbounded one): nothing for an invariant set to bound.
+        return Ok(None);
+    }
+    let (first, solves) = scaled_attempt(setting, basis, &mut unit, search)?;
     match (first.bound, first.t) {
-        (Some(b), _) => Ok(Some(b)),
-        (None, Some(t_opt)) => Ok(verified_bound(&setting, basis, t_opt, solver)?.map(|b| AxisBound { solves: b.solves + 1, ..b })),
+        (Some(b), _) => Ok(Some(AxisBound { solves, ..b })),
+        (None, Some(t_opt)) => {
+            Ok(verified_bound(setting, basis, t_opt, solver)?.map(|b| AxisBound { solves: b.solves + solves, ..b.with_unit(unit) }))
+        }
         (None, None) => Ok(None),
     }
 }
@@ -479,8 +740,9 @@ pub fn transfer_bound(
     let w = &from.witness;
     let multiplier = w.multiplier * norm_y / norm_x;
     let problem_inputs = InputBounds { a_max: y.a_max / multiplier, delta_max: y.delta_max / multiplier };
-    let setting = Setting { axis, order: from.order, alpha: from.alpha, margin: BOUND_MARGIN, inputs: Some(problem_inputs) };
-    let (pb, f, t) = bound_problem(&setting, basis, w.fixed_t)?;
+    let setting =
+        Setting { axis, order: from.order, alpha: from.alpha, margin: BOUND_MARGIN, inputs: Some(problem_inputs), form: Form::Full };
+    let Posed { pb, f, t, .. } = bound_problem(&setting, basis, w.fixed_t)?;
     if pb.num_unknowns() != w.solution.point().len() {
         return Ok(None);
     }
@@ -528,11 +790,14 @@ pub fn best_bound(
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
     validate(axis, basis)?;
+    if input_norm(inputs).is_none() {
+        return Ok(None);
+    }
     let (start, steps) = match scale.filter(|a| a.is_finite() && *a > 0.0) {
         Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
         None => (ALPHA_START, ALPHA_STEPS),
     };
-    normalized(inputs, |unit| searched_bound(axis, basis, unit, order, start, steps, solver))
+    searched_bound(axis, basis, inputs, order, start, steps, solver)
 }
 
 fn searched_bound(
@@ -544,19 +809,26 @@ fn searched_bound(
     steps: usize,
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
-    let search = search_solver(solver);
-    let setting = |ln_alpha: f64| Setting { axis, order, alpha: ln_alpha.exp(), margin: BOUND_MARGIN, inputs: Some(inputs) };
+    let setting =
+        |ln_alpha: f64| Setting { axis, order, alpha: ln_alpha.exp(), margin: BOUND_MARGIN, inputs: Some(inputs), form: Form::Symmetric };
     let mut seen: Vec<(f64, Option<AxisBound>)> = Vec::new();
+    let mut unit = unit_norm_estimate(start[1]);
+    let mut solves = 0;
+    let search = search_solver(solver);
     let evaluate = |ln_alpha: f64| -> Result<f64, LkfError> {
-        let a = attempt(&setting(ln_alpha), basis, None, &search)?;
+        let (a, n) = scaled_attempt(&setting(ln_alpha), basis, &mut unit, &search)?;
+        solves += n;
         seen.push((ln_alpha, a.bound));
         Ok(a.t.unwrap_or(f64::INFINITY))
     };
-    let Some((ln_alpha, t_opt)) = parabolic_minimum(evaluate, start.map(f64::ln), steps)? else { return Ok(None) };
-    let solves = seen.len();
+    let best = parabolic_minimum(evaluate, start.map(f64::ln), steps)?;
+    let Some((ln_alpha, t_opt)) = best else { return Ok(None) };
     match seen.into_iter().find(|(x, _)| *x == ln_alpha).and_then(|(_, b)| b) {
         Some(b) => Ok(Some(AxisBound { solves, ..b })),
-        None => Ok(verified_bound(&setting(ln_alpha), basis, t_opt, solver)?.map(|b| AxisBound { solves: solves + b.solves, ..b })),
+        None => {
+            Ok(verified_bound(&setting(ln_alpha), basis, t_opt, solver)?
+                .map(|b| AxisBound { solves: solves + b.solves, ..b.with_unit(unit) }))
+        }
     }
 }
 

@@ -11,5 +11,8 @@
 pub mod certificate;
 pub mod system;
 
-pub use certificate::{best_bound, bound_at_alpha, check_stability, transfer_bound, AxisBound, InputBounds, StabilityCheck, Verification};
+pub use certificate::{
+    best_bound, bound_at_alpha, bound_at_alpha_in, bound_at_alpha_like, check_stability, check_stability_in, transfer_bound, AxisBound,
+    BoundOptions, Form, InputBounds, StabilityCheck, Verification,
+};
 pub use system::{Affine, AugmentedAxis, BasisBox, UpdateLaw};

@@ -156,9 +156,25 @@ pub struct BasisBox {
 impl BasisBox {
     /// Its vertices (a degenerate side, `lower = upper`, is not doubled).
     pub fn vertices(&self) -> Vec<Vec<f64>> {
+        self.vertices_where(|_| false)
+    }
+
+    /// Whether side `k` is symmetric about 0 (`lower = −upper`; sin and cos terms, and a
+    /// zero-frequency sin's `[0, 0]`).
+    pub fn is_symmetric(&self, k: usize) -> bool {
+        self.lower[k] == -self.upper[k]
+    }
+
+    /// One vertex per orbit of the sign flips `φ_k → −φ_k` of the symmetric sides: those sides
+    /// at their upper end, the others at both ends (docs/adaptive.md#symmetry).
+    pub fn orbit_vertices(&self) -> Vec<Vec<f64>> {
+        self.vertices_where(|k| self.is_symmetric(k))
+    }
+
+    fn vertices_where(&self, upper_only: impl Fn(usize) -> bool) -> Vec<Vec<f64>> {
         let mut out = vec![Vec::new()];
-        for (&lo, &hi) in self.lower.iter().zip(&self.upper) {
-            let ends: &[f64] = if lo == hi { &[lo] } else { &[lo, hi] };
+        for (k, (&lo, &hi)) in self.lower.iter().zip(&self.upper).enumerate() {
+            let ends: &[f64] = if lo == hi || upper_only(k) { &[hi] } else { &[lo, hi] };
             out = out.into_iter().flat_map(|v| ends.iter().map(move |&e| [v.clone(), vec![e]].concat())).collect();
         }
         out

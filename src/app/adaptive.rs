@@ -11,7 +11,8 @@
 use serde::Serialize;
 
 use crate::adaptive::{
-    best_bound, bound_at_alpha, check_stability, transfer_bound, AugmentedAxis, AxisBound, BasisBox, InputBounds, StabilityCheck, UpdateLaw,
+    best_bound, bound_at_alpha_like, check_stability, transfer_bound, AugmentedAxis, AxisBound, BasisBox, InputBounds, StabilityCheck,
+    UpdateLaw,
 };
 use crate::app::AppError;
 use crate::lkf::bisect_between;
@@ -325,9 +326,7 @@ pub fn check_adaptive(request: &AdaptiveRequest) -> Result<AdaptiveReport, AppEr
         };
         // The twin's best α is this axis's too (same loop; only the inputs' ratio differs): one solve.
         let at_twin = match (&transferred, twin.and_then(|r| r.bound.as_ref())) {
-            (None, Some(b)) if stability.certified => {
-                bound_at_alpha(&axis, &target.basis_box, target.inputs, request.order, b.alpha, &solver)?
-            }
+            (None, Some(b)) if stability.certified => bound_at_alpha_like(b, &axis, &target.basis_box, target.inputs, &solver)?,
             _ => None,
         };
         let bound = match transferred.or(at_twin) {

@@ -47,7 +47,8 @@ fn ultimate_bound_design_beats_the_paper_and_rechecks() {
 }
 
 /// A bound carried to proportional inputs (the x axis's point re-checked on the other axis's
-/// LMIs) is the bound of a direct solve there, to 1 %, and scales with the inputs.
+/// LMIs) is the bound of a direct solve there (the largest vehicle's, which the LMI minimizes), to
+/// 1 %, and scales with the inputs.
 #[test]
 fn transferred_bound_matches_a_direct_solve() {
     let graph = uuvlmi::Graph::from_path(crate::common::example("graphs/path-ends.json")).expect("graph");
@@ -63,8 +64,12 @@ fn transferred_bound_matches_a_direct_solve() {
     assert_eq!(by.verified_by, Verification::Transferred);
     assert_eq!(by.solves, 0);
     let direct = bound_at_alpha(&axis, &basis, y, 0, bx.alpha, &solver).expect("solve").expect("direct bound");
-    for ((t, d), b) in by.position.iter().zip(&direct.position).zip(&bx.position) {
-        assert!((t - d).abs() <= 0.01 * d, "transferred {t} m, direct {d} m");
+    // The LMI minimizes the largest vehicle's bound; the others are wherever the interior point
+    // stopped inside the optimal face, so only the largest is compared with the direct solve.
+    let worst = |p: &[f64]| p.iter().copied().fold(0.0, f64::max);
+    let (t, d) = (worst(&by.position), worst(&direct.position));
+    assert!((t - d).abs() <= 0.01 * d, "transferred {t} m, direct {d} m");
+    for (t, b) in by.position.iter().zip(&bx.position) {
         assert!((t - 2.5 * b).abs() <= 1e-9 * t, "transferred {t} m, 2.5 x {b} m");
     }
     // Not proportional: no transfer.

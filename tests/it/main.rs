@@ -8,6 +8,7 @@ mod lkf_common;
 
 mod adaptive;
 mod adaptive_design;
+mod adaptive_symmetry;
 mod app_layer;
 mod architecture;
 mod cli_check;
