@@ -575,7 +575,7 @@ fn search_solver(solver: &SolverSettings) -> SolverSettings {
 /// tolerance acts as an absolute one, and a search solve stopped at `t ≈ 0.02` (path-all with
 /// the inputs at norm 0.2) 16 % above the optimum `t` — 7 % on the bound — while its dual
 /// residual was still within the loose [`SEARCH_FEAS`] and its dual objective no lower bound;
-/// above about 30 the solves stall. `u` starts from [`unit_norm_estimate`] and is corrected
+/// above about 30 the solves stall. `u` starts from a first guess (`unit_norm_estimate`) and is corrected
 /// after every solve to `u/√t`.
 pub const T_WINDOW: (f64, f64) = (0.3, 3.0);
 /// The range `u` is kept in.

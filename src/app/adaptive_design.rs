@@ -3,9 +3,10 @@
 //! adaptive loop (53) at τ ([`crate::app::adaptive`], docs/adaptive.md#design).
 //!
 //! The search reuses [`crate::design::search`] (log grid, then Nelder–Mead on the logs) three
-//! times on a cheap screen of the certificate — one SDP solve: the bound of the axis with the
-//! larger inputs at `α = 0.85 σ` ([`crate::adaptive::best_bound`]'s scale), no stability solve,
-//! no α search:
+//! times on a cheap screen of the certificate — one SDP solve (two when its optimum lands far
+//! from 1, see [`crate::adaptive::certificate::T_WINDOW`]): the bound of the axis with the larger
+//! inputs at `α = 0.85 σ` ([`crate::adaptive::best_bound`]'s scale), no stability solve, no α
+//! search:
 //! 1. (Kp, Kv) with the paper's update law, only where the nominal loop's exact delay margin is at
 //!    least `delay_factor · τ` and the simulator's default step is stable;
 //! 2. (ρ1, ρ2) at the best (Kp, Kv);
@@ -160,7 +161,7 @@ impl UltimateBoundDesignOutcome {
 }
 
 /// The screen: the certified position bound of the axis with the larger inputs at
-/// `α = 0.85 σ`, one solve (`None` where it is not certified).
+/// `α = 0.85 σ`, one solve or two (`None` where it is not certified).
 fn screen(request: &UltimateBoundDesignRequest, gains: &Gains) -> Result<Option<f64>, AppError> {
     let adaptive = request.adaptive_request(gains, request.order)?;
     let Some(scale) = adaptive.decay_scale() else { return Ok(None) };
