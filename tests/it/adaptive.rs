@@ -128,22 +128,54 @@ fn request(graph: &str, tau: f64, order: usize) -> AdaptiveRequest {
     AdaptiveRequest::new(s.graph.clone(), &s.gains, tau, Some(order), Some((&s, EXAMPLE2.to_string())), None).expect("request")
 }
 
+const TOPOLOGIES: [&str; 8] =
+    ["path-all", "path-end-middle", "path-end", "path-ends", "path-middle", "triangle-all", "triangle-one", "triangle-two"];
+
+/// Example 2 with its target weights multiplied by `scale` (`flip`: the x axis's first weight
+/// negated) and its initial states moved by `shift` metres (vehicle i by `shift·(i + 1)`
+/// north, the target by `−shift` east): another target of the same basis, other initial states.
+fn variant(graph: &str, scale: f64, flip: bool, shift: f64) -> Scenario {
+    let mut s = example2(graph);
+    for term in s.target.x.terms.iter_mut().chain(s.target.y.terms.iter_mut()) {
+        term.weight *= scale;
+    }
+    if flip {
+        s.target.x.terms[0].weight *= -1.0;
+    }
+    for (i, v) in s.initial.iter_mut().enumerate() {
+        v.eta[0] += shift * (i + 1) as f64;
+    }
+    s.target.position[1] -= shift;
+    s
+}
+
 /// The certified ultimate bound is never below what the simulator measures for the same
-/// scenario (Example 2, 200 s, max error over the last 20 %), on three topologies.
+/// scenario (200 s, max error over the last 20 %): every shipped topology, Example 2 and a
+/// second target (weights ×1.5, one sign flipped), each from two sets of initial states. The
+/// ultimate bound does not depend on the initial state, so each certificate is checked against
+/// both runs.
 #[test]
 fn certified_bound_is_above_the_simulated_ultimate_error() {
-    for graph in ["path-end", "path-ends", "triangle-one"] {
-        let report = check_adaptive(&request(graph, 0.1, 1)).expect("certificate");
-        assert!(report.certified, "{graph}: {:?}", report.notes);
-        assert!(report.conditions.iter().all(|c| c.satisfied && c.max_eig < 0.0), "{graph}: a reported condition fails");
-        let bound = report.ultimate_bound.expect("bound");
-        let run = simulate(&example2(graph)).expect("simulate");
-        for (i, v) in run.summary.vehicles.iter().enumerate() {
-            let measured = v.ultimate_position_bound.expect("bounded run");
-            let certified = bound.per_vehicle_position_m[i];
-            assert!(measured <= certified, "{graph} vehicle {i}: simulated {measured} m above certified {certified} m");
-            // Not vacuous: within a factor of 5 of the simulation (docs/adaptive.md's table).
-            assert!(certified <= 5.0 * measured.max(0.2), "{graph} vehicle {i}: certified {certified} m vs simulated {measured} m");
+    for graph in TOPOLOGIES {
+        for (scale, flip) in [(1.0, false), (1.5, true)] {
+            let s = variant(graph, scale, flip, 0.0);
+            let request = AdaptiveRequest::new(s.graph.clone(), &s.gains, 0.1, Some(1), Some((&s, EXAMPLE2.to_string())), None)
+                .expect("request");
+            let report = check_adaptive(&request).expect("certificate");
+            assert!(report.certified, "{graph} x{scale}: {:?}", report.notes);
+            assert!(report.conditions.iter().all(|c| c.satisfied && c.max_eig < 0.0), "{graph}: a reported condition fails");
+            let bound = report.ultimate_bound.expect("bound");
+            for shift in [0.0, 15.0] {
+                let run = simulate(&variant(graph, scale, flip, shift)).expect("simulate");
+                for (i, v) in run.summary.vehicles.iter().enumerate() {
+                    let measured = v.ultimate_position_bound.expect("bounded run");
+                    let certified = bound.per_vehicle_position_m[i];
+                    let case = format!("{graph} weights x{scale} shift {shift} vehicle {i}");
+                    assert!(measured <= certified, "{case}: simulated {measured} m above certified {certified} m");
+                    // Not vacuous: within a factor of 5 of the simulation (docs/adaptive.md's table: 1.4–1.7).
+                    assert!(certified <= 5.0 * measured.max(0.2), "{case}: certified {certified} m vs simulated {measured} m");
+                }
+            }
         }
     }
 }
