@@ -9,6 +9,17 @@ use std::time::Instant;
 
 use uuvlmi::app::switching::{read_graph_set, switching, SwitchingRequest};
 
+/// CPU seconds of this process so far (user + system, all threads; Linux `/proc/self/stat`,
+/// `NaN` elsewhere).
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else { return f64::NAN };
+    let after = stat.rsplit_once(')').map_or("", |p| p.1);
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|f| f.parse::<f64>().ok()).unwrap_or(f64::NAN);
+    // utime and stime are fields 14 and 15 of the line, 12 and 13 after the name; 100 ticks/s.
+    (ticks(11) + ticks(12)) / 100.0
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -18,20 +29,26 @@ fn main() {
     let gains = uuvlmi::Gains::from_path("examples/gains/paper-example2.json").expect("gains");
     let all = read_graph_set(Path::new("examples/graph-sets/all-3-vehicle.json")).expect("set");
     for order in [0, 1] {
-        let mut times = Vec::new();
+        let (mut times, mut cpu) = (Vec::new(), Vec::new());
         let mut last = None;
         for _ in 0..3 {
             let request = SwitchingRequest::new(all.clone(), gains.clone(), order, None).expect("request");
-            let t0 = Instant::now();
+            let (t0, c0) = (Instant::now(), cpu_seconds());
             last = Some(switching(&request).expect("switching"));
             times.push(t0.elapsed().as_secs_f64());
+            cpu.push(cpu_seconds() - c0);
         }
         let out = last.expect("three runs");
-        let solves: Vec<usize> = out.details.orders.iter().map(|m| m.tested.len()).collect();
+        let tests: Vec<usize> = out.details.orders.iter().map(|m| m.tested.len()).collect();
         println!(
-            "all-3-vehicle, order 0..={order}: by_order {:?}, solves per order {solves:?}, median of 3: {:.2} s",
+            "all-3-vehicle, order 0..={order}: by_order {:?}, tests per order {tests:?}, solves per order {:?} ({} of {} conditions kept), \
+             median of 3: {:.2} s wall, {:.2} s CPU",
             out.max_tau.switching.certified.by_order,
-            median(times)
+            out.details.solves,
+            out.details.conditions_kept,
+            2 * all.len(),
+            median(times),
+            median(cpu)
         );
     }
     let three = read_graph_set(Path::new("examples/graph-sets/path-three.json")).expect("set");

@@ -25,6 +25,7 @@ pub mod sim;
 pub mod theorem1;
 pub mod theorem2;
 pub mod tvd;
+pub mod tvd_set;
 
 pub use gains::Gains;
 pub use graph::Graph;

@@ -127,8 +127,9 @@ impl DelayRange {
     fn bounded_rate(&self) -> bool {
         matches!(self.rate, RateBound::Bounded(_))
     }
-    /// The vertices `(τ, τ̇)` at which `Φ` must be negative definite (module docs).
-    fn vertices(&self) -> Vec<(f64, f64)> {
+    /// The vertices `(τ, τ̇)` at which `Φ` must be negative definite (module docs), in the
+    /// order of the derivative conditions of [`tvd_problem_common`].
+    pub fn vertices(&self) -> Vec<(f64, f64)> {
         match self.rate {
             RateBound::Unknown => vec![(self.tau_max, 0.0)],
             RateBound::Bounded(0.0) => vec![(self.tau_min, 0.0), (self.tau_max, 0.0)],
@@ -415,8 +416,41 @@ fn common_shape(systems: &[LkfSystem]) -> Result<(usize, usize), TvdError> {
 /// [`tvd_problem`] with one functional for every system of `systems` (the same `P`, `S`, `R`, …):
 /// its derivative conditions at every vertex for each system. `V` depends only on the state's
 /// history, so it is continuous when the system switches, and the certificate holds for
-/// arbitrary switching among them (constraint names carry the system's index).
+/// arbitrary switching among them (constraint names carry the system's index). The derivative
+/// conditions come first, system by system and vertex by vertex ([`DelayRange::vertices`]),
+/// then the shared conditions.
 pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRange, margin: f64) -> Result<Problem, TvdError> {
+    tvd_problem_subset(systems, order, range, TvdMargin::Fixed(margin), &|_, _| true)
+}
+
+/// How the LMIs of [`tvd_problem_subset`] carry their margin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TvdMargin {
+    /// Every LMI with the fixed margin `ε` (a certificate).
+    Fixed(f64),
+    /// One common margin `t` of every LMI, maximized, with the traces of the shared positivity
+    /// conditions (`V>0`, the reciprocal matrix, `S`, `R`, …) summing to at most 1: the LMIs are
+    /// homogeneous, so without a normalization `t` would be unbounded. The optimal `t` is a
+    /// continuous measure of how far the range is from being certifiable (positive inside).
+    Maximized,
+}
+
+/// Upper limit on the common margin of [`TvdMargin::Maximized`] (never reached: the trace
+/// normalization keeps `t` below 1 / the side of the shared conditions).
+const MAXIMIZED_CAP: f64 = 1.0;
+
+/// [`tvd_problem_common`] with only the derivative conditions `keep(system, vertex)` accepts
+/// (the shared conditions are always there) and the margin `margin`. The unknowns are laid out
+/// as in [`tvd_problem_common`] whatever is kept, so a point of one is a point of the other
+/// (the common margin of [`TvdMargin::Maximized`] is not one of the unknowns). Fewer
+/// derivative conditions relax the problem: infeasible here means infeasible with all of them.
+pub fn tvd_problem_subset(
+    systems: &[LkfSystem],
+    order: usize,
+    range: &DelayRange,
+    margin: TvdMargin,
+    keep: &dyn Fn(usize, usize) -> bool,
+) -> Result<Problem, TvdError> {
     if order > MAX_ORDER {
         return Err(TvdError::InvalidOrder(order));
     }
@@ -434,8 +468,16 @@ pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRang
     let delta = range.tau_max - range.tau_min;
     let r_n = legendre_weighted(&r, order + 1)?;
     let reciprocal = Expr::block(&[&[Some(&r_n), Some(&x)], &[Some(&x.transpose()), Some(&r_n)]])?;
+    let lmi_margin = match margin {
+        TvdMargin::Fixed(eps) => lmi::Margin::Fixed(eps),
+        TvdMargin::Maximized => lmi::Margin::Common,
+    };
+    let vertices = range.vertices();
 
     for (index, system) in systems.iter().enumerate() {
+        if !(0..vertices.len()).any(|v| keep(index, v)) {
+            continue;
+        }
         // The parts of Φ that depend on neither τ nor τ̇ (except Q's, added per vertex).
         let y_dot = &system.c * layout.x_dot(system);
         let y_min = layout.ends(system, Segment::Near).0;
@@ -452,13 +494,16 @@ pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRang
                 constant = constant.sub(&r0.congruence(eta)?.scale((2 * k + 1) as f64))?;
             }
         }
-        for (tau, tau_dot) in range.vertices() {
+        for (v, &(tau, tau_dot)) in vertices.iter().enumerate() {
+            if !keep(index, v) {
+                continue;
+            }
             let mut phi = p.sandwich(layout.g(range, tau).transpose(), layout.f(system, range, tau_dot))?.he()?.add(&constant)?;
             if let Some(q) = &q {
                 phi = phi.add(&q.congruence(&y_min)?)?.sub(&q.congruence(layout.identity_at(layout.y_tau))?.scale(1.0 - tau_dot))?;
             }
             let which = if systems.len() > 1 { format!(" (system {index})") } else { String::new() };
-            pb.negative_definite(&format!("dV/dt at tau={tau}, tau'={tau_dot}{which}"), phi, margin)?;
+            pb.lmi(&format!("dV/dt at tau={tau}, tau'={tau_dot}{which}"), phi, lmi::Definiteness::Negative, lmi_margin)?;
         }
     }
 
@@ -475,16 +520,23 @@ pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRang
         }
     }
     let diag = Expr::block_diag(&blocks.iter().collect::<Vec<_>>())?;
-    pb.positive_definite(LMI_POSITIVITY, p.add(&diag)?, margin)?;
-    pb.positive_definite(LMI_RECIPROCAL, reciprocal, margin)?;
-    pb.positive_definite("S", s, margin)?;
-    pb.positive_definite("R", r, margin)?;
+    let mut shared = vec![(LMI_POSITIVITY, p.add(&diag)?), (LMI_RECIPROCAL, reciprocal), ("S", s), ("R", r)];
     if let Some((s0, r0)) = fixed {
-        pb.positive_definite("S0", s0, margin)?;
-        pb.positive_definite("R0", r0, margin)?;
+        shared.extend([("S0", s0), ("R0", r0)]);
     }
     if let Some(q) = q {
-        pb.positive_definite("Q", q, margin)?;
+        shared.push(("Q", q));
+    }
+    let mut trace = Expr::scalar_constant(0.0);
+    for (name, f) in shared {
+        if margin == TvdMargin::Maximized {
+            trace = trace.add(&f.trace()?)?;
+        }
+        pb.lmi(name, f, lmi::Definiteness::Positive, lmi_margin)?;
+    }
+    if margin == TvdMargin::Maximized {
+        pb.bound("normalization: sum of the traces of the shared conditions <= 1", trace, lmi::Relation::Le, 1.0)?;
+        pb.maximize_margin(MAXIMIZED_CAP, 0.0)?;
     }
     Ok(pb)
 }
@@ -548,7 +600,7 @@ impl MaxTauMax {
     /// The report of a search from its tests: `certified` is the largest `τ2` that passed,
     /// `failed_above` the smallest failure above it.
     #[allow(clippy::too_many_arguments)]
-    fn from_tests(
+    pub(crate) fn from_tests(
         order: usize,
         tau_min: f64,
         rate: RateBound,

@@ -17,7 +17,8 @@ use crate::falsify::FalsifySettings;
 use crate::falsify_switching::{switching_gap, SwitchingGap, DEFAULT_MIN_DWELL};
 use crate::graph::GraphError;
 use crate::lkf::LkfError;
-use crate::tvd::{max_common_tau_max_warm, tracking_all_outputs, upper_bracket, MaxTauMax, TvdSettings};
+use crate::tvd::{tracking_all_outputs, upper_bracket, MaxTauMax, TvdSettings};
+use crate::tvd_set::{max_set_tau_max, ActiveSet};
 use crate::{Gains, Graph};
 
 /// The margin of every LMI of a set's certificates. The LMIs are homogeneous in the unknowns,
@@ -179,6 +180,11 @@ pub struct SwitchingDetails {
     /// Members whose loop equals an earlier member's (the same LMIs, solved once). A member that
     /// is another relabelled is not one: a common functional must hold for both orderings.
     pub duplicates: Vec<String>,
+    /// Solves per order: a test solves only the derivative conditions kept so far, and again
+    /// with more when its point violates others ([`crate::tvd_set`]).
+    pub solves: Vec<usize>,
+    /// Derivative conditions `(member, vertex)` kept at the end, of members × vertices.
+    pub conditions_kept: usize,
     pub functional: &'static str,
     pub covers: String,
 }
@@ -259,10 +265,14 @@ pub fn switching(request: &SwitchingRequest) -> Result<SwitchingOutcome, AppErro
     let settings = set_settings();
     let SetLoops { systems, exact, upper, duplicates } = set_loops(&request.graphs, kp, kv, spec.tau_min, settings.h_cap)?;
     let mut orders: Vec<MaxTauMax> = Vec::new();
+    let mut solves = Vec::new();
+    let mut active = ActiveSet::new();
     if let Ok(u) = upper {
         for order in 0..=request.order {
             let hint = orders.last().and_then(|m| m.certified);
-            orders.push(max_common_tau_max_warm(&systems, order, spec.tau_min, spec.rate, u, hint, &settings)?);
+            let before = active.solves;
+            orders.push(max_set_tau_max(&systems, order, spec.tau_min, spec.rate, u, hint, &mut active, &settings)?);
+            solves.push(active.solves - before);
         }
     }
     let exact_min = exact.iter().flatten().copied().reduce(f64::min);
@@ -296,6 +306,8 @@ pub fn switching(request: &SwitchingRequest) -> Result<SwitchingOutcome, AppErro
             upper: upper.as_ref().ok().copied(),
             note: upper.err(),
             duplicates,
+            solves,
+            conditions_kept: active.len(),
             functional: FUNCTIONAL,
             covers: format!("{COVERS}, and arbitrary switching among the graphs at any time (one functional for all of them)"),
         },

@@ -37,6 +37,7 @@ mod sim_paper;
 mod sim_stiff;
 mod size_limits;
 mod switching;
+mod switching_active_set;
 mod system_performance;
 mod theorem1_routes;
 mod theorem2_check;

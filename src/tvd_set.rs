@@ -1,0 +1,342 @@
+//! The largest delay certified for a set of systems (one functional for all, arbitrary switching
+//! among them, [`crate::tvd::tvd_problem_common`]) by constraint generation over the derivative
+//! conditions `(system, vertex)`: a solve keeps only some of them.
+//!
+//! * Fewer conditions relax the problem: when a subset is not certified, neither is the whole
+//!   set (a failed test claims nothing; it only bounds the search).
+//! * A point the subset certifies is checked by the `lmi` crate against every condition of every
+//!   system ([`lmi::Problem::check_point`] on the full problem, which has the same unknowns). The
+//!   test passes only if all of them hold with the margin `ε`; otherwise the most violated
+//!   condition joins the active set and the subset is solved again. The active set is kept
+//!   across the tests of a search and across orders (at a new order, every vertex of each system
+//!   in it), so most tests take one solve.
+//! * Near the boundary a few conditions carry the whole infeasibility certificate (the dual
+//!   matrices of an infeasible solve vanish on the others): its support. Once known, the search
+//!   bisects on the support alone — a cheap relaxation whose infeasibility is a failed test — and
+//!   when the bracket is closed it checks the largest `τ2` where the support was feasible with
+//!   every condition (the active set). If that fails too, the bisection goes on below it, on the
+//!   new support if that failure's certificate has one, otherwise with the active set.
+//!
+//! A test passes exactly when a point certified against every condition was found, as with the
+//! plain solve of every condition; only the number and the size of the solves differ. Tests on
+//! the support whose point did not pass every condition decide nothing and are not listed.
+
+use std::collections::BTreeSet;
+use std::time::Instant;
+
+use lmi::Solution;
+
+use crate::lkf::{LkfError, LkfSystem};
+use crate::tvd::{tvd_problem_common, tvd_problem_subset, DelayRange, MaxTauMax, RateBound, TvdError, TvdMargin, TvdSettings};
+
+/// Conditions added per round when a subset's point violates some: the most violated ones.
+pub const ADDED_PER_ROUND: usize = 1;
+
+/// A condition is in the support of an infeasibility certificate when the trace of its dual
+/// matrix is at least this fraction of the largest one's.
+pub const SUPPORT_FRACTION: f64 = 1e-3;
+
+/// Relative steps above a known value (the previous order's) at which [`max_set_tau_max`]
+/// looks for the first failure before bisecting.
+pub const SET_EXPANSION: [f64; 3] = [0.03, 0.1, 0.3];
+
+type Condition = (usize, usize);
+
+/// The derivative conditions `(system, vertex)` a search on a set keeps in its solves, and the
+/// support of the last infeasibility certificate.
+#[derive(Clone, Debug, Default)]
+pub struct ActiveSet {
+    kept: BTreeSet<Condition>,
+    support: BTreeSet<Condition>,
+    order: Option<usize>,
+    /// Solves so far.
+    pub solves: usize,
+}
+
+impl ActiveSet {
+    pub fn new() -> ActiveSet {
+        ActiveSet::default()
+    }
+
+    /// Conditions kept.
+    pub fn len(&self) -> usize {
+        self.kept.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.kept.is_empty()
+    }
+
+    pub fn contains(&self, system: usize, vertex: usize) -> bool {
+        self.kept.contains(&(system, vertex))
+    }
+
+    /// The support of the last infeasibility certificate.
+    pub fn support(&self) -> Vec<(usize, usize)> {
+        self.support.iter().copied().collect()
+    }
+
+    /// Prepares for a test of `range` at `order`. At a new order the conditions differ, the
+    /// binding systems rarely do: every vertex of each kept system is kept, and the support
+    /// becomes the vertices at `τ2` of its systems.
+    fn enter(&mut self, order: usize, range: &DelayRange) {
+        if self.order == Some(order) {
+            return;
+        }
+        let vertices = range.vertices();
+        let kept: BTreeSet<usize> = self.kept.iter().map(|c| c.0).collect();
+        self.kept.extend(kept.into_iter().flat_map(|s| (0..vertices.len()).map(move |v| (s, v))));
+        let support: BTreeSet<usize> = self.support.iter().map(|c| c.0).collect();
+        let at_top: Vec<usize> = (0..vertices.len()).filter(|&v| vertices[v].0 == range.tau_max).collect();
+        self.support = support.into_iter().flat_map(|s| at_top.iter().map(move |&v| (s, v))).collect();
+        self.order = Some(order);
+    }
+
+    /// Whether bisecting on the support alone is worthwhile: at most half the active set (a
+    /// support nearly as large saves little, and a loose one costs a test with every condition
+    /// at the end).
+    fn support_helps(&self) -> bool {
+        !self.support.is_empty() && 2 * self.support.len() <= self.kept.len()
+    }
+}
+
+/// What a test found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SetOutcome {
+    /// A point certified against every condition of every system.
+    Certified,
+    /// Not certified (a subset, hence the set, is infeasible, or the solver did not certify).
+    NotCertified,
+    /// The support alone was feasible, but its point violates other conditions: undecided.
+    RelaxedOnly,
+}
+
+/// The solver's settings and the systems of one test.
+struct Tester<'a> {
+    systems: &'a [LkfSystem],
+    order: usize,
+    range: DelayRange,
+    settings: &'a TvdSettings,
+    full: lmi::Problem,
+}
+
+impl<'a> Tester<'a> {
+    fn new(systems: &'a [LkfSystem], order: usize, range: DelayRange, settings: &'a TvdSettings) -> Result<Tester<'a>, TvdError> {
+        let full = tvd_problem_common(systems, order, &range, settings.margin)?;
+        Ok(Tester { systems, order, range, settings, full })
+    }
+
+    /// Solves the conditions `conditions` (and the shared ones); an infeasible solve's
+    /// certificate becomes the support.
+    fn solve(&self, conditions: &BTreeSet<Condition>, active: &mut ActiveSet) -> Result<Solution, TvdError> {
+        let keep = |s: usize, v: usize| conditions.contains(&(s, v));
+        let subset = tvd_problem_subset(self.systems, self.order, &self.range, TvdMargin::Fixed(self.settings.margin), &keep)?;
+        let solution = subset.solve(&self.settings.solver).map_err(LkfError::from)?;
+        active.solves += 1;
+        if let Some(certificate) = &solution.infeasibility {
+            // The subset's derivative conditions come first, in the set's order.
+            let traces: Vec<f64> = certificate.lmi_duals.iter().take(conditions.len()).map(|d| d.trace()).collect();
+            let largest = traces.iter().copied().fold(0.0, f64::max);
+            if largest > 0.0 && traces.len() == conditions.len() {
+                active.support =
+                    conditions.iter().zip(&traces).filter(|&(_, &t)| t >= SUPPORT_FRACTION * largest).map(|(&c, _)| c).collect();
+            }
+        }
+        Ok(solution)
+    }
+
+    /// The independent check of a subset's point against every condition.
+    fn verify(&self, solution: &Solution) -> Result<Solution, TvdError> {
+        Ok(self.full.check_point(solution.point().to_vec(), solution, &self.settings.solver.verify)?)
+    }
+
+    /// The test on the active set, growing it until its point passes every condition or it is
+    /// not certified.
+    fn with_active_set(&self, active: &mut ActiveSet) -> Result<SetOutcome, TvdError> {
+        let vertices = self.range.vertices().len();
+        loop {
+            let kept = active.kept.clone();
+            let solution = self.solve(&kept, active)?;
+            if !solution.certified() {
+                return Ok(SetOutcome::NotCertified);
+            }
+            let check = self.verify(&solution)?;
+            if check.certified() {
+                return Ok(SetOutcome::Certified);
+            }
+            // The full problem's derivative conditions come first, system by system, vertex by
+            // vertex; the shared ones are the subset's own and passed there.
+            let mut violated: Vec<(f64, usize)> = (0..self.systems.len() * vertices)
+                .filter(|&k| !check.lmis[k].passed && !kept.contains(&(k / vertices, k % vertices)))
+                .map(|k| (check.lmis[k].achieved_margin, k))
+                .collect();
+            if violated.is_empty() {
+                return Ok(SetOutcome::NotCertified);
+            }
+            violated.sort_by(|a, b| a.0.total_cmp(&b.0));
+            active.kept.extend(violated.iter().take(ADDED_PER_ROUND).map(|&(_, k)| (k / vertices, k % vertices)));
+        }
+    }
+
+    /// The test on the support alone.
+    fn with_support(&self, active: &mut ActiveSet) -> Result<SetOutcome, TvdError> {
+        let support = active.support.clone();
+        let solution = self.solve(&support, active)?;
+        if !solution.certified() {
+            return Ok(SetOutcome::NotCertified);
+        }
+        Ok(if self.verify(&solution)?.certified() { SetOutcome::Certified } else { SetOutcome::RelaxedOnly })
+    }
+}
+
+/// Tests `range` for all of `systems` with the active set (module docs): certified or not,
+/// never [`SetOutcome::RelaxedOnly`].
+pub fn check_set(
+    systems: &[LkfSystem],
+    order: usize,
+    range: &DelayRange,
+    active: &mut ActiveSet,
+    settings: &TvdSettings,
+) -> Result<SetOutcome, TvdError> {
+    active.enter(order, range);
+    Tester::new(systems, order, *range, settings)?.with_active_set(active)
+}
+
+/// Tests `range` on the support of the last infeasibility certificate alone when there is one
+/// (smaller than the active set), otherwise as [`check_set`].
+pub fn check_support(
+    systems: &[LkfSystem],
+    order: usize,
+    range: &DelayRange,
+    active: &mut ActiveSet,
+    settings: &TvdSettings,
+) -> Result<SetOutcome, TvdError> {
+    active.enter(order, range);
+    let tester = Tester::new(systems, order, *range, settings)?;
+    if active.support_helps() {
+        tester.with_support(active)
+    } else {
+        tester.with_active_set(active)
+    }
+}
+
+/// The largest `τ2 ∈ (tau_min, upper]` certified for all of `systems` (module docs). With
+/// `known` (e.g. the previous order's value, which this order usually exceeds) `known` is taken
+/// as the lower end — tested only if nothing above it passes — and the first failure is looked
+/// for at `known·(1 + d)`, `d` in [`SET_EXPANSION`]; the bracket is then bisected until
+/// `hi − lo ≤ rel_tol · hi`. The certified value is the largest tested `τ2` that passed; the
+/// search assumes the certified `τ2` form an interval.
+#[allow(clippy::too_many_arguments)]
+pub fn max_set_tau_max(
+    systems: &[LkfSystem],
+    order: usize,
+    tau_min: f64,
+    rate: RateBound,
+    upper: f64,
+    known: Option<f64>,
+    active: &mut ActiveSet,
+    settings: &TvdSettings,
+) -> Result<MaxTauMax, TvdError> {
+    DelayRange::new(tau_min, upper, rate)?;
+    let started = Instant::now();
+    let mut run = Run { systems, order, tau_min, rate, settings, tested: Vec::new() };
+    let smallest = tau_min + crate::lkf::MIN_RELATIVE_DELAY * (upper - tau_min);
+    let done = |p: f64, f: f64| f - p <= settings.rel_tol * f.abs() || f <= smallest;
+    let known = known.filter(|&k| k > tau_min && k < upper);
+    // `lo`: the largest pass (or `known`); `hi`: the smallest failure (or `upper`); `relaxed`:
+    // the largest τ2 where the support alone was feasible (undecided); `on_support`: tests may
+    // use the support alone (off once a τ2 where it was feasible failed with every condition
+    // and the certificate of that failure has the same support).
+    let mut b = Bracket { lo: tau_min, hi: upper, relaxed: f64::NEG_INFINITY };
+    let mut on_support = true;
+    if let Some(k) = known {
+        b.lo = k;
+        for d in SET_EXPANSION {
+            let t = k * (1.0 + d);
+            if t >= upper * (1.0 - settings.rel_tol) {
+                break;
+            }
+            if b.record(t, run.test(t, on_support, active)?) == SetOutcome::NotCertified {
+                break;
+            }
+        }
+    }
+    for _ in 0..crate::lkf::MAX_BISECTIONS {
+        let base = b.lo.max(b.relaxed);
+        if done(base, b.hi) {
+            if b.relaxed <= b.lo {
+                break;
+            }
+            // The support was feasible at `relaxed`: the test with every condition decides.
+            let t = b.relaxed;
+            b.relaxed = f64::NEG_INFINITY;
+            let support = active.support.clone();
+            if b.record(t, run.test(t, false, active)?) == SetOutcome::NotCertified {
+                // The support no longer tells: go on with every condition, unless this
+                // failure's certificate has a new one.
+                on_support = active.support != support;
+            }
+            continue;
+        }
+        let t = 0.5 * (base + b.hi);
+        b.record(t, run.test(t, on_support, active)?);
+    }
+    if let Some(k) = known.filter(|_| !run.tested.iter().any(|t| t.1)) {
+        // Nothing above `known` passed: it was only assumed.
+        let mut b = Bracket { lo: tau_min, hi: k, relaxed: f64::NEG_INFINITY };
+        let mut t = k;
+        for _ in 0..crate::lkf::MAX_BISECTIONS {
+            b.record(t, run.test(t, false, active)?);
+            if done(b.lo, b.hi) {
+                break;
+            }
+            t = 0.5 * (b.lo + b.hi);
+        }
+    }
+    Ok(MaxTauMax::from_tests(order, tau_min, rate, upper, settings, run.tested, started))
+}
+
+/// One search's systems and tests.
+struct Run<'a> {
+    systems: &'a [LkfSystem],
+    order: usize,
+    tau_min: f64,
+    rate: RateBound,
+    settings: &'a TvdSettings,
+    tested: Vec<(f64, bool)>,
+}
+
+impl Run<'_> {
+    /// Tests `[tau_min, tau_max]` on the support (when `on_support`) or with the active set;
+    /// decided tests are listed.
+    fn test(&mut self, tau_max: f64, on_support: bool, active: &mut ActiveSet) -> Result<SetOutcome, TvdError> {
+        let range = DelayRange::new(self.tau_min, tau_max, self.rate)?;
+        let outcome = if on_support {
+            check_support(self.systems, self.order, &range, active, self.settings)?
+        } else {
+            check_set(self.systems, self.order, &range, active, self.settings)?
+        };
+        if outcome != SetOutcome::RelaxedOnly {
+            self.tested.push((tau_max, outcome == SetOutcome::Certified));
+        }
+        Ok(outcome)
+    }
+}
+
+/// The bisection's bracket.
+struct Bracket {
+    lo: f64,
+    hi: f64,
+    relaxed: f64,
+}
+
+impl Bracket {
+    fn record(&mut self, t: f64, outcome: SetOutcome) -> SetOutcome {
+        match outcome {
+            SetOutcome::Certified => self.lo = t,
+            SetOutcome::NotCertified => self.hi = t,
+            SetOutcome::RelaxedOnly => self.relaxed = t,
+        }
+        outcome
+    }
+}
