@@ -2,12 +2,16 @@
 //! largest delay certified for arbitrary switching among the 8 shipped 3-vehicle graphs (paper
 //! Example 2 gains, orders 0 and 1, median of 3 runs, with the solves per order), and the
 //! switching falsification on the three-graph set (`cargo run --release --example
-//! bench_switching`; the numbers of docs/time-varying.md).
+//! bench_switching`; the numbers of docs/time-varying.md). With `-- --plain`, also the plain route
+//! for comparison: every member's conditions in every solve, the warm bisection
+//! ([`uuvlmi::tvd::max_common_tau_max_warm`]), as `margin --graphs` searched before
+//! [`uuvlmi::tvd_set`].
 
 use std::path::Path;
 use std::time::Instant;
 
-use uuvlmi::app::switching::{read_graph_set, switching, SwitchingRequest};
+use uuvlmi::app::switching::{read_graph_set, set_loops, set_settings, switching, SwitchingRequest};
+use uuvlmi::tvd::{max_common_tau_max_warm, RateBound};
 
 /// CPU seconds of this process so far (user + system, all threads; Linux `/proc/self/stat`,
 /// `NaN` elsewhere).
@@ -50,6 +54,32 @@ fn main() {
             median(times),
             median(cpu)
         );
+    }
+    if std::env::args().any(|a| a == "--plain") {
+        let settings = set_settings();
+        for order in [0, 1] {
+            let (mut times, mut cpu) = (Vec::new(), Vec::new());
+            let mut by_order = Vec::new();
+            for _ in 0..3 {
+                let (t0, c0) = (Instant::now(), cpu_seconds());
+                let loops = set_loops(&all, gains.kp, gains.kv, 0.0, settings.h_cap).expect("loops");
+                let upper = loops.upper.expect("a bracket");
+                by_order.clear();
+                for o in 0..=order {
+                    let hint = by_order.last().copied().flatten();
+                    let m =
+                        max_common_tau_max_warm(&loops.systems, o, 0.0, RateBound::Bounded(0.0), upper, hint, &settings).expect("search");
+                    by_order.push(m.certified);
+                }
+                times.push(t0.elapsed().as_secs_f64());
+                cpu.push(cpu_seconds() - c0);
+            }
+            println!(
+                "plain route, all-3-vehicle, order 0..={order}: by_order {by_order:?}, median of 3: {:.2} s wall, {:.2} s CPU",
+                median(times),
+                median(cpu)
+            );
+        }
     }
     let three = read_graph_set(Path::new("examples/graph-sets/path-three.json")).expect("set");
     let mut request = SwitchingRequest::new(three, gains, 0, None).expect("request");

@@ -420,35 +420,18 @@ fn common_shape(systems: &[LkfSystem]) -> Result<(usize, usize), TvdError> {
 /// conditions come first, system by system and vertex by vertex ([`DelayRange::vertices`]),
 /// then the shared conditions.
 pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRange, margin: f64) -> Result<Problem, TvdError> {
-    tvd_problem_subset(systems, order, range, TvdMargin::Fixed(margin), &|_, _| true)
+    tvd_problem_subset(systems, order, range, margin, &|_, _| true)
 }
-
-/// How the LMIs of [`tvd_problem_subset`] carry their margin.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum TvdMargin {
-    /// Every LMI with the fixed margin `ε` (a certificate).
-    Fixed(f64),
-    /// One common margin `t` of every LMI, maximized, with the traces of the shared positivity
-    /// conditions (`V>0`, the reciprocal matrix, `S`, `R`, …) summing to at most 1: the LMIs are
-    /// homogeneous, so without a normalization `t` would be unbounded. The optimal `t` is a
-    /// continuous measure of how far the range is from being certifiable (positive inside).
-    Maximized,
-}
-
-/// Upper limit on the common margin of [`TvdMargin::Maximized`] (never reached: the trace
-/// normalization keeps `t` below 1 / the side of the shared conditions).
-const MAXIMIZED_CAP: f64 = 1.0;
 
 /// [`tvd_problem_common`] with only the derivative conditions `keep(system, vertex)` accepts
-/// (the shared conditions are always there) and the margin `margin`. The unknowns are laid out
-/// as in [`tvd_problem_common`] whatever is kept, so a point of one is a point of the other
-/// (the common margin of [`TvdMargin::Maximized`] is not one of the unknowns). Fewer
+/// (the shared conditions are always there). The unknowns are laid out as in
+/// [`tvd_problem_common`] whatever is kept, so a point of one is a point of the other. Fewer
 /// derivative conditions relax the problem: infeasible here means infeasible with all of them.
 pub fn tvd_problem_subset(
     systems: &[LkfSystem],
     order: usize,
     range: &DelayRange,
-    margin: TvdMargin,
+    margin: f64,
     keep: &dyn Fn(usize, usize) -> bool,
 ) -> Result<Problem, TvdError> {
     if order > MAX_ORDER {
@@ -468,10 +451,6 @@ pub fn tvd_problem_subset(
     let delta = range.tau_max - range.tau_min;
     let r_n = legendre_weighted(&r, order + 1)?;
     let reciprocal = Expr::block(&[&[Some(&r_n), Some(&x)], &[Some(&x.transpose()), Some(&r_n)]])?;
-    let lmi_margin = match margin {
-        TvdMargin::Fixed(eps) => lmi::Margin::Fixed(eps),
-        TvdMargin::Maximized => lmi::Margin::Common,
-    };
     let vertices = range.vertices();
 
     for (index, system) in systems.iter().enumerate() {
@@ -503,7 +482,7 @@ pub fn tvd_problem_subset(
                 phi = phi.add(&q.congruence(&y_min)?)?.sub(&q.congruence(layout.identity_at(layout.y_tau))?.scale(1.0 - tau_dot))?;
             }
             let which = if systems.len() > 1 { format!(" (system {index})") } else { String::new() };
-            pb.lmi(&format!("dV/dt at tau={tau}, tau'={tau_dot}{which}"), phi, lmi::Definiteness::Negative, lmi_margin)?;
+            pb.negative_definite(&format!("dV/dt at tau={tau}, tau'={tau_dot}{which}"), phi, margin)?;
         }
     }
 
@@ -520,23 +499,16 @@ pub fn tvd_problem_subset(
         }
     }
     let diag = Expr::block_diag(&blocks.iter().collect::<Vec<_>>())?;
-    let mut shared = vec![(LMI_POSITIVITY, p.add(&diag)?), (LMI_RECIPROCAL, reciprocal), ("S", s), ("R", r)];
+    pb.positive_definite(LMI_POSITIVITY, p.add(&diag)?, margin)?;
+    pb.positive_definite(LMI_RECIPROCAL, reciprocal, margin)?;
+    pb.positive_definite("S", s, margin)?;
+    pb.positive_definite("R", r, margin)?;
     if let Some((s0, r0)) = fixed {
-        shared.extend([("S0", s0), ("R0", r0)]);
+        pb.positive_definite("S0", s0, margin)?;
+        pb.positive_definite("R0", r0, margin)?;
     }
     if let Some(q) = q {
-        shared.push(("Q", q));
-    }
-    let mut trace = Expr::scalar_constant(0.0);
-    for (name, f) in shared {
-        if margin == TvdMargin::Maximized {
-            trace = trace.add(&f.trace()?)?;
-        }
-        pb.lmi(name, f, lmi::Definiteness::Positive, lmi_margin)?;
-    }
-    if margin == TvdMargin::Maximized {
-        pb.bound("normalization: sum of the traces of the shared conditions <= 1", trace, lmi::Relation::Le, 1.0)?;
-        pb.maximize_margin(MAXIMIZED_CAP, 0.0)?;
+        pb.positive_definite("Q", q, margin)?;
     }
     Ok(pb)
 }

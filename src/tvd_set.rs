@@ -14,8 +14,9 @@
 //!   matrices of an infeasible solve vanish on the others): its support. Once known, the search
 //!   bisects on the support alone — a cheap relaxation whose infeasibility is a failed test — and
 //!   when the bracket is closed it checks the largest `τ2` where the support was feasible with
-//!   every condition (the active set). If that fails too, the bisection goes on below it, on the
-//!   new support if that failure's certificate has one, otherwise with the active set.
+//!   every condition (the active set). If that fails too, the support's boundary is above the
+//!   set's: the condition its point violated most there joins the support (constraint
+//!   generation on the support itself) and the bisection goes on below, on the larger support.
 //!
 //! A test passes exactly when a point certified against every condition was found, as with the
 //! plain solve of every condition; only the number and the size of the solves differ. Tests on
@@ -27,7 +28,7 @@ use std::time::Instant;
 use lmi::Solution;
 
 use crate::lkf::{LkfError, LkfSystem};
-use crate::tvd::{tvd_problem_common, tvd_problem_subset, DelayRange, MaxTauMax, RateBound, TvdError, TvdMargin, TvdSettings};
+use crate::tvd::{tvd_problem_common, tvd_problem_subset, DelayRange, MaxTauMax, RateBound, TvdError, TvdSettings};
 
 /// Conditions added per round when a subset's point violates some: the most violated ones.
 pub const ADDED_PER_ROUND: usize = 1;
@@ -48,6 +49,8 @@ type Condition = (usize, usize);
 pub struct ActiveSet {
     kept: BTreeSet<Condition>,
     support: BTreeSet<Condition>,
+    /// The condition the support's last undecided point violated most.
+    relaxed_violation: Option<Condition>,
     order: Option<usize>,
     /// Solves so far.
     pub solves: usize,
@@ -130,7 +133,7 @@ impl<'a> Tester<'a> {
     /// certificate becomes the support.
     fn solve(&self, conditions: &BTreeSet<Condition>, active: &mut ActiveSet) -> Result<Solution, TvdError> {
         let keep = |s: usize, v: usize| conditions.contains(&(s, v));
-        let subset = tvd_problem_subset(self.systems, self.order, &self.range, TvdMargin::Fixed(self.settings.margin), &keep)?;
+        let subset = tvd_problem_subset(self.systems, self.order, &self.range, self.settings.margin, &keep)?;
         let solution = subset.solve(&self.settings.solver).map_err(LkfError::from)?;
         active.solves += 1;
         if let Some(certificate) = &solution.infeasibility {
@@ -153,7 +156,6 @@ impl<'a> Tester<'a> {
     /// The test on the active set, growing it until its point passes every condition or it is
     /// not certified.
     fn with_active_set(&self, active: &mut ActiveSet) -> Result<SetOutcome, TvdError> {
-        let vertices = self.range.vertices().len();
         loop {
             let kept = active.kept.clone();
             let solution = self.solve(&kept, active)?;
@@ -164,18 +166,32 @@ impl<'a> Tester<'a> {
             if check.certified() {
                 return Ok(SetOutcome::Certified);
             }
-            // The full problem's derivative conditions come first, system by system, vertex by
-            // vertex; the shared ones are the subset's own and passed there.
-            let mut violated: Vec<(f64, usize)> = (0..self.systems.len() * vertices)
-                .filter(|&k| !check.lmis[k].passed && !kept.contains(&(k / vertices, k % vertices)))
-                .map(|k| (check.lmis[k].achieved_margin, k))
-                .collect();
-            if violated.is_empty() {
-                return Ok(SetOutcome::NotCertified);
-            }
-            violated.sort_by(|a, b| a.0.total_cmp(&b.0));
-            active.kept.extend(violated.iter().take(ADDED_PER_ROUND).map(|&(_, k)| (k / vertices, k % vertices)));
+            let Some(worst) = self.worst_violation(&check, &kept) else { return Ok(SetOutcome::NotCertified) };
+            active.kept.extend(std::iter::once(worst).chain(self.next_violations(&check, &kept, worst)));
         }
+    }
+
+    /// The derivative condition outside `kept` that the checked point violates most. The full
+    /// problem's derivative conditions come first, system by system, vertex by vertex; the shared
+    /// ones are every subset's own.
+    fn worst_violation(&self, check: &Solution, kept: &BTreeSet<Condition>) -> Option<Condition> {
+        self.violations(check, kept).first().copied()
+    }
+
+    /// The next most violated ones, up to [`ADDED_PER_ROUND`] in all with `worst`.
+    fn next_violations(&self, check: &Solution, kept: &BTreeSet<Condition>, worst: Condition) -> Vec<Condition> {
+        self.violations(check, kept).into_iter().filter(|&c| c != worst).take(ADDED_PER_ROUND.saturating_sub(1)).collect()
+    }
+
+    fn violations(&self, check: &Solution, kept: &BTreeSet<Condition>) -> Vec<Condition> {
+        let vertices = self.range.vertices().len();
+        let mut violated: Vec<(f64, Condition)> = (0..self.systems.len() * vertices)
+            .map(|k| (k, (k / vertices, k % vertices)))
+            .filter(|&(k, c)| !check.lmis[k].passed && !kept.contains(&c))
+            .map(|(k, c)| (check.lmis[k].achieved_margin, c))
+            .collect();
+        violated.sort_by(|a, b| a.0.total_cmp(&b.0));
+        violated.into_iter().map(|v| v.1).collect()
     }
 
     /// The test on the support alone.
@@ -185,7 +201,12 @@ impl<'a> Tester<'a> {
         if !solution.certified() {
             return Ok(SetOutcome::NotCertified);
         }
-        Ok(if self.verify(&solution)?.certified() { SetOutcome::Certified } else { SetOutcome::RelaxedOnly })
+        let check = self.verify(&solution)?;
+        if check.certified() {
+            return Ok(SetOutcome::Certified);
+        }
+        active.relaxed_violation = self.worst_violation(&check, &support);
+        Ok(SetOutcome::RelaxedOnly)
     }
 }
 
@@ -245,8 +266,7 @@ pub fn max_set_tau_max(
     let known = known.filter(|&k| k > tau_min && k < upper);
     // `lo`: the largest pass (or `known`); `hi`: the smallest failure (or `upper`); `relaxed`:
     // the largest τ2 where the support alone was feasible (undecided); `on_support`: tests may
-    // use the support alone (off once a τ2 where it was feasible failed with every condition
-    // and the certificate of that failure has the same support).
+    // use the support alone (off once the support is no longer smaller than the active set).
     let mut b = Bracket { lo: tau_min, hi: upper, relaxed: f64::NEG_INFINITY };
     let mut on_support = true;
     if let Some(k) = known {
@@ -270,11 +290,13 @@ pub fn max_set_tau_max(
             // The support was feasible at `relaxed`: the test with every condition decides.
             let t = b.relaxed;
             b.relaxed = f64::NEG_INFINITY;
-            let support = active.support.clone();
+            let violation = active.relaxed_violation;
             if b.record(t, run.test(t, false, active)?) == SetOutcome::NotCertified {
-                // The support no longer tells: go on with every condition, unless this
-                // failure's certificate has a new one.
-                on_support = active.support != support;
+                // The support's boundary is above the set's: the condition its point violated
+                // most joins it, and the bisection below goes on with the larger support (with
+                // every condition once it is no longer smaller than the active set).
+                active.support.extend(violation);
+                on_support = active.support_helps();
             }
             continue;
         }

@@ -26,6 +26,9 @@ pub struct SolverSettings {
     /// the LMIs; on by default: a planning prototype found it decisive for large sparse LMIs,
     /// docs/derivations.md#solver-psd-cone-and-chordal-decomposition).
     pub chordal_decomposition: bool,
+    /// Threads of Clarabel's KKT factorization (faer): 0 lets it choose (rayon's pool), 1 is
+    /// sequential, which is faster for small KKT systems and inside parallel searches.
+    pub max_threads: u32,
     pub verify: VerifySettings,
     /// Where to write every canonical form before it is solved (`None`: nowhere, unless a
     /// [`crate::sdpa::ExportScope`] is alive).
@@ -45,6 +48,7 @@ impl Default for SolverSettings {
             tol_infeas_abs: d.tol_infeas_abs,
             tol_infeas_rel: d.tol_infeas_rel,
             chordal_decomposition: d.chordal_decomposition_enable,
+            max_threads: d.max_threads,
             verify: VerifySettings::default(),
             export: None,
         }
@@ -63,6 +67,7 @@ impl SolverSettings {
             tol_infeas_abs: self.tol_infeas_abs,
             tol_infeas_rel: self.tol_infeas_rel,
             chordal_decomposition_enable: self.chordal_decomposition,
+            max_threads: self.max_threads,
             ..Default::default()
         }
     }

@@ -30,9 +30,14 @@ pub const SET_MARGIN: f64 = 1e-3;
 /// significant digit; the bisection of a single system uses 10⁻⁴).
 pub const SET_REL_TOL: f64 = 1e-3;
 
-/// The certificate settings of every job on a set ([`SET_MARGIN`], [`SET_REL_TOL`]).
+/// The certificate settings of every job on a set ([`SET_MARGIN`], [`SET_REL_TOL`]), with a
+/// sequential KKT factorization: a set's KKT systems are small (a few thousand rows), where
+/// faer's parallel LDL costs more than it saves (on all-3-vehicle at order 1: 10 % more wall
+/// time and 20 % more CPU time), and the design searches on sets already run in parallel.
 pub fn set_settings() -> TvdSettings {
-    TvdSettings { margin: SET_MARGIN, rel_tol: SET_REL_TOL, ..TvdSettings::default() }
+    let mut settings = TvdSettings { margin: SET_MARGIN, rel_tol: SET_REL_TOL, ..TvdSettings::default() };
+    settings.solver.max_threads = 1;
+    settings
 }
 
 /// Most graphs in one set.

@@ -15,14 +15,18 @@ impl Render for SwitchingOutcome {
         if let Some(note) = &self.details.note {
             let _ = writeln!(s, "  {note}");
         }
-        for m in &self.details.orders {
+        for (i, m) in self.details.orders.iter().enumerate() {
+            let solves = self.details.solves.get(i).copied().unwrap_or(m.tested.len());
             let ratio = m
                 .certified
                 .zip(self.max_tau.exact_min)
                 .map_or(String::new(), |(h, e)| format!(" ({:.6} of the smallest exact margin)", h / e));
             let value = m.certified.map_or("none".to_string(), |h| format!("{h:.6}"));
-            let _ = writeln!(s, "  order {}: tau_max = {value}{ratio}, {} solves, {:.2} s", m.order, m.tested.len(), m.seconds);
+            let tests = m.tested.len();
+            let _ =
+                writeln!(s, "  order {}: tau_max = {value}{ratio}, {tests} decisive tests, {solves} solves, {:.2} s", m.order, m.seconds);
         }
+        let _ = writeln!(s, "  conditions kept: {} (of every member's derivative conditions)", self.details.conditions_kept);
         let _ = writeln!(s, "  covers: {}", self.details.covers);
         if let Some(f) = &self.max_tau.switching.falsification {
             s.push_str(&falsification_lines(f));
