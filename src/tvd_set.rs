@@ -166,23 +166,17 @@ impl<'a> Tester<'a> {
             if check.certified() {
                 return Ok(SetOutcome::Certified);
             }
-            let Some(worst) = self.worst_violation(&check, &kept) else { return Ok(SetOutcome::NotCertified) };
-            active.kept.extend(std::iter::once(worst).chain(self.next_violations(&check, &kept, worst)));
+            let violated = self.violations(&check, &kept);
+            if violated.is_empty() {
+                return Ok(SetOutcome::NotCertified);
+            }
+            active.kept.extend(violated.into_iter().take(ADDED_PER_ROUND));
         }
     }
 
-    /// The derivative condition outside `kept` that the checked point violates most. The full
-    /// problem's derivative conditions come first, system by system, vertex by vertex; the shared
-    /// ones are every subset's own.
-    fn worst_violation(&self, check: &Solution, kept: &BTreeSet<Condition>) -> Option<Condition> {
-        self.violations(check, kept).first().copied()
-    }
-
-    /// The next most violated ones, up to [`ADDED_PER_ROUND`] in all with `worst`.
-    fn next_violations(&self, check: &Solution, kept: &BTreeSet<Condition>, worst: Condition) -> Vec<Condition> {
-        self.violations(check, kept).into_iter().filter(|&c| c != worst).take(ADDED_PER_ROUND.saturating_sub(1)).collect()
-    }
-
+    /// The derivative conditions outside `kept` that the checked point violates, most violated
+    /// first. The full problem's derivative conditions come first, system by system, vertex by
+    /// vertex; the shared ones are every subset's own.
     fn violations(&self, check: &Solution, kept: &BTreeSet<Condition>) -> Vec<Condition> {
         let vertices = self.range.vertices().len();
         let mut violated: Vec<(f64, Condition)> = (0..self.systems.len() * vertices)
@@ -205,7 +199,7 @@ impl<'a> Tester<'a> {
         if check.certified() {
             return Ok(SetOutcome::Certified);
         }
-        active.relaxed_violation = self.worst_violation(&check, &support);
+        active.relaxed_violation = self.violations(&check, &support).first().copied();
         Ok(SetOutcome::RelaxedOnly)
     }
 }
@@ -296,6 +290,7 @@ pub fn max_set_tau_max(
                 // most joins it, and the bisection below goes on with the larger support (with
                 // every condition once it is no longer smaller than the active set).
                 active.support.extend(violation);
+                active.kept.extend(violation);
                 on_support = active.support_helps();
             }
             continue;
