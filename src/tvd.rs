@@ -127,8 +127,9 @@ impl DelayRange {
     fn bounded_rate(&self) -> bool {
         matches!(self.rate, RateBound::Bounded(_))
     }
-    /// The vertices `(τ, τ̇)` at which `Φ` must be negative definite (module docs).
-    fn vertices(&self) -> Vec<(f64, f64)> {
+    /// The vertices `(τ, τ̇)` at which `Φ` must be negative definite (module docs), in the
+    /// order of the derivative conditions of [`tvd_problem_common`].
+    pub fn vertices(&self) -> Vec<(f64, f64)> {
         match self.rate {
             RateBound::Unknown => vec![(self.tau_max, 0.0)],
             RateBound::Bounded(0.0) => vec![(self.tau_min, 0.0), (self.tau_max, 0.0)],
@@ -415,8 +416,24 @@ fn common_shape(systems: &[LkfSystem]) -> Result<(usize, usize), TvdError> {
 /// [`tvd_problem`] with one functional for every system of `systems` (the same `P`, `S`, `R`, …):
 /// its derivative conditions at every vertex for each system. `V` depends only on the state's
 /// history, so it is continuous when the system switches, and the certificate holds for
-/// arbitrary switching among them (constraint names carry the system's index).
+/// arbitrary switching among them (constraint names carry the system's index). The derivative
+/// conditions come first, system by system and vertex by vertex ([`DelayRange::vertices`]),
+/// then the shared conditions.
 pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRange, margin: f64) -> Result<Problem, TvdError> {
+    tvd_problem_subset(systems, order, range, margin, &|_, _| true)
+}
+
+/// [`tvd_problem_common`] with only the derivative conditions `keep(system, vertex)` accepts
+/// (the shared conditions are always there). The unknowns are laid out as in
+/// [`tvd_problem_common`] whatever is kept, so a point of one is a point of the other. Fewer
+/// derivative conditions relax the problem: infeasible here means infeasible with all of them.
+pub fn tvd_problem_subset(
+    systems: &[LkfSystem],
+    order: usize,
+    range: &DelayRange,
+    margin: f64,
+    keep: &dyn Fn(usize, usize) -> bool,
+) -> Result<Problem, TvdError> {
     if order > MAX_ORDER {
         return Err(TvdError::InvalidOrder(order));
     }
@@ -434,8 +451,12 @@ pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRang
     let delta = range.tau_max - range.tau_min;
     let r_n = legendre_weighted(&r, order + 1)?;
     let reciprocal = Expr::block(&[&[Some(&r_n), Some(&x)], &[Some(&x.transpose()), Some(&r_n)]])?;
+    let vertices = range.vertices();
 
     for (index, system) in systems.iter().enumerate() {
+        if !(0..vertices.len()).any(|v| keep(index, v)) {
+            continue;
+        }
         // The parts of Φ that depend on neither τ nor τ̇ (except Q's, added per vertex).
         let y_dot = &system.c * layout.x_dot(system);
         let y_min = layout.ends(system, Segment::Near).0;
@@ -452,7 +473,10 @@ pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRang
                 constant = constant.sub(&r0.congruence(eta)?.scale((2 * k + 1) as f64))?;
             }
         }
-        for (tau, tau_dot) in range.vertices() {
+        for (v, &(tau, tau_dot)) in vertices.iter().enumerate() {
+            if !keep(index, v) {
+                continue;
+            }
             let mut phi = p.sandwich(layout.g(range, tau).transpose(), layout.f(system, range, tau_dot))?.he()?.add(&constant)?;
             if let Some(q) = &q {
                 phi = phi.add(&q.congruence(&y_min)?)?.sub(&q.congruence(layout.identity_at(layout.y_tau))?.scale(1.0 - tau_dot))?;
@@ -548,7 +572,7 @@ impl MaxTauMax {
     /// The report of a search from its tests: `certified` is the largest `τ2` that passed,
     /// `failed_above` the smallest failure above it.
     #[allow(clippy::too_many_arguments)]
-    fn from_tests(
+    pub(crate) fn from_tests(
         order: usize,
         tau_min: f64,
         rate: RateBound,
