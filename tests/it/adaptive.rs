@@ -159,8 +159,8 @@ fn certified_bound_is_above_the_simulated_ultimate_error() {
     for graph in TOPOLOGIES {
         for (scale, flip) in [(1.0, false), (1.5, true)] {
             let s = variant(graph, scale, flip, 0.0);
-            let request = AdaptiveRequest::new(s.graph.clone(), &s.gains, 0.1, Some(1), Some((&s, EXAMPLE2.to_string())), None)
-                .expect("request");
+            let request =
+                AdaptiveRequest::new(s.graph.clone(), &s.gains, 0.1, Some(1), Some((&s, EXAMPLE2.to_string())), None).expect("request");
             let report = check_adaptive(&request).expect("certificate");
             assert!(report.certified, "{graph} x{scale}: {:?}", report.notes);
             assert!(report.conditions.iter().all(|c| c.satisfied && c.max_eig < 0.0), "{graph}: a reported condition fails");
