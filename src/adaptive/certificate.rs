@@ -280,7 +280,8 @@ fn has_point(solution: &Solution) -> bool {
 /// Solves the problem `build` poses: in `setting.form` = [`Form::Symmetric`] (on a box with a
 /// symmetric side) the reduced problem is solved and its point, lifted, is checked on the full
 /// form's own LMIs, so the returned solution is always the full form's (`Posed`) — except
-/// without a point (infeasible), when it is the reduced solve's, with no LMI reports.
+/// without a point (infeasible), when it is the reduced solve's, with no LMI reports. A lifted
+/// point that fails the full check is replaced by a solve of the full form.
 fn solve_posed(
     setting: &Setting,
     basis: &BasisBox,
@@ -300,7 +301,13 @@ fn solve_posed(
     }
     let x = lift(&reduced, &solution, &full);
     let checked = full.pb.check_point(x, &solution, &solver.verify)?;
-    Ok((full, checked))
+    if checked.certified() {
+        return Ok((full, checked));
+    }
+    // The lifted point missed a full-form LMI (the solver's tolerance, not the symmetry): the
+    // full form itself, as before the reduction.
+    let solution = full.pb.solve(solver)?;
+    Ok((full, solution))
 }
 
 /// One robust stability solve of the unforced loop.
@@ -624,17 +631,20 @@ fn scaled_attempt(setting: &Setting, basis: &BasisBox, unit: &mut f64, search: &
     let inputs = setting.inputs.expect("a bound setting has inputs");
     let Some(norm) = input_norm(inputs) else { return Ok((Attempt { t: None, bound: None }, 0)) };
     let mut solves = 0;
+    // The first solve's result, kept when the re-solve at the corrected scale fails.
+    let mut first: Option<Attempt> = None;
     loop {
         let scale = norm / *unit;
         let posed = InputBounds { a_max: inputs.a_max / scale, delta_max: inputs.delta_max / scale };
         let a = attempt(&Setting { inputs: Some(posed), ..*setting }, basis, None, search)?;
         solves += 1;
-        let Some(t) = a.t else { return Ok((a, solves)) };
+        let Some(t) = a.t else { return Ok((first.unwrap_or(a), solves)) };
         *unit = (*unit / t.sqrt()).clamp(UNIT_RANGE.0, UNIT_RANGE.1);
         let real = Attempt { t: Some(t * scale * scale), bound: a.bound.map(|b| b.scaled(scale, inputs).with_unit(*unit)) };
         if solves >= 2 || (T_WINDOW.0..=T_WINDOW.1).contains(&t) {
             return Ok((real, solves));
         }
+        first = Some(real);
     }
 }
 

@@ -98,9 +98,12 @@ impl SdpaProblem {
         (1..=self.m()).filter(|&k| self.c[k - 1] == 0.0).find_map(|k| self.face_of(k))
     }
 
-    /// Whether `F_k` is `a u uᵀ` on one PSD block with `u ∈ {0, ±1}ⁿ`.
+    /// Whether `F_k` is `a u uᵀ` on one PSD block with `u ∈ {0, ±1}ⁿ`. Entries written as 0 are
+    /// ignored, so every position of `u`'s support must be given, with its value.
     fn face_of(&self, k: usize) -> Option<DataFace> {
-        let entries: Vec<&Entry> = self.entries.iter().filter(|e| e.matrix == k).collect();
+        // Entries are sorted by matrix: F_k's are one slice.
+        let (start, end) = (self.entries.partition_point(|e| e.matrix < k), self.entries.partition_point(|e| e.matrix <= k));
+        let entries: Vec<&Entry> = self.entries[start..end].iter().filter(|e| e.value != 0.0).collect();
         let block = entries.first()?.block;
         let Block::Psd(n) = self.blocks[block] else { return None };
         if !(2..=MAX_REDUCED_SIDE).contains(&n) || entries.iter().any(|e| e.block != block) {
@@ -216,13 +219,13 @@ impl SdpaProblem {
         x
     }
 
-    /// Solves the reduced problem ([`SdpaProblem::solve`], so further faces are reduced too)
-    /// and checks its lifted points on this problem. `None` when there is no exact face or the
+    /// Solves the reduced problem (as given: one reduction step, so the work is bounded by one
+    /// more solve) and checks its lifted points on this problem. `None` when there is no exact face or the
     /// lifted points are not verified optimal here: then the problem is solved as it is.
     pub(super) fn solve_on_face(&self, settings: &SolverSettings, tolerances: &SdpaTolerances) -> Result<Option<SdpaSolution>> {
         let Some(face) = self.data_face() else { return Ok(None) };
         let Some(reduced) = self.reduced(&face)? else { return Ok(None) };
-        let sub = reduced.solve(settings, tolerances)?;
+        let sub = reduced.solve_as_given(settings, tolerances, std::time::Instant::now())?;
         if sub.outcome != SdpaOutcome::Optimal {
             return Ok(None);
         }
@@ -323,7 +326,8 @@ mod tests {
     }
 
     /// A reduced entry that is not an exact sum (0.1 + 0.2) refuses the reduction; data that
-    /// are not `a u uᵀ` with `u ∈ {0, ±1}ⁿ`, or whose cost is not 0, expose no face.
+    /// are not `a u uᵀ` with `u ∈ {0, ±1}ⁿ` (also when padded by explicit zeros), or whose cost
+    /// is not 0, expose no face.
     #[test]
     fn inexact_or_other_data_are_not_reduced() {
         let mut w = DMatrix::zeros(3, 3);
@@ -335,6 +339,15 @@ mod tests {
         let mut halves = p.entries.clone();
         halves.iter_mut().filter(|e| e.matrix == 1 && e.row == 0 && e.col == 1).for_each(|e| e.value = 0.5);
         assert_eq!(SdpaProblem::new(p.c.clone(), p.blocks.clone(), halves).unwrap().data_face(), None);
+        // [[1, 1], [1, 0]] padded by an explicit 0 at (3, 3): indefinite, so not a face, though
+        // its entry count is that of u = (1, 1, 0)'s support.
+        let indefinite = vec![
+            Entry { matrix: 1, block: 0, row: 0, col: 0, value: 1.0 },
+            Entry { matrix: 1, block: 0, row: 0, col: 1, value: 1.0 },
+            Entry { matrix: 1, block: 0, row: 2, col: 2, value: 0.0 },
+            Entry { matrix: 2, block: 0, row: 1, col: 1, value: 1.0 },
+        ];
+        assert_eq!(SdpaProblem::new(vec![0.0, 1.0], vec![Block::Psd(3)], indefinite).unwrap().data_face(), None);
         let mut cost = p.c.clone();
         cost[0] = 1.0;
         assert_eq!(SdpaProblem::new(cost, p.blocks.clone(), p.entries.clone()).unwrap().data_face(), None);

@@ -388,6 +388,12 @@ impl SdpaProblem {
             on_face.seconds = t0.elapsed().as_secs_f64();
             return Ok(on_face);
         }
+        self.solve_as_given(settings, tolerances, t0)
+    }
+
+    /// [`Self::solve`] without looking for a face (the reduced problem of
+    /// [`super::facial`] is solved this way: one reduction step, no recursion).
+    pub(super) fn solve_as_given(&self, settings: &SolverSettings, tolerances: &SdpaTolerances, t0: Instant) -> Result<SdpaSolution> {
         let sol = self.to_problem()?.solve(settings)?;
         let mut out = SdpaSolution {
             outcome: SdpaOutcome::Unverified,

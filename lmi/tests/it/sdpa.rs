@@ -245,6 +245,10 @@ fn a_face_exposed_by_the_data_is_reduced_and_the_lifted_optimum_verified() {
     // Gap and feasibility tolerances 1e-7 (relative to the data's scale, about 3): within 1e-6.
     let o = route.check;
     assert!((o.primal_objective - 1.0).abs() < 1e-6 && (o.dual_objective - 1.0).abs() < 1e-6, "{o:?}");
+    // The lifted x, moved along Σ dᵢFᵢ = I, is proved feasible on the original data: a proved
+    // upper bound at or above the optimum, within the check's tolerance of it.
     let e = s.enclosure.as_ref().unwrap();
-    assert!(e.upper.is_none_or(|u| u.value >= 1.0) && e.lower.is_none_or(|l| l.value <= 1.0), "{e:?}");
+    let upper = e.upper.expect("a proved upper bound");
+    assert!(upper.value >= 1.0 && upper.value < 1.0 + 1e-5, "{e:?}");
+    assert!(e.lower.is_none_or(|l| l.value <= 1.0), "{e:?}");
 }
