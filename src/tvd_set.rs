@@ -148,9 +148,14 @@ impl<'a> Tester<'a> {
         Ok(solution)
     }
 
-    /// The independent check of a subset's point against every condition.
-    fn verify(&self, solution: &Solution) -> Result<Solution, TvdError> {
-        Ok(self.full.check_point(solution.point().to_vec(), solution, &self.settings.solver.verify)?)
+    /// Solves the subset `conditions`; `None` when it is not certified (so neither is the set),
+    /// else the independent check of its point against every condition.
+    fn solve_checked(&self, conditions: &BTreeSet<Condition>, active: &mut ActiveSet) -> Result<Option<Solution>, TvdError> {
+        let solution = self.solve(conditions, active)?;
+        if !solution.certified() {
+            return Ok(None);
+        }
+        Ok(Some(self.full.check_point(solution.point().to_vec(), &solution, &self.settings.solver.verify)?))
     }
 
     /// The test on the active set, growing it until its point passes every condition or it is
@@ -158,11 +163,7 @@ impl<'a> Tester<'a> {
     fn with_active_set(&self, active: &mut ActiveSet) -> Result<SetOutcome, TvdError> {
         loop {
             let kept = active.kept.clone();
-            let solution = self.solve(&kept, active)?;
-            if !solution.certified() {
-                return Ok(SetOutcome::NotCertified);
-            }
-            let check = self.verify(&solution)?;
+            let Some(check) = self.solve_checked(&kept, active)? else { return Ok(SetOutcome::NotCertified) };
             if check.certified() {
                 return Ok(SetOutcome::Certified);
             }
@@ -191,11 +192,7 @@ impl<'a> Tester<'a> {
     /// The test on the support alone.
     fn with_support(&self, active: &mut ActiveSet) -> Result<SetOutcome, TvdError> {
         let support = active.support.clone();
-        let solution = self.solve(&support, active)?;
-        if !solution.certified() {
-            return Ok(SetOutcome::NotCertified);
-        }
-        let check = self.verify(&solution)?;
+        let Some(check) = self.solve_checked(&support, active)? else { return Ok(SetOutcome::NotCertified) };
         if check.certified() {
             return Ok(SetOutcome::Certified);
         }

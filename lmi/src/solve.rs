@@ -90,6 +90,14 @@ pub enum Status {
     Unsolved,
 }
 
+impl Status {
+    /// Whether the solver returned a point: not a certificate of primal or dual infeasibility
+    /// (exact or almost).
+    pub fn has_point(self) -> bool {
+        !matches!(self, Status::PrimalInfeasible | Status::AlmostPrimalInfeasible | Status::DualInfeasible | Status::AlmostDualInfeasible)
+    }
+}
+
 impl From<clarabel::solver::SolverStatus> for Status {
     fn from(s: clarabel::solver::SolverStatus) -> Self {
         use clarabel::solver::SolverStatus as C;
@@ -339,10 +347,7 @@ impl Problem {
 
         let t3 = Instant::now();
         let user_x = canon.user_point(&sol.x).to_vec();
-        let has_point = !matches!(
-            status,
-            Status::PrimalInfeasible | Status::AlmostPrimalInfeasible | Status::DualInfeasible | Status::AlmostDualInfeasible
-        );
+        let has_point = status.has_point();
         let (mut lmis, mut bounds, mut infeasibility) = (Vec::new(), Vec::new(), None);
         let verdict = if has_point {
             let (v, l, bd) = self.verdict_at(&user_x, status, &settings.verify);

@@ -269,14 +269,6 @@ fn lift(from: &Posed, solution: &Solution, to: &Posed) -> Vec<f64> {
     x
 }
 
-/// Whether the solve returned a point (not an infeasibility or unboundedness certificate).
-fn has_point(solution: &Solution) -> bool {
-    !matches!(
-        solution.status,
-        Status::PrimalInfeasible | Status::AlmostPrimalInfeasible | Status::DualInfeasible | Status::AlmostDualInfeasible
-    )
-}
-
 /// Solves the problem `build` poses: in `setting.form` = [`Form::Symmetric`] (on a box with a
 /// symmetric side) the reduced problem is solved and its point, lifted, is checked on the full
 /// form's own LMIs, so the returned solution is always the full form's (`Posed`) — except
@@ -296,7 +288,7 @@ fn solve_posed(
     }
     let reduced = build(setting)?;
     let solution = reduced.pb.solve(solver)?;
-    if !has_point(&solution) {
+    if !solution.status.has_point() {
         return Ok((full, solution));
     }
     let x = lift(&reduced, &solution, &full);
@@ -548,7 +540,7 @@ struct Attempt {
 
 fn attempt(setting: &Setting, basis: &BasisBox, fixed_t: Option<f64>, solver: &SolverSettings) -> Result<Attempt, LkfError> {
     let (posed, solution) = solve_posed(setting, basis, |s| bound_problem(s, basis, fixed_t), solver)?;
-    if !has_point(&solution) {
+    if !solution.status.has_point() {
         return Ok(Attempt { t: None, bound: None });
     }
     let (f, t) = (&posed.f, posed.t);

@@ -128,14 +128,12 @@ fn request(graph: &str, tau: f64, order: usize) -> AdaptiveRequest {
     AdaptiveRequest::new(s.graph.clone(), &s.gains, tau, Some(order), Some((&s, EXAMPLE2.to_string())), None).expect("request")
 }
 
-const TOPOLOGIES: [&str; 8] =
-    ["path-all", "path-end-middle", "path-end", "path-ends", "path-middle", "triangle-all", "triangle-one", "triangle-two"];
-
 /// Example 2 with its target weights multiplied by `scale` (`flip`: the x axis's first weight
 /// negated) and its initial states moved by `shift` metres (vehicle i by `shift·(i + 1)`
 /// north, the target by `−shift` east): another target of the same basis, other initial states.
-fn variant(graph: &str, scale: f64, flip: bool, shift: f64) -> Scenario {
-    let mut s = example2(graph);
+fn variant(graph: &Graph, scale: f64, flip: bool, shift: f64) -> Scenario {
+    let mut s = Scenario::from_path(EXAMPLE2).expect("scenario");
+    s.graph = graph.clone();
     for term in s.target.x.terms.iter_mut().chain(s.target.y.terms.iter_mut()) {
         term.weight *= scale;
     }
@@ -156,21 +154,21 @@ fn variant(graph: &str, scale: f64, flip: bool, shift: f64) -> Scenario {
 /// both runs.
 #[test]
 fn certified_bound_is_above_the_simulated_ultimate_error() {
-    for graph in TOPOLOGIES {
+    for (name, graph) in crate::common::shipped_topologies() {
         for (scale, flip) in [(1.0, false), (1.5, true)] {
-            let s = variant(graph, scale, flip, 0.0);
+            let s = variant(&graph, scale, flip, 0.0);
             let request =
                 AdaptiveRequest::new(s.graph.clone(), &s.gains, 0.1, Some(1), Some((&s, EXAMPLE2.to_string())), None).expect("request");
             let report = check_adaptive(&request).expect("certificate");
-            assert!(report.certified, "{graph} x{scale}: {:?}", report.notes);
-            assert!(report.conditions.iter().all(|c| c.satisfied && c.max_eig < 0.0), "{graph}: a reported condition fails");
+            assert!(report.certified, "{name} x{scale}: {:?}", report.notes);
+            assert!(report.conditions.iter().all(|c| c.satisfied && c.max_eig < 0.0), "{name}: a reported condition fails");
             let bound = report.ultimate_bound.expect("bound");
             for shift in [0.0, 15.0] {
-                let run = simulate(&variant(graph, scale, flip, shift)).expect("simulate");
+                let run = simulate(&variant(&graph, scale, flip, shift)).expect("simulate");
                 for (i, v) in run.summary.vehicles.iter().enumerate() {
                     let measured = v.ultimate_position_bound.expect("bounded run");
                     let certified = bound.per_vehicle_position_m[i];
-                    let case = format!("{graph} weights x{scale} shift {shift} vehicle {i}");
+                    let case = format!("{name} weights x{scale} shift {shift} vehicle {i}");
                     assert!(measured <= certified, "{case}: simulated {measured} m above certified {certified} m");
                     // Not vacuous: within a factor of 5 of the simulation (docs/adaptive.md's table: 1.4–1.7).
                     assert!(certified <= 5.0 * measured.max(0.2), "{case}: certified {certified} m vs simulated {measured} m");
@@ -225,10 +223,7 @@ fn adaptive_request_failure_paths_name_the_field() {
     assert!(e.starts_with("scenario:") && e.contains("unbounded"), "{e}");
 }
 
-fn cli(args: &[&str]) -> (i32, String, String) {
-    let o = crate::common::uuvlmi(args);
-    (o.status.code().expect("exit code"), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
-}
+use crate::common::cli;
 
 /// `check --criterion adaptive --json`: the documented keys, exit 0 when certified, and the
 /// bound's numbers are the library's.

@@ -4,10 +4,7 @@
 
 use uuvlmi::adaptive::{best_bound, bound_at_alpha, transfer_bound, AugmentedAxis, BasisBox, InputBounds, UpdateLaw, Verification};
 
-fn cli(args: &[&str]) -> (i32, String, String) {
-    let o = crate::common::uuvlmi(args);
-    (o.status.code().expect("exit code"), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
-}
+use crate::common::cli;
 
 /// On path-end (Example 2's parameters certify 8.2 m there): the designed gains' certified bound
 /// is at most the paper's (both certified), the gains file it writes re-checks with

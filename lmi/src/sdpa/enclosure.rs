@@ -38,7 +38,7 @@ use super::rigorous::{gamma, inflate, proved_lambda_min, U};
 use super::solve::{BlockValue, OptimalityCheck};
 use super::{Block, Entry, SdpaProblem};
 use crate::error::Result;
-use crate::solve::{SolverSettings, Status};
+use crate::solve::SolverSettings;
 use nalgebra::{DMatrix, DVector};
 use std::collections::BTreeMap;
 
@@ -564,7 +564,7 @@ impl SdpaProblem {
     /// `x` and `Y` of a solve of the `x`-form, unless the solver reports infeasibility.
     fn solve_for_points(&self, settings: &SolverSettings) -> Result<Option<(Vec<f64>, Vec<BlockValue>)>> {
         let sol = self.to_problem()?.solve(settings)?;
-        if infeasible(sol.status) {
+        if !sol.status.has_point() {
             return Ok(None);
         }
         Ok(Some((sol.point().to_vec(), self.dual_blocks(&sol))))
@@ -576,13 +576,9 @@ impl SdpaProblem {
     fn solve_for_dual_points(&self, settings: &SolverSettings) -> Result<Option<(Vec<f64>, Vec<BlockValue>)>> {
         let form = self.dual_form()?;
         let sol = form.problem.solve(settings)?;
-        if infeasible(sol.status) {
+        if !sol.status.has_point() {
             return Ok(None);
         }
         Ok(Some((form.x(&sol), form.y(&sol))))
     }
-}
-
-fn infeasible(status: Status) -> bool {
-    matches!(status, Status::PrimalInfeasible | Status::AlmostPrimalInfeasible | Status::DualInfeasible | Status::AlmostDualInfeasible)
 }

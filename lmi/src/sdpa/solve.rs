@@ -484,10 +484,7 @@ impl SdpaProblem {
     fn solve_dual_form(&self, settings: &SolverSettings, tolerances: &SdpaTolerances) -> Result<Option<(RouteCheck, Vec<BlockValue>)>> {
         let form = self.dual_form()?;
         let sol = form.problem.solve(settings)?;
-        if matches!(
-            sol.status,
-            Status::PrimalInfeasible | Status::AlmostPrimalInfeasible | Status::DualInfeasible | Status::AlmostDualInfeasible
-        ) {
+        if !sol.status.has_point() {
             return Ok(None);
         }
         let x = form.x(&sol);

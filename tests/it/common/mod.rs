@@ -39,6 +39,12 @@ pub fn uuvlmi(args: &[&str]) -> Output {
     bin().args(args).output().expect("the binary runs")
 }
 
+/// Runs the `uuvlmi` binary: (exit code, stdout, stderr).
+pub fn cli(args: &[&str]) -> (i32, String, String) {
+    let o = uuvlmi(args);
+    (o.status.code().expect("exit code"), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
 /// Writes `contents` to the file `name` in a folder of this test binary's temporary directory
 /// named by `tag` and the process id, and returns its path. Every module runs in the same
 /// process, so each passes its own `tag` (its name) to keep its files apart.
