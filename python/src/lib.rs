@@ -130,7 +130,7 @@ fn check(
 /// The largest tolerable delay by each requested bound (`methods`: `None` for all; `order`:
 /// `None` for 3); the `uuvlmi margin --json` object as JSON text.
 #[pyfunction]
-#[pyo3(signature = (adjacency, informed, gains_json, methods, order, mu, tau_min, sample_period, max_drops, tau, /))]
+#[pyo3(signature = (adjacency, informed, gains_json, methods, order, mu, tau_min, sample_period, max_drops, tau, scenario, /))]
 #[allow(clippy::too_many_arguments)]
 fn margin(
     py: Python<'_>,
@@ -144,8 +144,10 @@ fn margin(
     sample_period: Option<f64>,
     max_drops: Option<u32>,
     tau: Option<f64>,
+    scenario: Option<String>,
 ) -> Result<String, Error> {
     py.detach(|| {
+        let scenario = scenario.map(|p| uuvlmi::app::adaptive_design::read_scenario(std::path::Path::new(&p))).transpose()?;
         let variation = match mu {
             Some(m) => Some(VariationSpec::new(parse_mu(&m)?, tau_min)?),
             None => None,
@@ -155,7 +157,8 @@ fn margin(
             .transpose()?;
         let request = BoundsRequest::new(graph(adjacency, informed)?, gains(&gains_json)?, methods.as_deref(), order)?
             .with_time_varying(variation)
-            .with_sampling(sampling);
+            .with_sampling(sampling)
+            .with_scenario(scenario)?;
         to_json(&bounds(&request)?)
     })
 }

@@ -188,6 +188,30 @@ def test_margin_time_varying_and_sampled_match_cli():
         uuvlmi.margin(adjacency, informed, 1.5, 3, methods="exact", mu="fast")
 
 
+def test_margin_with_integral_action_matches_cli(tmp_path):
+    fleet = load(EXAMPLES / "bluerov2-fleet-robust.json")
+    adjacency, informed = fleet["graph"]["adjacency"], fleet["graph"]["informed"]
+    gains = {k: fleet["gains"][k] for k in ("kp", "kv", "ki")}
+    graph_file, gains_file = tmp_path / "ring.json", tmp_path / "gains.json"
+    graph_file.write_text(json.dumps(fleet["graph"]))
+    gains_file.write_text(json.dumps(gains))
+    ref = cli("margin", "--graph", graph_file, "--gains", gains_file, "--methods", "exact,bessel-legendre", "--order", 1)
+    py = uuvlmi.margin(adjacency, informed, gains["kp"], gains["kv"], methods="exact,bessel-legendre", order=1, ki=gains["ki"])
+    assert py["ki"] == ref["ki"] == gains["ki"]
+    same_max_tau(py, ref)
+    assert py["max_tau"]["bessel_legendre"][1] <= py["max_tau"]["exact"]
+    with pytest.raises(ValueError, match="^ki"):
+        uuvlmi.margin(adjacency, informed, gains["kp"], gains["kv"], methods="exact,theorem2", ki=gains["ki"])
+
+
+def test_margin_scenario_needs_the_envelope_method():
+    scenario = EXAMPLES / "scenarios" / "real-vehicle" / "near-formation.json"
+    with pytest.raises(ValueError, match="scenario"):
+        uuvlmi.margin(PATH3, [1, 0, 1], kp=1, kv=2, methods="exact", scenario=scenario)
+    with pytest.raises(ValueError, match="scenario"):
+        uuvlmi.margin(PATH3, [1, 0, 1], kp=1, kv=2, methods="exact,envelope")
+
+
 def test_delay_margin_time_varying_and_falsify_match_cli():
     system = EXAMPLES / "systems" / "textbook.json"
     data = load(system)
@@ -769,7 +793,7 @@ def test_native_module_raises_value_error_on_bad_json():
     # The arguments are positional-only; PyO3 names the function and the arguments.
     with pytest.raises(TypeError, match=r"check\(\) got some positional-only arguments passed as keyword arguments: 'tau'"):
         _uuvlmi.check(PATH3, [1, 0, 0], "{}", "theorem1", tau=None)
-    with pytest.raises(TypeError, match=r"margin\(\) missing 7 required positional arguments: 'methods', 'order', 'mu'"):
+    with pytest.raises(TypeError, match=r"margin\(\) missing 8 required positional arguments: 'methods', 'order', 'mu'"):
         _uuvlmi.margin(PATH3, [1, 0, 0], "{}")
 
 

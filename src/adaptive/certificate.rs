@@ -122,15 +122,16 @@ fn picker(idx: &[usize], nz: usize) -> SparseMatrix {
 /// [`Form::Full`]: one class.
 fn sign_classes(setting: &Setting, basis: &BasisBox) -> Vec<Vec<usize>> {
     let axis = setting.axis;
-    let (n, m, nx) = (axis.n, axis.m, axis.dim());
-    let nz = nx + setting.order * axis.c.nrows();
+    let (n, m) = (axis.n, axis.m);
+    let nz = axis.dim() + setting.order * axis.c.nrows();
     if setting.form == Form::Full {
         return vec![(0..nz).collect()];
     }
     let flipped: Vec<usize> = (0..m).filter(|&k| basis.is_symmetric(k)).collect();
     let mut classes = vec![Vec::new(); 1 + flipped.len()];
     for j in 0..nz {
-        let class = if (2 * n..nx).contains(&j) { flipped.iter().position(|&k| k == (j - 2 * n) % m).map_or(0, |c| c + 1) } else { 0 };
+        let class =
+            if (2 * n..2 * n + n * m).contains(&j) { flipped.iter().position(|&k| k == (j - 2 * n) % m).map_or(0, |c| c + 1) } else { 0 };
         classes[class].push(j);
     }
     classes.retain(|c| !c.is_empty());

@@ -72,6 +72,8 @@ pub struct AugmentedAxis {
     pub c: DMatrix<f64>,
     /// Columns: `a0`, then `δ`.
     pub bf: Affine,
+    /// The integral gain of [`AugmentedAxis::with_integral`] (0: no integrator states).
+    pub ki: f64,
 }
 
 impl AugmentedAxis {
@@ -123,12 +125,45 @@ impl AugmentedAxis {
                 bf.slopes[k][(w(i, k), 1)] = -b[i];
             }
         }
-        AugmentedAxis { n, m, tau, a, bd, c, bf }
+        AugmentedAxis { n, m, tau, a, bd, c, bf, ki: 0.0 }
     }
 
-    /// State dimension `2n + n m`.
+    /// The loop with integral action (docs/robustness.md#integral-action): `n` states `Z`
+    /// appended after `Ŵ`, `ż_i = s_i = Kp (L E_p)_i + Kv (L E_v)_i + y_i(t − τ)` (the PD
+    /// consensus signal: minus the feedback part of `ė_v,i`'s row) and `ė_v,i −= K_i z_i`.
+    /// `ki = 0` returns the loop unchanged.
+    pub fn with_integral(self, ki: f64) -> AugmentedAxis {
+        if ki <= 0.0 || self.ki > 0.0 {
+            return self;
+        }
+        let (n, nx) = (self.n, self.dim());
+        let grow = |m: &DMatrix<f64>, rows: usize, cols: usize| {
+            let mut out = DMatrix::zeros(rows, cols);
+            out.view_mut((0, 0), (m.nrows(), m.ncols())).copy_from(m);
+            out
+        };
+        let grow_affine = |f: &Affine, rows: usize, cols: usize| Affine {
+            constant: grow(&f.constant, rows, cols),
+            slopes: f.slopes.iter().map(|s| grow(s, rows, cols)).collect(),
+        };
+        let mi = self.c.nrows();
+        let mut a = grow_affine(&self.a, nx + n, nx + n);
+        let mut bd = grow_affine(&self.bd, nx + n, mi);
+        for i in 0..n {
+            for j in 0..2 * n {
+                a.constant[(nx + i, j)] = -self.a.constant[(n + i, j)];
+            }
+            a.constant[(n + i, nx + i)] = -ki;
+            for r in 0..mi {
+                bd.constant[(nx + i, r)] = -self.bd.constant[(n + i, r)];
+            }
+        }
+        AugmentedAxis { c: grow(&self.c, mi, nx + n), bf: grow_affine(&self.bf, nx + n, self.bf.constant.ncols()), a, bd, ki, ..self }
+    }
+
+    /// State dimension `2n + n m` (`+ n` integrators with [`AugmentedAxis::with_integral`]).
     pub fn dim(&self) -> usize {
-        2 * self.n + self.n * self.m
+        2 * self.n + self.n * self.m + if self.ki > 0.0 { self.n } else { 0 }
     }
 
     /// `ẋ` at `x`, the delayed output `y(t − τ)`, the disturbance `d` and basis value `phi`.

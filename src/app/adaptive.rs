@@ -47,6 +47,9 @@ pub struct AdaptiveRequest {
     pub graph: Graph,
     pub kp: f64,
     pub kv: f64,
+    /// The integral gain (0: none). Only the envelope certificate covers integral action;
+    /// [`check_adaptive`] and [`max_certified_tau`] refuse it.
+    pub ki: f64,
     pub law: UpdateLaw,
     pub tau: f64,
     pub order: usize,
@@ -226,20 +229,40 @@ impl AdaptiveRequest {
             (axis_target("y", &target.y, target.velocity[1], w_max, tau, &law)?, target.y.len()),
         ];
         let not_covered = uncovered(scenario);
-        Ok(AdaptiveRequest { graph, kp: gains.kp, kv: gains.kv, law, tau, order, axes, target_source: source, not_covered })
+        let ki = gains.integral().unwrap_or(0.0);
+        Ok(AdaptiveRequest { graph, kp: gains.kp, kv: gains.kv, ki, law, tau, order, axes, target_source: source, not_covered })
     }
 
     pub(crate) fn axis(&self, m: usize, tau: f64) -> AugmentedAxis {
-        AugmentedAxis::new(&self.graph, self.kp, self.kv, &self.law, tau, m)
+        AugmentedAxis::new(&self.graph, self.kp, self.kv, &self.law, tau, m).with_integral(self.ki)
+    }
+
+    /// An error naming `ki` when the gains have integral action (for the jobs whose report is
+    /// of the paper's law alone).
+    fn refuse_integral(&self) -> Result<(), AppError> {
+        if self.ki > 0.0 {
+            return Err(AppError::invalid(
+                "ki",
+                format!(
+                    "{}: the adaptive loop's certificate is reported for the law without integral action; check --criterion envelope covers it",
+                    self.ki
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The bound search's decay-rate scale: the loop frozen at φ = 0 (in every box) is the
     /// nominal loop beside estimates decaying at ρ1 or faster.
     pub(crate) fn decay_scale(&self) -> Option<f64> {
-        crate::delay::tracking_decay_rate(&self.graph, self.kp, self.kv, self.tau)
-            .ok()
-            .map(|d| d.exact.min(self.law.rho1))
-            .filter(|s| s.is_finite() && *s > 0.0)
+        let rate = match self.ki > 0.0 {
+            false => crate::delay::tracking_decay_rate(&self.graph, self.kp, self.kv, self.tau).ok(),
+            true => crate::lkf::LkfSystem::tracking_with_integral(&self.graph, self.kp, self.kv, self.ki)
+                .ok()
+                .and_then(|s| s.delay_system().ok())
+                .and_then(|s| crate::delay::decay_rate(&s, self.tau).ok()),
+        };
+        rate.map(|d| d.exact.min(self.law.rho1)).filter(|s| s.is_finite() && *s > 0.0)
     }
 }
 
@@ -307,6 +330,7 @@ no current, no saturation)";
 
 /// Certifies the adaptive loop at `request.tau` and bounds its tracking error.
 pub fn check_adaptive(request: &AdaptiveRequest) -> Result<AdaptiveReport, AppError> {
+    request.refuse_integral()?;
     let t0 = std::time::Instant::now();
     let solver = lmi::SolverSettings::default();
     let scale = request.decay_scale();
@@ -390,6 +414,7 @@ pub fn max_certified_tau(
     upper_source: &'static str,
     rel_tol: f64,
 ) -> Result<AdaptiveMaxTau, AppError> {
+    request.refuse_integral()?;
     let t0 = std::time::Instant::now();
     let solver = lmi::SolverSettings::default();
     let mut tested = Vec::new();

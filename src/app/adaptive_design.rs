@@ -86,7 +86,7 @@ impl UltimateBoundDesignRequest {
 }
 
 fn gains_of(kp: f64, kv: f64, r: f64, rho1: f64, rho2: f64) -> Gains {
-    Gains { kp, kv, k1: None, k2: None, k3: None, r: Some(r), rho1: Some(rho1), rho2: Some(rho2), phi_sq_max: None, note: None }
+    Gains { kp, kv, ki: None, k1: None, k2: None, k3: None, r: Some(r), rho1: Some(rho1), rho2: Some(rho2), phi_sq_max: None, note: None }
 }
 
 fn paper_gains() -> Gains {

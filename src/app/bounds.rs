@@ -125,6 +125,40 @@ pub struct Skipped {
     pub reason: String,
 }
 
+/// With integral action (`ki > 0`) only the methods whose certificate is of that loop run:
+/// `exact` (the generic sweep of the 3n loop), `bessel-legendre` (its factored functional) and
+/// `envelope`. Theorem 2 and the adaptive certificate are of the paper's law without the
+/// integrator: asked for, they are an error naming `ki`; among the defaults they are skipped.
+fn integral_action_methods(methods: Vec<Method>, gains: &Gains, defaults: bool) -> Result<(Vec<Method>, Vec<Skipped>), AppError> {
+    let Some(ki) = gains.integral() else { return Ok((methods, Vec::new())) };
+    let covers = |m: &Method| matches!(m, Method::Exact | Method::BesselLegendre | Method::Envelope);
+    let reason = |m: &Method| format!("{}'s certificate is of the law without integral action (ki = {ki})", m.name());
+    if let Some(m) = methods.iter().find(|m| !covers(m)).filter(|_| !defaults) {
+        return Err(AppError::invalid("ki", format!("{}; methods for it: exact, bessel-legendre, envelope", reason(m))));
+    }
+    let skipped = methods.iter().filter(|m| !covers(m)).map(|m| Skipped { method: m.name(), reason: reason(m) }).collect();
+    Ok((methods.into_iter().filter(covers).collect(), skipped))
+}
+
+/// The nominal loop (`W̃ = 0`) of `gains` as a factored delay system: the paper's PD loop
+/// ([`lkf::LkfSystem::tracking`]), or with `ki` the loop with integral action
+/// ([`lkf::LkfSystem::tracking_with_integral`]).
+pub(crate) fn nominal_system(graph: &Graph, gains: &Gains) -> Result<lkf::LkfSystem, AppError> {
+    Ok(match gains.integral() {
+        None => lkf::LkfSystem::tracking(graph, gains.kp, gains.kv)?,
+        Some(ki) => lkf::LkfSystem::tracking_with_integral(graph, gains.kp, gains.kv, ki)?,
+    })
+}
+
+/// The exact delay margin of [`nominal_system`]: the structured sweep of the PD loop, or the
+/// generic sweep of the 3n loop with integral action.
+pub(crate) fn nominal_exact_margin(graph: &Graph, gains: &Gains) -> Result<DelayMarginReport, AppError> {
+    Ok(match gains.integral() {
+        None => tracking_exact_margin(graph, gains.kp, gains.kv)?,
+        Some(_) => crate::delay::exact_delay_margin(&nominal_system(graph, gains)?.delay_system()?)?,
+    })
+}
+
 /// Splits the default methods into those that run on `graph` and those beyond their size limit.
 fn within_size_limits(methods: Vec<Method>, graph: &Graph) -> (Vec<Method>, Vec<Skipped>) {
     let mut kept = Vec::new();
@@ -146,10 +180,13 @@ impl BoundsRequest {
         if order > crate::app::criteria::bessel_legendre::MAX_ORDER {
             return Err(AppError::invalid("order", format!("{order}: the Bessel-Legendre order must be 0, 1, 2 or 3")));
         }
-        let (methods, skipped) = match methods {
+        let defaults = methods.is_none();
+        let (methods, mut skipped) = match methods {
             Some(list) => (Method::parse_list(Some(list))?, Vec::new()),
             None => within_size_limits(Method::ALL.to_vec(), &graph),
         };
+        let (methods, without_integral) = integral_action_methods(methods, &gains, defaults)?;
+        skipped.extend(without_integral);
         if methods.is_empty() {
             let reasons: Vec<String> = skipped.iter().map(|k| format!("{}: {}", k.method, k.reason)).collect();
             return Err(AppError::invalid("graph", format!("every method is beyond its size limit; {}", reasons.join("; "))));
@@ -346,6 +383,9 @@ pub struct BoundsOutcome {
     pub n: usize,
     pub kp: f64,
     pub kv: f64,
+    /// The integral gain when the loop has integral action (every bound is then of that loop).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ki: Option<f64>,
     #[serde(flatten)]
     pub bounds: Bounds,
 }
@@ -361,7 +401,13 @@ pub fn bounds(request: &BoundsRequest) -> Result<BoundsOutcome, AppError> {
     if request.time_varying.is_some() || request.sampling.is_some() {
         varying_rows(request, &mut bounds)?;
     }
-    Ok(BoundsOutcome { graph: None, n: request.graph.n(), kp: request.gains.kp, kv: request.gains.kv, bounds })
+    if let Some(ki) = request.gains.integral() {
+        for row in &mut bounds.rows {
+            row.notes.push(format!("of the loop with integral action ki = {ki} (3n states, docs/robustness.md#integral-action)"));
+        }
+    }
+    let ki = request.gains.integral();
+    Ok(BoundsOutcome { graph: None, n: request.graph.n(), kp: request.gains.kp, kv: request.gains.kv, ki, bounds })
 }
 
 fn ratio(tau: Option<f64>, exact: Option<f64>) -> Option<f64> {
@@ -372,7 +418,7 @@ fn ratio(tau: Option<f64>, exact: Option<f64>) -> Option<f64> {
 pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -> Result<Bounds, AppError> {
     let mut out = Bounds { methods: methods.iter().map(|m| m.name()).collect(), ..Bounds::default() };
     // The exact margin first: every other bound's ratio refers to it.
-    let mut exact = if methods.contains(&Method::Exact) { Some(tracking_exact_margin(graph, gains.kp, gains.kv)?) } else { None };
+    let mut exact = if methods.contains(&Method::Exact) { Some(nominal_exact_margin(graph, gains)?) } else { None };
     let exact_tau = exact.as_ref().and_then(DelayMarginReport::max_tau);
     for &method in methods {
         let row = match method {
@@ -461,7 +507,13 @@ fn theorem2_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Boun
 }
 
 fn bessel_legendre_row(graph: &Graph, gains: &Gains, order: usize, exact: Option<f64>, out: &mut Bounds) -> Result<BoundRow, AppError> {
-    let (_, levels) = lkf::tracking_hierarchy(graph, gains.kp, gains.kv, order, &LkfSettings::default())?;
+    let levels = match gains.integral() {
+        None => lkf::tracking_hierarchy(graph, gains.kp, gains.kv, order, &LkfSettings::default())?.1,
+        Some(_) => {
+            let margin = nominal_exact_margin(graph, gains)?.margin;
+            lkf::hierarchy_with_margin(&nominal_system(graph, gains)?, order, &margin, &LkfSettings::default())?
+        }
+    };
     let by_order: Vec<Option<f64>> = levels.iter().map(|m| m.certified).collect();
     let top = by_order.last().copied().flatten();
     let values: Vec<String> = by_order.iter().map(|h| h.map_or("none".into(), |h| format!("{h:.6}"))).collect();
@@ -529,7 +581,7 @@ fn adaptive_row(graph: &Graph, gains: &Gains, order: usize, exact: Option<f64>, 
 fn nominal_upper(graph: &Graph, gains: &Gains, exact: Option<f64>) -> Result<(f64, &'static str), AppError> {
     Ok(match exact {
         Some(e) => (e, "exact margin of the nominal loop"),
-        None => match tracking_exact_margin(graph, gains.kp, gains.kv)?.max_tau() {
+        None => match nominal_exact_margin(graph, gains)?.max_tau() {
             Some(e) => (e, "exact margin of the nominal loop"),
             None => (LkfSettings::default().h_cap, "cap (no finite exact margin)"),
         },
@@ -590,11 +642,11 @@ const ADAPTIVE_REL_TOL: f64 = 1e-3;
 /// factored functional, bracketed by its exact stability windows.
 fn varying_rows(request: &BoundsRequest, out: &mut Bounds) -> Result<(), AppError> {
     let (graph, gains, order) = (&request.graph, &request.gains, request.order);
-    let system = lkf::LkfSystem::tracking(graph, gains.kp, gains.kv)?;
+    let system = nominal_system(graph, gains)?;
     // The exact analysis when `margin` already ran it, else now (every bracket comes from it).
     let report = match &out.details.exact {
         Some(d) => d.report.clone(),
-        None => tracking_exact_margin(graph, gains.kp, gains.kv)?,
+        None => nominal_exact_margin(graph, gains)?,
     };
     let exact = report.max_tau();
     if let Some(spec) = &request.time_varying {
@@ -617,7 +669,7 @@ fn varying_rows(request: &BoundsRequest, out: &mut Bounds) -> Result<(), AppErro
             negative: top.is_none(),
         });
         if request.falsify {
-            let nominal = crate::delay::tracking_delay_system(graph, gains.kp, gains.kv)?;
+            let nominal = system.delay_system()?;
             out.details.falsification = falsification_of(&nominal, spec, &max_tau, exact)?;
         }
         out.max_tau.time_varying = Some(max_tau);

@@ -23,6 +23,15 @@ impl CheckRequest {
     pub fn new(graph: Graph, gains: Gains, criterion: &str, tau: Option<f64>) -> Result<Self, AppError> {
         let criterion = criterion::parse(criterion).map_err(|e| AppError::invalid("criterion", e))?;
         gains.validate()?;
+        if let (Some(ki), false) = (gains.integral(), criterion.name().starts_with("bessel-legendre")) {
+            return Err(AppError::invalid(
+                "ki",
+                format!(
+                    "{ki}: {}'s certificate is of the law without integral action; criteria for it: bessel-legendre[:N], envelope",
+                    criterion.name()
+                ),
+            ));
+        }
         let tau = match tau {
             Some(t) => t,
             None if criterion.validate_tau(0.0).is_ok() => 0.0,

@@ -89,8 +89,9 @@ impl EnvelopeRequest {
         let adaptive = AdaptiveRequest::new(graph, &gains, tau, order, Some((&scenario, source.clone())), None)?;
         let n = adaptive.graph.n();
         let target = &scenario.target;
-        let initial_axis = |ax: usize, m: usize| -> Vec<f64> {
-            let mut x = vec![0.0; 2 * n + n * m];
+        // The integrators start at 0, as in the simulator.
+        let initial_axis = |ax: usize, dim: usize| -> Vec<f64> {
+            let mut x = vec![0.0; dim];
             for (i, v) in scenario.initial.iter().enumerate() {
                 let (s, c) = v.eta[2].sin_cos();
                 let ground = [c * v.surge - s * v.sway + scenario.current[0], s * v.surge + c * v.sway + scenario.current[1]];
@@ -107,7 +108,7 @@ impl EnvelopeRequest {
                 axis: adaptive.axis(*m, tau),
                 basis: t.basis_box.clone(),
                 target: t.inputs,
-                initial: initial_axis(k, *m),
+                initial: initial_axis(k, adaptive.axis(*m, tau).dim()),
             })
             .collect();
         let target_speed = adaptive.axes[0].0.v_max.hypot(adaptive.axes[1].0.v_max);
@@ -152,6 +153,9 @@ pub struct EnvelopeOutcome {
     pub tau: f64,
     pub kp: f64,
     pub kv: f64,
+    /// The integral gain when the law has integral action.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ki: Option<f64>,
     #[serde(flatten)]
     pub certificate: EnvelopeCertificate,
     pub assumptions: Assumptions,
@@ -179,9 +183,13 @@ pub fn check_envelope(request: &EnvelopeRequest) -> Result<EnvelopeOutcome, AppE
         tau: a.tau,
         kp: a.kp,
         kv: a.kv,
+        ki: Some(a.ki).filter(|&k| k > 0.0),
         certificate,
         assumptions: request.assumptions.clone(),
-        covers: COVERS.to_string(),
+        covers: match a.ki > 0.0 {
+            false => COVERS.to_string(),
+            true => format!("{COVERS}; the law with integral action ki = {} (states Z appended to each axis)", a.ki),
+        },
         not_covered: NOT_COVERED.to_string(),
         scenario: request.source.clone(),
         seconds: t0.elapsed().as_secs_f64(),

@@ -77,3 +77,16 @@ pub(crate) fn require(field: &str, value: f64, min: f64, strict: bool) -> Result
         ))
     }
 }
+
+/// An error naming `ki` when the gains have integral action and `job`'s certificate is of the
+/// paper's law without it (the jobs that cover it: `margin --methods exact,bessel-legendre,envelope`,
+/// `check --criterion bessel-legendre[:N]` or `envelope`, `simulate`).
+pub(crate) fn refuse_integral(gains: &crate::Gains, job: &str) -> Result<(), AppError> {
+    match gains.integral() {
+        Some(ki) => Err(AppError::invalid(
+            "ki",
+            format!("{ki}: {job} is computed for the law without integral action; margin and check --criterion bessel-legendre or envelope cover it"),
+        )),
+        None => Ok(()),
+    }
+}

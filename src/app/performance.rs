@@ -45,6 +45,7 @@ impl PerformanceRequest {
             return Err(AppError::invalid("order", format!("order = {order}: the Bessel-Legendre orders are 0..=3")));
         }
         gains.validate()?;
+        crate::app::error::refuse_integral(&gains, "performance")?;
         if !(tau.is_finite() && tau >= 0.0) {
             return Err(AppError::invalid("tau", format!("tau = {tau} must be finite and >= 0")));
         }

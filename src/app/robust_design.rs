@@ -147,7 +147,8 @@ pub fn design_robust(request: &RobustDesignRequest, progress: &(dyn Fn(Progress)
     };
     let objective = |kp: f64, kv: f64| -> Result<Option<f64>, AppError> {
         use crate::delay::DelayMargin;
-        let skip = match crate::delay::tracking_exact_margin(&request.graph, kp, kv)?.margin {
+        let gains = request.gains(kp, kv);
+        let skip = match crate::app::bounds::nominal_exact_margin(&request.graph, &gains)?.margin {
             DelayMargin::Finite { tau, .. } => tau <= request.tau,
             DelayMargin::StableForAllDelays => false,
             DelayMargin::UnstableAtZero => true,
@@ -156,7 +157,7 @@ pub fn design_robust(request: &RobustDesignRequest, progress: &(dyn Fn(Progress)
             count("exact-margin");
             return Ok(None);
         }
-        let outcome = check_envelope(&request.envelope_request(&request.gains(kp, kv))?)?;
+        let outcome = check_envelope(&request.envelope_request(&gains)?)?;
         let c = outcome.certificate;
         match (c.certified, c.ultimate_bound) {
             (true, Some(u)) => Ok(Some(-u.position_m)),

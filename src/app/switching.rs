@@ -146,6 +146,7 @@ impl SwitchingRequest {
 
     pub fn new(graphs: Vec<(String, Graph)>, gains: Gains, order: usize, variation: Option<VariationSpec>) -> Result<Self, AppError> {
         gains.validate()?;
+        crate::app::error::refuse_integral(&gains, "the switching certificate")?;
         validate_set(&graphs, order)?;
         let variation = match variation {
             Some(v) => v,

@@ -224,6 +224,38 @@ impl LkfSystem {
         Ok(sys)
     }
 
+    /// The nominal tracking loop with integral action (docs/robustness.md#integral-action):
+    /// state `[E_p; E_v; Z]` (3n), `ż_i = s_i`, `ė_v,i = −s_i − K_i z_i` with the PD consensus
+    /// signal `s = Kp L E_p + Kv L E_v + y(t − τ)` and the same delayed output `y` as
+    /// [`LkfSystem::tracking`]: its `B_d` gains a `+1` in each informed vehicle's `ż` row.
+    pub fn tracking_with_integral(graph: &crate::Graph, kp: f64, kv: f64, ki: f64) -> Result<LkfSystem, LkfError> {
+        let pd = LkfSystem::tracking(graph, kp, kv)?;
+        if !(ki.is_finite() && ki >= 0.0) {
+            return Err(LkfError::NonFinite);
+        }
+        let n = graph.n();
+        let m = pd.delayed_dim();
+        let mut a = DMatrix::zeros(3 * n, 3 * n);
+        a.view_mut((0, 0), (2 * n, 2 * n)).copy_from(&pd.a);
+        for i in 0..n {
+            for j in 0..2 * n {
+                // ż_i = −(ė_v,i's feedback part): the rows of A0 below E_v, negated.
+                a[(2 * n + i, j)] = -pd.a[(n + i, j)];
+            }
+            a[(n + i, 2 * n + i)] = -ki;
+        }
+        let mut bd = DMatrix::zeros(3 * n, m);
+        bd.view_mut((0, 0), (2 * n, m)).copy_from(&pd.bd);
+        for r in 0..m {
+            for i in 0..n {
+                bd[(2 * n + i, r)] = -pd.bd[(n + i, r)];
+            }
+        }
+        let mut c = DMatrix::zeros(m, 3 * n);
+        c.view_mut((0, 0), (m, 2 * n)).copy_from(&pd.c);
+        LkfSystem::factored(a, bd, c)
+    }
+
     /// State dimension `n`.
     pub fn dim(&self) -> usize {
         self.a.nrows()

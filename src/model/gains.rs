@@ -53,6 +53,11 @@ pub struct Gains {
     /// Theorem 2 consensus gain ρ2 of the update law (37).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rho2: Option<f64>,
+    /// Integral gain K_i ≥ 0 on the consensus signal (an extension, docs/robustness.md#integral-action):
+    /// `ż_i = s_i`, `u_i = … − s_i − K_i z_i` with `s_i` the law's PD term, so a constant
+    /// disturbance (a current's drag) leaves no steady error. Absent or 0: the paper's law.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ki: Option<f64>,
     /// sup_t ‖φ(t)‖² of the target basis, used by C3 (default [`DEFAULT_PHI_SQ_MAX`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phi_sq_max: Option<f64>,
@@ -64,7 +69,7 @@ pub struct Gains {
 impl Gains {
     /// Only K_p, K_v given: the theorems search the rest.
     pub fn pd(kp: f64, kv: f64) -> Self {
-        Self { kp, kv, k1: None, k2: None, k3: None, r: None, rho1: None, rho2: None, phi_sq_max: None, note: None }
+        Self { kp, kv, ki: None, k1: None, k2: None, k3: None, r: None, rho1: None, rho2: None, phi_sq_max: None, note: None }
     }
 
     /// Checks every given value is finite and in range; run on every gains value from outside.
@@ -73,6 +78,7 @@ impl Gains {
         let nonnegative = "in [0, 1e9]";
         check("kp", Some(self.kp), positive, |v| v > 0.0 && v <= MAX_GAIN)?;
         check("kv", Some(self.kv), positive, |v| v > 0.0 && v <= MAX_GAIN)?;
+        check("ki", self.ki, "in [0, 1e6]", |v| (0.0..=MAX_GAIN).contains(&v))?;
         // k1..k3 may be any finite numbers: a P that is not positive definite is a failed
         // certificate, reported as such, not an input error.
         check("k1", self.k1, "finite", |_| true)?;
@@ -102,6 +108,11 @@ impl Gains {
     /// The (k1, k2, k3) triple when all three are given.
     pub fn theorem1_weights(&self) -> Option<(f64, f64, f64)> {
         Some((self.k1?, self.k2?, self.k3?))
+    }
+
+    /// K_i when integral action is on (`ki` given and positive).
+    pub fn integral(&self) -> Option<f64> {
+        self.ki.filter(|&k| k > 0.0)
     }
 
     /// sup ‖φ‖² with the documented default.

@@ -34,6 +34,7 @@ pub fn bounds_table(bounds: &Bounds) -> String {
 
 impl Render for BoundsOutcome {
     fn human(&self) -> String {
-        format!("Largest tolerable delay, n = {}, Kp = {}, Kv = {}\n{}", self.n, self.kp, self.kv, bounds_table(&self.bounds))
+        let ki = self.ki.map_or(String::new(), |ki| format!(", Ki = {ki} (integral action)"));
+        format!("Largest tolerable delay, n = {}, Kp = {}, Kv = {}{ki}\n{}", self.n, self.kp, self.kv, bounds_table(&self.bounds))
     }
 }

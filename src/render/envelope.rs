@@ -9,8 +9,12 @@ impl Render for EnvelopeOutcome {
         let c = &self.certificate;
         let verdict = if c.certified { "CERTIFIED" } else { "NOT CERTIFIED" };
         let a = &self.assumptions;
-        let _ =
-            writeln!(out, "Operating envelope ({}) at tau = {}: {verdict}  (Kp = {}, Kv = {})", self.criterion, self.tau, self.kp, self.kv);
+        let ki = self.ki.map_or(String::new(), |k| format!(", Ki = {k}"));
+        let _ = writeln!(
+            out,
+            "Operating envelope ({}) at tau = {}: {verdict}  (Kp = {}, Kv = {}{ki})",
+            self.criterion, self.tau, self.kp, self.kv
+        );
         let box_words = if a.uncertainty.is_empty() {
             "the model exact".to_string()
         } else {

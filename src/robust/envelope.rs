@@ -202,7 +202,9 @@ fn axis_peaks(ax: &EnvelopeAxis, free: Option<&TransientBound>, bounds: &[AxisBo
         let mut u = [0.0f64; 3];
         for phi in ax.basis.vertices() {
             let mut g = vec![0.0; nx];
-            g[..2 * n].copy_from_slice(&(0..2 * n).map(|j| a0[(n + i, j)]).collect::<Vec<_>>());
+            // Every column of the row outside Ŵ (Ŵ enters through φ): E_p, E_v and, with
+            // integral action, `−K_i z_i`.
+            g.copy_from_slice(&(0..nx).map(|j| a0[(n + i, j)]).collect::<Vec<_>>());
             for (k, p) in phi.iter().enumerate() {
                 g[2 * n + i * m + k] = *p;
             }

@@ -96,7 +96,7 @@ pub struct Run {
 
 /// Column names of `trajectory.csv` for n vehicles with the given basis sizes, with `tau` and
 /// `graph` at the end when the run records the channel.
-fn column_names(n: usize, nbx: usize, nby: usize, channel: bool) -> Vec<String> {
+fn column_names(n: usize, nbx: usize, nby: usize, integral: bool, channel: bool) -> Vec<String> {
     let mut cols: Vec<String> = ["t", "target_x", "target_y", "target_vx", "target_vy"].iter().map(|s| s.to_string()).collect();
     for i in 1..=n {
         for q in ["x", "y", "psi", "u", "v", "r", "vx", "vy", "ex", "ey", "evx", "evy", "tau_u", "tau_v", "tau_r"] {
@@ -107,6 +107,9 @@ fn column_names(n: usize, nbx: usize, nby: usize, channel: bool) -> Vec<String> 
         }
         for k in 0..nby {
             cols.push(format!("uuv{i}_what_y{k}"));
+        }
+        if integral {
+            cols.extend([format!("uuv{i}_zx"), format!("uuv{i}_zy")]);
         }
     }
     if channel {
@@ -162,6 +165,8 @@ struct ClosedLoop {
     estimator: Estimator,
     kp: f64,
     kv: f64,
+    /// Integral gain on the consensus signal (0: the paper's law, no integrator states).
+    ki: f64,
     k1: f64,
     k2: f64,
     r: f64,
@@ -250,6 +255,7 @@ impl ClosedLoop {
             estimator: s.estimator,
             kp: s.gains.kp,
             kv: s.gains.kv,
+            ki: s.gains.ki.unwrap_or(0.0),
             k1: s.gains.k1.unwrap_or(0.0),
             k2: s.gains.k2.unwrap_or(0.0),
             r: s.gains.r.unwrap_or(0.0),
@@ -307,7 +313,22 @@ impl ClosedLoop {
     }
 
     fn state_len(&self) -> usize {
-        6 * self.n + 4 + self.n * (self.nbx + self.nby)
+        self.w_offset(0, 0) + self.n * (self.nbx + self.nby)
+    }
+
+    /// Integrator states (`2n` with integral action, vehicle-major `z_{i,x}, z_{i,y}`, between
+    /// the target and the estimates; none without).
+    fn integrators(&self) -> usize {
+        if self.ki > 0.0 {
+            2 * self.n
+        } else {
+            0
+        }
+    }
+
+    /// Offset of vehicle i's integrator of the consensus signal on axis `ax`.
+    fn z_offset(&self, i: usize, ax: usize) -> usize {
+        6 * self.n + 4 + 2 * i + ax
     }
 
     fn target_offset(&self) -> usize {
@@ -316,7 +337,7 @@ impl ClosedLoop {
 
     /// Offset of vehicle i's ŵ for axis `ax` (0 = x, 1 = y).
     fn w_offset(&self, i: usize, ax: usize) -> usize {
-        6 * self.n + 4 + i * (self.nbx + self.nby) + if ax == 0 { 0 } else { self.nbx }
+        6 * self.n + 4 + self.integrators() + i * (self.nbx + self.nby) + if ax == 0 { 0 } else { self.nbx }
     }
 
     fn initial_state(&self, s: &Scenario) -> Vec<f64> {
@@ -416,11 +437,18 @@ impl ClosedLoop {
                         phi.iter().zip(&y[o..o + phi.len()]).map(|(p, w)| p * w).sum()
                     }
                 };
-                self.u_cmd[k] = ff - self.kp * (self.nbr_p[k] + self.tgt_p[k]) - self.kv * (self.nbr_v[k] + self.tgt_v[k]);
+                let consensus = self.kp * (self.nbr_p[k] + self.tgt_p[k]) + self.kv * (self.nbr_v[k] + self.tgt_v[k]);
+                self.u_cmd[k] = ff - consensus;
+                if self.ki > 0.0 {
+                    // The integral action: ż = s, u −= K_i z (docs/robustness.md#integral-action).
+                    let z = self.z_offset(i, ax);
+                    self.u_cmd[k] -= self.ki * y[z];
+                    dy[z] = consensus;
+                }
             }
         }
 
-        let w_start = 6 * n + 4;
+        let w_start = self.w_offset(0, 0);
         if self.estimator == Estimator::Adaptive {
             self.update_law(dy);
         } else {
@@ -438,8 +466,16 @@ impl ClosedLoop {
             let a = [self.u_cmd[2 * i], self.u_cmd[2 * i + 1]];
             let mut tau = self.nominal.partially_linearizing_thrust((sn, cs), nu_measured, a, a_r, self.cancellation);
             if let Some(limit) = self.thrust_limit {
+                let mut clamped = false;
                 for k in 0..3 {
+                    clamped |= tau[k].abs() > limit[k];
                     tau[k] = tau[k].clamp(-limit[k], limit[k]);
+                }
+                if clamped && self.ki > 0.0 {
+                    // Anti-windup by conditional integration (Åström & Hägglund, *Advanced PID
+                    // Control*, ISA 2006, §3.5): a saturated vehicle's integrators hold.
+                    let z = self.z_offset(i, 0);
+                    dy[z..z + 2].fill(0.0);
                 }
             }
             self.thrust[3 * i..3 * i + 3].copy_from_slice(&tau);
@@ -569,6 +605,10 @@ impl ClosedLoop {
             data.extend_from_slice(&self.thrust[3 * i..3 * i + 3]);
             let o = self.w_offset(i, 0);
             data.extend_from_slice(&y[o..o + self.nbx + self.nby]);
+            if self.ki > 0.0 {
+                let z = self.z_offset(i, 0);
+                data.extend_from_slice(&y[z..z + 2]);
+            }
         }
         if channel {
             data.extend_from_slice(&[self.delay_at(t, Side::After), self.active as f64]);
@@ -615,7 +655,7 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
     let sample_every = scenario.sample_every();
     let len = sys.state_len();
     let channel = scenario.records_channel();
-    let columns = column_names(sys.n, sys.nbx, sys.nby, channel);
+    let columns = column_names(sys.n, sys.nbx, sys.nby, sys.ki > 0.0, channel);
     let switches = scenario.topology.as_ref().map(|t| t.realize(scenario.channel_seeds().1, dt, scenario.duration)).unwrap_or_default();
     let mut next_switch = 1;
     let mut delay_recorder = DelayRecorder::new();

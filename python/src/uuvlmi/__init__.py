@@ -328,6 +328,8 @@ def margin(
     k2: float | None = None,
     k3: float | None = None,
     note: str | None = None,
+    ki: float | None = None,
+    scenario: StrPath | None = None,
 ) -> dict[str, Any]:
     """The largest tolerable delay for Kp, Kv by each bound (``uuvlmi margin --json``).
 
@@ -356,6 +358,13 @@ def margin(
     r, rho1, rho2, phi_sq_max, k1, k2, k3, note : optional, keyword-only
         Further gains keys, as in a gains file (Theorem 2 uses ``phi_sq_max``, default 2, and
         reports the rho1 needed at ``r``); None leaves a key out.
+    ki : float, optional, keyword-only
+        Integral action (docs/robustness.md#integral-action): every bound is then of the loop
+        with the integrator; ``"theorem2"`` and ``"adaptive"`` are refused (``ValueError``
+        naming ``ki``).
+    scenario : path, optional, keyword-only
+        The scenario of the ``"envelope"`` method (``margin --scenario``): ``max_tau["envelope"]``,
+        the largest delay at which the envelope certificate holds on its real vehicles.
 
     Returns
     -------
@@ -365,7 +374,7 @@ def margin(
         ``ratio_to_exact``, ``crossing_omega``, ``stability_windows`` (``[[start, end]]``,
         ``end`` None for unbounded), ``details``.
     """
-    gains = _pd_gains(kp, kv, r=r, rho1=rho1, rho2=rho2, phi_sq_max=phi_sq_max, k1=k1, k2=k2, k3=k3, note=note)
+    gains = _pd_gains(kp, kv, r=r, rho1=rho1, rho2=rho2, phi_sq_max=phi_sq_max, k1=k1, k2=k2, k3=k3, note=note, ki=ki)
     text = _uuvlmi.margin(
         _matrix(adjacency, "adjacency"),
         _vector(informed, "informed"),
@@ -377,6 +386,7 @@ def margin(
         _optional_number(sample_period, "sample_period"),
         _count(max_drops, "max_drops"),
         _optional_number(tau, "tau"),
+        None if scenario is None else os.fspath(scenario),
     )
     return _decode(text)
 

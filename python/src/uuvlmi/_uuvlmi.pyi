@@ -47,6 +47,7 @@ def margin(
     sample_period: float | None,
     max_drops: int | None,
     tau: float | None,
+    scenario: str | None,
     /,
 ) -> str: ...
 def performance(

@@ -19,6 +19,9 @@ pub const MAX_ORDER: usize = 3;
 
 /// What a certificate of this criterion proves.
 pub const COVERS: &str = "the nominal tracking loop (W~ = 0): asymptotic stability for every delay up to tau";
+/// What the certificate covers with the gains' integral action (`ki`).
+pub const COVERS_INTEGRAL: &str =
+    "the nominal tracking loop with integral action (W~ = 0, states E_p, E_v, Z): asymptotic stability for every delay up to tau";
 
 #[derive(Debug, Clone, Copy)]
 pub struct BesselLegendre {
@@ -56,6 +59,11 @@ impl Criterion for BesselLegendre {
         }
     }
     fn check(&self, graph: &Graph, gains: &Gains, tau: f64) -> Result<CheckReport, AppError> {
+        if gains.integral().is_some() {
+            let system = crate::app::bounds::nominal_system(graph, gains)?;
+            let c = lkf::check_bessel_legendre(&system, self.order, tau, &LkfSettings::default())?;
+            return Ok(lkf::check_report(&c, COVERS_INTEGRAL));
+        }
         let c = lkf::tracking_check(graph, gains.kp, gains.kv, self.order, tau, &LkfSettings::default())?;
         Ok(lkf::check_report(&c, COVERS))
     }
