@@ -94,7 +94,7 @@ pub fn conclusion(label: &str, designed: Option<&Designed>, tau: f64, evaluation
     match designed {
         None => format!("NOT CERTIFIED: {label} certifies nothing for any gains evaluated in the box ({evaluations} evaluations)"),
         Some(d) if d.certified => {
-            format!("certified: {label} holds at tau = {tau} with the gains file; re-checked from the file")
+            format!("certified: {label} holds at tau = {} with the gains file; re-checked from the file", crate::report::number(tau))
         }
         Some(d) if tau > d.value => format!(
             "NOT CERTIFIED: the requested tau = {tau} exceeds the best delay {label} certifies in the box, tau* = {:.9} at Kp = {:.6}, Kv = {:.6}",

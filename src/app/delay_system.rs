@@ -12,8 +12,8 @@ use crate::app::time_varying::{falsification_of, time_varying, TimeVaryingDetail
 use crate::app::AppError;
 use crate::delay::{exact_delay_margin, DelayMarginReport, DelaySystem, StabilityWindow};
 use crate::falsify::CertificateGap;
-use crate::lkf::{check_bessel_legendre, hierarchy_with_margin, LkfSettings, LkfSystem, MaxDelay, OrderReport};
 use crate::lkf::{has_windows_beyond_first, window_hierarchy, WindowReport};
+use crate::lkf::{hierarchy_with_margin, LkfSettings, LkfSystem, MaxDelay, OrderReport};
 use crate::lkf::{Balancing, TimeScale};
 use crate::report::number;
 
@@ -185,6 +185,9 @@ pub struct PointVerdict {
     /// The margin `ε` each LMI was required to hold with.
     pub margin: f64,
     pub seconds: f64,
+    /// `constant`: the constant-delay functional at tau; `range`: it failed at this small tau
+    /// and the time-varying functional on `[0, tau]` decided ([`crate::varying::check_constant_delay`]).
+    pub route: crate::varying::DelayRoute,
 }
 
 impl DelaySystemOutcome {
@@ -273,15 +276,28 @@ fn verdicts_at(
     let window = exact.stability_windows.iter().copied().find(|w| tau > w.start && w.end.is_none_or(|e| tau < e));
     let mut verdicts = Vec::with_capacity(max_order + 1);
     for order in 0..=max_order {
-        let c = check_bessel_legendre(system, order, tau, settings)?;
-        verdicts.push(PointVerdict {
-            order,
-            certified: c.certified,
-            verdict: c.verdict.to_string(),
-            worst_margin: c.worst_margin.is_finite().then_some(c.worst_margin),
-            margin: c.margin,
-            seconds: c.seconds,
-        });
+        let checked = crate::varying::check_constant_delay(system, order, tau, settings)?;
+        let verdict = match &checked {
+            crate::varying::ConstantDelayCheck::Constant(c) => PointVerdict {
+                order,
+                certified: c.certified,
+                verdict: c.verdict.to_string(),
+                worst_margin: c.worst_margin.is_finite().then_some(c.worst_margin),
+                margin: c.margin,
+                seconds: c.seconds,
+                route: checked.route(),
+            },
+            crate::varying::ConstantDelayCheck::Range { constant, range } => PointVerdict {
+                order,
+                certified: range.certified,
+                verdict: range.verdict.to_string(),
+                worst_margin: None,
+                margin: range.margin,
+                seconds: constant.seconds + range.seconds,
+                route: checked.route(),
+            },
+        };
+        verdicts.push(verdict);
     }
     let note = (exact_stable == Some(false) && verdicts.iter().any(|v| v.certified)).then(|| {
         format!(

@@ -743,23 +743,27 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
 /// then the NOT CERTIFIED conclusion with the best the criterion reaches in the box.
 fn unmet_constraints(request: &DesignRequest, c: &ConstraintReport, best: &CriterionBest, evaluations: usize) -> Vec<String> {
     let label = request.criterion.label();
-    let (k, tau, objective) = (request.delay_factor, request.tau, request.objective.name());
+    let (k, objective) = (request.delay_factor, request.objective.name());
+    let tau = request.tau;
+    let tau_text = crate::report::number(tau);
     let why = if c.keeps_margin == 0 {
         format!(
             "no gains in the box keep the exact delay margin >= {k} x tau = {} s (the {objective} objective's constraint; \
              {evaluations} points evaluated): a larger box, a smaller --delay-factor, or --objective delay (the largest certified delay)",
-            c.exact_margin_at_least
+            crate::report::number(c.exact_margin_at_least)
         )
     } else {
         format!(
             "{} of the {evaluations} points evaluated keep the exact delay margin >= {k} x tau = {} s, but {label} certifies \
              {k} x tau = {} s at none of them (the {objective} objective accepts only gains the criterion certifies up to {k} x tau)",
-            c.keeps_margin, c.exact_margin_at_least, c.certified_at
+            c.keeps_margin,
+            crate::report::number(c.exact_margin_at_least),
+            crate::report::number(c.certified_at)
         )
     };
     let reach = match (best.tau_star, best.kp, best.kv) {
         (Some(t), Some(kp), Some(kv)) => format!(
-            "NOT CERTIFIED: no gains in the box meet the {objective} objective's constraints at tau = {tau}; the best {label} reaches \
+            "NOT CERTIFIED: no gains in the box meet the {objective} objective's constraints at tau = {tau_text}; the best {label} reaches \
              in the box is tau* = {t:.9} at Kp = {kp:.6}, Kv = {kv:.6} (the --objective delay search, {} evaluations){}",
             best.evaluations,
             match t {
@@ -770,7 +774,7 @@ fn unmet_constraints(request: &DesignRequest, c: &ConstraintReport, best: &Crite
             }
         ),
         _ => format!(
-            "NOT CERTIFIED: no gains in the box meet the {objective} objective's constraints at tau = {tau}, and {label} certifies no \
+            "NOT CERTIFIED: no gains in the box meet the {objective} objective's constraints at tau = {tau_text}, and {label} certifies no \
              delay for any gains the --objective delay search evaluated ({} evaluations)",
             best.evaluations
         ),
@@ -800,11 +804,16 @@ fn stiffness_note(gains: &Gains) -> Option<String> {
 fn constraint_note(request: &DesignRequest, certified_delay: f64) -> String {
     let required = request.delay_factor * request.tau;
     if certified_delay >= required {
-        format!("delay constraint: certified tau* = {certified_delay:.6} s >= {} x tau = {required:.6} s", request.delay_factor)
+        format!(
+            "delay constraint: certified tau* = {certified_delay:.6} s >= {} x tau = {} s",
+            request.delay_factor,
+            crate::report::number(required)
+        )
     } else {
         format!(
-            "delay constraint NOT certified: the exact margin is >= {required:.6} s but the certificate reaches tau* = {certified_delay:.6} s \
+            "delay constraint NOT certified: the exact margin is >= {} s but the certificate reaches tau* = {certified_delay:.6} s \
              (< {} x tau)",
+            crate::report::number(required),
             request.delay_factor
         )
     }

@@ -22,6 +22,10 @@ use serde::Serialize;
 use crate::app::error::require;
 use crate::app::AppError;
 
+/// Largest `.dat-s` file read [bytes]: 500 MB (the size limits of the format's reader,
+/// `lmi::sdpa::MAX_ENTRY_LINES` lines of entries, are reached first).
+pub const MAX_SDPA_BYTES: u64 = 500_000_000;
+
 /// A validated request: a parsed problem and the check's tolerances.
 #[derive(Debug, Clone)]
 pub struct SdpRequest {
@@ -45,9 +49,10 @@ impl SdpRequest {
         Ok(SdpRequest { problem, source, tolerances })
     }
 
-    /// Reads and parses a file.
+    /// Reads and parses a file (at most [`MAX_SDPA_BYTES`]).
     pub fn from_path(path: &Path, feasibility_tol: Option<f64>, gap_tol: Option<f64>) -> Result<Self, AppError> {
-        let text = std::fs::read_to_string(path).map_err(|e| AppError::invalid("file", format!("{}: {e}", path.display())))?;
+        let text = crate::model::json::read_bounded(path, MAX_SDPA_BYTES)
+            .map_err(|e| AppError::invalid("file", format!("{}: {e}", path.display())))?;
         Self::from_text(&text, Some(path.display().to_string()), feasibility_tol, gap_tol)
     }
 }

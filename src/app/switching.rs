@@ -72,7 +72,8 @@ enum GraphSetFile {
 /// format) or a path to a graph file (relative to the set's file). Names are the file stems, or
 /// `graphs[i]` for inline graphs.
 pub fn read_graph_set(path: &Path) -> Result<Vec<(String, Graph)>, AppError> {
-    let text = std::fs::read_to_string(path).map_err(|e| AppError::invalid("graphs", format!("cannot read {}: {e}", path.display())))?;
+    let text = crate::model::json::read_bounded(path, crate::model::json::MAX_INPUT_BYTES)
+        .map_err(|e| AppError::invalid("graphs", format!("cannot read {}: {e}", path.display())))?;
     let list = match crate::model::json::from_str::<GraphSetFile>(&text) {
         Ok(GraphSetFile::Wrapped { graphs } | GraphSetFile::Bare(graphs)) => graphs,
         Err(e) => {

@@ -51,6 +51,10 @@ pub fn rightmost_roots(system: &DelaySystem, tau: f64, nodes: usize) -> Result<V
 /// of `n(N + 1)`: block row `x` is `[A, 0, …, 0, B_d]`, block row `j ≥ 1` is
 /// `(2/τ)[D_{j0} C, D_{j1} I_m, …, D_{jN} I_m]`. It is the same generator (its characteristic
 /// equation is `det(sI − A − B_d C e^{−sτ}) = 0`), and with `C = I` the same matrix.
+/// `τ (‖A‖_F + ‖B_d C‖_F)` below which [`rightmost_roots_factored`] returns the delay-free
+/// eigenvalues: 10⁻¹² (the delay then moves a root by less than 10⁻¹² of its modulus).
+pub(crate) const TINY_DELAY: f64 = 1e-12;
+
 pub(crate) fn rightmost_roots_factored(
     a: &DMatrix<f64>,
     bd: &DMatrix<f64>,
@@ -65,7 +69,12 @@ pub(crate) fn rightmost_roots_factored(
     let identity = DMatrix::<f64>::identity(n, n);
     let c = c.unwrap_or(&identity);
     let m = c.nrows();
-    let mut roots = if tau == 0.0 {
+    // At a delay this small against the loop's rates the discretization's 2/τ entries swamp
+    // the rest (at 10⁻³⁰⁰ they overflow), while the roots that matter are those of `A + B_d C`
+    // moved by about `τ ‖·‖ |s|` relative: below double precision. Those eigenvalues seed the
+    // refinement on `T(s)` as well as any discretization would.
+    let scale = a.norm() + (bd * c).norm();
+    let mut roots = if tau == 0.0 || tau * scale < TINY_DELAY {
         real_eigenvalues(to_faer(&(a + bd * c)).as_ref())?
     } else {
         if nodes < 2 {

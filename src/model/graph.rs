@@ -130,7 +130,8 @@ impl Graph {
     /// Reads, parses and validates a graph file.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, GraphError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| GraphError::Io { path: path.display().to_string(), source })?;
+        let text = crate::model::json::read_bounded(path, crate::model::json::MAX_INPUT_BYTES)
+            .map_err(|source| GraphError::Io { path: path.display().to_string(), source })?;
         Self::from_json_str(&text)
     }
 

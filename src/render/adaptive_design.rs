@@ -22,7 +22,11 @@ impl Render for UltimateBoundDesignOutcome {
     fn human(&self) -> String {
         let mut out = String::new();
         let verdict = if self.certified { "CERTIFIED" } else { "NOT CERTIFIED" };
-        let _ = writeln!(out, "Design for the smallest certified ultimate bound of the adaptive loop at tau = {}: {verdict}", self.tau);
+        let _ = writeln!(
+            out,
+            "Design for the smallest certified ultimate bound of the adaptive loop at tau = {}: {verdict}",
+            crate::report::number(self.tau)
+        );
         line(&mut out, "designed", &self.designed);
         line(&mut out, "paper", &self.paper);
         if let Some(v) = &self.validation {

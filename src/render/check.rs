@@ -7,7 +7,7 @@ impl Render for CheckReport {
     fn human(&self) -> String {
         let mut out = String::new();
         let verdict = if self.certified { "CERTIFIED" } else { "NOT CERTIFIED" };
-        let _ = writeln!(out, "{} at tau = {}: {verdict}", self.title, self.tau);
+        let _ = writeln!(out, "{} at tau = {}: {verdict}", self.title, crate::report::number(self.tau));
         let _ = writeln!(out, "  condition        max eigenvalue   requested margin  status");
         for c in &self.conditions {
             let status = if c.satisfied { "ok" } else { "VIOLATED" };

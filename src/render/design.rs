@@ -10,7 +10,10 @@ impl Render for DesignOutcome {
         let _ = writeln!(
             s,
             "Design for {source} (n = {}), objective {}, criterion {}, requested tau = {}",
-            self.n, self.objective, self.criterion, self.tau
+            self.n,
+            self.objective,
+            self.criterion,
+            crate::report::number(self.tau)
         );
         let r = &self.search;
         let how = match r.method {
@@ -58,12 +61,22 @@ impl Render for DesignOutcome {
             s.push_str(&bounds_table(&self.bounds));
         }
         if let Some(p) = &self.performance {
-            let _ = writeln!(s, "  Performance of the designed gains at tau = {} (objective {}):", self.tau, self.objective);
+            let _ = writeln!(
+                s,
+                "  Performance of the designed gains at tau = {} (objective {}):",
+                crate::report::number(self.tau),
+                self.objective
+            );
             s.push_str(&indent(&p.human()));
         }
         if let Some(v) = &self.validation {
-            let _ =
-                writeln!(s, "  simulation (default scenario, tau = {}): {} - {}", self.tau, v.scenario.verdict.as_str(), v.scenario.reason);
+            let _ = writeln!(
+                s,
+                "  simulation (default scenario, tau = {}): {} - {}",
+                crate::report::number(self.tau),
+                v.scenario.verdict.as_str(),
+                v.scenario.reason
+            );
             if let Some(m) = &v.performance {
                 s.push_str(&measured_lines(m));
             }

@@ -10,7 +10,10 @@ impl Render for PerformanceOutcome {
         let _ = writeln!(
             s,
             "Tracking performance of the nominal loop, n = {}, Kp = {}, Kv = {}, tau = {} s",
-            self.n, self.kp, self.kv, self.tau
+            self.n,
+            self.kp,
+            self.kv,
+            crate::report::number(self.tau)
         );
         let d = &self.decay_rate;
         let _ = writeln!(s, "  decay rate       {:>14} 1/s   ({})", readable(d.exact), if self.stable { "stable" } else { "UNSTABLE" });

@@ -18,7 +18,7 @@ impl Render for RobustDesignOutcome {
         let mut out = String::new();
         let verdict = if self.certified() { "CERTIFIED" } else { "NOT CERTIFIED" };
         let c = &self.certificate;
-        let _ = writeln!(out, "Design for the real vehicle (objective robust) at tau = {}: {verdict}", c.tau);
+        let _ = writeln!(out, "Design for the real vehicle (objective robust) at tau = {}: {verdict}", crate::report::number(c.tau));
         match &self.gains {
             Some(g) => {
                 let _ = writeln!(out, "  designed  Kp = {:.4}, Kv = {:.4} (update law and cancellation of the scenario)", g.kp, g.kv);

@@ -16,7 +16,7 @@ impl Render for SimulationOutcome {
             out,
             "{law} law, estimator {:?}, tau = {} s, {} s at dt = {} s ({} steps, {} vehicles)",
             s.estimator,
-            s.tau,
+            crate::report::number(s.tau),
             s.duration,
             s.dt,
             s.steps,

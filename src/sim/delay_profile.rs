@@ -131,7 +131,7 @@ fn read_csv(path: &Path) -> Result<Vec<(f64, f64)>, SimError> {
     if size > MAX_CSV_BYTES {
         return Err(bad(format!("{field}: {size} bytes, at most {MAX_CSV_BYTES} are read")));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| bad(format!("{field}: cannot read: {e}")))?;
+    let text = crate::model::json::read_bounded(path, MAX_CSV_BYTES).map_err(|e| bad(format!("{field}: cannot read: {e}")))?;
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
     match lines.next() {
         Some((_, header)) if header.split(',').map(str::trim).eq(["t", "tau"]) => {}

@@ -365,7 +365,8 @@ impl Scenario {
     /// Reads a scenario file; relative paths inside it are resolved against its directory.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, SimError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| bad(format!("cannot read scenario file {}: {e}", path.display())))?;
+        let text = crate::model::json::read_bounded(path, crate::model::json::MAX_INPUT_BYTES)
+            .map_err(|e| bad(format!("cannot read scenario file {}: {e}", path.display())))?;
         let base = path.parent().unwrap_or(Path::new("."));
         Self::from_json_str(&text, base).map_err(|e| match e {
             SimError::Input(m) => bad(format!("scenario {}: {m}", path.display())),

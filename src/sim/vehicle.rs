@@ -85,8 +85,8 @@ impl VehicleParams {
 
     /// Reads, parses and validates a parameter file.
     pub fn from_path(path: &Path) -> Result<Self, SimError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| SimError::Input(format!("cannot read vehicle file {}: {e}", path.display())))?;
+        let text = crate::model::json::read_bounded(path, crate::model::json::MAX_INPUT_BYTES)
+            .map_err(|e| SimError::Input(format!("cannot read vehicle file {}: {e}", path.display())))?;
         Self::from_json_str(&text).map_err(|e| SimError::Input(format!("{}: {e}", path.display())))
     }
 

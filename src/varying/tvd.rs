@@ -479,7 +479,7 @@ pub fn tvd_problem_subset(
                 phi = phi.add(&q.congruence(&y_min)?)?.sub(&q.congruence(layout.identity_at(layout.y_tau))?.scale(1.0 - tau_dot))?;
             }
             let which = if systems.len() > 1 { format!(" (system {index})") } else { String::new() };
-            pb.negative_definite(&format!("dV/dt at tau={tau}, tau'={tau_dot}{which}"), phi, margin)?;
+            pb.negative_definite(&format!("dV/dt at tau={}, tau'={tau_dot}{which}", crate::report::number(tau)), phi, margin)?;
         }
     }
 

@@ -45,10 +45,20 @@ use crate::sparse::SparseMatrix;
 use crate::svec;
 use std::collections::BTreeMap;
 
-/// Largest side of a PSD block accepted (its dense check needs `side²` numbers).
-pub const MAX_PSD_SIDE: usize = 4096;
+/// Largest side of a PSD block accepted (its dense check needs `side²` numbers). Measured
+/// (release, 2 cores, one block with one entry): side 1024 solves and checks in 5.3 s, 2048 in
+/// about 70 s; the cost grows as `side³`.
+pub const MAX_PSD_SIDE: usize = 2048;
+/// Largest `Σ side²` over the PSD blocks: two blocks of the largest side.
+pub const MAX_PSD_TOTAL: usize = 2 * MAX_PSD_SIDE * MAX_PSD_SIDE;
 /// Largest total length of the diagonal blocks accepted.
 pub const MAX_DIAGONAL_TOTAL: usize = 10_000_000;
+/// Most unknowns `m` accepted: the verification's Gram matrices are `m × m` (72 MB at the
+/// limit). Measured (release, 2 cores): a diagonal problem with m = 2000 solves and checks in
+/// 10 s, m = 4000 takes over a minute; the cost grows as `m³`.
+pub const MAX_UNKNOWNS: usize = 3000;
+/// Most entry lines accepted (each is a 40-byte `Entry` in memory: 200 MB at the limit).
+pub const MAX_ENTRY_LINES: usize = 5_000_000;
 
 /// Entries `(row, col, value)` of one matrix in one block.
 type Triplets = Vec<(usize, usize, f64)>;

@@ -8,7 +8,8 @@
 //! Nothing is allocated in proportion to a number read from the file before that number is
 //! checked against the limits, so a hostile file cannot ask for absurd memory.
 
-use super::{check_entry, duplicate_message, sorted_unique, Block, Entry, SdpaProblem, MAX_DIAGONAL_TOTAL, MAX_PSD_SIDE};
+use super::{check_entry, duplicate_message, sorted_unique, Block, Entry, SdpaProblem, MAX_DIAGONAL_TOTAL, MAX_ENTRY_LINES, MAX_PSD_SIDE};
+use super::{MAX_PSD_TOTAL, MAX_UNKNOWNS};
 use crate::error::{LmiError, Result};
 
 /// Where the reader is in the file.
@@ -26,6 +27,8 @@ struct Reader {
     num_blocks: usize,
     blocks: Vec<Block>,
     diagonal_total: usize,
+    /// `Σ side²` of the PSD blocks so far.
+    psd_total: usize,
     c: Vec<f64>,
     entries: Vec<Entry>,
     entry_lines: Vec<usize>,
@@ -65,6 +68,7 @@ impl Reader {
             num_blocks: 0,
             blocks: Vec::new(),
             diagonal_total: 0,
+            psd_total: 0,
             c: Vec::new(),
             entries: Vec::new(),
             entry_lines: Vec::new(),
@@ -88,7 +92,12 @@ impl Reader {
                 if m < 1 {
                     return Err(error(line, format!("m = {m}: there must be at least one unknown")));
                 }
-                self.m = usize::try_from(m).map_err(|_| error(line, "m is too large"))?;
+                self.m = usize::try_from(m).ok().filter(|&m| m <= MAX_UNKNOWNS).ok_or_else(|| {
+                    error(
+                        line,
+                        format!("m = {m} unknowns: at most {MAX_UNKNOWNS} are accepted (the verification's Gram matrices are m x m)"),
+                    )
+                })?;
                 self.stage = Stage::Blocks;
             }
             Stage::Blocks => {
@@ -130,7 +139,16 @@ impl Reader {
             s if s > 0 && side > MAX_PSD_SIDE => {
                 return Err(error(line, format!("block {b} has side {s} > {MAX_PSD_SIDE} (the largest accepted)")));
             }
-            s if s > 0 => Block::Psd(side),
+            s if s > 0 => {
+                self.psd_total = self.psd_total.saturating_add(side * side);
+                if self.psd_total > MAX_PSD_TOTAL {
+                    return Err(error(
+                        line,
+                        format!("the PSD blocks exceed {MAX_PSD_TOTAL} = 2 x {MAX_PSD_SIDE}^2 entries in all (the largest accepted)"),
+                    ));
+                }
+                Block::Psd(side)
+            }
             _ => {
                 self.diagonal_total = self.diagonal_total.saturating_add(side);
                 if self.diagonal_total > MAX_DIAGONAL_TOTAL {
@@ -147,6 +165,9 @@ impl Reader {
     }
 
     fn entry(&mut self, f: Vec<&str>, line: usize) -> Result<()> {
+        if self.entries.len() >= MAX_ENTRY_LINES {
+            return Err(error(line, format!("more than {MAX_ENTRY_LINES} entry lines (the most accepted)")));
+        }
         if f.len() != 5 {
             return Err(error(line, format!("an entry has 5 fields (matrix block i j value), found {}", f.len())));
         }

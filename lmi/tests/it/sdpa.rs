@@ -118,6 +118,10 @@ fn parse_errors_name_the_line() {
         ("1\n1\n0\n", 3, "size 0"),
         ("1\n1\n99999999999\n", 3, "largest accepted"),
         ("1\n1\n-99999999999\n", 3, "largest accepted"),
+        // Size limits (docs/sdplib.md#size-limits): m, one block's side, the PSD total.
+        ("3001\n", 1, "at most 3000"),
+        ("1\n1\n2049\n", 3, "largest accepted"),
+        ("1\n3\n2048 2048 1\n", 3, "in all"),
         ("1\n1\n2\n", 4, "ends before 1 entries of c"),
         ("1\n1\n2\nnan\n", 4, "not a finite number"),
         ("1\n1\n2\n1e999\n", 4, "not a finite number"),

@@ -59,13 +59,9 @@ impl Criterion for BesselLegendre {
         }
     }
     fn check(&self, graph: &Graph, gains: &Gains, tau: f64) -> Result<CheckReport, AppError> {
-        if gains.integral().is_some() {
-            let system = crate::app::bounds::nominal_system(graph, gains)?;
-            let c = lkf::check_bessel_legendre(&system, self.order, tau, &LkfSettings::default())?;
-            return Ok(lkf::check_report(&c, COVERS_INTEGRAL));
-        }
-        let c = lkf::tracking_check(graph, gains.kp, gains.kv, self.order, tau, &LkfSettings::default())?;
-        Ok(lkf::check_report(&c, COVERS))
+        let covers = if gains.integral().is_some() { COVERS_INTEGRAL } else { COVERS };
+        let system = crate::app::bounds::nominal_system(graph, gains)?;
+        Ok(crate::varying::check_constant_delay(&system, self.order, tau, &LkfSettings::default())?.report(covers))
     }
     fn objective_name(&self) -> &'static str {
         OBJECTIVE
@@ -161,7 +157,8 @@ impl Criterion for BesselLegendre {
     /// One LKF check at `tau` (what `check --criterion bessel-legendre:N` solves), not the
     /// bisection for the largest delay.
     fn certifies_at(&self, graph: &Graph, kp: f64, kv: f64, tau: f64, _: &DesignRequest) -> Result<bool, AppError> {
-        Ok(lkf::tracking_check(graph, kp, kv, self.order, tau, &LkfSettings::default())?.certified)
+        let system = lkf::LkfSystem::tracking(graph, kp, kv)?;
+        Ok(crate::varying::check_constant_delay(&system, self.order, tau, &LkfSettings::default())?.certified())
     }
     fn simulated_loop(&self) -> (Law, Estimator) {
         // The certificate covers the nominal loop: law (29) with the target acceleration known.
@@ -170,10 +167,11 @@ impl Criterion for BesselLegendre {
     fn conclusion(&self, designed: Option<&Designed>, tau: f64, evaluations: usize) -> String {
         match designed {
             Some(d) if d.certified => format!(
-                "certified: {} holds at tau = {tau} (and every tau <= {:.9}) for the NOMINAL loop (W~ = 0: target \
+                "certified: {} holds at tau = {} (and every tau <= {:.9}) for the NOMINAL loop (W~ = 0: target \
                  acceleration known or perfectly estimated); re-checked from the file's gains. Theorem 2's number \
                  (max_tau.theorem2) is the certificate of the adaptive loop (uniform ultimate boundedness)",
                 self.label(),
+                crate::report::number(tau),
                 d.value
             ),
             None => format!(

@@ -77,7 +77,8 @@ impl Criterion for Theorem2 {
     fn conclusion(&self, designed: Option<&Designed>, tau: f64, evaluations: usize) -> String {
         match designed {
             Some(d) if d.certified => format!(
-                "certified: Theorem 2 holds at tau = {tau} (and every tau <= {:.9}) with the gains file; re-checked from the file",
+                "certified: Theorem 2 holds at tau = {} (and every tau <= {:.9}) with the gains file; re-checked from the file",
+                crate::report::number(tau),
                 d.value
             ),
             None => format!("NOT CERTIFIED: Theorem 2 certifies no tau > 0 for any gains evaluated in the box ({evaluations} evaluations)"),

@@ -35,6 +35,29 @@ fn absurd_magnitudes_are_refused_at_the_boundary() {
 }
 
 #[test]
+fn a_device_or_a_link_to_one_is_read_with_a_bound() {
+    // /dev/zero never ends: every input file is read through a bound (docs/sdplib.md#size-limits
+    // for .dat-s), also through a symbolic link, whose metadata says 0 bytes.
+    if !std::path::Path::new("/dev/zero").exists() {
+        eprintln!("skipped: no /dev/zero on this machine");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("uuvlmi-{TAG}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let link = dir.join("zero.json");
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    let link = link.to_string_lossy().into_owned();
+    let gains = example("gains/paper-example2.json");
+    let too_large = "larger than";
+    refused(&uuvlmi(&["simulate", "--scenario", &link, "--out", &dir.join("out").to_string_lossy()]), &[too_large]);
+    refused(&uuvlmi(&["check", "--graph", &link, "--gains", &gains, "--criterion", "theorem2", "--tau", "0.1"]), &[too_large]);
+    refused(&uuvlmi(&["delay-system", "--system", &link]), &[too_large]);
+    refused(&uuvlmi(&["sdp", "--file", "/dev/zero"]), &["--file", too_large]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn tolerances_and_sizes_are_bounded() {
     let system = example("systems/textbook.json");
     refused(&uuvlmi(&["delay-system", "--system", &system, "--order", "1", "--rel-tol", "1e-17"]), &["--rel-tol", "1e-17"]);

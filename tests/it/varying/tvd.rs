@@ -521,3 +521,48 @@ fn falsification_bounds_its_work_and_resolves_fast_systems() {
     let f = falsify(&fast, &DelayRange::new(0.0, 0.5, RateBound::Unknown).unwrap(), &settings).unwrap();
     assert!(!f.diverged && f.max_growth < 0.0 && f.dt <= 0.5 / 500.0, "{f:?}");
 }
+
+#[test]
+fn tiny_constant_delays_are_certified_through_the_delay_range_and_say_so() {
+    // The constant-delay LMI stops resolving path-ends with the paper's gains between 1e-8 and
+    // 1e-9 s (measured: Infeasible / Stopped); the range [0, tau] of any rate certifies down to
+    // 1e-300, and its certificate covers the constant tau. Second route: the exact analysis
+    // finds the loop stable at every one of these delays.
+    use uuvlmi::app::check::{check, CheckRequest};
+    use uuvlmi::varying::{check_constant_delay, DelayRoute};
+    let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
+    let system = uuvlmi::lkf::LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
+    let exact = uuvlmi::delay::tracking_exact_margin(&graph, 1.5, 3.0).unwrap();
+    for tau in [1e-9, 1e-12, 1e-300] {
+        assert_eq!(exact.is_stable_at(tau), Some(true));
+        for order in 0..=2 {
+            let c = check_constant_delay(&system, order, tau, &Default::default()).unwrap();
+            assert!(c.certified(), "order {order} at {tau:e}");
+            if order > 0 {
+                assert_eq!(c.route(), DelayRoute::Range, "order {order} at {tau:e}: the constant LMI was expected to fail");
+            }
+        }
+        let report =
+            check(&CheckRequest::new(graph.clone(), uuvlmi::Gains::pd(1.5, 3.0), "bessel-legendre:2", Some(tau)).unwrap()).unwrap();
+        assert!(report.certified && report.tau == tau);
+        assert!(report.covers.as_deref().unwrap().contains("every delay tau(t) in [0, tau]"));
+        assert!(report.notes.iter().any(|n| n.contains("time-varying functional on [0, tau]")), "{:?}", report.notes);
+    }
+    // Where the constant LMI resolves the loop it decides, and a failure there is not retried.
+    assert_eq!(check_constant_delay(&system, 2, 1e-3, &Default::default()).unwrap().route(), DelayRoute::Constant);
+    let unstable = check_constant_delay(&system, 1, 1.5 * exact.max_tau().unwrap(), &Default::default()).unwrap();
+    assert!(!unstable.certified() && unstable.route() == DelayRoute::Constant);
+}
+
+#[test]
+fn the_exact_decay_rate_at_a_tiny_delay_is_the_delay_free_one() {
+    // At tau = 1e-300 the roots are those of A + A_d to double precision (second route: the
+    // delay-free eigenvalues, computed here by nalgebra).
+    let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
+    let system = uuvlmi::delay::tracking_delay_system(&graph, 1.5, 3.0).unwrap();
+    let abscissa = (&system.a + &system.ad).complex_eigenvalues().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+    for tau in [1e-15, 1e-300] {
+        let rate = uuvlmi::delay::tracking_decay_rate(&graph, 1.5, 3.0, tau).unwrap();
+        assert!((rate.exact + abscissa).abs() < 1e-9, "tau {tau:e}: {} against {}", rate.exact, -abscissa);
+    }
+}

@@ -1,0 +1,123 @@
+//! Constant delays too small for the constant-delay LMI (docs/time-varying.md#tiny-delays).
+//!
+//! The Bessel–Legendre functional of a constant delay `h` ([`check_bessel_legendre`]) mixes
+//! terms of order 1 with terms of order `h` and `1/h`. At `h ‖A‖` near 10⁻⁹ the solver can no
+//! longer resolve them: the LMI of a loop that is certainly stable at that delay comes back
+//! infeasible or stalled (path-ends with the paper's gains: certified at 10⁻⁸, not at 10⁻⁹).
+//! The time-varying functional on the range `[0, h]` with any rate ([`check_time_varying`])
+//! has no such terms and stays well posed down to 10⁻³⁰⁰ (measured). Its certificate holds for
+//! every delay function `τ(t) ∈ [0, h]`, the constant `τ ≡ h` among them, so it proves the same
+//! statement at `h` (and more). [`check_constant_delay`] uses it when the constant-delay LMI
+//! fails at a delay below [`SMALL_DELAY`], and says so.
+
+use serde::Serialize;
+
+use super::tvd::{check_time_varying, DelayRange, RateBound, TvdCheck, TvdError, TvdSettings};
+use crate::lkf::{check_bessel_legendre, check_report, LkfCheck, LkfSettings, LkfSystem};
+use crate::report::{Certificate, CheckReport, Condition, SolverInfo};
+
+/// `h` times the loop's rate scale (the larger Frobenius norm of `A` and `B_d C`) below which a
+/// failed constant-delay LMI is retried as a delay range: 10⁻⁵ (the constant LMI still
+/// certifies at 2·10⁻⁸ on path-ends, so the range is tried only where needed, two decades
+/// before the constant LMI stops resolving the loop).
+pub const SMALL_DELAY: f64 = 1e-5;
+
+/// How a constant delay was certified (one per check, so the variants' sizes do not matter).
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
+pub enum ConstantDelayCheck {
+    /// The constant-delay functional at `h`.
+    Constant(LkfCheck),
+    /// The constant-delay functional failed at a small `h`; the time-varying functional on
+    /// `[0, h]` (any rate) was tried.
+    Range { constant: LkfCheck, range: TvdCheck },
+}
+
+/// The route of a [`ConstantDelayCheck`], for JSON.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DelayRoute {
+    Constant,
+    Range,
+}
+
+/// The loop's rate scale: `max(‖A‖_F, ‖B_d C‖_F)`.
+pub fn rate_scale(system: &LkfSystem) -> f64 {
+    system.a.norm().max((&system.bd * &system.c).norm())
+}
+
+/// Whether `h` is small enough for the range fallback ([`SMALL_DELAY`]).
+pub fn is_small_delay(system: &LkfSystem, h: f64) -> bool {
+    h > 0.0 && h * rate_scale(system) < SMALL_DELAY
+}
+
+/// Certifies the constant delay `h`: the constant-delay functional, and when it fails at a
+/// small delay, the delay range `[0, h]` (module docs).
+pub fn check_constant_delay(system: &LkfSystem, order: usize, h: f64, settings: &LkfSettings) -> Result<ConstantDelayCheck, TvdError> {
+    let constant = check_bessel_legendre(system, order, h, settings)?;
+    if constant.certified || !is_small_delay(system, h) {
+        return Ok(ConstantDelayCheck::Constant(constant));
+    }
+    let range = DelayRange::new(0.0, h, RateBound::Unknown)?;
+    let tvd = TvdSettings { margin: settings.margin, solver: settings.solver.clone(), ..TvdSettings::default() };
+    let range = check_time_varying(system, order, &range, &tvd)?;
+    Ok(ConstantDelayCheck::Range { constant, range })
+}
+
+impl ConstantDelayCheck {
+    /// True exactly when the route's independent check passed.
+    pub fn certified(&self) -> bool {
+        match self {
+            ConstantDelayCheck::Constant(c) => c.certified,
+            ConstantDelayCheck::Range { range, .. } => range.certified,
+        }
+    }
+
+    pub fn route(&self) -> DelayRoute {
+        match self {
+            ConstantDelayCheck::Constant(_) => DelayRoute::Constant,
+            ConstantDelayCheck::Range { .. } => DelayRoute::Range,
+        }
+    }
+
+    /// The common certificate report; `covers` says which loop.
+    pub fn report(&self, covers: &str) -> CheckReport {
+        match self {
+            ConstantDelayCheck::Constant(c) => check_report(c, covers),
+            ConstantDelayCheck::Range { constant, range } => range_report(constant, range, covers),
+        }
+    }
+}
+
+fn range_report(constant: &LkfCheck, range: &TvdCheck, covers: &str) -> CheckReport {
+    let h = range.range.tau_max;
+    let sol = &range.solution;
+    let certificate = Certificate::new()
+        .scalar_entry("order", range.order as f64)
+        .scalar_entry("h", h)
+        .scalar_entry("margin", range.margin)
+        .text_entry("route", "time-varying functional on the delay range [0, h], any rate (the constant-delay LMI failed at this small h)");
+    CheckReport {
+        criterion: format!("bessel-legendre:{}", range.order),
+        title: format!("Bessel-Legendre LKF (order {}, delay range [0, h], any rate) of the nominal loop", range.order),
+        theorem: None,
+        certified: range.certified,
+        tau: h,
+        conditions: sol.lmis.iter().map(Condition::from_lmi).collect(),
+        certificate,
+        solver: Some(SolverInfo { status: sol.status.to_string(), iterations: sol.iterations, solve_time_s: range.seconds }),
+        covers: Some(format!("{covers}; proved for every delay tau(t) in [0, tau] of any rate, which contains the constant tau")),
+        notes: vec![
+            format!(
+                "the constant-delay LMI at tau = {} (tau x rate scale < {}) is beyond the solver's resolution (lmi verdict {}); \
+                 the time-varying functional on [0, tau] was solved instead (lmi verdict {}): its certificate covers every delay \
+                 function in that range, the constant delay among them (docs/time-varying.md#tiny-delays)",
+                crate::report::number(h),
+                SMALL_DELAY,
+                constant.verdict,
+                range.verdict
+            ),
+            format!("lmi verdict {}", range.verdict),
+        ],
+    }
+}
