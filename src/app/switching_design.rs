@@ -218,14 +218,15 @@ fn recheck(
         format!(
             "certified: the order-{order} common functional holds for every constant delay in [0, {}] under arbitrary switching among \
              the {} graphs (NOMINAL loops, W~ = 0), re-solved and verified at the designed gains; largest such delay tau* = {star}",
-            request.tau,
+            crate::report::number(request.tau),
             request.graphs.len()
         )
     } else {
         format!(
             "NOT CERTIFIED: at the designed gains the order-{order} common functional does not certify tau = {} (verdict {}); the \
              largest switching delay it certifies there is tau* = {star}",
-            request.tau, at.verdict
+            crate::report::number(request.tau),
+            at.verdict
         )
     });
     out.gains = Some(Gains {

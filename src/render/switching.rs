@@ -69,9 +69,9 @@ fn dwell_lines(d: &crate::app::switching::DwellReport) -> String {
             Some((t, alpha, mu)) => writeln!(
                 s,
                 "Average dwell time at tau = {}: certified for every tau_a > {t:.6} s (order {}, alpha = {alpha:.4}, mu = {mu:.4}; smallest exact decay rate {:.4})",
-                search.tau, search.order, search.alpha_max
+                crate::report::number(search.tau), search.order, search.alpha_max
             ),
-            None => writeln!(s, "Average dwell time at tau = {}: nothing certified up to mu = 1e4 (order {})", search.tau, search.order),
+            None => writeln!(s, "Average dwell time at tau = {}: nothing certified up to mu = 1e4 (order {})", crate::report::number(search.tau), search.order),
         };
         let _ = writeln!(s, "  covers: {}", d.covers);
     }
@@ -86,7 +86,7 @@ impl Render for crate::app::switching_design::SwitchingDesignOutcome {
             self.graphs.len(),
             self.n,
             self.criterion,
-            self.tau
+            crate::report::number(self.tau)
         );
         s.push_str(&super::design::search_line(
             &self.search,
@@ -107,7 +107,7 @@ impl Render for crate::app::switching_design::SwitchingDesignOutcome {
             let _ = writeln!(
                 s,
                 "  at tau = {}: {} (verdict {}, margin {})",
-                a.tau,
+                crate::report::number(a.tau),
                 if a.certified { "CERTIFIED" } else { "not certified" },
                 a.verdict,
                 a.margin

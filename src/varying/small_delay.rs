@@ -121,3 +121,26 @@ fn range_report(constant: &LkfCheck, range: &TvdCheck, covers: &str) -> CheckRep
         ],
     }
 }
+
+/// `range` with a lower end `τ1 > 0` too small for the functional's fixed segment `[0, τ1]`
+/// (`τ1` times the largest rate scale of `systems` below [`SMALL_DELAY`]: its terms in `1/τ1`
+/// swamp the rest, measured on path-ends: order 1 certifies `τ2` = 0.617 from `τ1` = 0 but 0.162
+/// from 10⁻⁹) moved to 0. Every delay function in `[τ1, τ2]` lies in `[0, τ2]` with the same
+/// rate bound, so a certificate of the widened range proves the asked one; the check reports the
+/// range it certified (`TvdCheck::range`).
+///
+/// A whole range that small (`τ2` below the same threshold) is taken with any rate as well: a
+/// bounded rate adds terms the solver cannot resolve there either (design --graphs at
+/// τ = 10⁻³⁰⁰ with rate 0 stalled), and any rate contains every bounded one.
+pub(super) fn widened(systems: &[LkfSystem], range: &DelayRange) -> DelayRange {
+    let scale = systems.iter().map(rate_scale).fold(0.0, f64::max);
+    let tiny = |h: f64| h > 0.0 && h * scale < SMALL_DELAY;
+    let mut out = *range;
+    if tiny(range.tau_min) {
+        out.tau_min = 0.0;
+    }
+    if tiny(range.tau_max) {
+        out.rate = RateBound::Unknown;
+    }
+    out
+}

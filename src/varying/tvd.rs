@@ -531,6 +531,9 @@ pub fn check_time_varying(system: &LkfSystem, order: usize, range: &DelayRange, 
 /// Solves and verifies the order-`N` LMI of one functional for all of `systems`
 /// ([`tvd_problem_common`]).
 pub fn check_common(systems: &[LkfSystem], order: usize, range: &DelayRange, settings: &TvdSettings) -> Result<TvdCheck, TvdError> {
+    // A lower end too small for its own segment's terms: certify [0, τ2], which contains it.
+    let widened = super::small_delay::widened(systems, range);
+    let range = &widened;
     let t0 = Instant::now();
     let pb = tvd_problem_common(systems, order, range, settings.margin)?;
     let solution = pb.solve(&settings.solver).map_err(LkfError::from)?;

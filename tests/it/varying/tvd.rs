@@ -566,3 +566,24 @@ fn the_exact_decay_rate_at_a_tiny_delay_is_the_delay_free_one() {
         assert!((rate.exact + abscissa).abs() < 1e-9, "tau {tau:e}: {} against {}", rate.exact, -abscissa);
     }
 }
+
+#[test]
+fn a_tiny_lower_end_or_a_tiny_range_is_certified_as_the_range_containing_it() {
+    // [1e-9, 0.5] with |tau'| <= 0.5 on path-ends: the segment [0, 1e-9] of the functional is
+    // beyond the solver (order 1 reached tau_max = 0.162 from 1e-9 against 0.617 from 0); the
+    // range [0, 0.5] contains it and is what the check certifies and reports.
+    use uuvlmi::varying::{check_time_varying, DelayRange, RateBound, TvdSettings};
+    let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
+    let system = uuvlmi::lkf::LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
+    let asked = DelayRange::new(1e-9, 0.5, RateBound::Bounded(0.5)).unwrap();
+    let c = check_time_varying(&system, 1, &asked, &TvdSettings::default()).unwrap();
+    assert!(c.certified);
+    assert_eq!((c.range.tau_min, c.range.tau_max, c.range.rate), (0.0, 0.5, RateBound::Bounded(0.5)));
+    // A range of tiny delays with a bounded rate is certified with any rate (a superset).
+    let tiny = DelayRange::new(0.0, 1e-300, RateBound::Bounded(0.0)).unwrap();
+    let c = check_time_varying(&system, 1, &tiny, &TvdSettings::default()).unwrap();
+    assert!(c.certified && c.range.rate == RateBound::Unknown);
+    // A lower end the solver resolves is kept.
+    let kept = DelayRange::new(0.1, 0.5, RateBound::Bounded(0.5)).unwrap();
+    assert_eq!(check_time_varying(&system, 1, &kept, &TvdSettings::default()).unwrap().range, kept);
+}
