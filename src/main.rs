@@ -61,7 +61,14 @@ fn main() -> ExitCode {
         Ok(cli::Outcome::Negative) => ExitCode::from(1),
         Err(error) => {
             use std::io::Write;
-            let _ = writeln!(std::io::stderr(), "error: {}", one_line(&error));
+            let text = match error.downcast_ref::<uuvlmi::app::AppError>() {
+                // A request field's error that reached here unmapped names its flag too.
+                Some(uuvlmi::app::AppError::Invalid { field, message }) if error.chain().count() == 1 => {
+                    format!("--{}: {message}", cli::flag_of(field))
+                }
+                _ => one_line(&error),
+            };
+            let _ = writeln!(std::io::stderr(), "error: {text}");
             ExitCode::from(2)
         }
     }

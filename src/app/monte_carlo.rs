@@ -348,7 +348,7 @@ fn output_error(path: &Path, e: impl std::fmt::Display) -> AppError {
 /// (created if missing), each first under a temporary name and renamed into place, `summary.json`
 /// last; without figures a `monte_carlo.svg` of an earlier run is removed.
 pub fn write_outputs(outcome: &mut MonteCarloOutcome, dir: &Path, with_figures: bool) -> Result<(), AppError> {
-    std::fs::create_dir_all(dir).map_err(|e| output_error(dir, e))?;
+    crate::app::simulate::output_dir(dir)?;
     let summary = dir.join("summary.json");
     let summary_tmp = dir.join("summary.partial");
     let text = crate::render::json(outcome).map_err(|e| output_error(&summary, e))?;

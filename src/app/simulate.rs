@@ -151,6 +151,15 @@ pub fn simulate(request: &SimulateRequest, progress: &mut dyn FnMut(f64)) -> Res
     Ok(SimulationOutcome { summary, trajectory, written: Vec::new(), certified_bound: None })
 }
 
+/// Creates the output folder `dir`; an existing file or device there is an error naming `out`
+/// (`create_dir_all` would only say "File exists").
+pub(crate) fn output_dir(dir: &Path) -> Result<(), AppError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(AppError::invalid("out", format!("{} exists and is not a folder: the outputs go into a folder", dir.display())));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| output_error(dir, e))
+}
+
 fn output_error(path: &Path, e: impl std::fmt::Display) -> AppError {
     AppError::Sim(SimError::Output(format!("cannot write {}: {e}", path.display())))
 }
@@ -186,7 +195,7 @@ pub fn write_outputs(outcome: &mut SimulationOutcome, dir: &Path, with_figures: 
 }
 
 fn write_all(outcome: &mut SimulationOutcome, dir: &Path, with_figures: bool) -> Result<(), AppError> {
-    std::fs::create_dir_all(dir).map_err(|e| output_error(dir, e))?;
+    output_dir(dir)?;
     // A folder holds a complete run exactly when it has a summary.json: the old one goes first.
     let summary = dir.join("summary.json");
     if summary.symlink_metadata().is_ok() {

@@ -68,9 +68,18 @@ pub fn progress_bar(len: u64, template: &str, as_json: bool) -> Option<indicatif
 }
 
 /// A request error as the flag that caused it (`rho1_safety` → `--rho1-safety`).
+/// The command-line flag of a request field: the field with `-` for `_`, except where the
+/// flag is spelled otherwise.
+pub fn flag_of(field: &str) -> String {
+    match field {
+        "feasibility_tol" => "feas-tol".into(),
+        other => other.replace('_', "-"),
+    }
+}
+
 pub fn flag_error(e: uuvlmi::app::AppError) -> anyhow::Error {
     match e {
-        uuvlmi::app::AppError::Invalid { field, message } => anyhow::anyhow!("--{}: {message}", field.replace('_', "-")),
+        uuvlmi::app::AppError::Invalid { field, message } => anyhow::anyhow!("--{}: {message}", flag_of(&field)),
         other => other.into(),
     }
 }

@@ -58,6 +58,23 @@ fn a_device_or_a_link_to_one_is_read_with_a_bound() {
 }
 
 #[test]
+fn messages_name_the_flag_the_user_wrote_and_say_what_is_wrong() {
+    // Audit §5: `--feasibility-tol` for the flag `--feas-tol`; "File exists (os error 17)" for an
+    // output folder that is a file.
+    let sdp = temp_file(TAG, "tiny.dat-s", "1\n1\n1\n1.0\n0 1 1 1 1.0\n1 1 1 1 1.0\n");
+    refused(&uuvlmi(&["sdp", "--file", &sdp, "--feas-tol", "-1"]), &["--feas-tol"]);
+    let file = temp_file(TAG, "not-a-folder", "");
+    let scenario = example("scenarios/real-vehicle/nominal.json");
+    for extra in [&[][..], &["--monte-carlo", "2"][..]] {
+        let mut args = vec!["simulate", "--scenario", &scenario, "--out", &file];
+        args.extend_from_slice(extra);
+        refused(&uuvlmi(&args), &["--out", "is not a folder"]);
+    }
+    let graph = example("graphs/path-end.json");
+    refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--export-sdpa", &file]), &["--export-sdpa", "is not a folder"]);
+}
+
+#[test]
 fn tolerances_and_sizes_are_bounded() {
     let system = example("systems/textbook.json");
     refused(&uuvlmi(&["delay-system", "--system", &system, "--order", "1", "--rel-tol", "1e-17"]), &["--rel-tol", "1e-17"]);
