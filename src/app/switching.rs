@@ -62,9 +62,15 @@ enum GraphItem {
 
 /// `{"graphs": [...]}` or a bare list.
 #[derive(Debug, serde::Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, deny_unknown_fields)]
 enum GraphSetFile {
-    Wrapped { graphs: Vec<GraphItem> },
+    Wrapped {
+        graphs: Vec<GraphItem>,
+        /// Free text (where the set comes from); ignored by the computations.
+        #[serde(default)]
+        #[allow(dead_code)]
+        note: Option<String>,
+    },
     Bare(Vec<GraphItem>),
 }
 
@@ -75,12 +81,17 @@ pub fn read_graph_set(path: &Path) -> Result<Vec<(String, Graph)>, AppError> {
     let text = crate::model::json::read_bounded(path, crate::model::json::MAX_INPUT_BYTES)
         .map_err(|e| AppError::invalid("graphs", format!("cannot read {}: {e}", path.display())))?;
     let list = match crate::model::json::from_str::<GraphSetFile>(&text) {
-        Ok(GraphSetFile::Wrapped { graphs } | GraphSetFile::Bare(graphs)) => graphs,
+        Ok(GraphSetFile::Wrapped { graphs, .. } | GraphSetFile::Bare(graphs)) => graphs,
         Err(e) => {
             return Err(AppError::invalid(
                 "graphs",
-                format!("{}: expected {{\"graphs\": [graph object or file name, ...]}} or a list ({e})", path.display()),
-            ))
+                format!(
+                    "{}: expected {{\"graphs\": [graph object or file name, ...]}} with no other key than `note`, or a list{}",
+                    path.display(),
+                    // serde's own words for an untagged mismatch name a Rust type, not the file.
+                    if e.inner.is_data() && e.to_string().contains("untagged") { String::new() } else { format!(" ({e})") }
+                ),
+            ));
         }
     };
     if list.is_empty() || list.len() > MAX_GRAPHS {
@@ -297,7 +308,11 @@ pub fn switching(request: &SwitchingRequest) -> Result<SwitchingOutcome, AppErro
     let falsification =
         if request.falsify { Some(falsification(request, certified, exact_min, upper.as_ref().ok().copied())?) } else { None };
     let dwell_time = match request.dwell_at {
-        Some(tau) => Some(dwell_report(request, &systems, tau)?),
+        Some(tau) => Some(dwell_report(request, &systems, tau).map_err(|e| match e {
+            // The exact analysis' refusal of a delay is about the flag that gave it.
+            AppError::Delay(d) => AppError::invalid("dwell_at", d.to_string()),
+            other => other,
+        })?),
         None => None,
     };
     Ok(SwitchingOutcome {

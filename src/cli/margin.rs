@@ -72,6 +72,9 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+    if args.graphs.is_none() && args.dwell_at.is_some() {
+        anyhow::bail!("--dwell-at: applies with --graphs only (the dwell time of switching among a set of graphs)");
+    }
     let gains = Gains::from_path(&args.gains)?;
     if let Some(set) = &args.graphs {
         let variation = args.variation.spec_for_set()?;

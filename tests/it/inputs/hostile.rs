@@ -72,6 +72,17 @@ fn messages_name_the_flag_the_user_wrote_and_say_what_is_wrong() {
     }
     let graph = example("graphs/path-end.json");
     refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--export-sdpa", &file]), &["--export-sdpa", "is not a folder"]);
+    // Silently ignored input is refused: --dwell-at without --graphs, an unknown key in a graph
+    // set (and serde's "untagged enum GraphSetFile" is not shown).
+    let gains = example("gains/paper-example2.json");
+    refused(&uuvlmi(&["margin", "--graph", &graph, "--gains", &gains, "--dwell-at", "0.1"]), &["--dwell-at", "--graphs"]);
+    let set = temp_file(TAG, "set.json", &format!(r#"{{"graphs": ["{graph}"], "bogus": 1}}"#));
+    let o = uuvlmi(&["margin", "--graphs", &set, "--gains", &gains]);
+    refused(&o, &["--graphs", "no other key"]);
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("untagged"));
+    // A delay the exact analysis refuses is blamed on the flag that gave it.
+    let three = example("graph-sets/path-three.json");
+    refused(&uuvlmi(&["margin", "--graphs", &three, "--gains", &gains, "--dwell-at", "1e9"]), &["--dwell-at", "too long"]);
 }
 
 #[test]
