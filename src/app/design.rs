@@ -702,9 +702,22 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
         notes.push(note);
     }
     let validation = match (&designed, request.validate) {
-        (Some(d), true) => {
-            let (law, estimator) = criterion.simulated_loop();
-            let scenario = sim::validate_with(&request.graph, &d.gains, law, request.tau, estimator)?;
+        (Some(d), true) => 'validation: {
+            let (law, mut estimator) = criterion.simulated_loop();
+            if estimator == sim::Estimator::Adaptive && law == sim::Law::Theorem2 && d.gains.r.is_none() {
+                // Gains without the update law's r (Theorem 2 certifies no delay for them): the
+                // nominal loop the criterion covers, with the target acceleration known.
+                estimator = sim::Estimator::Known;
+                notes.push("validation: the gains have no update law (r), so the nominal loop was simulated (estimator known)".into());
+            }
+            let scenario = match sim::validate_with(&request.graph, &d.gains, law, request.tau, estimator) {
+                Ok(scenario) => scenario,
+                Err(e) => {
+                    // The design stands; only its simulation could not run.
+                    notes.push(format!("validation: not simulated: {e}"));
+                    break 'validation None;
+                }
+            };
             let measured = performance.as_ref().filter(|p| p.stable).map(|p| measured::measure(&request.graph, p));
             let performance = match measured {
                 Some(Err(e)) => {

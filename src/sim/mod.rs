@@ -67,6 +67,12 @@ pub fn simulate(scenario: &Scenario) -> Result<Run, SimError> {
 /// paper's input for the law (Example 1's for Theorem 1, Example 2's for Theorem 2); adaptive
 /// estimator; 200 s; dt = 1 ms (or τ if τ is smaller); default P' and thresholds.
 pub fn default_scenario(graph: &Graph, gains: &Gains, law: Law, tau: f64) -> Result<Scenario, SimError> {
+    default_scenario_with(graph, gains, law, tau, Estimator::Adaptive)
+}
+
+/// [`default_scenario`] with a chosen estimator (validated with it: the known estimator needs no
+/// update-law gains).
+fn default_scenario_with(graph: &Graph, gains: &Gains, law: Law, tau: f64, estimator: Estimator) -> Result<Scenario, SimError> {
     use std::f64::consts::PI;
     let n = graph.n();
     let initial = (0..n)
@@ -108,7 +114,7 @@ pub fn default_scenario(graph: &Graph, gains: &Gains, law: Law, tau: f64) -> Res
         mismatch: Default::default(),
         initial,
         target: TargetSetup { position, velocity, x: AxisBasis { terms: x }, y: AxisBasis { terms: y } },
-        estimator: Estimator::Adaptive,
+        estimator,
         p_prime: PPrime::lyapunov_default(gains.kp, gains.kv),
         p_prime_given: false,
         heading: HeadingControl::default(),
@@ -132,8 +138,7 @@ pub fn validate(graph: &Graph, gains: &Gains, law: Law, tau: f64) -> Result<Summ
 /// (W̃ = 0) that the exact margin and the LKF certificates cover. Gains too fast for the
 /// default 1 ms step run at half the largest step RK4 is stable at ([`check_step`]).
 pub fn validate_with(graph: &Graph, gains: &Gains, law: Law, tau: f64, estimator: Estimator) -> Result<Summary, SimError> {
-    let mut scenario = Scenario { estimator, ..default_scenario(graph, gains, law, tau)? };
-    scenario.validate()?;
+    let mut scenario = default_scenario_with(graph, gains, law, tau, estimator)?;
     let step = check_step(&scenario)?;
     if let (false, Some(max_dt)) = (step.passes(), step.max_stable_dt) {
         // Fast gains: half the largest stable step, so that `duration` stays a multiple of it.

@@ -284,3 +284,20 @@ fn a_performance_design_its_criterion_cannot_certify_says_so_and_shows_the_best_
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("designed: none") && text.contains("NOT CERTIFIED") && text.contains(&format!("{tau_star:.6}")), "{text}");
 }
+
+#[test]
+fn validate_keeps_the_design_when_the_gains_have_no_update_law() {
+    // Audit §5: `design --objective decay --validate` exited 2 ("needs gain r") and lost the
+    // design: the gains of a Bessel–Legendre design that Theorem 2 does not certify have no r,
+    // and the validation scenario asked for the adaptive estimator. The criterion covers the
+    // nominal loop, which is what is simulated now; its measured decay rate is the second route.
+    let graph = example("graphs/path-end.json");
+    let (code, v) = design_json(&["--graph", &graph, "--tau", "0.1", "--objective", "decay", "--validate"]);
+    assert_eq!(code, Some(0), "{v}");
+    assert!(v["gains"]["kp"].is_number() && v["gains"]["r"].is_null(), "{}", v["gains"]);
+    let validation = &v["validation"];
+    assert!(validation["verdict"].as_str().is_some_and(|s| s != "diverged"), "{validation}");
+    let measured = validation["performance"]["decay_rate"]["measured"].as_f64().expect("the measured decay rate");
+    let certified = v["performance"]["decay_rate"]["certified"].as_f64().unwrap();
+    assert!(measured >= certified - 0.01, "measured {measured} below certified {certified}");
+}
