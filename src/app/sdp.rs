@@ -22,7 +22,7 @@ use serde::Serialize;
 use crate::app::error::require;
 use crate::app::AppError;
 
-/// Largest `.dat-s` file read [bytes]: 500 MB (the size limits of the format's reader,
+/// Largest `.dat-s` file read, in bytes: 500 MB (the size limits of the format's reader,
 /// `lmi::sdpa::MAX_ENTRY_LINES` lines of entries, are reached first).
 pub const MAX_SDPA_BYTES: u64 = 500_000_000;
 

@@ -18,7 +18,7 @@ pub fn from_str<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, JsonErr
     Ok(value)
 }
 
-/// Largest input file read [bytes]: 100 MB, far above any graph, gains, scenario, vehicle or
+/// Largest input file read, in bytes: 100 MB, far above any graph, gains, scenario, vehicle or
 /// delay-system file (the largest shipped is under 100 kB) and below what exhausts memory.
 pub const MAX_INPUT_BYTES: u64 = 100_000_000;
 
