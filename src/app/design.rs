@@ -143,6 +143,10 @@ impl Default for DesignOptions {
     }
 }
 
+/// Largest `rho1_safety` (`--rho1-safety`): 10³ already makes the update law 1000 times stiffer
+/// than Theorem 2's C3 needs.
+pub const MAX_RHO1_SAFETY: f64 = 1e3;
+
 /// A validated design request.
 #[derive(Debug)]
 pub struct DesignRequest {
@@ -225,6 +229,14 @@ impl DesignRequest {
             (Some(m), _) => m,
         };
         let rho1_safety = require("rho1_safety", options.rho1_safety, 1.0, true)?;
+        if rho1_safety > MAX_RHO1_SAFETY {
+            // Beyond it the designed rho1 (this factor times C3's bound) leaves the gains' range
+            // and the error would name rho1, which the user did not write.
+            return Err(AppError::invalid(
+                "rho1_safety",
+                format!("{} must be at most {MAX_RHO1_SAFETY} (rho1 = this factor x C3's bound)", crate::report::number(rho1_safety)),
+            ));
+        }
         let methods = match &options.methods {
             Some(list) => Method::parse_list(Some(list.as_slice()))?,
             None => criterion.default_methods(),

@@ -94,6 +94,8 @@ fn tolerances_and_sizes_are_bounded() {
     refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--grid", "99999999999"]), &["--grid"]);
     refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--starts", "100000"]), &["--starts"]);
     refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "-1"]), &["--tau", "-1", ">= 0"]);
+    // Audit §5: the error named `rho1` (the designed gain), which the user did not write.
+    refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--rho1-safety", "1e300"]), &["--rho1-safety", "1e300"]);
 }
 
 #[test]
