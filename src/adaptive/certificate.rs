@@ -57,6 +57,12 @@ fn is_zero(x: &f64) -> bool {
 }
 
 impl InputBounds {
+    /// No input at all: the unforced loop, whose verified exponential stability alone gives
+    /// the ultimate bound 0 (no bound LMI is posed for it).
+    pub fn is_zero(&self) -> bool {
+        self.a_max == 0.0 && self.delta_max == 0.0 && self.residual_max == 0.0
+    }
+
     /// The nominal loop's inputs: the target's acceleration and the delayed-target term.
     pub fn nominal(a_max: f64, delta_max: f64) -> InputBounds {
         InputBounds { a_max, delta_max, residual_max: 0.0 }
@@ -515,6 +521,12 @@ impl AxisBound {
             witness: Witness { multiplier: self.witness.multiplier * factor, ..self.witness },
             ..self
         }
+    }
+
+    /// The same loop without any input: the trajectory from rest stays at 0, so every bound is
+    /// 0 (this set scaled to a point). Used where an axis's target has no input at all.
+    pub fn without_input(self) -> AxisBound {
+        self.scaled(0.0, InputBounds::nominal(0.0, 0.0))
     }
 
     fn with_unit(self, unit: f64) -> AxisBound {

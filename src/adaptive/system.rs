@@ -24,6 +24,7 @@
 
 use nalgebra::DMatrix;
 
+use crate::lkf::{append_integrator, grow};
 use crate::Graph;
 
 /// The update law (37)'s parameters and P′'s entries it uses.
@@ -137,28 +138,15 @@ impl AugmentedAxis {
             return self;
         }
         let (n, nx) = (self.n, self.dim());
-        let grow = |m: &DMatrix<f64>, rows: usize, cols: usize| {
-            let mut out = DMatrix::zeros(rows, cols);
-            out.view_mut((0, 0), (m.nrows(), m.ncols())).copy_from(m);
-            out
-        };
         let grow_affine = |f: &Affine, rows: usize, cols: usize| Affine {
             constant: grow(&f.constant, rows, cols),
             slopes: f.slopes.iter().map(|s| grow(s, rows, cols)).collect(),
         };
         let mi = self.c.nrows();
-        let mut a = grow_affine(&self.a, nx + n, nx + n);
-        let mut bd = grow_affine(&self.bd, nx + n, mi);
-        for i in 0..n {
-            for j in 0..2 * n {
-                a.constant[(nx + i, j)] = -self.a.constant[(n + i, j)];
-            }
-            a.constant[(n + i, nx + i)] = -ki;
-            for r in 0..mi {
-                bd.constant[(nx + i, r)] = -self.bd.constant[(n + i, r)];
-            }
-        }
-        AugmentedAxis { c: grow(&self.c, mi, nx + n), bf: grow_affine(&self.bf, nx + n, self.bf.constant.ncols()), a, bd, ki, ..self }
+        let (a0, bd0, c) = append_integrator(&self.a.constant, &self.bd.constant, &self.c, n, ki);
+        let a = Affine { constant: a0, ..grow_affine(&self.a, nx + n, nx + n) };
+        let bd = Affine { constant: bd0, ..grow_affine(&self.bd, nx + n, mi) };
+        AugmentedAxis { c, bf: grow_affine(&self.bf, nx + n, self.bf.constant.ncols()), a, bd, ki, ..self }
     }
 
     /// State dimension `2n + n m` (`+ n` integrators with [`AugmentedAxis::with_integral`]).

@@ -228,6 +228,12 @@ impl AdaptiveRequest {
             (axis_target("x", &target.x, target.velocity[0], w_max, tau, &law)?, target.x.len()),
             (axis_target("y", &target.y, target.velocity[1], w_max, tau, &law)?, target.y.len()),
         ];
+        let source = match w_max {
+            Some(w) => {
+                format!("{source} with its weights replaced by every weight vector of norm <= {} (--w-max)", crate::report::number(w))
+            }
+            None => source,
+        };
         let not_covered = uncovered(scenario);
         let ki = gains.integral().unwrap_or(0.0);
         Ok(AdaptiveRequest { graph, kp: gains.kp, kv: gains.kv, ki, law, tau, order, axes, target_source: source, not_covered })
@@ -235,21 +241,6 @@ impl AdaptiveRequest {
 
     pub(crate) fn axis(&self, m: usize, tau: f64) -> AugmentedAxis {
         AugmentedAxis::new(&self.graph, self.kp, self.kv, &self.law, tau, m).with_integral(self.ki)
-    }
-
-    /// An error naming `ki` when the gains have integral action (for the jobs whose report is
-    /// of the paper's law alone).
-    fn refuse_integral(&self) -> Result<(), AppError> {
-        if self.ki > 0.0 {
-            return Err(AppError::invalid(
-                "ki",
-                format!(
-                    "{}: the adaptive loop's certificate is reported for the law without integral action; check --criterion envelope covers it",
-                    self.ki
-                ),
-            ));
-        }
-        Ok(())
     }
 
     /// The bound search's decay-rate scale: the loop frozen at φ = 0 (in every box) is the
@@ -309,12 +300,19 @@ pub struct AdaptiveReport {
     pub seconds: f64,
 }
 
-fn combine(axes: &[AxisReport]) -> Option<UltimateBound> {
-    let bounds: Vec<&AxisBound> = axes.iter().map(|a| a.bound.as_ref()).collect::<Option<_>>()?;
-    let n = bounds[0].position.len();
-    let norm = |f: &dyn Fn(&AxisBound) -> &Vec<f64>, i: usize| bounds.iter().map(|b| f(b)[i].powi(2)).sum::<f64>().sqrt();
-    let position: Vec<f64> = (0..n).map(|i| norm(&|b| &b.position, i)).collect();
-    let velocity: Vec<f64> = (0..n).map(|i| norm(&|b| &b.velocity, i)).collect();
+fn combine(axes: &[AxisReport], n: usize) -> Option<UltimateBound> {
+    // Per axis `(position, velocity)` per vehicle: the verified bound, or 0 on an axis without
+    // input whose unforced loop is certified exponentially stable.
+    let per_axis: Vec<(Vec<f64>, Vec<f64>)> = axes
+        .iter()
+        .map(|a| match &a.bound {
+            Some(b) => Some((b.position.clone(), b.velocity.clone())),
+            None if a.stability.certified && a.target.inputs.is_zero() => Some((vec![0.0; n], vec![0.0; n])),
+            None => None,
+        })
+        .collect::<Option<_>>()?;
+    let position: Vec<f64> = (0..n).map(|i| per_axis.iter().map(|b| b.0[i].powi(2)).sum::<f64>().sqrt()).collect();
+    let velocity: Vec<f64> = (0..n).map(|i| per_axis.iter().map(|b| b.1[i].powi(2)).sum::<f64>().sqrt()).collect();
     Some(UltimateBound {
         position_m: position.iter().copied().fold(0.0, f64::max),
         velocity_m_s: velocity.iter().copied().fold(0.0, f64::max),
@@ -330,7 +328,7 @@ no current, no saturation)";
 
 /// Certifies the adaptive loop at `request.tau` and bounds its tracking error.
 pub fn check_adaptive(request: &AdaptiveRequest) -> Result<AdaptiveReport, AppError> {
-    request.refuse_integral()?;
+    crate::app::error::refuse_ki(request.ki, "the adaptive loop's certificate")?;
     let t0 = std::time::Instant::now();
     let solver = lmi::SolverSettings::default();
     let scale = request.decay_scale();
@@ -367,7 +365,7 @@ pub fn check_adaptive(request: &AdaptiveRequest) -> Result<AdaptiveReport, AppEr
         .flat_map(|a| a.stability.conditions.iter().map(move |c| Condition { name: format!("{}: {}", a.target.axis, c.name), ..c.clone() }))
         .collect();
     let mut notes = Vec::new();
-    if certified && axes.iter().any(|a| a.bound.is_none()) {
+    if certified && axes.iter().any(|a| a.bound.is_none() && !a.target.inputs.is_zero()) {
         notes.push("stable, but no invariant set verified for the ultimate bound (the bound LMI failed the independent check)".to_string());
     }
     for reason in &request.not_covered {
@@ -381,7 +379,7 @@ pub fn check_adaptive(request: &AdaptiveRequest) -> Result<AdaptiveReport, AppEr
         kp: request.kp,
         kv: request.kv,
         update_law: request.law,
-        ultimate_bound: combine(&axes),
+        ultimate_bound: combine(&axes, request.graph.n()),
         axes,
         conditions,
         target_source: request.target_source.clone(),
@@ -414,7 +412,7 @@ pub fn max_certified_tau(
     upper_source: &'static str,
     rel_tol: f64,
 ) -> Result<AdaptiveMaxTau, AppError> {
-    request.refuse_integral()?;
+    crate::app::error::refuse_ki(request.ki, "the adaptive loop's certificate")?;
     let t0 = std::time::Instant::now();
     let solver = lmi::SolverSettings::default();
     let mut tested = Vec::new();

@@ -418,16 +418,17 @@ fn ratio(tau: Option<f64>, exact: Option<f64>) -> Option<f64> {
 pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -> Result<Bounds, AppError> {
     let mut out = Bounds { methods: methods.iter().map(|m| m.name()).collect(), ..Bounds::default() };
     // The exact margin first: every other bound's ratio refers to it.
-    let mut exact = if methods.contains(&Method::Exact) { Some(nominal_exact_margin(graph, gains)?) } else { None };
+    let exact = if methods.contains(&Method::Exact) { Some(nominal_exact_margin(graph, gains)?) } else { None };
     let exact_tau = exact.as_ref().and_then(DelayMarginReport::max_tau);
     for &method in methods {
-        let row = match method {
-            Method::Exact => exact_row(exact.take().expect("computed above, and methods are distinct"), &mut out),
-            Method::Theorem2 => theorem2_row(graph, gains, exact_tau, &mut out)?,
-            Method::BesselLegendre => bessel_legendre_row(graph, gains, order, exact_tau, &mut out)?,
-            Method::Adaptive => adaptive_row(graph, gains, order, exact_tau, &mut out)?,
+        let row = match (method, &exact) {
+            (Method::Exact, Some(report)) => exact_row(report.clone(), &mut out),
+            (Method::Exact, None) => continue,
+            (Method::Theorem2, _) => theorem2_row(graph, gains, exact_tau, &mut out)?,
+            (Method::BesselLegendre, _) => bessel_legendre_row(graph, gains, order, exact.as_ref(), &mut out)?,
+            (Method::Adaptive, _) => adaptive_row(graph, gains, order, exact_tau, &mut out)?,
             // Needs the request's scenario: added by [`bounds`] after the others.
-            Method::Envelope => continue,
+            (Method::Envelope, _) => continue,
         };
         out.rows.push(row);
     }
@@ -506,11 +507,23 @@ fn theorem2_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Boun
     })
 }
 
-fn bessel_legendre_row(graph: &Graph, gains: &Gains, order: usize, exact: Option<f64>, out: &mut Bounds) -> Result<BoundRow, AppError> {
+/// `exact`: the nominal loop's exact analysis when `compute` ran it (the integral loop's search
+/// is bracketed by it; computed here otherwise).
+fn bessel_legendre_row(
+    graph: &Graph,
+    gains: &Gains,
+    order: usize,
+    exact_report: Option<&DelayMarginReport>,
+    out: &mut Bounds,
+) -> Result<BoundRow, AppError> {
+    let exact = exact_report.and_then(DelayMarginReport::max_tau);
     let levels = match gains.integral() {
         None => lkf::tracking_hierarchy(graph, gains.kp, gains.kv, order, &LkfSettings::default())?.1,
         Some(_) => {
-            let margin = nominal_exact_margin(graph, gains)?.margin;
+            let margin = match exact_report {
+                Some(report) => report.margin,
+                None => nominal_exact_margin(graph, gains)?.margin,
+            };
             lkf::hierarchy_with_margin(&nominal_system(graph, gains)?, order, &margin, &LkfSettings::default())?
         }
     };

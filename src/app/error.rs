@@ -82,11 +82,16 @@ pub(crate) fn require(field: &str, value: f64, min: f64, strict: bool) -> Result
 /// paper's law without it (the jobs that cover it: `margin --methods exact,bessel-legendre,envelope`,
 /// `check --criterion bessel-legendre[:N]` or `envelope`, `simulate`).
 pub(crate) fn refuse_integral(gains: &crate::Gains, job: &str) -> Result<(), AppError> {
-    match gains.integral() {
-        Some(ki) => Err(AppError::invalid(
+    refuse_ki(gains.integral().unwrap_or(0.0), job)
+}
+
+/// [`refuse_integral`] for a request that carries `ki` itself (0 = none).
+pub(crate) fn refuse_ki(ki: f64, job: &str) -> Result<(), AppError> {
+    match ki > 0.0 {
+        true => Err(AppError::invalid(
             "ki",
             format!("{ki}: {job} is computed for the law without integral action; margin and check --criterion bessel-legendre or envelope cover it"),
         )),
-        None => Ok(()),
+        false => Ok(()),
     }
 }

@@ -233,26 +233,7 @@ impl LkfSystem {
         if !(ki.is_finite() && ki >= 0.0) {
             return Err(LkfError::NonFinite);
         }
-        let n = graph.n();
-        let m = pd.delayed_dim();
-        let mut a = DMatrix::zeros(3 * n, 3 * n);
-        a.view_mut((0, 0), (2 * n, 2 * n)).copy_from(&pd.a);
-        for i in 0..n {
-            for j in 0..2 * n {
-                // ż_i = −(ė_v,i's feedback part): the rows of A0 below E_v, negated.
-                a[(2 * n + i, j)] = -pd.a[(n + i, j)];
-            }
-            a[(n + i, 2 * n + i)] = -ki;
-        }
-        let mut bd = DMatrix::zeros(3 * n, m);
-        bd.view_mut((0, 0), (2 * n, m)).copy_from(&pd.bd);
-        for r in 0..m {
-            for i in 0..n {
-                bd[(2 * n + i, r)] = -pd.bd[(n + i, r)];
-            }
-        }
-        let mut c = DMatrix::zeros(m, 3 * n);
-        c.view_mut((0, 0), (m, 2 * n)).copy_from(&pd.c);
+        let (a, bd, c) = append_integrator(&pd.a, &pd.bd, &pd.c, graph.n(), ki);
         LkfSystem::factored(a, bd, c)
     }
 
@@ -268,6 +249,40 @@ impl LkfSystem {
     pub fn delay_system(&self) -> Result<DelaySystem, LkfError> {
         Ok(DelaySystem::new(self.a.clone(), &self.bd * &self.c)?)
     }
+}
+
+/// `(A, B_d, C)` of a loop whose first `2n` states are `[E_p; E_v]`, with `n` integrator states
+/// appended last: `ż_i = s_i`, the PD consensus signal (minus the feedback part of `ė_v,i`'s
+/// row, delayed term included), and `ė_v,i −= K_i z_i` (docs/robustness.md#integral-action).
+/// Shared by the nominal loop and the adaptive loop's axes, whose further states (`Ŵ`) the
+/// integrator does not read.
+pub(crate) fn append_integrator(
+    a: &DMatrix<f64>,
+    bd: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    n: usize,
+    ki: f64,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let (nx, m) = (a.nrows(), c.nrows());
+    let mut a_z = grow(a, nx + n, nx + n);
+    let mut bd_z = grow(bd, nx + n, m);
+    for i in 0..n {
+        for j in 0..2 * n {
+            a_z[(nx + i, j)] = -a[(n + i, j)];
+        }
+        a_z[(n + i, nx + i)] = -ki;
+        for r in 0..m {
+            bd_z[(nx + i, r)] = -bd[(n + i, r)];
+        }
+    }
+    (a_z, bd_z, grow(c, m, nx + n))
+}
+
+/// `m` padded with zeros to `rows × cols`.
+pub(crate) fn grow(m: &DMatrix<f64>, rows: usize, cols: usize) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(rows, cols);
+    out.view_mut((0, 0), (m.nrows(), m.ncols())).copy_from(m);
+    out
 }
 
 /// `rows × cols` selector with the dense blocks `m` placed at `(row, col)` offsets.

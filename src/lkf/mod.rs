@@ -12,13 +12,13 @@ mod windows;
 pub use balance::{balance_pair, Balancing, TimeScale};
 pub(crate) use decay::shifted;
 pub use decay::{certified_decay_rate, certified_decay_rate_of, check_decay_rate, DECAY_REL_TOL};
-pub(crate) use functional::bisect_between;
 pub use functional::{
     add_bessel_legendre, check_bessel_legendre, check_report, hierarchy, hierarchy_with_margin, legendre_derivative_coefficients,
     max_certified_delay, max_certified_delay_above, max_certified_delay_in, tracking_check, tracking_hierarchy, tracking_max_delay,
     tracking_max_delay_above, tracking_upper_bracket, LkfCheck, LkfError, LkfSettings, LkfSystem, MaxDelay, OrderReport, Selectors,
     UpperBracket, MAX_BISECTIONS, MIN_RELATIVE_DELAY, TRACKING_MAX_N,
 };
+pub(crate) use functional::{append_integrator, bisect_between, grow};
 pub use l2::{certified_l2_gain, certified_l2_gain_of_system, CertifiedL2, L2_MARGIN};
 pub(crate) use l2::{widen, widen_with};
 pub use windows::{has_windows_beyond_first, window_brackets, window_hierarchy, WindowCertificate, WindowReport};

@@ -16,7 +16,11 @@ impl Render for AdaptiveReport {
         let _ = writeln!(out, "  axis  phi box vertices  sup|a0| [m/s^2]  sup|v0| [m/s]  sup|delta|  stable  worst margin  bound alpha");
         for a in &self.axes {
             let t = &a.target;
-            let alpha = a.bound.as_ref().map_or("none".to_string(), |b| format!("{:.4}", b.alpha));
+            let alpha = match &a.bound {
+                Some(b) => format!("{:.4}", b.alpha),
+                None if a.stability.certified && t.inputs.is_zero() => "- (no input: bound 0)".to_string(),
+                None => "none".to_string(),
+            };
             let _ = writeln!(
                 out,
                 "  {:<4}  {:>16}  {:>15.6}  {:>13.6}  {:>10.6}  {:<6}  {:>12.4e}  {alpha}",

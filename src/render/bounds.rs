@@ -35,6 +35,11 @@ pub fn bounds_table(bounds: &Bounds) -> String {
 impl Render for BoundsOutcome {
     fn human(&self) -> String {
         let ki = self.ki.map_or(String::new(), |ki| format!(", Ki = {ki} (integral action)"));
-        format!("Largest tolerable delay, n = {}, Kp = {}, Kv = {}{ki}\n{}", self.n, self.kp, self.kv, bounds_table(&self.bounds))
+        let mut s =
+            format!("Largest tolerable delay, n = {}, Kp = {}, Kv = {}{ki}\n{}", self.n, self.kp, self.kv, bounds_table(&self.bounds));
+        if let Some(f) = &self.bounds.details.falsification {
+            s.push_str(&super::falsification_lines(f));
+        }
+        s
     }
 }

@@ -25,7 +25,7 @@ impl Render for DelaySystemOutcome {
             s.push_str(&time_varying_table(tv, self.exact.max_tau()));
         }
         if let Some(f) = &self.falsification {
-            s.push_str(&falsification_lines(f));
+            s.push_str(&super::falsification_lines(f));
         }
         s
     }
@@ -191,27 +191,4 @@ fn balancing_line(b: Option<&BalancingReport>) -> String {
         }
         None => "  LMIs solved on the data as given (--no-balance)\n".to_string(),
     }
-}
-
-/// The counterexample search beside the certificate.
-fn falsification_lines(f: &crate::falsify::CertificateGap) -> String {
-    let below = &f.at_certified;
-    let mut s = format!(
-        "Falsification ({} simulations of {} s each, growth threshold {:e} 1/s):\n  at tau_max = {:.6}: {} (largest fitted growth rate {:.3e} 1/s)\n",
-        below.simulations,
-        below.duration,
-        below.growth_threshold,
-        below.range.tau_max,
-        if below.diverged { "DIVERGENCE FOUND, the certificate is contradicted" } else { "no divergence found" },
-        below.max_growth
-    );
-    match (&f.smallest_counterexample, &f.counterexample) {
-        (Some(t), Some(c)) => {
-            let _ = writeln!(s, "  smallest tau_max with a growing profile: {t:.6} (growth {:.3e} 1/s, {:?})", c.max_growth, c.worst);
-        }
-        _ => {
-            let _ = writeln!(s, "  no growing profile found up to tau_max = {:.6}", f.ceiling);
-        }
-    }
-    s
 }

@@ -15,6 +15,8 @@ mod sdp;
 mod simulate;
 mod switching;
 
+use std::fmt::Write;
+
 use serde::Serialize;
 
 /// An outcome with a human report (its JSON form is its `Serialize`).
@@ -71,3 +73,26 @@ fn opt6(x: Option<f64>) -> String {
 }
 
 pub use bounds::bounds_table;
+
+/// The counterexample search beside the certificate.
+pub(crate) fn falsification_lines(f: &crate::falsify::CertificateGap) -> String {
+    let below = &f.at_certified;
+    let mut s = format!(
+        "Falsification ({} simulations of {} s each, growth threshold {:e} 1/s):\n  at tau_max = {:.6}: {} (largest fitted growth rate {:.3e} 1/s)\n",
+        below.simulations,
+        below.duration,
+        below.growth_threshold,
+        below.range.tau_max,
+        if below.diverged { "DIVERGENCE FOUND, the certificate is contradicted" } else { "no divergence found" },
+        below.max_growth
+    );
+    match (&f.smallest_counterexample, &f.counterexample) {
+        (Some(t), Some(c)) => {
+            let _ = writeln!(s, "  smallest tau_max with a growing profile: {t:.6} (growth {:.3e} 1/s, {:?})", c.max_growth, c.worst);
+        }
+        _ => {
+            let _ = writeln!(s, "  no growing profile found up to tau_max = {:.6}", f.ceiling);
+        }
+    }
+    s
+}

@@ -243,8 +243,12 @@ impl EnvelopeProblem {
         let mut axes = Vec::new();
         for ax in &self.axes {
             let unit_residual = InputBounds { a_max: 0.0, delta_max: 0.0, residual_max: 1.0 };
-            let target = best_bound(&ax.axis, &ax.basis, ax.target, self.order, self.decay_scale, solver)?;
             let residual = best_bound(&ax.axis, &ax.basis, unit_residual, self.order, self.decay_scale, solver)?;
+            // A target at rest on this axis drives nothing: its part of the trajectory is 0.
+            let target = match ax.target.is_zero() {
+                true => residual.clone().map(AxisBound::without_input),
+                false => best_bound(&ax.axis, &ax.basis, ax.target, self.order, self.decay_scale, solver)?,
+            };
             match (target, residual) {
                 (Some(t), Some(r)) => axes.push([t, r]),
                 _ => {

@@ -192,6 +192,33 @@ fn weight_ball_bound_contains_the_scenario_bound() {
     assert!(ball.position_m >= 0.99 * own.position_m, "ball {} < own {}", ball.position_m, own.position_m);
 }
 
+/// `--w-max 0` on the default scenario: the y axis (target at rest there) has no input at all,
+/// so its verified stability gives it the bound 0 and the ultimate bound is the x axis's alone
+/// (was "certified ultimate bound: none"). Second route: a larger ball never bounds less, and the
+/// source says the scenario's weights were replaced.
+#[test]
+fn an_axis_without_input_has_the_bound_zero() {
+    let s = example2("path-ends");
+    let at = |w: f64| {
+        let r = AdaptiveRequest::new(s.graph.clone(), &s.gains, 0.1, Some(1), Some((&s, EXAMPLE2.to_string())), Some(w)).expect("request");
+        check_adaptive(&r).expect("check")
+    };
+    let zero = at(0.0);
+    assert!(zero.certified);
+    assert!(zero.target_source.contains("--w-max"), "{}", zero.target_source);
+    let y = &zero.axes[1];
+    assert!(y.target.inputs.is_zero(), "{:?}", y.target.inputs);
+    assert!(y.bound.is_none());
+    let bound = zero.ultimate_bound.as_ref().expect("a bound: y contributes 0");
+    let x = zero.axes[0].bound.as_ref().expect("x bound");
+    for (i, p) in bound.per_vehicle_position_m.iter().enumerate() {
+        assert!((p - x.position[i]).abs() <= 1e-12 * p.max(1.0), "vehicle {i}: {p} vs x axis {}", x.position[i]);
+    }
+    assert!(!uuvlmi::render::Render::human(&zero).contains("ultimate bound: none"));
+    let ball = at(0.05).ultimate_bound.expect("bound");
+    assert!(ball.position_m >= 0.99 * zero.ultimate_bound.unwrap().position_m);
+}
+
 /// The largest certified delay of the unforced adaptive loop never exceeds the nominal loop's
 /// exact margin (φ = 0 is in the box, where the loop contains the nominal one), and reaches far
 /// beyond Theorem 2's (0.02 s on this graph, docs/paper-gains.md).

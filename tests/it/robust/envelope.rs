@@ -165,3 +165,25 @@ fn a_sampled_or_switching_scenario_is_refused_not_certified_as_if_constant() {
     constant.delay = None;
     assert!(EnvelopeRequest::new((constant, "fleet".into()), None, None, None, None).is_ok());
 }
+
+#[test]
+fn a_target_at_rest_on_one_axis_is_certified_with_that_axis_bound_zero() {
+    // The target drives nothing on y (no velocity, zero weights): that axis's target part of the
+    // trajectory is 0, which needs no bound LMI (there was none to pose, and the certificate was
+    // refused as `delay`). Second route: the simulated run stays inside the certified bounds.
+    let mut s = scenario("near-formation.json");
+    s.target.velocity[1] = 0.0;
+    for term in &mut s.target.y.terms {
+        term.weight = 0.0;
+    }
+    let out = certify(&s);
+    assert!(out.certified, "{:?} {:?}", out.failed, out.reason);
+    let ultimate = out.ultimate_bound.unwrap();
+    let moving = certify(&scenario("near-formation.json")).ultimate_bound.unwrap();
+    assert!(ultimate.position_m <= moving.position_m * (1.0 + 1e-6), "{} > {}", ultimate.position_m, moving.position_m);
+    let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
+    assert_eq!(run.summary.verdict, Verdict::Converged, "{}", run.summary.reason);
+    for v in &run.summary.vehicles {
+        assert!(v.ultimate_position_bound.unwrap() <= ultimate.position_m);
+    }
+}

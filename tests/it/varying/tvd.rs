@@ -475,6 +475,19 @@ fn margin_falsify_on_the_tracking_loop() {
     if let Some(t) = f["smallest_counterexample"].as_f64() {
         assert!(t > f["certified"].as_f64().unwrap());
     }
+    // The human report carries the same search (it was left out of it).
+    let args = [
+        "margin",
+        "--graph",
+        &crate::common::example("graphs/path-ends.json"),
+        "--gains",
+        &crate::common::example("gains/paper-example2.json"),
+    ];
+    let human = crate::common::uuvlmi(&[&args[..], &["--methods", "exact", "--mu", "unknown", "--order", "0", "--falsify"]].concat());
+    let text = String::from_utf8_lossy(&human.stdout);
+    let simulations = f["at_certified"]["simulations"].as_u64().unwrap();
+    assert!(text.contains(&format!("Falsification ({simulations} simulations")), "{text}");
+    assert!(text.contains("no divergence found"), "{text}");
 }
 
 /// Average dwell time: at τ = 0.6 (above what one functional certifies for the three-graph set,
