@@ -443,6 +443,10 @@ fn exact_row(report: DelayMarginReport, out: &mut Bounds) -> BoundRow {
     let status = match report.margin {
         DelayMargin::Finite { omega, .. } => format!("roots +/-j{omega:.6} reach the axis (nominal loop, W~ = 0)"),
         DelayMargin::StableForAllDelays => "stable for every delay (nominal loop, W~ = 0)".into(),
+        DelayMargin::UnstableAtZero if report.unstable_roots_at_zero == 0 => format!(
+            "NOT DECIDED at tau = 0: a root within 1e-12 (relative) of the imaginary axis, spectral abscissa {} (nominal loop)",
+            crate::report::number(report.abscissa_at_zero)
+        ),
         DelayMargin::UnstableAtZero => "UNSTABLE at tau = 0 (nominal loop)".into(),
     };
     out.max_tau.exact = Some(report.max_tau());

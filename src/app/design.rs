@@ -190,12 +190,25 @@ pub fn default_objective(tau: f64, n: usize) -> (DesignObjective, Option<String>
     }
 }
 
-pub(crate) fn check_range(field: &str, (lo, hi): (f64, f64)) -> Result<(f64, f64), AppError> {
-    if lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi {
-        Ok((lo, hi))
-    } else {
-        Err(AppError::invalid(field, format!("{lo}:{hi}: need 0 < LO <= HI, both finite")))
+/// A gain range `LO:HI` of the search: positive, ordered, and at most `limit` (the graphs'
+/// [`Graph::max_gain`]: above it the closed loop has entries the analysis refuses).
+pub(crate) fn check_range(field: &str, (lo, hi): (f64, f64), limit: f64) -> Result<(f64, f64), AppError> {
+    let number = crate::report::number;
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
+        return Err(AppError::invalid(field, format!("{}:{}: need 0 < LO <= HI, both finite", number(lo), number(hi))));
     }
+    if hi > limit {
+        return Err(AppError::invalid(
+            field,
+            format!(
+                "{}:{}: HI must be at most {} (larger gains put entries above 1e6 into this graph's closed loop, which the analysis refuses)",
+                number(lo),
+                number(hi),
+                number(limit)
+            ),
+        ));
+    }
+    Ok((lo, hi))
 }
 
 pub(crate) fn check_count(field: &str, value: usize, min: usize, max: usize) -> Result<usize, AppError> {
@@ -251,7 +264,10 @@ impl DesignRequest {
             return Err(AppError::invalid("graph", format!("design with {}: {reason}", criterion.name())));
         }
         let search = SearchSettings {
-            bounds: SearchBox { kp: check_range("kp_range", options.kp_range)?, kv: check_range("kv_range", options.kv_range)? },
+            bounds: SearchBox {
+                kp: check_range("kp_range", options.kp_range, graph.max_gain())?,
+                kv: check_range("kv_range", options.kv_range, graph.max_gain())?,
+            },
             grid: check_count("grid", options.grid, 2, MAX_GRID)?,
             starts: check_count("starts", options.starts, 1, MAX_STARTS)?,
             ..SearchSettings::default()
@@ -579,6 +595,8 @@ fn performance_objective(request: &DesignRequest, kp: f64, kv: f64, with_criteri
     match value {
         // Gains so fast that the discretization cannot resolve them at this τ: outside the search.
         Err(DelayError::DelayTooLong { .. }) => Ok(None),
+        // A loop numerically on the axis (Kp near 0): its L2 gain is not finite, no candidate.
+        Err(DelayError::SingularOnAxis { .. }) => Ok(None),
         other => Ok(other?),
     }
 }

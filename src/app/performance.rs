@@ -68,8 +68,14 @@ impl PerformanceRequest {
 
 #[derive(Debug, Clone, Serialize)]
 pub struct DecayRateReport {
-    /// α = −max Re s over the characteristic roots [1/s]; > 0 iff exponentially stable.
+    /// α = −max Re s over the characteristic roots [1/s]; > 0 iff exponentially stable, when
+    /// `resolved`.
     pub exact: f64,
+    /// The absolute accuracy of `exact` [1/s].
+    pub resolution: f64,
+    /// `|exact| > resolution`: otherwise its sign is not known, and `stable` comes from the exact
+    /// margin's stability windows.
+    pub resolved: bool,
     pub certified: Option<f64>,
     pub order: Option<usize>,
     /// LMI solves of the decay-rate search.
@@ -124,17 +130,23 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
         parallel,
         || -> Result<_, AppError> {
             let decay = tracking_decay_rate(g, kp, kv, tau)?;
-            let order = (decay.exact > 0.0 && tau > 0.0).then_some(request.order);
+            let order = (decay.exact > 0.0 && decay.resolved() && tau > 0.0).then_some(request.order);
             let certificate = order.map(|k| certified_decay_rate(g, kp, kv, tau, k, decay.exact, &settings)).transpose()?;
             let gain = tracking_l2_gain(g, kp, kv, tau, beta, &decay)?;
             Ok((decay, certificate, gain))
         },
         || (tau > 0.0).then(|| certified_l2_gain(g, kp, kv, tau, beta, request.order, &settings)).transpose(),
-        |(decay, _, _)| decay.exact > 0.0 && tau > 0.0,
+        |(decay, _, _)| decay.exact > 0.0 && decay.resolved() && tau > 0.0,
     );
     let (decay, decay_certificate, gain) = exact?;
-    let stable = decay.exact > 0.0;
-    let order = (stable && tau > 0.0).then_some(request.order);
+    // A rate within its resolution of 0 decides nothing: the exact margin's stability windows
+    // (a second, crossing-based route) decide stability, and no rate or gain is claimed.
+    let by_windows = match decay.resolved() {
+        true => None,
+        false => Some(crate::delay::tracking_exact_margin(g, kp, kv)?.is_stable_at(tau) == Some(true)),
+    };
+    let stable = by_windows.unwrap_or(decay.exact > 0.0);
+    let order = (stable && decay.resolved() && tau > 0.0).then_some(request.order);
     // (Unstable at τ: the speculative certificate, and any error of it, is dropped.)
     let l2_certificate = if order.is_some() { l2_certificate? } else { None };
     let mut notes = vec![format!(
@@ -142,8 +154,18 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
          det(s^2 I + (Kp + Kv s)(L + B e^(-s tau))) to a relative residual of {:.0e}",
         crate::delay::ROOT_RESIDUAL
     )];
-    if !stable {
-        notes.push(format!("unstable at tau = {tau}: the rightmost root has real part {:.6e} > 0, the L2 gain is infinite", -decay.exact));
+    match by_windows {
+        Some(stable) => notes.push(format!(
+            "the rightmost root's real part {} is within the discretization's resolution {} of 0: its sign is not resolved, so \
+             no decay rate or L2 gain is claimed; the exact delay margin's stability windows find the loop {} at tau = {}",
+            crate::report::number(-decay.exact),
+            crate::report::number(decay.resolution),
+            if stable { "stable" } else { "not stable" },
+            crate::report::number(tau)
+        )),
+        None if !stable => notes
+            .push(format!("unstable at tau = {tau}: the rightmost root has real part {:.6e} > 0, the L2 gain is infinite", -decay.exact)),
+        None => {}
     }
     if tau == 0.0 {
         notes.push("no delay: the certificates need tau > 0".into());
@@ -176,6 +198,8 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
         stable,
         decay_rate: DecayRateReport {
             exact: decay.exact,
+            resolution: decay.resolution,
+            resolved: decay.resolved(),
             certified: decay_best,
             order: decay_order,
             solves: decay_certificate.map_or(0, |c| c.solves),

@@ -74,8 +74,12 @@ impl SwitchingDesignRequest {
         if let Some((field, _)) = refused.iter().find(|r| r.1) {
             return Err(AppError::invalid(field, "not available with graphs (a set is designed for its switching delay, screened search)"));
         }
+        let limit = graphs.iter().map(|(_, g)| g.max_gain()).fold(f64::INFINITY, f64::min);
         let search = SearchSettings {
-            bounds: SearchBox { kp: check_range("kp_range", options.kp_range)?, kv: check_range("kv_range", options.kv_range)? },
+            bounds: SearchBox {
+                kp: check_range("kp_range", options.kp_range, limit)?,
+                kv: check_range("kv_range", options.kv_range, limit)?,
+            },
             grid: check_count("grid", options.grid, 2, MAX_GRID)?,
             starts: check_count("starts", options.starts, 1, MAX_STARTS)?,
             ..SearchSettings::default()

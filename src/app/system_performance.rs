@@ -89,13 +89,27 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
     let _export = crate::app::export::export_scope(request.export_sdpa.as_deref(), "system-performance")?;
     let decay = decay_rate(system, tau)?;
     let gain = l2_gain(system, tau, &decay)?;
-    let stable = decay.exact > 0.0;
+    // A rate within its resolution of 0 decides nothing: the exact margin's windows do.
+    let by_windows = match decay.resolved() {
+        true => None,
+        false => Some(crate::delay::exact_delay_margin(system)?.is_stable_at(tau) == Some(true)),
+    };
+    let stable = by_windows.unwrap_or(decay.exact > 0.0);
     let mut notes = vec![format!(
         "exact analysis: roots confirmed on det(sI - A - Ad e^(-s h)) to a relative residual of {ROOT_RESIDUAL:.0e}, \
          two Chebyshev discretizations ({} and {} nodes) agreeing",
         decay.nodes[0], decay.nodes[1]
     )];
-    if !stable {
+    if let Some(stable) = by_windows {
+        notes.push(format!(
+            "the rightmost root's real part {} is within the discretization's resolution {} of 0: its sign is not resolved, so \
+             no decay rate or L2 gain is claimed; the exact delay margin's stability windows find the system {} at h = {}",
+            crate::report::number(-decay.exact),
+            crate::report::number(decay.resolution),
+            if stable { "stable" } else { "not stable" },
+            crate::report::number(tau)
+        ));
+    } else if !stable {
         let root = decay.rightmost_roots.first().map_or(String::new(), |r| format!(" at {:.6e} {:+.6e}i", r.re, r.im));
         notes.push(format!(
             "unstable at tau = {tau}: the rightmost root{root} has real part {:.6e} >= 0, the L2 gain is infinite",
@@ -105,7 +119,7 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
     if system.io.is_none() {
         notes.push("no b_w/c in the system file: no L2 gain".into());
     }
-    let certify = stable && tau > 0.0;
+    let certify = stable && decay.resolved() && tau > 0.0;
     if tau == 0.0 {
         notes.push("no delay: the certificates need tau > 0".into());
     }
@@ -154,6 +168,8 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
         stable,
         decay_rate: DecayRateReport {
             exact: decay.exact,
+            resolution: decay.resolution,
+            resolved: decay.resolved(),
             certified: decay_best,
             order: decay_best.and(order),
             solves: decay_certificate.map_or(0, |c| c.solves),

@@ -61,6 +61,18 @@ pub enum DelayError {
     NonFinite { name: &'static str, i: usize, j: usize, value: f64 },
     #[error("gain {name} = {value} must be finite and > 0 (the tracking loop needs Kp > 0, Kv > 0)")]
     InvalidGain { name: &'static str, value: f64 },
+    #[error(
+        "gain {name} = {} is too large for this graph: it puts {} into the closed loop ({name} times the largest \
+         entry {} of L and B), above the 1e6 the exact analysis and the certificates accept; use {name} <= {}",
+        crate::report::number(*.value), crate::report::number(*.entry), crate::report::number(*.graph_scale),
+        crate::report::number(1e6 / *.graph_scale)
+    )]
+    GainTooLarge { name: &'static str, value: f64, entry: f64, graph_scale: f64 },
+    #[error(
+        "T(j{omega}) is singular to working precision: a root on the imaginary axis, or a loop so close to it \
+         (e.g. a gain near 0) that its L2 gain is not finite in floating point"
+    )]
+    SingularOnAxis { omega: f64 },
     #[error("delay tau = {0} must be finite and >= 0")]
     InvalidDelay(f64),
     #[error("the exact performance analysis takes at most {limit} vehicles (its discretized generator is dense), got {n}")]

@@ -78,6 +78,22 @@ pub struct DecayRate {
     /// Every eigenvalue of the finer discretization (they place the L2 sweep's grid).
     #[serde(skip)]
     pub candidates: Vec<C>,
+    /// The absolute accuracy of `exact`: 64 machine epsilons times the size of
+    /// the roots that matter. A rate within it of 0 does not decide stability (a slow mode near
+    /// `−Kp/Kv` with `Kp` near 0 is computed as noise of either sign).
+    pub resolution: f64,
+}
+
+/// Machine epsilons of absolute error allowed on a root's real part, relative to the size of the
+/// roots that matter: measured on the path with Kp/Kv from 1e-4 to 1e-14, the computed slow
+/// mode is off by 1e-15–2e-15 at a reach of about 3.4 (so 2–3 epsilons), with margin here.
+const RESOLUTION_ULPS: f64 = 64.0;
+
+impl DecayRate {
+    /// Whether `exact` is farther from 0 than [`DecayRate::resolution`] (its sign is then known).
+    pub fn resolved(&self) -> bool {
+        self.exact.abs() > self.resolution
+    }
 }
 
 /// The exact L2 gain from `w` to `[E_p; β u]`; `exact = None` means infinite (unstable at τ).
@@ -195,7 +211,7 @@ impl TrackingLoop {
             // ‖T⁻¹‖ = 1/σ_min(T): no inverse needed.
             let sigma_min = self.t(s).singular_values().min();
             if !(sigma_min > 0.0 && sigma_min.is_finite()) {
-                return Err(DelayError::Eigen(format!("T(j{omega}) is singular: a root on the axis")));
+                return Err(DelayError::SingularOnAxis { omega });
             }
             return Ok(1.0 / sigma_min);
         }
@@ -205,7 +221,7 @@ impl TrackingLoop {
     /// `G(jω) = [T⁻¹; β(s²T⁻¹ − I)]`, the response from `w` to `[E_p; β u]`.
     fn response(&self, omega: f64, beta: f64) -> Result<DMatrix<C>, DelayError> {
         let (s, n) = (C::new(0.0, omega), self.l.nrows());
-        let t_inv = self.t(s).try_inverse().ok_or_else(|| DelayError::Eigen(format!("T(j{omega}) is singular: a root on the axis")))?;
+        let t_inv = self.t(s).try_inverse().ok_or(DelayError::SingularOnAxis { omega })?;
         let effort = (&t_inv * (s * s) - DMatrix::<C>::identity(n, n)) * C::new(beta, 0.0);
         let mut g = DMatrix::<C>::zeros(2 * n, n);
         g.view_mut((0, 0), (n, n)).copy_from(&t_inv);
@@ -313,7 +329,13 @@ fn confirmed_roots(
 /// The decay rate from two discretizations (`n1` and 1.5 `n1` nodes) whose rightmost confirmed
 /// roots must agree, and with no candidate of both discretizations to the right of it (a root
 /// that could not be confirmed is never skipped: the decay rate is then refused).
-fn decay_rate_of(problem: &dyn Characteristic, fallback: Option<&dyn Characteristic>, n1: usize) -> Result<DecayRate, DelayError> {
+/// `scale`: the size of the roots that matter (for [`DecayRate::resolution`]).
+fn decay_rate_of(
+    problem: &dyn Characteristic,
+    fallback: Option<&dyn Characteristic>,
+    n1: usize,
+    scale: f64,
+) -> Result<DecayRate, DelayError> {
     let n2 = n1 + n1 / 2;
     // The coarse discretization only has to reproduce the rightmost root.
     let (coarse, coarse_candidates) = confirmed_roots(problem, fallback, n1, REPORTED_ROOTS)?;
@@ -334,7 +356,8 @@ fn decay_rate_of(problem: &dyn Characteristic, fallback: Option<&dyn Characteris
         )));
     }
     let rightmost_roots = fine.iter().filter(|r| r.im >= -1e-12).take(REPORTED_ROOTS).copied().collect();
-    Ok(DecayRate { exact: -b.re, rightmost_roots, nodes: [n1, n2], candidates })
+    let resolution = RESOLUTION_ULPS * f64::EPSILON * scale.max(1.0);
+    Ok(DecayRate { exact: -b.re, rightmost_roots, nodes: [n1, n2], candidates, resolution })
 }
 
 /// A candidate of the fine discretization, also in the coarse one (to 10⁻⁶ relative: an
@@ -352,13 +375,13 @@ fn unconfirmed_right_of(rightmost: &CharacteristicRoot, fine: &[C], coarse: &[C]
 pub fn tracking_decay_rate(graph: &Graph, kp: f64, kv: f64, tau: f64) -> Result<DecayRate, DelayError> {
     let problem = TrackingLoop::new(graph, kp, kv, tau)?;
     let first_order = GenericLoop::new(&problem.system, tau)?;
-    decay_rate_of(&problem, Some(&first_order), spectral_nodes(kp, kv, tau, problem.rho))
+    decay_rate_of(&problem, Some(&first_order), spectral_nodes(kp, kv, tau, problem.rho), reach(kp, kv, problem.rho))
 }
 
 /// `T(jω)⁻¹`: the frequency response from `w` to `E_p` at ω (for Bode plots and tests).
 pub fn tracking_sensitivity(graph: &Graph, kp: f64, kv: f64, tau: f64, omega: f64) -> Result<DMatrix<C>, DelayError> {
     let problem = TrackingLoop::new(graph, kp, kv, tau)?;
-    problem.t(C::new(0.0, omega)).try_inverse().ok_or_else(|| DelayError::Eigen(format!("T(j{omega}) is singular: a root on the axis")))
+    problem.t(C::new(0.0, omega)).try_inverse().ok_or(DelayError::SingularOnAxis { omega })
 }
 
 /// `G(jω) = [T⁻¹; β(s²T⁻¹ − I)]`: the frequency response from `w` to `[E_p; β u]` whose largest
@@ -423,7 +446,9 @@ pub fn tracking_l2_gain(graph: &Graph, kp: f64, kv: f64, tau: f64, beta: f64, de
     if !(beta.is_finite() && beta >= 0.0) {
         return Err(DelayError::InvalidWeight(beta));
     }
-    if decay.exact <= 0.0 {
+    // Unstable, or a rate within its resolution of 0: the gain is infinite, or beyond what
+    // floating point resolves (of the order of 1/resolution).
+    if decay.exact <= 0.0 || !decay.resolved() {
         return Ok(L2Gain { exact: None, peak_omega: None, effort_weight: beta, omega_bound: None, evaluations: 0 });
     }
     tracking_sweep(&TrackingLoop::new(graph, kp, kv, tau)?, beta, &decay.candidates)
@@ -614,7 +639,8 @@ fn low_rank_factors(ad: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
 /// Newton-refined and confirmed on `T(s)` to [`ROOT_RESIDUAL`] (module docs).
 pub fn decay_rate(system: &DelaySystem, tau: f64) -> Result<DecayRate, DelayError> {
     let problem = GenericLoop::new(system, tau)?;
-    decay_rate_of(&problem, None, problem.nodes())
+    let scale = system.a.norm() + system.ad.norm();
+    decay_rate_of(&problem, None, problem.nodes(), scale)
 }
 
 /// The exact L2 gain (H∞ norm) of `C(sI − A − A_d e^{−sh})⁻¹B_w + D` at `h = tau`, `None` when
@@ -622,15 +648,12 @@ pub fn decay_rate(system: &DelaySystem, tau: f64) -> Result<DecayRate, DelayErro
 /// is not positive. `peak_omega = ∞` when the supremum is `‖D‖`, approached at high frequency.
 pub fn l2_gain(system: &DelaySystem, tau: f64, decay: &DecayRate) -> Result<Option<L2Gain>, DelayError> {
     let Some(io) = &system.io else { return Ok(None) };
-    if decay.exact <= 0.0 {
+    if decay.exact <= 0.0 || !decay.resolved() {
         return Ok(Some(L2Gain { exact: None, peak_omega: None, effort_weight: 0.0, omega_bound: None, evaluations: 0 }));
     }
     let problem = GenericLoop::new(system, tau)?;
     let f = |omega: f64| -> Result<f64, DelayError> {
-        let t_inv = problem
-            .t(C::new(0.0, omega))
-            .try_inverse()
-            .ok_or_else(|| DelayError::Eigen(format!("T(j{omega}) is singular: a root on the axis")))?;
+        let t_inv = problem.t(C::new(0.0, omega)).try_inverse().ok_or(DelayError::SingularOnAxis { omega })?;
         let g = io.c.map(|v| C::new(v, 0.0)) * t_inv * io.b_w.map(|v| C::new(v, 0.0)) + io.d.map(|v| C::new(v, 0.0));
         Ok(g.singular_values().max())
     };

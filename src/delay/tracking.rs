@@ -37,9 +37,19 @@ fn check_gains(kp: f64, kv: f64) -> Result<(), DelayError> {
 /// The 2n-dimensional delay system `Ė = A0 E + A1 E(t − τ)` of the nominal loop (31)/(33).
 pub fn tracking_delay_system(graph: &Graph, kp: f64, kv: f64) -> Result<DelaySystem, DelayError> {
     check_gains(kp, kv)?;
+    // The loop's entries are the gains times those of L and B: name the gain, not an entry the
+    // user never wrote, when they exceed what the system accepts.
+    let (l, b) = (graph.laplacian(), graph.pinning());
+    let graph_scale = graph.gain_scale();
+    for (name, value) in [("Kp", kp), ("Kv", kv)] {
+        let entry = value * graph_scale;
+        if entry > super::system::MAX_ENTRY {
+            return Err(DelayError::GainTooLarge { name, value, entry, graph_scale });
+        }
+    }
     // A0 = M ⊗ I − NK ⊗ L (neighbours, undelayed), A1 = −NK ⊗ B (the delayed target term).
-    let a0 = crate::model::closed_loop(kp, kv, &graph.laplacian());
-    let a1 = -crate::model::feedback(kp, kv, &graph.pinning());
+    let a0 = crate::model::closed_loop(kp, kv, &l);
+    let a1 = -crate::model::feedback(kp, kv, &b);
     DelaySystem::new(a0, a1)
 }
 
@@ -287,15 +297,31 @@ impl MuProblem for TrackingProblem {
     /// −2Kp/(Kv + √(Kv² − 4Kp/λ)) (increasing) above, so its maximum over spec(H) (the abscissa,
     /// and the mode closest to the axis) is at λ_min(H) or λ_max(H).
     fn roots_at_zero(&self) -> Result<RootsAtZero, DelayError> {
+        // The modes s² + Kv λ s + Kp λ at the ends of spec(H) (the rightmost root over λ is at an
+        // end). A real pair is computed without cancellation (the small root by Vieta, q / big):
+        // with Kp ≪ Kv² λ the textbook formula returns 0 for the root ≈ −Kp/Kv.
         let mut roots = Vec::with_capacity(4);
         for l in [self.h_range.0, self.h_range.1] {
             let (p, q) = (self.kv * l, self.kp * l);
-            let disc = c64::new(p * p - 4.0 * q, 0.0).sqrt();
-            roots.push((c64::new(-p, 0.0) + disc) / 2.0);
-            roots.push((c64::new(-p, 0.0) - disc) / 2.0);
+            let disc = p * p - 4.0 * q;
+            if disc >= 0.0 {
+                let big = -(p + disc.sqrt()) / 2.0;
+                roots.push(c64::new(big, 0.0));
+                roots.push(c64::new(if big != 0.0 { q / big } else { 0.0 }, 0.0));
+            } else {
+                let im = (-disc).sqrt() / 2.0;
+                roots.push(c64::new(-p / 2.0, im));
+                roots.push(c64::new(-p / 2.0, -im));
+            }
         }
         let scale = self.h_range.1.max(1.0) * (self.kp + self.kv);
-        Ok(RootsAtZero::from_eigenvalues(&roots, scale))
+        let counted = RootsAtZero::from_eigenvalues(&roots, scale);
+        // With λ_min(H) > 0 both coefficients are positive, so every root lies in the open left
+        // half-plane (Routh–Hurwitz) however close to the axis: no tolerance decides it.
+        Ok(match self.h_range.0 > 0.0 {
+            true => RootsAtZero { unstable: 0, marginal: false, abscissa: counted.abscissa },
+            false => counted,
+        })
     }
 }
 

@@ -173,6 +173,21 @@ impl Graph {
         DMatrix::from_diagonal(&self.informed)
     }
 
+    /// The largest |entry| of L and B: the closed loop's entries are the gains times these, so
+    /// the gains a graph admits are bounded by the largest accepted entry over this.
+    pub fn gain_scale(&self) -> f64 {
+        let degrees = self.adjacency.column_sum();
+        let largest = |v: &DVector<f64>| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let off = self.adjacency.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        largest(&degrees).max(off).max(largest(&self.informed))
+    }
+
+    /// The largest gain (Kp or Kv) whose closed loop stays within the entries the exact analysis
+    /// and the certificates accept (1e6), and within the gains files' own limit 1e6.
+    pub fn max_gain(&self) -> f64 {
+        (1e6 / self.gain_scale()).min(1e6)
+    }
+
     /// H = L + B, positive definite under Assumptions 1–2.
     pub fn h(&self) -> DMatrix<f64> {
         self.laplacian() + self.pinning()

@@ -53,7 +53,11 @@ fn exact_report(source: &str, report: &DelayMarginReport) -> String {
     if report.stable_at_zero {
         let _ = writeln!(s, "At h = 0: stable (A + Ad is Hurwitz; rightmost root Re = {:.6})", report.abscissa_at_zero);
     } else if report.marginal_at_zero {
-        let _ = writeln!(s, "At h = 0: NOT asymptotically stable (A + Ad has an eigenvalue on the imaginary axis)");
+        let _ = writeln!(
+            s,
+            "At h = 0: NOT DECIDED (A + Ad has an eigenvalue within 1e-12, relative, of the imaginary axis; rightmost Re = {}): no stability claimed",
+            crate::report::number(report.abscissa_at_zero)
+        );
     } else {
         let _ = writeln!(
             s,
@@ -68,7 +72,7 @@ fn exact_report(source: &str, report: &DelayMarginReport) -> String {
         DelayMargin::StableForAllDelays => {
             writeln!(s, "Exact delay margin: none, stable for every delay h >= 0 (no root ever reaches the imaginary axis)")
         }
-        DelayMargin::UnstableAtZero => writeln!(s, "Exact delay margin: not defined (unstable at h = 0)"),
+        DelayMargin::UnstableAtZero => writeln!(s, "Exact delay margin: not defined (not proved stable at h = 0)"),
     };
     let _ = writeln!(s, "Stability windows: {}", windows_text(&report.stability_windows, 6));
     if let Some(h) = report.windows_horizon {

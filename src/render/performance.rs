@@ -16,7 +16,7 @@ impl Render for PerformanceOutcome {
             crate::report::number(self.tau)
         );
         let d = &self.decay_rate;
-        let _ = writeln!(s, "  decay rate       {:>14} 1/s   ({})", readable(d.exact), if self.stable { "stable" } else { "UNSTABLE" });
+        let _ = writeln!(s, "  decay rate       {}", rate_line(d.exact, d.resolution, d.resolved, self.stable, " 1/s"));
         match (d.certified, d.order) {
             (Some(c), Some(o)) => {
                 let _ = writeln!(s, "  certified decay  {:>14} 1/s   (order {o}, {:.4} of exact)", readable(c), c / d.exact);
@@ -29,6 +29,9 @@ impl Render for PerformanceOutcome {
         match (g.exact, g.peak_omega) {
             (Some(v), Some(w)) => {
                 let _ = writeln!(s, "  L2 gain w -> [E_p; {} u] {:>10.6}   at omega = {:.6} rad/s", g.effort_weight, v, w);
+            }
+            _ if self.stable => {
+                let _ = writeln!(s, "  L2 gain w -> [E_p; {} u]    not resolved (the decay rate is not)", g.effort_weight);
             }
             _ => {
                 let _ = writeln!(s, "  L2 gain w -> [E_p; {} u]        inf   (unstable)", g.effort_weight);
@@ -46,7 +49,7 @@ impl Render for SystemPerformanceOutcome {
         let source = self.source.as_deref().map_or(String::new(), |p| format!(" {p}"));
         let _ = writeln!(s, "Performance of the delay system{source}, n = {}, h = {}", self.n, self.tau);
         let d = &self.decay_rate;
-        let _ = writeln!(s, "  decay rate       {:>14.6}   ({})", d.exact, if self.stable { "stable" } else { "UNSTABLE" });
+        let _ = writeln!(s, "  decay rate       {}", rate_line(d.exact, d.resolution, d.resolved, self.stable, ""));
         match (d.certified, d.order) {
             (Some(c), Some(o)) => {
                 let _ = writeln!(s, "  certified decay  {c:>14.6}   (order {o}, {:.4} of exact)", c / d.exact);
@@ -90,5 +93,18 @@ fn roots_and_notes(s: &mut String, roots: &[crate::delay::CharacteristicRoot], n
     }
     for note in notes {
         let _ = writeln!(s, "  note: {note}");
+    }
+}
+
+/// The decay rate and the verdict it supports; within its resolution of 0 it supports none, and
+/// the verdict is the exact margin's (the notes say so).
+fn rate_line(exact: f64, resolution: f64, resolved: bool, stable: bool, unit: &str) -> String {
+    match resolved {
+        true => format!("{:>14}{unit}   ({})", readable(exact), if stable { "stable" } else { "UNSTABLE" }),
+        false => format!(
+            "|rate| <= {}{unit}   (not resolved; {} by the exact margin's windows)",
+            crate::report::number(resolution),
+            if stable { "stable" } else { "not stable" }
+        ),
     }
 }

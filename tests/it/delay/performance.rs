@@ -590,3 +590,32 @@ fn a_tiny_kp_keeps_its_slow_roots_in_the_exact_decay_rate() {
         }
     }
 }
+
+/// Kp far below Kv leaves a slow mode near `−Kp/Kv`. Down to Kp = 1e-8 the computed rate follows
+/// the series `Kp/Kv (1 + Kp/(Kv² λ) + …)` (second route) and is `resolved`. Below the
+/// resolution it was noise of either sign: Kp = 1e-300 printed "UNSTABLE" with −1.9e-15. Now
+/// the rate is not resolved, no L2 gain is claimed, and stability comes from the exact margin's
+/// windows (the loop is stable at 0.1 s, far below its margin).
+#[test]
+fn a_decay_rate_below_its_resolution_claims_no_sign() {
+    let g = graph("path-ends");
+    let kv = 1.0;
+    for kp in [1e-4, 1e-6, 1e-8] {
+        let d = tracking_decay_rate(&g, kp, kv, 0.1).unwrap();
+        assert!(d.resolved(), "kp = {kp:e}: {} within {}", d.exact, d.resolution);
+        assert!((d.exact - kp / kv).abs() <= 1e-3 * kp / kv, "kp = {kp:e}: {} against {}", d.exact, kp / kv);
+    }
+    let tiny = tracking_decay_rate(&g, 1e-300, 0.05, 0.1).unwrap();
+    assert!(!tiny.resolved(), "{} with resolution {}", tiny.exact, tiny.resolution);
+    assert!(tiny.resolution < 1e-12);
+    let margin = tracking_exact_margin(&g, 1e-300, 0.05).unwrap();
+    assert_eq!(margin.is_stable_at(0.1), Some(true));
+    let gains = uuvlmi::Gains::pd(1e-300, 0.05);
+    let request = uuvlmi::app::performance::PerformanceRequest::new(g, gains, 0.1, 1.0, None).unwrap();
+    let out = uuvlmi::app::performance::performance(&request).unwrap();
+    assert!(out.stable && !out.decay_rate.resolved);
+    assert!(out.l2_gain.exact.is_none() && out.decay_rate.certified.is_none());
+    assert!(out.notes.iter().any(|n| n.contains("not resolved") && n.contains("windows find the loop stable")), "{:?}", out.notes);
+    let human = uuvlmi::render::Render::human(&out);
+    assert!(!human.contains("UNSTABLE") && human.contains("not resolved"), "{human}");
+}

@@ -295,3 +295,35 @@ proptest! {
         assert_reports_agree(&format!("{:?} Kp={kp} Kv={kv}", serde_json::to_string(&graph).unwrap()), &reduced, &generic);
     }
 }
+
+/// A position gain far below the velocity gain leaves a slow real mode `s ≈ −Kp/Kv` per
+/// eigenvalue of H: stable at τ = 0 however small (both coefficients of `s² + Kv λ s + Kp λ` are
+/// positive). The textbook quadratic formula cancels it to 0 and the loop was reported
+/// "UNSTABLE at tau = 0" for Kp ≤ 1e-12. Second route: the series of the small root,
+/// `s = −(Kp/Kv)(1 + Kp/(Kv² λ) + …)`, at the two ends of spec(H).
+#[test]
+fn a_tiny_position_gain_is_stable_at_zero_with_the_slow_mode_resolved() {
+    let g = Graph::new(PATH.iter().map(|r| r.to_vec()).collect(), vec![1.0, 0.0, 1.0]).unwrap();
+    for kp in [1e-12, 1e-100, 1e-300] {
+        let kv = 1.0;
+        let report = tracking_exact_margin(&g, kp, kv).unwrap();
+        assert!(report.stable_at_zero && !report.marginal_at_zero, "kp = {kp:e}");
+        let slow = -kp / kv;
+        let rel = (report.abscissa_at_zero - slow).abs() / slow.abs();
+        assert!(rel < 1e-9, "kp = {kp:e}: abscissa {:e} against {slow:e}", report.abscissa_at_zero);
+        assert!(matches!(report.margin, DelayMargin::Finite { .. }), "kp = {kp:e}: {:?}", report.margin);
+    }
+}
+
+/// Gains whose loop has entries above what the analysis accepts are refused naming the gain
+/// and the largest one the graph admits (1e6 over the graph's largest entry of L and B).
+#[test]
+fn a_gain_too_large_for_the_graph_names_itself() {
+    let g = Graph::new(PATH.iter().map(|r| r.to_vec()).collect(), vec![1.0, 0.0, 1.0]).unwrap();
+    assert_eq!(g.gain_scale(), 2.0);
+    assert_eq!(g.max_gain(), 5e5);
+    assert!(tracking_delay_system(&g, 5e5, 5e5).is_ok());
+    let e = tracking_delay_system(&g, 1.0, 5.000001e5).unwrap_err();
+    assert!(matches!(e, DelayError::GainTooLarge { name: "Kv", .. }), "{e}");
+    assert!(e.to_string().contains("use Kv <= 500000"), "{e}");
+}

@@ -34,6 +34,22 @@ fn absurd_magnitudes_are_refused_at_the_boundary() {
     );
 }
 
+/// Gains at the documented limit 1e6 put 2e6 into this graph's loop: the error names the gain
+/// and the largest one the graph admits, not `a[4][1]`; a design range reaching past it is
+/// refused by its flag before any search (was `NoConvergence` from the exact analysis).
+#[test]
+fn gains_too_large_for_the_graph_are_named_with_the_largest_admitted() {
+    let gains = temp_file(TAG, "huge-gains.json", r#"{"kp": 1e6, "kv": 1e6}"#);
+    let graph = example("graphs/path-ends.json");
+    for cmd in [&["margin"][..], &["check", "--criterion", "bessel-legendre", "--tau", "0.1"][..]] {
+        let o = uuvlmi(&[cmd, &["--graph", &graph, "--gains", &gains]].concat());
+        refused(&o, &["Kp = 1e6", "use Kp <= 500000"]);
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("a[4][1]"));
+    }
+    let o = uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--kp-range", "1e-300:1e300"]);
+    refused(&o, &["--kp-range", "1e300", "at most 500000"]);
+}
+
 #[test]
 fn a_device_or_a_link_to_one_is_read_with_a_bound() {
     // /dev/zero never ends: every input file is read through a bound (docs/sdplib.md#size-limits

@@ -119,3 +119,27 @@ fn integral_action_takes_out_most_of_a_currents_steady_error() {
     assert!(zx.last().unwrap().abs() > 1e-3);
     assert!(without.trajectory.column("uuv1_zx").is_none());
 }
+
+/// The shipped robust fleet (examples/bluerov2-fleet-robust.json) does what its note says, on a
+/// CI-sized campaign (24 draws, seed 7; docs/robustness.md has 500): no draw diverges, the worst
+/// ultimate error stays below issue 23's 0.5 m, and the nominal loop with the integrator is
+/// certified for the scenario's 1 s transport delay with its lost packets (second route: the
+/// sampled certificate below the exact margin of the same loop).
+#[test]
+fn the_shipped_robust_fleet_stays_within_half_a_metre_and_keeps_its_certificate() {
+    use uuvlmi::app::monte_carlo::{monte_carlo, MonteCarloRequest};
+    use uuvlmi::app::time_varying::SamplingSpec;
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/bluerov2-fleet-robust.json");
+    let request = MonteCarloRequest::from_path(&path, 24, 7).unwrap().with_envelope(false);
+    let out = monte_carlo(&request, &|_| {}).unwrap();
+    assert_eq!(out.diverged, 0, "{:?}", out.rows.iter().filter(|r| r.verdict == Verdict::Diverged).map(|r| r.index).collect::<Vec<_>>());
+    let worst = out.ultimate_position_error.as_ref().unwrap().worst_m;
+    assert!(worst <= 0.5, "worst ultimate error {worst} m");
+    let fleet = Scenario::from_path(&path).unwrap();
+    let mut margin = BoundsRequest::new(fleet.graph.clone(), fleet.gains.clone(), Some(&["exact"]), None).unwrap();
+    margin.sampling = Some(SamplingSpec::new(Some(0.25), None, 1).unwrap());
+    let b = bounds(&margin).unwrap().bounds;
+    let sampled = b.max_tau.sampled.flatten().expect("a sampled certificate");
+    assert!(sampled >= 1.0, "certified transport delay {sampled} s below the scenario's 1 s");
+    assert!(sampled < b.max_tau.exact.flatten().unwrap());
+}
