@@ -7,6 +7,27 @@ fn bound(x: Option<f64>) -> String {
     x.map_or("none proved".into(), |v| format!("{v:.10e}"))
 }
 
+/// The block sizes as runs (`[3, -2 x 4]`), at most [`SHOWN_RUNS`] of them: a file with 200,000
+/// blocks made this one line 600 KB long.
+fn block_summary(blocks: &[i64]) -> String {
+    let mut runs: Vec<(i64, usize)> = Vec::new();
+    for &b in blocks {
+        match runs.last_mut() {
+            Some((size, count)) if *size == b => *count += 1,
+            _ => runs.push((b, 1)),
+        }
+    }
+    let mut shown: Vec<String> =
+        runs.iter().take(SHOWN_RUNS).map(|&(b, k)| if k == 1 { b.to_string() } else { format!("{b} x {k}") }).collect();
+    if runs.len() > SHOWN_RUNS {
+        shown.push(format!("... {} blocks in all", blocks.len()));
+    }
+    format!("[{}]", shown.join(", "))
+}
+
+/// Runs of equal block sizes the human report lists.
+const SHOWN_RUNS: usize = 12;
+
 fn value(x: Option<f64>) -> String {
     x.map_or("none".into(), |v| format!("{v:.10e}"))
 }
@@ -15,7 +36,7 @@ impl Render for SdpOutcome {
     fn human(&self) -> String {
         let mut s = String::new();
         let source = self.source.as_deref().unwrap_or("given text");
-        let _ = writeln!(s, "SDP {source}: m = {}, blocks {:?}", self.m, self.blocks);
+        let _ = writeln!(s, "SDP {source}: m = {}, blocks {}", self.m, block_summary(&self.blocks));
         let radius = self.certificate.as_ref().and_then(|c| c.radius).map_or("infinity".into(), |r| format!("{r:.3e}"));
         let _ = match (self.status, self.objective) {
             ("optimal", Some(v)) => writeln!(s, "OPTIMAL (verified, upper bound proved): c'x = {v:.10e}"),

@@ -325,6 +325,11 @@ pub struct Scenario {
 /// mass vanish, and no feedback-linearizing certificate can hold.
 pub const MAX_UNCERTAINTY: f64 = 0.9;
 
+/// The largest current speed [m/s] a scenario states (`current`, `current_max`): an input bound,
+/// far above the few m/s of the strongest tidal streams; beyond it the dynamics are meaningless
+/// (a current of 1e308 m/s reached the simulator's step-size check as NaN).
+const MAX_CURRENT: f64 = 10.0;
+
 /// `uncertainty` with `"all"` expanded to every coefficient (explicit keys override it),
 /// validated by name.
 fn expand_uncertainty(given: &BTreeMap<String, f64>) -> Result<BTreeMap<String, f64>, SimError> {
@@ -428,11 +433,23 @@ impl Scenario {
             estimator: file.estimator.unwrap_or(Estimator::Adaptive),
             heading: file.heading.unwrap_or_default(),
             thrust_limit: file.thrust_limit,
-            current: file.current.unwrap_or([0.0, 0.0]),
+            current: match file.current {
+                Some(c) if !(c[0].is_finite() && c[1].is_finite() && c[0].hypot(c[1]) <= MAX_CURRENT) => {
+                    return Err(bad(format!(
+                        "`current` = [{}, {}]: its speed must be at most {MAX_CURRENT} m/s (far above any current a UUV operates in)",
+                        crate::report::number(c[0]),
+                        crate::report::number(c[1])
+                    )))
+                }
+                c => c.unwrap_or([0.0, 0.0]),
+            },
             uncertainty: expand_uncertainty(&file.uncertainty)?,
             current_max: {
                 let speed = file.current.map_or(0.0, |c| c[0].hypot(c[1]));
                 match file.current_max {
+                    Some(c) if c > MAX_CURRENT => {
+                        return Err(bad(format!("current_max = {} must be at most {MAX_CURRENT} m/s", crate::report::number(c))))
+                    }
                     Some(c) if c.is_finite() && c >= speed => c,
                     Some(c) if c.is_finite() && c >= 0.0 => {
                         return Err(bad(format!("`current` has speed {speed} m/s, above `current_max` = {c} m/s")))

@@ -7,6 +7,7 @@ mod common;
 mod errors;
 mod known_optima;
 mod lyapunov;
+mod planted;
 mod sdpa;
 mod sdplib;
 mod sparse_kron;

@@ -1,5 +1,5 @@
 //! A structured fuzz run of every input-file parser (graph, gains, delay system, vehicle,
-//! scenario, SDPA `.dat-s`): 1.2·10⁵ generated documents, valid and malformed, with hostile numbers (±1e308,
+//! scenario and its channel keys, SDPA `.dat-s`): 1.5·10⁵ generated documents, valid and malformed, with hostile numbers (±1e308,
 //! subnormals, huge integers), wrong types, ragged and empty arrays, unknown keys. Each parser must
 //! return a value or a typed error, never panic; a graph or system that parses must be usable
 //! (its H spectrum, its undelayed matrix are finite). Failing seeds persist beside this module.
@@ -238,4 +238,100 @@ proptest! {
             }
         }
     }
+}
+
+/// A scenario's `delay` (the channel: constant, sampled with losses, random, switching, a CSV
+/// file): mostly a kind with its own keys (so the realization is reached), each an ordinary or a
+/// hostile value; sometimes any keys, and kinds that do not exist.
+fn delay_object() -> impl Strategy<Value = Value> {
+    // Mostly plausible values (drop probabilities and counts included), else hostile ones.
+    let value = prop_oneof![
+        4 => (0.0f64..1.0).prop_map(|x| json!(x)),
+        2 => (0u32..4).prop_map(|k| json!(k)),
+        1 => entry(),
+    ];
+    let own = move |kind: &'static str, keys: &'static [&'static str]| {
+        prop::collection::vec(value.clone(), keys.len()).prop_map(move |vals| {
+            let mut m = serde_json::Map::new();
+            m.insert("kind".into(), json!(kind));
+            for (k, v) in keys.iter().zip(vals) {
+                m.insert((*k).into(), v);
+            }
+            Value::Object(m)
+        })
+    };
+    let keys = &["tau", "period", "max_drops", "drop_probability", "min", "max", "max_rate", "file"];
+    let kind = prop::sample::select(vec!["constant", "sampled", "random", "switching", "csv", "lossy", ""]);
+    let any_keys = (kind, object(keys, entry())).prop_map(|(kind, mut obj)| {
+        obj["kind"] = json!(kind);
+        obj
+    });
+    prop_oneof![
+        2 => own("constant", &["tau"]),
+        4 => own("sampled", &["period", "tau", "max_drops", "drop_probability"]),
+        3 => own("random", &["min", "max", "max_rate"]),
+        3 => own("switching", &["min", "max", "period"]),
+        1 => own("csv", &["file"]),
+        3 => any_keys,
+    ]
+}
+
+/// One channel document: it parses or says why; one that parses realizes a delay (or says why)
+/// whose τ(t) is finite and inside the profile's own bounds. `Ok(true)` when it parsed.
+fn channel_case(delay: Value, seed: u64) -> Result<bool, TestCaseError> {
+    // The paper's Example 2 scenario, its `tau` replaced by the channel, one second long.
+    static EXAMPLE: std::sync::OnceLock<Value> = std::sync::OnceLock::new();
+    let mut doc = EXAMPLE
+        .get_or_init(|| serde_json::from_str(&std::fs::read_to_string(crate::common::example("paper-example2.json")).unwrap()).unwrap())
+        .clone();
+    let m = doc.as_object_mut().unwrap();
+    m.remove("tau");
+    m.insert("duration".into(), json!(1.0));
+    m.insert("dt".into(), json!(0.01));
+    m.insert("delay".into(), delay);
+    let base = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples"));
+    let s = match uuvlmi::sim::Scenario::from_json_str(&doc.to_string(), base) {
+        Ok(s) => s,
+        Err(e) => {
+            prop_assert!(!e.to_string().is_empty());
+            return Ok(false);
+        }
+    };
+    let profile = s.delay.expect("a parsed delay");
+    let (lo, hi) = profile.bounds();
+    if let Ok(r) = profile.realize(seed, s.duration) {
+        for k in 0..=20 {
+            let t = s.duration * k as f64 / 20.0;
+            for side in [uuvlmi::sim::Side::After, uuvlmi::sim::Side::Before] {
+                let tau = r.delay(t, side);
+                prop_assert!(tau.is_finite() && tau >= lo - 1e-9 && tau <= hi + 1e-9, "{doc}: tau({t}) = {tau} outside [{lo}, {hi}]");
+            }
+        }
+    }
+    Ok(true)
+}
+
+proptest! {
+    #![proptest_config(cases(25_000))]
+
+    /// The channel keys ([`channel_case`]).
+    #[test]
+    fn channel_keys_parse_or_say_why(delay in delay_object(), seed in any::<u64>()) {
+        channel_case(delay, seed)?;
+    }
+}
+
+/// The channel fuzz is not vacuous: a good share of its documents parse and reach the
+/// realization.
+#[test]
+fn channel_fuzz_reaches_the_realization() {
+    let parsed = std::cell::Cell::new(0usize);
+    let mut runner = proptest::test_runner::TestRunner::new(cases(2_000));
+    runner
+        .run(&(delay_object(), any::<u64>()), |(d, seed)| {
+            parsed.set(parsed.get() + usize::from(channel_case(d, seed)?));
+            Ok(())
+        })
+        .unwrap();
+    assert!(parsed.get() >= 200, "only {} of 2000 channel documents parsed", parsed.get());
 }

@@ -50,6 +50,35 @@ fn gains_too_large_for_the_graph_are_named_with_the_largest_admitted() {
     refused(&o, &["--kp-range", "1e300", "at most 500000"]);
 }
 
+/// A current of 1e308 m/s reached the simulator's step-size check as NaN ("could not compute the
+/// Jacobian's eigenvalues"): the scenario refuses it by name, as it does `current_max`.
+#[test]
+fn an_absurd_current_is_refused_by_name() {
+    for (key, value) in [("current", serde_json::json!([1e308, 0.0])), ("current_max", serde_json::json!(1e308))] {
+        let scenario = ScenarioCopy::new(key, |s| s[key] = value.clone());
+        let dir = std::path::PathBuf::from(temp_file(&format!("{TAG}-{key}"), ".keep", "")).parent().unwrap().join("run");
+        let o = uuvlmi(&["simulate", "--scenario", &scenario.0, "--out", dir.to_str().unwrap()]);
+        refused(&o, &[key, "at most 10 m/s"]);
+        assert!(!dir.exists(), "a refused scenario writes nothing");
+    }
+}
+
+/// 200,000 one-sided blocks made the report's first line 600 KB long (the audit): the sizes
+/// are listed as runs, at most twelve of them.
+#[test]
+fn many_blocks_are_summarized_in_the_report() {
+    let sdpa = |sizes: &[&str]| format!("1\n{}\n{}\n1.0\n0 1 1 1 1.0\n1 1 1 1 1.0\n", sizes.len(), sizes.join(" "));
+    let equal = temp_file(TAG, "many-blocks.dat-s", &sdpa(&vec!["1"; 200_000]));
+    let alternating: Vec<&str> = (0..100).map(|k| if k % 2 == 0 { "1" } else { "-2" }).collect();
+    let mixed = temp_file(TAG, "mixed-blocks.dat-s", &sdpa(&alternating));
+    for (file, needle) in [(&equal, "blocks [1 x 200000]"), (&mixed, "... 100 blocks in all]")] {
+        let o = uuvlmi(&["sdp", "--file", file]);
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.lines().all(|l| l.len() < 400), "a line of {} chars", out.lines().map(str::len).max().unwrap_or(0));
+        assert!(out.contains(needle), "{}", out.lines().next().unwrap_or(""));
+    }
+}
+
 #[test]
 fn a_device_or_a_link_to_one_is_read_with_a_bound() {
     // /dev/zero never ends: every input file is read through a bound (docs/sdplib.md#size-limits
