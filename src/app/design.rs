@@ -422,6 +422,8 @@ pub struct ScreenedReport {
     pub bound_evaluations: usize,
     pub objective_evaluations: usize,
     pub lkf_solves: usize,
+    /// Grid points never tried because the tries ran out before one certified (0: none left).
+    pub untried_grid_points: usize,
 }
 
 impl SearchReport {
@@ -474,6 +476,7 @@ impl SearchReport {
             bound_evaluations: r.bound_evaluations,
             objective_evaluations: r.objective_evaluations,
             lkf_solves,
+            untried_grid_points: r.untried_grid_points,
         });
         report
     }
@@ -541,6 +544,9 @@ pub struct CriterionBest {
     pub kv: Option<f64>,
     /// Evaluations of that search.
     pub evaluations: usize,
+    /// Grid points of that search never tried (its tries ran out first): with `tau_star` `None`,
+    /// "nothing certified" is then about the points tried only.
+    pub untried_grid_points: usize,
 }
 
 /// What `--validate` measured: the default scenario's simulation (its keys at the top level)
@@ -589,14 +595,15 @@ fn performance_objective(request: &DesignRequest, kp: f64, kv: f64, with_criteri
         tally.certified.fetch_add(1, Ordering::Relaxed);
     }
     let value = match request.objective {
-        DesignObjective::Decay => tracking_decay_rate(g, kp, kv, tau).map(|d| Some(d.exact)),
+        // A rate within its resolution of 0 is no value to rank (docs/performance.md).
+        DesignObjective::Decay => tracking_decay_rate(g, kp, kv, tau).map(|d| d.resolved().then_some(d.exact)),
         _ => tracking_l2_gain_of_stable_loop(g, kp, kv, tau, request.effort_weight).map(|l2| l2.exact.map(|gamma| -gamma)),
     };
     match value {
         // Gains so fast that the discretization cannot resolve them at this τ: outside the search.
         Err(DelayError::DelayTooLong { .. }) => Ok(None),
         // A loop numerically on the axis (Kp near 0): its L2 gain is not finite, no candidate.
-        Err(DelayError::SingularOnAxis { .. }) => Ok(None),
+        Err(DelayError::SingularOnAxis { .. } | DelayError::RateNotResolved { .. }) => Ok(None),
         other => Ok(other?),
     }
 }
@@ -709,6 +716,7 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
                 kp: best.best.value.map(|_| best.best.kp),
                 kv: best.best.value.map(|_| best.best.kv),
                 evaluations: best.evaluations,
+                untried_grid_points: best.report.screened.as_ref().map_or(0, |r| r.untried_grid_points),
             };
             notes.extend(unmet_constraints(request, constraints, &best, found.evaluations));
             criterion_best = Some(best);
@@ -793,6 +801,14 @@ fn unmet_constraints(request: &DesignRequest, c: &ConstraintReport, best: &Crite
         format!(
             "no gains in the box keep the exact delay margin >= {k} x tau = {} s (the {objective} objective's constraint; \
              {evaluations} points evaluated): a larger box, a smaller --delay-factor, or --objective delay (the largest certified delay)",
+            crate::report::number(c.exact_margin_at_least)
+        )
+    } else if c.criterion_checks == 0 {
+        format!(
+            "{} of the {evaluations} points evaluated keep the exact delay margin >= {k} x tau = {} s, but the {objective} objective \
+             has a value at none of them (a gain or rate floating point does not resolve, e.g. with Kp near 0), so {label} was \
+             checked at none",
+            c.keeps_margin,
             crate::report::number(c.exact_margin_at_least)
         )
     } else {

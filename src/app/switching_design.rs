@@ -191,8 +191,12 @@ pub fn switching_design(
         notes,
     };
     if r.best.value.is_none() {
+        let untried = match r.untried_grid_points {
+            0 => String::new(),
+            k => format!("; {k} grid points were not tried (the tries stop after {}, largest margin first)", screen.max_grid_tries),
+        };
         outcome.notes.push(format!(
-            "NOT CERTIFIED: the order-{order} common functional certifies no delay for any gains evaluated in the box ({} evaluations)",
+            "NOT CERTIFIED: the order-{order} common functional certifies no delay for any gains evaluated in the box ({} evaluations{untried})",
             outcome.search.evaluations
         ));
         return Ok(outcome);

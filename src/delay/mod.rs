@@ -73,6 +73,11 @@ pub enum DelayError {
          (e.g. a gain near 0) that its L2 gain is not finite in floating point"
     )]
     SingularOnAxis { omega: f64 },
+    #[error(
+        "the rightmost characteristic root has real part {} within the resolution {} of the axis: the L2 gain is not resolved",
+        crate::report::number(*.abscissa), crate::report::number(*.resolution)
+    )]
+    RateNotResolved { abscissa: f64, resolution: f64 },
     #[error("delay tau = {0} must be finite and >= 0")]
     InvalidDelay(f64),
     #[error("the exact performance analysis takes at most {limit} vehicles (its discretized generator is dense), got {n}")]

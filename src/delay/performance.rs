@@ -463,6 +463,13 @@ pub fn tracking_l2_gain_of_stable_loop(graph: &Graph, kp: f64, kv: f64, tau: f64
     let problem = TrackingLoop::new(graph, kp, kv, tau)?;
     let nodes = spectral_nodes(kp, kv, tau, problem.rho);
     let hints = problem.candidates(nodes)?;
+    // A root within the resolution of the axis (Kp near 0): the gain is not resolved, and its
+    // sweep's frequency grid would span hundreds of decades down to that root.
+    let resolution = RESOLUTION_ULPS * f64::EPSILON * reach(kp, kv, problem.rho);
+    let abscissa = hints.iter().map(|s| s.re).fold(f64::NEG_INFINITY, f64::max);
+    if abscissa > -resolution {
+        return Err(DelayError::RateNotResolved { abscissa, resolution });
+    }
     tracking_sweep(&problem, beta, &hints)
 }
 

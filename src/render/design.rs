@@ -50,6 +50,11 @@ impl Render for DesignOutcome {
             let _ = write!(s, "  designed: none (no gains in the box meet the search's constraints); {} reaches at best ", self.criterion);
             let _ = match (b.tau_star, b.kp, b.kv) {
                 (Some(t), Some(kp), Some(kv)) => writeln!(s, "tau* = {t:.6} at Kp = {kp:.6}, Kv = {kv:.6} in the box"),
+                _ if b.untried_grid_points > 0 => writeln!(
+                    s,
+                    "no certified delay at the grid points tried (largest exact margin first; {} more not tried)",
+                    b.untried_grid_points
+                ),
                 _ => writeln!(s, "no certified delay in the box"),
             };
         }
@@ -94,10 +99,10 @@ pub(super) fn search_line(r: &crate::app::design::SearchReport, how: &str) -> St
         "  search: {} evaluations in {:.2} s, {n}x{n} log grid over Kp in [{}, {}], Kv in [{}, {}], {how}\n",
         r.evaluations,
         r.search_seconds,
-        r.bounds.kp.0,
-        r.bounds.kp.1,
-        r.bounds.kv.0,
-        r.bounds.kv.1,
+        crate::report::number(r.bounds.kp.0),
+        crate::report::number(r.bounds.kp.1),
+        crate::report::number(r.bounds.kv.0),
+        crate::report::number(r.bounds.kv.1),
         n = r.grid_points_per_axis,
     )
 }

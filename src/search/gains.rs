@@ -213,11 +213,15 @@ pub struct ScreenSettings {
     pub min_step: f64,
     /// Polls of the compass search, at most.
     pub max_polls: usize,
+    /// When no Nelder–Mead end certifies, grid points tried at most (largest bound first): each
+    /// try is a full certificate search, and a box where nothing certifies would otherwise cost
+    /// one per grid point (a range of Kp down to 1e-300 ran past ten minutes).
+    pub max_grid_tries: usize,
 }
 
 impl Default for ScreenSettings {
     fn default() -> Self {
-        ScreenSettings { min_step: 1e-3, max_polls: 100 }
+        ScreenSettings { min_step: 1e-3, max_polls: 100, max_grid_tries: 16 }
     }
 }
 
@@ -240,6 +244,9 @@ pub struct ScreenedResult {
     pub bound_evaluations: usize,
     /// Whether the best gains lie on the box boundary (as in [`SearchResult`]).
     pub at_box_boundary: bool,
+    /// Grid points with a bound that were never tried because [`ScreenSettings::max_grid_tries`]
+    /// ran out before any certified (0 when the search found a point or tried them all).
+    pub untried_grid_points: usize,
 }
 
 /// Maximizes an expensive `objective` that a cheap `bound` dominates everywhere
@@ -329,10 +336,15 @@ fn run_screened<E: Send>(
     for p in ends {
         candidates.push(try_point(p, &mut incumbent, &mut objective_evaluations)?);
     }
+    let mut untried_grid_points = 0;
     if incumbent.is_none() {
         let mut order: Vec<usize> = (0..found.grid.len()).filter(|&i| found.grid[i].value.is_some()).collect();
         order.sort_by(|&i, &j| found.grid[j].value.unwrap().total_cmp(&found.grid[i].value.unwrap()));
-        for i in order {
+        for (tried, &i) in order.iter().enumerate() {
+            if tried == screen.max_grid_tries {
+                untried_grid_points = order.len() - tried;
+                break;
+            }
             candidates.push(try_point(found.grid[i], &mut incumbent, &mut objective_evaluations)?);
             if incumbent.is_some() {
                 break;
@@ -350,7 +362,16 @@ fn run_screened<E: Send>(
     };
     let best = refinement.as_ref().map_or(Point { kp: f64::NAN, kv: f64::NAN, value: None }, |r| r.end);
     let at_box_boundary = on_box_boundary(&best, &s.bounds);
-    Ok(ScreenedResult { best, screen: found, candidates, refinement, objective_evaluations, bound_evaluations, at_box_boundary })
+    Ok(ScreenedResult {
+        best,
+        screen: found,
+        candidates,
+        refinement,
+        objective_evaluations,
+        bound_evaluations,
+        at_box_boundary,
+        untried_grid_points,
+    })
 }
 
 /// The compass search of [`screened_search`]; returns the run and the numbers of bound and
@@ -579,6 +600,24 @@ mod tests {
         assert!(r.candidates.len() >= 16);
         let bad = ScreenSettings { min_step: 0.0, ..Default::default() };
         assert!(matches!(screened_search(|_, _| Ok::<_, ()>(None), |_, _, _| Ok(None), &s, &bad, |_| {}), Err(DesignError::BadMinStep(_))));
+    }
+
+    #[test]
+    fn the_grid_tries_stop_at_their_cap_and_count_the_rest() {
+        // Nothing certifies: after the Nelder–Mead ends, at most `max_grid_tries` grid points are
+        // tried (each would be a full certificate search), and the untried ones are counted.
+        let s = SearchSettings { grid: 8, ..Default::default() };
+        let run = |cap: usize| {
+            let screen = ScreenSettings { max_grid_tries: cap, ..Default::default() };
+            screened_search(|kp, kv| Ok::<_, ()>(Some(kp * kv)), |_, _, _| Ok(None), &s, &screen, |_| {}).unwrap().unwrap()
+        };
+        let capped = run(16);
+        let ends = capped.candidates.len() - 16;
+        assert_eq!(capped.untried_grid_points, 64 - 16);
+        let all = run(64);
+        assert_eq!(all.untried_grid_points, 0);
+        assert_eq!(all.candidates.len(), ends + 64);
+        assert_eq!(all.objective_evaluations, all.candidates.len());
     }
 
     #[test]

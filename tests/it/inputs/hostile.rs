@@ -63,6 +63,20 @@ fn an_absurd_current_is_refused_by_name() {
     }
 }
 
+/// A search box of Kp down to 1e-300: every loop in it is numerically marginal. The search ends
+/// (it ran past ten minutes: an L2 sweep over hundreds of decades at each point, then a
+/// certificate search at every grid point) and says what it did not try or check, without
+/// claiming the criterion failed where it never ran.
+#[test]
+fn a_search_box_of_marginal_loops_ends_and_says_what_it_skipped() {
+    let g = example("graphs/path-ends.json");
+    let o = uuvlmi(&["design", "--graph", &g, "--tau", "0.1", "--kp-range", "1e-300:1e-200", "--grid", "6"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("was checked at none") && out.contains("more not tried"), "{out}");
+    assert!(out.contains("Kp in [1e-300, 1e-200]"), "{out}");
+}
+
 /// 200,000 one-sided blocks made the report's first line 600 KB long (the audit): the sizes
 /// are listed as runs, at most twelve of them.
 #[test]
