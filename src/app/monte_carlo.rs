@@ -166,6 +166,9 @@ pub struct RunRow {
     pub ultimate_position_error_m: Option<f64>,
     /// Max over vehicles of |τ_u|, |τ_v|, |τ_r| [N, N, N m].
     pub peak_thrust: [f64; 3],
+    /// Max over vehicles and time of the position error \[m\] and of the velocity error [m/s].
+    pub peak_position_error_m: f64,
+    pub peak_velocity_error_m_s: f64,
 }
 
 /// The distribution of the ultimate position error over the runs that did not diverge.
@@ -206,6 +209,14 @@ pub struct EnvelopeComparison {
     /// Runs whose ultimate position error exceeds the certified bound (diverged runs included);
     /// 0 for a sound certificate.
     pub runs_exceeding: Option<usize>,
+    /// The certified envelope the runs are compared with: the transient position and velocity
+    /// errors and the commanded thrust per axis ([`crate::robust::EnvelopeReport`]).
+    pub position_error_max_m: Option<f64>,
+    pub velocity_error_max_m_s: Option<f64>,
+    pub thrust_max: Option<crate::robust::Thrust>,
+    /// Runs that leave that envelope anywhere: a peak position or velocity error, or a thrust,
+    /// above its certified bound (diverged runs included); 0 for a sound certificate.
+    pub runs_outside_envelope: Option<usize>,
 }
 
 /// The outcome (`DIR/summary.json`, `--json`).
@@ -232,9 +243,9 @@ pub struct MonteCarloOutcome {
 }
 
 impl MonteCarloOutcome {
-    /// Exit 0: no run diverged and none exceeded a certified bound.
+    /// Exit 0: no run diverged and none exceeded a certified bound or left the certified envelope.
     pub fn succeeded(&self) -> bool {
-        self.diverged == 0 && self.envelope.runs_exceeding.unwrap_or(0) == 0
+        self.diverged == 0 && self.envelope.runs_exceeding.unwrap_or(0) == 0 && self.envelope.runs_outside_envelope.unwrap_or(0) == 0
     }
 
     /// The ultimate position errors of the runs that did not diverge, in run order.
@@ -263,12 +274,23 @@ fn run_one(request: &MonteCarloRequest, index: usize) -> Result<RunRow, AppError
         verdict: s.verdict,
         ultimate_position_error_m: s.ultimate_position_bound,
         peak_thrust: peak,
+        peak_position_error_m: s.vehicles.iter().map(|v| v.peak_position_error).fold(0.0, f64::max),
+        peak_velocity_error_m_s: s.vehicles.iter().map(|v| v.peak_velocity_error).fold(0.0, f64::max),
     })
 }
 
 fn envelope(request: &MonteCarloRequest) -> EnvelopeComparison {
     use crate::app::envelope::{check_envelope, EnvelopeRequest};
-    let not = |reason: String| EnvelopeComparison { certified: false, reason: Some(reason), ultimate_bound_m: None, runs_exceeding: None };
+    let not = |reason: String| EnvelopeComparison {
+        certified: false,
+        reason: Some(reason),
+        ultimate_bound_m: None,
+        runs_exceeding: None,
+        position_error_max_m: None,
+        velocity_error_max_m_s: None,
+        thrust_max: None,
+        runs_outside_envelope: None,
+    };
     if !request.with_envelope {
         return not("skipped".into());
     }
@@ -277,12 +299,19 @@ fn envelope(request: &MonteCarloRequest) -> EnvelopeComparison {
         Err(e) => return not(format!("not applicable: {e}")),
     };
     match check_envelope(&env) {
-        Ok(out) if out.certificate.certified => EnvelopeComparison {
-            certified: true,
-            reason: None,
-            ultimate_bound_m: out.certificate.ultimate_bound.map(|u| u.position_m),
-            runs_exceeding: None,
-        },
+        Ok(out) if out.certificate.certified => {
+            let e = out.certificate.envelope.as_ref();
+            EnvelopeComparison {
+                certified: true,
+                reason: None,
+                ultimate_bound_m: out.certificate.ultimate_bound.map(|u| u.position_m),
+                runs_exceeding: None,
+                position_error_max_m: e.map(|e| e.position_error_max_m),
+                velocity_error_max_m_s: e.map(|e| e.velocity_error_max_m_s),
+                thrust_max: e.map(|e| e.thrust_max),
+                runs_outside_envelope: None,
+            }
+        }
         Ok(out) => not(out.certificate.reason.unwrap_or_else(|| "not certified".into())),
         Err(e) => not(format!("failed: {e}")),
     }
@@ -318,6 +347,16 @@ pub fn monte_carlo(request: &MonteCarloRequest, progress: &(dyn Fn(usize) + Sync
     if let Some(bound) = envelope.ultimate_bound_m {
         envelope.runs_exceeding =
             Some(rows.iter().filter(|r| r.verdict == Verdict::Diverged || r.ultimate_position_error_m.is_none_or(|e| e > bound)).count());
+    }
+    if let (Some(p), Some(v), Some(t)) = (envelope.position_error_max_m, envelope.velocity_error_max_m_s, envelope.thrust_max) {
+        // The simulator's peaks are taken on its RK4 grid, the bounds hold for all t.
+        let outside = |r: &RunRow| {
+            r.verdict == Verdict::Diverged
+                || r.peak_position_error_m > p
+                || r.peak_velocity_error_m_s > v
+                || r.peak_thrust.iter().zip([t.surge, t.sway, t.yaw]).any(|(peak, bound)| *peak > bound)
+        };
+        envelope.runs_outside_envelope = Some(rows.iter().filter(|r| outside(r)).count());
     }
     let mut outcome = MonteCarloOutcome {
         scenario: request.source.clone(),

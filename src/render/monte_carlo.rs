@@ -38,6 +38,12 @@ impl Render for MonteCarloOutcome {
         match (e.ultimate_bound_m, e.runs_exceeding) {
             (Some(b), Some(x)) => {
                 let _ = write!(out, ". The envelope certificate bounds it by {b:.4} m: {x} runs exceed it");
+                if let (Some(k), Some(p), Some(v)) = (e.runs_outside_envelope, e.position_error_max_m, e.velocity_error_max_m_s) {
+                    let _ = write!(
+                        out,
+                        "; {k} runs leave its envelope (position error {p:.3} m, velocity error {v:.3} m/s, the certified thrust per axis)"
+                    );
+                }
             }
             _ => {
                 let _ = write!(out, ". The envelope certificate does not apply ({})", e.reason.as_deref().unwrap_or("not certified"));

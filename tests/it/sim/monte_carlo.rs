@@ -76,9 +76,18 @@ fn monte_carlo_on_a_certified_scenario_never_exceeds_its_bound() {
     let bound = out.envelope.ultimate_bound_m.unwrap();
     assert_eq!(out.diverged, 0);
     assert_eq!(out.envelope.runs_exceeding, Some(0));
+    // The whole envelope, not only the ultimate bound (issue 23 §7): transient errors and thrust.
+    assert_eq!(out.envelope.runs_outside_envelope, Some(0));
+    let (p, v, t) =
+        (out.envelope.position_error_max_m.unwrap(), out.envelope.velocity_error_max_m_s.unwrap(), out.envelope.thrust_max.unwrap());
     for row in &out.rows {
         assert_ne!(row.verdict, Verdict::Diverged);
         assert!(row.ultimate_position_error_m.unwrap() <= bound);
+        assert!(row.peak_position_error_m <= p && row.peak_velocity_error_m_s <= v, "{row:?}");
+        assert!(row.peak_position_error_m > 0.0, "the transient is measured");
+        for (peak, b) in row.peak_thrust.iter().zip([t.surge, t.sway, t.yaw]) {
+            assert!(*peak <= b, "{row:?}");
+        }
     }
     let d = out.ultimate_position_error.clone().unwrap();
     assert!(d.median_m <= d.p95_m && d.p95_m <= d.worst_m && d.worst_m <= bound);
