@@ -363,8 +363,49 @@ pub struct Bounds {
     /// Default methods not run (size limits), with the reason.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub skipped: Vec<Skipped>,
+    /// A certificate of every delay in `[0, τ]` above the exact margin: the two routes disagree
+    /// and one is wrong ([`contradictions`]); empty when they agree.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub contradictions: Vec<String>,
     #[serde(skip)]
     pub rows: Vec<BoundRow>,
+}
+
+/// Relative slack of [`contradictions`]: the exact margin is refined to about 1e-9 relative and
+/// the certificates are verified points, so a certificate above `exact (1 + 1e-6)` is no rounding.
+pub const CONTRADICTION_SLACK: f64 = 1e-6;
+
+/// Every certificate of all delays in `[0, τ]` (Theorem 2, Bessel–Legendre at each order, the
+/// adaptive loop, the envelope: each contains the nominal loop) must lie at or below the exact
+/// margin, the first delay at which a root reaches the axis; one above it means the exact
+/// analysis missed a stable stretch or a certificate is wrong, and the tool says so rather than
+/// print both as facts. (Time-varying and sampled rows cover other delay sets: not compared.)
+pub fn contradictions(max_tau: &MaxTau) -> Vec<String> {
+    let Some(Some(exact)) = max_tau.exact else { return Vec::new() };
+    let mut named: Vec<(String, f64)> = Vec::new();
+    let mut add = |name: &str, tau: Option<Option<f64>>| {
+        if let Some(Some(t)) = tau {
+            named.push((name.to_string(), t));
+        }
+    };
+    add("theorem2", max_tau.theorem2);
+    add("adaptive", max_tau.adaptive);
+    add("envelope", max_tau.envelope);
+    for (order, t) in max_tau.bessel_legendre.iter().flatten().enumerate() {
+        add(&format!("bessel-legendre order {order}"), Some(*t));
+    }
+    named
+        .into_iter()
+        .filter(|(_, t)| *t > exact * (1.0 + CONTRADICTION_SLACK))
+        .map(|(name, t)| {
+            format!(
+                "CONTRADICTION: {name} certifies every delay up to {} s, above the exact margin {} s: one of the two routes is wrong, \
+                 so neither number should be relied on (please report it)",
+                crate::report::number(t),
+                crate::report::number(exact)
+            )
+        })
+        .collect()
 }
 
 impl Bounds {
@@ -406,6 +447,7 @@ pub fn bounds(request: &BoundsRequest) -> Result<BoundsOutcome, AppError> {
             row.notes.push(format!("of the loop with integral action ki = {ki} (3n states, docs/robustness.md#integral-action)"));
         }
     }
+    bounds.contradictions = contradictions(&bounds.max_tau);
     let ki = request.gains.integral();
     Ok(BoundsOutcome { graph: None, n: request.graph.n(), kp: request.gains.kp, kv: request.gains.kv, ki, bounds })
 }
@@ -432,6 +474,7 @@ pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -
         };
         out.rows.push(row);
     }
+    out.contradictions = contradictions(&out.max_tau);
     Ok(out)
 }
 

@@ -112,6 +112,39 @@ pub struct PerformanceOutcome {
     pub decay_rate: DecayRateReport,
     pub l2_gain: L2GainReport,
     pub notes: Vec<String>,
+    /// An exact value on the wrong side of its verified certificate ([`contradictions`]).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub contradictions: Vec<String>,
+}
+
+/// A verified certificate bounds the true value from one side: the decay rate from below
+/// (`certified ≤ α`), the L2 gain from above (`γ ≤ certified`). An exact value beyond its
+/// certificate by more than [`crate::app::bounds::CONTRADICTION_SLACK`] (relative) means one of
+/// the two routes is wrong: said, not printed as two facts.
+pub(crate) fn contradictions(decay: (f64, Option<f64>), gain: (Option<f64>, Option<f64>)) -> Vec<String> {
+    let slack = crate::app::bounds::CONTRADICTION_SLACK;
+    let number = crate::report::number;
+    let mut out = Vec::new();
+    if let (exact, Some(certified)) = decay {
+        if certified > exact * (1.0 + slack) + f64::MIN_POSITIVE {
+            out.push(format!(
+                "CONTRADICTION: the certified decay rate {} exceeds the exact one {}: a root right of the reported one was missed, \
+                 or the certificate is wrong (please report it)",
+                number(certified),
+                number(exact)
+            ));
+        }
+    }
+    if let (Some(exact), Some(certified)) = gain {
+        if exact > certified * (1.0 + slack) {
+            out.push(format!(
+                "CONTRADICTION: the exact L2 gain {} exceeds its verified upper bound {}: one of the two routes is wrong (please report it)",
+                number(exact),
+                number(certified)
+            ));
+        }
+    }
+    out
 }
 
 /// The exact decay rate and L2 gain of the nominal loop at τ, and their certificates of the
@@ -217,6 +250,7 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
             evaluations: gain.evaluations,
         },
         notes,
+        contradictions: contradictions((decay.exact, decay_best), (gain.exact, l2_best)),
     })
 }
 
@@ -234,4 +268,22 @@ fn join<A: Send, B: Send>(
     let first = a();
     let second = if first.as_ref().is_ok_and(&needs_b) { b() } else { Ok(None) };
     (first, second)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::contradictions;
+
+    #[test]
+    fn values_beyond_their_certificates_are_contradictions() {
+        // Consistent: certified decay below the exact, exact gain below its bound.
+        assert!(contradictions((2.0, Some(1.9)), (Some(3.0), Some(3.1))).is_empty());
+        // Within the slack (rounding of two verified numbers): consistent too.
+        assert!(contradictions((2.0, Some(2.0 * (1.0 + 1e-7))), (Some(3.0 * (1.0 + 1e-7)), Some(3.0))).is_empty());
+        let both = contradictions((2.0, Some(2.1)), (Some(3.2), Some(3.0)));
+        assert_eq!(both.len(), 2, "{both:?}");
+        assert!(both[0].contains("decay rate 2.1") && both[1].contains("L2 gain 3.2"), "{both:?}");
+        // No certificate: nothing to compare.
+        assert!(contradictions((2.0, None), (Some(3.0), None)).is_empty());
+    }
 }

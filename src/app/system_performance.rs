@@ -81,6 +81,10 @@ pub struct SystemPerformanceOutcome {
     pub decay_rate: DecayRateReport,
     pub l2_gain: Option<SystemL2Report>,
     pub notes: Vec<String>,
+    /// An exact value on the wrong side of its verified certificate
+    /// (`crate::app::performance::contradictions`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub contradictions: Vec<String>,
 }
 
 /// The exact decay rate and L2 gain at `tau`, and their certificates of the requested order.
@@ -161,6 +165,10 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
         omega_bound: g.omega_bound,
         evaluations: g.evaluations,
     });
+    let contradictions = crate::app::performance::contradictions(
+        (decay.exact, decay_best),
+        (l2_gain.as_ref().and_then(|g| g.exact), l2_gain.as_ref().and_then(|g| g.certified)),
+    );
     Ok(SystemPerformanceOutcome {
         source: None,
         tau,
@@ -178,5 +186,6 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
         },
         l2_gain,
         notes,
+        contradictions,
     })
 }

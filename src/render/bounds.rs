@@ -29,6 +29,9 @@ pub fn bounds_table(bounds: &Bounds) -> String {
     for k in &bounds.skipped {
         let _ = writeln!(s, "  {}: skipped (default methods): {}", k.method, k.reason);
     }
+    for c in &bounds.contradictions {
+        let _ = writeln!(s, "  {c}");
+    }
     s
 }
 

@@ -39,6 +39,9 @@ impl Render for PerformanceOutcome {
         }
         certified_gain_line(&mut s, (g.certified, g.order, g.exact), "       ");
         roots_and_notes(&mut s, &d.rightmost_roots, &self.notes);
+        for c in &self.contradictions {
+            let _ = writeln!(s, "  {c}");
+        }
         s
     }
 }
@@ -71,6 +74,9 @@ impl Render for SystemPerformanceOutcome {
             certified_gain_line(&mut s, (g.certified, g.order, g.exact), "   ");
         }
         roots_and_notes(&mut s, &d.rightmost_roots, &self.notes);
+        for c in &self.contradictions {
+            let _ = writeln!(s, "  {c}");
+        }
         s
     }
 }
