@@ -477,6 +477,11 @@ impl AxisBound {
     /// simulator's delay line holds it: then `hΩ_0 = h y0`, `hΩ_k = 0` for `k ≥ 1`, the `S`
     /// term is at most `h y0ᵀ S y0` (its weight `e^{α(s−t)} ≤ 1`) and the `R` term is 0.
     pub fn initial_level(&self, x0: &[f64]) -> f64 {
+        // A bound without input ([`AxisBound::without_input`]) is the point 0: level 0 there,
+        // and no finite level elsewhere.
+        if self.witness.multiplier == 0.0 {
+            return if x0.iter().all(|x| *x == 0.0) { 0.0 } else { f64::INFINITY };
+        }
         self.witness.values.initial_level(x0, self.witness.multiplier)
     }
 

@@ -723,6 +723,13 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
         }
         _ => notes.push(criterion.conclusion(designed.as_ref(), request.tau, found.evaluations)),
     }
+    if let Some(k) = found.report.screened.as_ref().map(|r| r.untried_grid_points).filter(|&k| k > 0 && designed.is_none()) {
+        notes.push(format!(
+            "{k} grid points were not tried: when no point certifies, the tries stop after {} (largest exact margin first), so \
+             'nothing certified' is about the points tried",
+            crate::search::ScreenSettings::default().max_grid_tries
+        ));
+    }
     let bounds = match &designed {
         Some(d) => bounds::compute(&request.methods, &request.graph, &d.gains, request.bounds_order)?,
         None => Bounds::default(),

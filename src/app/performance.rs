@@ -176,9 +176,11 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
     // (a second, crossing-based route) decide stability, and no rate or gain is claimed.
     let by_windows = match decay.resolved() {
         true => None,
-        false => Some(crate::delay::tracking_exact_margin(g, kp, kv)?.is_stable_at(tau) == Some(true)),
+        false => Some(crate::delay::tracking_exact_margin(g, kp, kv)?.is_stable_at(tau)),
     };
-    let stable = by_windows.unwrap_or(decay.exact > 0.0);
+    // `Some(None)`: the windows do not decide either (beyond their horizon, or a root within
+    // their tolerance of the axis at h = 0): not stable, and said so.
+    let stable = by_windows.map_or(decay.exact > 0.0, |w| w == Some(true));
     let order = (stable && decay.resolved() && tau > 0.0).then_some(request.order);
     // (Unstable at τ: the speculative certificate, and any error of it, is dropped.)
     let l2_certificate = if order.is_some() { l2_certificate? } else { None };
@@ -193,7 +195,11 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
              no decay rate or L2 gain is claimed; the exact delay margin's stability windows find the loop {} at tau = {}",
             crate::report::number(-decay.exact),
             crate::report::number(decay.resolution),
-            if stable { "stable" } else { "not stable" },
+            match stable {
+                Some(true) => "stable",
+                Some(false) => "not stable",
+                None => "not decided either (no stability is claimed)",
+            },
             crate::report::number(tau)
         )),
         None if !stable => notes

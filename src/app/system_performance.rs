@@ -96,9 +96,11 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
     // A rate within its resolution of 0 decides nothing: the exact margin's windows do.
     let by_windows = match decay.resolved() {
         true => None,
-        false => Some(crate::delay::exact_delay_margin(system)?.is_stable_at(tau) == Some(true)),
+        false => Some(crate::delay::exact_delay_margin(system)?.is_stable_at(tau)),
     };
-    let stable = by_windows.unwrap_or(decay.exact > 0.0);
+    // `Some(None)`: the windows do not decide either (beyond their horizon, or a root within
+    // their tolerance of the axis at h = 0): not stable, and said so.
+    let stable = by_windows.map_or(decay.exact > 0.0, |w| w == Some(true));
     let mut notes = vec![format!(
         "exact analysis: roots confirmed on det(sI - A - Ad e^(-s h)) to a relative residual of {ROOT_RESIDUAL:.0e}, \
          two Chebyshev discretizations ({} and {} nodes) agreeing",
@@ -110,7 +112,11 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
              no decay rate or L2 gain is claimed; the exact delay margin's stability windows find the system {} at h = {}",
             crate::report::number(-decay.exact),
             crate::report::number(decay.resolution),
-            if stable { "stable" } else { "not stable" },
+            match stable {
+                Some(true) => "stable",
+                Some(false) => "not stable",
+                None => "not decided either (no stability is claimed)",
+            },
             crate::report::number(tau)
         ));
     } else if !stable {

@@ -227,8 +227,12 @@ impl DelayMarginReport {
     }
 
     /// Whether the system is asymptotically stable at delay `tau` according to the windows.
-    /// `None` beyond `windows_horizon` or exactly at a crossing delay.
+    /// `None` beyond `windows_horizon`, exactly at a crossing delay, or when a root at `τ = 0`
+    /// lies within the tolerance of the axis (no windows are claimed then).
     pub fn is_stable_at(&self, tau: f64) -> Option<bool> {
+        if self.marginal_at_zero {
+            return None;
+        }
         if let Some(h) = self.windows_horizon {
             if tau > h {
                 return None;

@@ -30,7 +30,7 @@ impl Render for PerformanceOutcome {
             (Some(v), Some(w)) => {
                 let _ = writeln!(s, "  L2 gain w -> [E_p; {} u] {:>10.6}   at omega = {:.6} rad/s", g.effort_weight, v, w);
             }
-            _ if self.stable => {
+            _ if !d.resolved => {
                 let _ = writeln!(s, "  L2 gain w -> [E_p; {} u]    not resolved (the decay rate is not)", g.effort_weight);
             }
             _ => {
@@ -67,8 +67,11 @@ impl Render for SystemPerformanceOutcome {
                 Some(v) => {
                     let _ = writeln!(s, "  L2 gain w -> z   {v:>14.6}   at {at}");
                 }
-                None => {
+                None if d.resolved => {
                     let _ = writeln!(s, "  L2 gain w -> z              inf   (unstable)");
+                }
+                None => {
+                    let _ = writeln!(s, "  L2 gain w -> z     not resolved (the decay rate is not)");
                 }
             }
             certified_gain_line(&mut s, (g.certified, g.order, g.exact), "   ");
@@ -110,7 +113,7 @@ fn rate_line(exact: f64, resolution: f64, resolved: bool, stable: bool, unit: &s
         false => format!(
             "|rate| <= {}{unit}   (not resolved; {} by the exact margin's windows)",
             crate::report::number(resolution),
-            if stable { "stable" } else { "not stable" }
+            if stable { "stable" } else { "not proved stable" }
         ),
     }
 }

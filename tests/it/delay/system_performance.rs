@@ -287,3 +287,19 @@ fn the_tds_control_manual_example_2_1_has_the_closed_form_spectral_abscissa() {
     let second = decay.rightmost_roots.iter().find(|r| r.im > 0.1).expect("a complex root");
     assert!((second.re - x2.re).abs() <= 1e-9 && (second.im - x2.im).abs() <= 1e-9, "{second:?} vs {x2}");
 }
+
+/// `ẋ = −1e-300 x`: stable, with a rate far below the discretization's resolution. The rate is
+/// not resolved, the exact margin's windows cannot decide either (the root is within their
+/// tolerance of the axis at h = 0), so no stability, rate or gain is claimed, and the report
+/// never says "UNSTABLE" (it did: "decay rate … (UNSTABLE)", "inf (unstable)").
+#[test]
+fn an_unresolved_rate_of_a_generic_system_claims_nothing() {
+    let json = r#"{"a": [[-1e-300]], "ad": [[0.0]], "b_w": [[1.0]], "c": [[1.0]]}"#;
+    let system = DelaySystem::from_json_str(json).unwrap();
+    let out = system_performance(&SystemPerformanceRequest::new(system, Some(0.1), Some(1)).unwrap()).unwrap();
+    assert!(!out.decay_rate.resolved && !out.stable, "{:?}", out.decay_rate);
+    assert!(out.l2_gain.as_ref().unwrap().exact.is_none() && out.decay_rate.certified.is_none());
+    assert!(out.notes.iter().any(|n| n.contains("not decided either")), "{:?}", out.notes);
+    let human = uuvlmi::render::Render::human(&out);
+    assert!(!human.to_lowercase().contains("unstable") && human.contains("not proved stable"), "{human}");
+}

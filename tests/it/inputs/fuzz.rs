@@ -277,7 +277,7 @@ fn delay_object() -> impl Strategy<Value = Value> {
 }
 
 /// One channel document: it parses or says why; one that parses realizes a delay (or says why)
-/// whose τ(t) is finite and inside the profile's own bounds. `Ok(true)` when it parsed.
+/// whose τ(t) is finite and inside the profile's own bounds. `Ok(true)` when it was realized.
 fn channel_case(delay: Value, seed: u64) -> Result<bool, TestCaseError> {
     // The paper's Example 2 scenario, its `tau` replaced by the channel, one second long.
     static EXAMPLE: std::sync::OnceLock<Value> = std::sync::OnceLock::new();
@@ -299,13 +299,18 @@ fn channel_case(delay: Value, seed: u64) -> Result<bool, TestCaseError> {
     };
     let profile = s.delay.expect("a parsed delay");
     let (lo, hi) = profile.bounds();
-    if let Ok(r) = profile.realize(seed, s.duration) {
-        for k in 0..=20 {
-            let t = s.duration * k as f64 / 20.0;
-            for side in [uuvlmi::sim::Side::After, uuvlmi::sim::Side::Before] {
-                let tau = r.delay(t, side);
-                prop_assert!(tau.is_finite() && tau >= lo - 1e-9 && tau <= hi + 1e-9, "{doc}: tau({t}) = {tau} outside [{lo}, {hi}]");
-            }
+    let r = match profile.realize(seed, s.duration) {
+        Ok(r) => r,
+        Err(e) => {
+            prop_assert!(!e.to_string().is_empty());
+            return Ok(false);
+        }
+    };
+    for k in 0..=20 {
+        let t = s.duration * k as f64 / 20.0;
+        for side in [uuvlmi::sim::Side::After, uuvlmi::sim::Side::Before] {
+            let tau = r.delay(t, side);
+            prop_assert!(tau.is_finite() && tau >= lo - 1e-9 && tau <= hi + 1e-9, "{doc}: tau({t}) = {tau} outside [{lo}, {hi}]");
         }
     }
     Ok(true)
@@ -321,8 +326,7 @@ proptest! {
     }
 }
 
-/// The channel fuzz is not vacuous: a good share of its documents parse and reach the
-/// realization.
+/// The channel fuzz is not vacuous: a good share of its documents parse and are realized.
 #[test]
 fn channel_fuzz_reaches_the_realization() {
     let parsed = std::cell::Cell::new(0usize);
@@ -333,5 +337,5 @@ fn channel_fuzz_reaches_the_realization() {
             Ok(())
         })
         .unwrap();
-    assert!(parsed.get() >= 200, "only {} of 2000 channel documents parsed", parsed.get());
+    assert!(parsed.get() >= 200, "only {} of 2000 channel documents were realized", parsed.get());
 }
