@@ -112,7 +112,7 @@ pub struct PerformanceOutcome {
     pub decay_rate: DecayRateReport,
     pub l2_gain: L2GainReport,
     pub notes: Vec<String>,
-    /// An exact value on the wrong side of its verified certificate ([`contradictions`]).
+    /// An exact value on the wrong side of its verified certificate (see `contradictions`).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub contradictions: Vec<String>,
 }
