@@ -117,6 +117,50 @@ pub struct PerformanceOutcome {
     pub contradictions: Vec<String>,
 }
 
+/// Stability at τ: the decay rate's sign when it is resolved; otherwise (a rate within its
+/// resolution of 0 decides nothing) the exact margin's stability windows, a second,
+/// crossing-based route, and then no rate or gain is claimed.
+pub(crate) struct Stability {
+    pub stable: bool,
+    /// With an unresolved rate: the windows' answer (`None`: they do not decide either, beyond
+    /// their horizon or with a root within their tolerance of the axis at h = 0).
+    windows: Option<Option<bool>>,
+}
+
+impl Stability {
+    pub(crate) fn decide(
+        decay: &crate::delay::DecayRate,
+        tau: f64,
+        margin: impl FnOnce() -> Result<crate::delay::DelayMarginReport, crate::delay::DelayError>,
+    ) -> Result<Stability, crate::delay::DelayError> {
+        Ok(match decay.resolved() {
+            true => Stability { stable: decay.exact > 0.0, windows: None },
+            false => {
+                let w = margin()?.is_stable_at(tau);
+                Stability { stable: w == Some(true), windows: Some(w) }
+            }
+        })
+    }
+
+    /// The note of an unresolved rate (`None` when it is resolved); `subject`: "loop" or
+    /// "system", `delay`: the delay's name in that report ("tau" or "h").
+    pub(crate) fn unresolved_note(&self, decay: &crate::delay::DecayRate, subject: &str, delay: &str, tau: f64) -> Option<String> {
+        let w = self.windows?;
+        Some(format!(
+            "the rightmost root's real part {} is within the discretization's resolution {} of 0: its sign is not resolved, so \
+             no decay rate or L2 gain is claimed; the exact delay margin's stability windows find the {subject} {} at {delay} = {}",
+            crate::report::number(-decay.exact),
+            crate::report::number(decay.resolution),
+            match w {
+                Some(true) => "stable",
+                Some(false) => "not stable",
+                None => "not decided either (no stability is claimed)",
+            },
+            crate::report::number(tau)
+        ))
+    }
+}
+
 /// A verified certificate bounds the true value from one side: the decay rate from below
 /// (`certified ≤ α`), the L2 gain from above (`γ ≤ certified`). An exact value beyond its
 /// certificate by more than [`crate::app::bounds::CONTRADICTION_SLACK`] (relative) means one of
@@ -172,15 +216,8 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
         |(decay, _, _)| decay.exact > 0.0 && decay.resolved() && tau > 0.0,
     );
     let (decay, decay_certificate, gain) = exact?;
-    // A rate within its resolution of 0 decides nothing: the exact margin's stability windows
-    // (a second, crossing-based route) decide stability, and no rate or gain is claimed.
-    let by_windows = match decay.resolved() {
-        true => None,
-        false => Some(crate::delay::tracking_exact_margin(g, kp, kv)?.is_stable_at(tau)),
-    };
-    // `Some(None)`: the windows do not decide either (beyond their horizon, or a root within
-    // their tolerance of the axis at h = 0): not stable, and said so.
-    let stable = by_windows.map_or(decay.exact > 0.0, |w| w == Some(true));
+    let verdict = Stability::decide(&decay, tau, || crate::delay::tracking_exact_margin(g, kp, kv))?;
+    let stable = verdict.stable;
     let order = (stable && decay.resolved() && tau > 0.0).then_some(request.order);
     // (Unstable at τ: the speculative certificate, and any error of it, is dropped.)
     let l2_certificate = if order.is_some() { l2_certificate? } else { None };
@@ -189,19 +226,8 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
          det(s^2 I + (Kp + Kv s)(L + B e^(-s tau))) to a relative residual of {:.0e}",
         crate::delay::ROOT_RESIDUAL
     )];
-    match by_windows {
-        Some(stable) => notes.push(format!(
-            "the rightmost root's real part {} is within the discretization's resolution {} of 0: its sign is not resolved, so \
-             no decay rate or L2 gain is claimed; the exact delay margin's stability windows find the loop {} at tau = {}",
-            crate::report::number(-decay.exact),
-            crate::report::number(decay.resolution),
-            match stable {
-                Some(true) => "stable",
-                Some(false) => "not stable",
-                None => "not decided either (no stability is claimed)",
-            },
-            crate::report::number(tau)
-        )),
+    match verdict.unresolved_note(&decay, "loop", "tau", tau) {
+        Some(note) => notes.push(note),
         None if !stable => notes
             .push(format!("unstable at tau = {tau}: the rightmost root has real part {:.6e} > 0, the L2 gain is infinite", -decay.exact)),
         None => {}

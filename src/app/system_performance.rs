@@ -12,7 +12,7 @@
 
 use serde::Serialize;
 
-use crate::app::performance::{DecayRateReport, DEFAULT_PERFORMANCE_ORDER};
+use crate::app::performance::{DecayRateReport, Stability, DEFAULT_PERFORMANCE_ORDER};
 use crate::app::AppError;
 use crate::delay::{decay_rate, l2_gain, DelaySystem, FEEDTHROUGH_SLACK, MAX_PERFORMANCE_STATES, ROOT_RESIDUAL};
 use crate::lkf::{certified_decay_rate_of, DECAY_REL_TOL};
@@ -93,32 +93,15 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
     let _export = crate::app::export::export_scope(request.export_sdpa.as_deref(), "system-performance")?;
     let decay = decay_rate(system, tau)?;
     let gain = l2_gain(system, tau, &decay)?;
-    // A rate within its resolution of 0 decides nothing: the exact margin's windows do.
-    let by_windows = match decay.resolved() {
-        true => None,
-        false => Some(crate::delay::exact_delay_margin(system)?.is_stable_at(tau)),
-    };
-    // `Some(None)`: the windows do not decide either (beyond their horizon, or a root within
-    // their tolerance of the axis at h = 0): not stable, and said so.
-    let stable = by_windows.map_or(decay.exact > 0.0, |w| w == Some(true));
+    let verdict = Stability::decide(&decay, tau, || crate::delay::exact_delay_margin(system))?;
+    let stable = verdict.stable;
     let mut notes = vec![format!(
         "exact analysis: roots confirmed on det(sI - A - Ad e^(-s h)) to a relative residual of {ROOT_RESIDUAL:.0e}, \
          two Chebyshev discretizations ({} and {} nodes) agreeing",
         decay.nodes[0], decay.nodes[1]
     )];
-    if let Some(stable) = by_windows {
-        notes.push(format!(
-            "the rightmost root's real part {} is within the discretization's resolution {} of 0: its sign is not resolved, so \
-             no decay rate or L2 gain is claimed; the exact delay margin's stability windows find the system {} at h = {}",
-            crate::report::number(-decay.exact),
-            crate::report::number(decay.resolution),
-            match stable {
-                Some(true) => "stable",
-                Some(false) => "not stable",
-                None => "not decided either (no stability is claimed)",
-            },
-            crate::report::number(tau)
-        ));
+    if let Some(note) = verdict.unresolved_note(&decay, "system", "h", tau) {
+        notes.push(note);
     } else if !stable {
         let root = decay.rightmost_roots.first().map_or(String::new(), |r| format!(" at {:.6e} {:+.6e}i", r.re, r.im));
         notes.push(format!(

@@ -89,6 +89,12 @@ pub struct DecayRate {
 /// mode is off by 1e-15–2e-15 at a reach of about 3.4 (so 2–3 epsilons), with margin here.
 const RESOLUTION_ULPS: f64 = 64.0;
 
+/// The absolute accuracy of a root's real part for roots of size `scale` (see
+/// [`DecayRate::resolution`]).
+fn resolution(scale: f64) -> f64 {
+    RESOLUTION_ULPS * f64::EPSILON * scale.max(1.0)
+}
+
 impl DecayRate {
     /// Whether `exact` is farther from 0 than [`DecayRate::resolution`] (its sign is then known).
     pub fn resolved(&self) -> bool {
@@ -356,7 +362,7 @@ fn decay_rate_of(
         )));
     }
     let rightmost_roots = fine.iter().filter(|r| r.im >= -1e-12).take(REPORTED_ROOTS).copied().collect();
-    let resolution = RESOLUTION_ULPS * f64::EPSILON * scale.max(1.0);
+    let resolution = resolution(scale);
     Ok(DecayRate { exact: -b.re, rightmost_roots, nodes: [n1, n2], candidates, resolution })
 }
 
@@ -465,7 +471,7 @@ pub fn tracking_l2_gain_of_stable_loop(graph: &Graph, kp: f64, kv: f64, tau: f64
     let hints = problem.candidates(nodes)?;
     // A root within the resolution of the axis (Kp near 0): the gain is not resolved, and its
     // sweep's frequency grid would span hundreds of decades down to that root.
-    let resolution = RESOLUTION_ULPS * f64::EPSILON * reach(kp, kv, problem.rho);
+    let resolution = resolution(reach(kp, kv, problem.rho));
     let abscissa = hints.iter().map(|s| s.re).fold(f64::NEG_INFINITY, f64::max);
     if abscissa > -resolution {
         return Err(DelayError::RateNotResolved { abscissa, resolution });

@@ -1,5 +1,5 @@
 //! Random small SDPs whose answer is planted in closed form, solved through the SDPA route:
-//! no status may claim more than is true (issue 24 §6). Four families:
+//! no status may claim more than is true. Four families:
 //!
 //! - a planted optimum: `X* = Q diag(λ, 0) Qᵀ`, `Y* = Q diag(0, μ) Qᵀ` (complementary), random
 //!   `Fᵢ` with `F₁ ≻ 0` (so the primal is strictly feasible), `F₀ = Σ x*ᵢ Fᵢ − X*`,

@@ -1,5 +1,5 @@
-//! A certificate on the wrong side of the exact value is said, not printed as two facts
-//! (issue 24 §1): the pure checks on planted numbers, and real runs that must show none.
+//! A certificate on the wrong side of the exact value is said, not printed as two facts: the
+//! pure checks on planted numbers, and real runs that must show none.
 
 use uuvlmi::app::bounds::{bounds, contradictions, BoundsRequest, MaxTau, CONTRADICTION_SLACK};
 

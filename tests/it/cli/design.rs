@@ -287,7 +287,7 @@ fn a_performance_design_its_criterion_cannot_certify_says_so_and_shows_the_best_
 
 #[test]
 fn validate_keeps_the_design_when_the_gains_have_no_update_law() {
-    // Audit §5: `design --objective decay --validate` exited 2 ("needs gain r") and lost the
+    // A hostile audit: `design --objective decay --validate` exited 2 ("needs gain r") and lost the
     // design: the gains of a Bessel–Legendre design that Theorem 2 does not certify have no r,
     // and the validation scenario asked for the adaptive estimator. The criterion covers the
     // nominal loop, which is what is simulated now; its measured decay rate is the second route.

@@ -118,7 +118,7 @@ fn a_device_or_a_link_to_one_is_read_with_a_bound() {
 
 #[test]
 fn messages_name_the_flag_the_user_wrote_and_say_what_is_wrong() {
-    // Audit §5: `--feasibility-tol` for the flag `--feas-tol`; "File exists (os error 17)" for an
+    // A hostile audit: `--feasibility-tol` for the flag `--feas-tol`; "File exists (os error 17)" for an
     // output folder that is a file.
     let sdp = temp_file(TAG, "tiny.dat-s", "1\n1\n1\n1.0\n0 1 1 1 1.0\n1 1 1 1 1.0\n");
     refused(&uuvlmi(&["sdp", "--file", &sdp, "--feas-tol", "-1"]), &["--feas-tol"]);
@@ -153,7 +153,7 @@ fn tolerances_and_sizes_are_bounded() {
     refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--grid", "99999999999"]), &["--grid"]);
     refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--starts", "100000"]), &["--starts"]);
     refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "-1"]), &["--tau", "-1", ">= 0"]);
-    // Audit §5: the error named `rho1` (the designed gain), which the user did not write.
+    // A hostile audit: the error named `rho1` (the designed gain), which the user did not write.
     refused(&uuvlmi(&["design", "--graph", &graph, "--tau", "0.1", "--rho1-safety", "1e300"]), &["--rho1-safety", "1e300"]);
 }
 

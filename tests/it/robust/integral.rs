@@ -122,7 +122,7 @@ fn integral_action_takes_out_most_of_a_currents_steady_error() {
 
 /// The shipped robust fleet (examples/bluerov2-fleet-robust.json) does what its note says, on a
 /// CI-sized campaign (24 draws, seed 7; docs/robustness.md has 500): no draw diverges, the worst
-/// ultimate error stays below issue 23's 0.5 m, and the nominal loop with the integrator is
+/// ultimate error stays below the 0.5 m aimed at, and the nominal loop with the integrator is
 /// certified for the scenario's 1 s transport delay with its lost packets (the sampled search is
 /// bracketed by the same loop's exact margin, so staying below it is a guard, not a second route;
 /// the second route of the fleet's claim is the simulation).

@@ -76,7 +76,7 @@ fn monte_carlo_on_a_certified_scenario_never_exceeds_its_bound() {
     let bound = out.envelope.ultimate_bound_m.unwrap();
     assert_eq!(out.diverged, 0);
     assert_eq!(out.envelope.runs_exceeding, Some(0));
-    // The whole envelope, not only the ultimate bound (issue 23 §7): transient errors and thrust.
+    // The whole envelope, not only the ultimate bound (soundness of every certified bound): transient errors and thrust.
     assert_eq!(out.envelope.runs_outside_envelope, Some(0));
     let (p, v, t) =
         (out.envelope.position_error_max_m.unwrap(), out.envelope.velocity_error_max_m_s.unwrap(), out.envelope.thrust_max.unwrap());
