@@ -46,6 +46,14 @@ impl Render for EnvelopeOutcome {
                 a.thrust_limit.map_or("no limit stated".to_string(), |l| format!("limits {} N, {} N, {} N m", l.surge, l.sway, l.yaw));
             let _ = writeln!(out, "  commanded thrust <= {:.2} N surge, {:.2} N sway, {:.3} N m yaw ({limit})", t.surge, t.sway, t.yaw);
         }
+        if let Some(u) = &c.ultimate {
+            let e = &u.envelope;
+            let _ = writeln!(
+                out,
+                "  converges into: speed <= {:.3} m/s, yaw rate <= {:.4} rad/s, commanded accel <= {:.3} m/s^2, where the residual is <= {:.4} m/s^2 ({} iteration(s))",
+                e.speed, e.yaw_rate, e.accel, u.residual.translational, u.iterations
+            );
+        }
         if let Some(u) = &c.ultimate_bound {
             let _ = writeln!(out, "  ultimate bound: lim sup |e_p| <= {:.4} m, lim sup |e_v| <= {:.4} m/s", u.position_m, u.velocity_m_s);
         }

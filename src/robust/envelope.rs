@@ -34,6 +34,10 @@ pub const ENVELOPE_SLACK: f64 = 0.02;
 pub const MAX_ITERATIONS: usize = 60;
 /// A ground speed above this [m/s] is no envelope of a UUV: the iteration stops there.
 pub const SPEED_CAP: f64 = 20.0;
+/// Iterations of the ultimate envelope at most ([`UltimateEnvelope`]).
+pub const MAX_ULTIMATE_ITERATIONS: usize = 40;
+/// The ultimate envelope stops shrinking when no bound falls by more than this fraction.
+pub const ULTIMATE_REL_TOL: f64 = 1e-4;
 
 /// One axis of the loop: its augmented system, φ's box, the target's inputs, the initial
 /// state `[E_p; E_v; Ŵ]`.
@@ -133,6 +137,18 @@ pub struct UltimateBound {
     pub velocity_m_s: f64,
 }
 
+/// Where the state ends up: `lim sup` of the speed, yaw rate and accelerations, and the residual
+/// bound there, which sizes the ultimate bound (the transient envelope's residual sizes the
+/// transient). Each iteration is a valid `lim sup` bound (module docs), so the last is one.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct UltimateEnvelope {
+    /// `lim sup ‖v_i‖` [m/s], `lim sup |r_i|` [rad/s], `lim sup ‖a_i‖` [m/s²], `lim sup |a_r,i|` [rad/s²].
+    pub envelope: Envelope,
+    /// The residual bound inside [`Self::envelope`].
+    pub residual: ResidualBound,
+    pub iterations: usize,
+}
+
 /// The outcome.
 #[derive(Clone, Debug, Serialize)]
 pub struct EnvelopeCertificate {
@@ -145,6 +161,8 @@ pub struct EnvelopeCertificate {
     pub ultimate_bound: Option<UltimateBound>,
     /// The residual bound at the final envelope.
     pub residual: Option<ResidualBound>,
+    /// The envelope the state converges into and its residual, behind `ultimate_bound`.
+    pub ultimate: Option<UltimateEnvelope>,
     pub heading: Option<YawBound>,
     pub iterations: usize,
     /// Per axis: the target part's and the unit residual's certificates.
@@ -161,6 +179,7 @@ impl EnvelopeCertificate {
             envelope: None,
             ultimate_bound: None,
             residual: None,
+            ultimate: None,
             heading: None,
             iterations,
             axes,
@@ -176,6 +195,8 @@ struct AxisPeaks {
     accel: Vec<[f64; 3]>,
     ultimate_position: Vec<[f64; 3]>,
     ultimate_velocity: Vec<[f64; 3]>,
+    /// `accel` without the free response (it decays).
+    ultimate_accel: Vec<[f64; 3]>,
 }
 
 fn unit(len: usize, i: usize) -> Vec<f64> {
@@ -193,7 +214,14 @@ fn axis_peaks(ax: &EnvelopeAxis, free: Option<&TransientBound>, bounds: &[AxisBo
     let both = |g: &[f64]| -> Option<[f64; 3]> {
         Some([free.map_or(Some(0.0), |f| f.peak(g))?, bounds[0].peak(g, 1.0)?, bounds[1].peak(g, 1.0)?])
     };
-    let mut out = AxisPeaks { position: vec![], velocity: vec![], accel: vec![], ultimate_position: vec![], ultimate_velocity: vec![] };
+    let mut out = AxisPeaks {
+        position: vec![],
+        velocity: vec![],
+        accel: vec![],
+        ultimate_position: vec![],
+        ultimate_velocity: vec![],
+        ultimate_accel: vec![],
+    };
     for i in 0..n {
         out.position.push(both(&unit(nx, i))?);
         out.velocity.push(both(&unit(nx, n + i))?);
@@ -220,6 +248,7 @@ fn axis_peaks(ax: &EnvelopeAxis, free: Option<&TransientBound>, bounds: &[AxisBo
             }
         }
         out.accel.push(u);
+        out.ultimate_accel.push([0.0, u[1], u[2]]);
         out.ultimate_position.push([0.0, bounds[0].position[i], bounds[1].position[i]]);
         out.ultimate_velocity.push([0.0, bounds[0].velocity[i], bounds[1].velocity[i]]);
     }
@@ -324,7 +353,9 @@ impl EnvelopeProblem {
                 && implied.accel <= env.accel
                 && implied.yaw_accel <= env.yaw_accel;
             if inside {
-                return Ok(self.finish(env, residual, heading, &peaks, iteration, axes, [initial_position_error, initial_velocity_error]));
+                let ultimate = self.ultimate_envelope(env, residual, &peaks, solver)?;
+                let initial = [initial_position_error, initial_velocity_error];
+                return Ok(self.finish(env, residual, ultimate, heading, &peaks, iteration, axes, initial));
             }
             if implied.speed.is_nan() || implied.speed > SPEED_CAP {
                 let reason = format!(
@@ -345,11 +376,50 @@ impl EnvelopeProblem {
         Ok(EnvelopeCertificate::failed(Failure::Envelope, reason, MAX_ITERATIONS, axes))
     }
 
+    /// The envelope the state converges into (module docs, the ultimate bound). If
+    /// `lim sup` of the speed, yaw rate and accelerations is at most `E`, the residual is
+    /// eventually within `R(E + ε)` for every ε > 0 (`R` grows with each entry and is
+    /// continuous), and after that time the trajectory is the decaying free response of its
+    /// history plus the response from rest to inputs within `R(E)`: so the `lim sup` of every
+    /// output is at most its forced bound at `R(E)`, the heading loop's from rest included. Starting
+    /// from the transient envelope, each step takes the smaller of the old and the implied
+    /// bounds, so each is a valid `lim sup` bound and the sequence only shrinks.
+    fn ultimate_envelope(
+        &self,
+        transient: Envelope,
+        transient_residual: ResidualBound,
+        peaks: &[AxisPeaks; 2],
+        solver: &lmi::SolverSettings,
+    ) -> Result<UltimateEnvelope, LkfError> {
+        let mut last = UltimateEnvelope { envelope: transient, residual: transient_residual, iterations: 0 };
+        for iteration in 1..=MAX_ULTIMATE_ITERATIONS {
+            let d = last.residual.translational;
+            // No verified set for the heading loop from rest: keep what is proved so far.
+            let Some(yaw) = self.heading.bound(last.residual.yaw, [0.0, 0.0], solver)? else { break };
+            let e = last.envelope;
+            let next = Envelope {
+                speed: e.speed.min(self.target_speed + worst(peaks, d, |p| &p.ultimate_velocity)),
+                yaw_rate: e.yaw_rate.min(yaw.yaw_rate),
+                accel: e.accel.min(worst(peaks, d, |p| &p.ultimate_accel)),
+                yaw_accel: e.yaw_accel.min(yaw.yaw_accel),
+            };
+            let Some(residual) = ResidualBound::new(&self.model, self.current_max, &next, self.cancellation) else { break };
+            let settled = |old: f64, new: f64| new >= old * (1.0 - ULTIMATE_REL_TOL);
+            let done = settled(last.residual.translational, residual.translational) && settled(last.residual.yaw, residual.yaw);
+            last = UltimateEnvelope { envelope: next, residual, iterations: iteration };
+            if done {
+                break;
+            }
+        }
+        Ok(last)
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn finish(
         &self,
         env: Envelope,
         residual: ResidualBound,
+        ultimate_envelope: UltimateEnvelope,
         heading: YawBound,
         peaks: &[AxisPeaks; 2],
         iterations: usize,
@@ -369,9 +439,10 @@ impl EnvelopeProblem {
             position_error_max_m: worst(peaks, d, |p| &p.position),
             velocity_error_max_m_s: worst(peaks, d, |p| &p.velocity),
         };
+        let du = ultimate_envelope.residual.translational;
         let ultimate = UltimateBound {
-            position_m: worst(peaks, d, |p| &p.ultimate_position),
-            velocity_m_s: worst(peaks, d, |p| &p.ultimate_velocity),
+            position_m: worst(peaks, du, |p| &p.ultimate_position),
+            velocity_m_s: worst(peaks, du, |p| &p.ultimate_velocity),
         };
         let over: Vec<String> = match self.thrust {
             None => vec![],
@@ -397,6 +468,7 @@ impl EnvelopeProblem {
             envelope: Some(report),
             ultimate_bound: Some(ultimate),
             residual: Some(residual),
+            ultimate: Some(ultimate_envelope),
             heading: Some(heading),
             iterations,
             axes,

@@ -79,6 +79,10 @@ impl CoefficientBox {
     }
 }
 
+/// Grid intervals of the velocity's direction in [`ResidualBound::new`] (the bound exceeds the
+/// maximum over directions by at most the change over one interval, 1/128 of a quarter turn).
+const DIRECTIONS: usize = 128;
+
 /// Bounds on the residual accelerations inside an envelope, for every plant of the box and
 /// every current up to `current_max`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -96,22 +100,36 @@ impl ResidualBound {
     pub fn new(model: &CoefficientBox, current_max: f64, env: &Envelope, cancellation: f64) -> Option<ResidualBound> {
         let [m11_min, m22_min, m33_min] = model.min_inertia()?;
         let Spread { nominal: n, delta: d } = model.spread();
+        let n3 = modelled_forces(&n, env)[2];
         let (v, r, c, a, ar) = (env.speed, env.yaw_rate, current_max, env.accel, env.yaw_accel);
         let hi = |x: f64, dx: f64| x + dx;
         // |ν̇_d,k| ≤ ‖a‖ + |r| ‖(u, v)‖ (ν̇_d = R(ψ)ᵀ a − S(r) ν).
         let body_accel = a + r * v;
-        // Surge: model error at ν, then the current at the true coefficients
-        // (| |u|u − |u_r|u_r | ≤ (|u| + |u_r|) |u − u_r| ≤ (2v + c) c).
-        let surge = d.m11 * body_accel
-            + (d.m22 * v * r + d.xu * v + d.xuu * v * v)
-            + (hi(n.m22, d.m22) * c * r + hi(n.xu, d.xu) * c + hi(n.xuu, d.xuu) * (2.0 * v + c) * c);
-        let sway = d.m22 * body_accel
-            + (d.m11 * v * r + d.yv * v + d.yvv * v * v)
-            + (hi(n.m11, d.m11) * c * r + hi(n.yv, d.yv) * c + hi(n.yvv, d.yvv) * (2.0 * v + c) * c);
         let uncancelled = (1.0 - cancellation).max(0.0);
-        let [n1, n2, n3] = modelled_forces(&n, env);
-        let (surge, sway) = (surge + uncancelled * n1, sway + uncancelled * n2);
-        let translational = (surge / m11_min).hypot(sway / m22_min) + r * c;
+        // Surge and sway at |u| ≤ ua, |v| ≤ va: the model error at ν, then the current at the
+        // true coefficients (| |u|u − |u_r|u_r | ≤ (|u| + |u_r|) |u − u_r| ≤ (2|u| + c) c), then
+        // the uncancelled modelled forces. Each grows with ua and va.
+        let surge = |ua: f64, va: f64| {
+            d.m11 * body_accel
+                + (d.m22 * va * r + d.xu * ua + d.xuu * ua * ua)
+                + (hi(n.m22, d.m22) * c * r + hi(n.xu, d.xu) * c + hi(n.xuu, d.xuu) * (2.0 * ua + c) * c)
+                + uncancelled * (n.m22 * va * r + n.xu * ua + n.xuu * ua * ua)
+        };
+        let sway = |ua: f64, va: f64| {
+            d.m22 * body_accel
+                + (d.m11 * ua * r + d.yv * va + d.yvv * va * va)
+                + (hi(n.m11, d.m11) * c * r + hi(n.yv, d.yv) * c + hi(n.yvv, d.yvv) * (2.0 * va + c) * c)
+                + uncancelled * (n.m11 * ua * r + n.yv * va + n.yvv * va * va)
+        };
+        // (u, v) = v̄ (cos θ, sin θ) up to sign and a smaller radius (both grow with the radius),
+        // θ ∈ [0, π/2]. On each grid interval [θ_k, θ_k+1] |u| ≤ v̄ cos θ_k and |v| ≤ v̄ sin θ_k+1:
+        // the largest corner value bounds the maximum (the speed is shared, not spent twice).
+        let corner = |k: usize| {
+            let theta = |k: usize| std::f64::consts::FRAC_PI_2 * k as f64 / DIRECTIONS as f64;
+            let (ua, va) = (v * theta(k).cos(), v * theta(k + 1).sin().min(1.0));
+            (surge(ua, va) / m11_min).hypot(sway(ua, va) / m22_min)
+        };
+        let translational = (0..DIRECTIONS).map(corner).fold(0.0, f64::max) + r * c;
         // Yaw: |uv| ≤ v²/2, and |uv − u_r v_r| ≤ |u| |v − v_r| + |v_r| |u − u_r| ≤ (2v + c) c.
         let munk = (n.m22 - n.m11).abs() + d.m22 + d.m11;
         let yaw_moment =
@@ -200,6 +218,35 @@ mod tests {
         let p = VehicleParams { x_udot: -100.0, ..VehicleParams::bluerov2() };
         let b = CoefficientBox { model: p, bound: [("x_udot".to_string(), 0.5)].into() };
         assert!(ResidualBound::new(&b, 0.0, &Envelope { speed: 1.0, yaw_rate: 0.1, accel: 0.1, yaw_accel: 0.1 }, 1.0).is_some());
+    }
+
+    #[test]
+    fn the_bound_is_attained_to_a_percent_by_the_worst_plant_at_the_worst_direction() {
+        // Damping known to ±10 %, no current, no turning, no command: the residual of the plant
+        // with every damping 10 % low at ν = v̄ (cos θ, sin θ) is (Δd_u u + Δd_uu u²)/m11 in surge
+        // and the like in sway, exactly the bound's terms; its largest value over 20 001
+        // directions is below the bound (soundness) and within 1 % of it (the direction grid's
+        // price; the former bound, which spent the speed on both axes, was 36 % above).
+        let b = CoefficientBox {
+            model: VehicleParams::bluerov2(),
+            bound: ["x_u", "y_v", "x_uu", "y_vv"].iter().map(|k| (k.to_string(), 0.1)).collect(),
+        };
+        let speed = 0.4;
+        let env = Envelope { speed, yaw_rate: 0.0, accel: 0.0, yaw_accel: 0.0 };
+        let bound = ResidualBound::new(&b, 0.0, &env, 1.0).unwrap().translational;
+        let low = ["x_u", "y_v", "x_uu", "y_vv"].iter().map(|k| (k.to_string(), -0.1)).collect();
+        let plant = b.model.perturbed(&low).unwrap().model();
+        let controller = b.model.model();
+        let worst = (0..=20_000)
+            .map(|k| {
+                let theta = std::f64::consts::FRAC_PI_2 * k as f64 / 20_000.0;
+                let nu = [speed * theta.cos(), speed * theta.sin(), 0.0];
+                let (d, _) = exact_residual(&controller, &plant, 1.0, 0.3, nu, [0.0, 0.0], [0.0, 0.0], 0.0);
+                d[0].hypot(d[1])
+            })
+            .fold(0.0, f64::max);
+        assert!(worst <= bound * (1.0 + 1e-12), "{worst} > {bound}");
+        assert!(bound <= 1.01 * worst, "{bound} vs {worst}");
     }
 
     proptest! {

@@ -187,3 +187,53 @@ fn a_target_at_rest_on_one_axis_is_certified_with_that_axis_bound_zero() {
         assert!(v.ultimate_position_bound.unwrap() <= ultimate.position_m);
     }
 }
+
+#[test]
+fn the_residual_along_simulated_runs_stays_within_the_transient_and_ultimate_bounds() {
+    // Second route: the residual recomputed at every step of simulated runs from the plant's
+    // own model, its recorded body velocity and thrust (`ν̇_plant − ν̇_commanded`, whose norm is
+    // ‖Δ‖ without a current), against the certified bound inside the transient envelope at
+    // every step and the ultimate envelope's bound over the last fifth of the run.
+    let mut base = scenario("near-formation.json");
+    base.sample_dt = base.dt;
+    let out = certify(&base);
+    assert!(out.certified, "{:?}", out.reason);
+    let (transient, ultimate) = (out.residual.unwrap(), out.ultimate.unwrap());
+    assert!(ultimate.residual.translational < transient.translational, "the ultimate envelope is smaller");
+    assert_eq!(base.cancellation, 1.0, "ν̇_commanded below is the full cancellation's");
+    let controller = base.nominal.model();
+    let mut tail_max: f64 = 0.0;
+    for draw in [[-0.1; 4], [0.1; 4], [-0.1, 0.1, -0.1, 0.1], [0.1, -0.1, 0.1, -0.1]] {
+        let mismatch: BTreeMap<String, f64> = ["x_u", "y_v", "x_uu", "y_vv"].iter().map(|k| k.to_string()).zip(draw).collect();
+        let mut s = base.clone();
+        s.plant = s.nominal.perturbed(&mismatch).unwrap();
+        s.mismatch = mismatch;
+        let plant = s.plant.model();
+        let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
+        let traj = &run.trajectory;
+        let time = traj.column("t").unwrap();
+        for i in 1..=s.graph.n() {
+            let col = |q: &str| traj.column(&format!("uuv{i}_{q}")).unwrap();
+            let (u, v, r) = (col("u"), col("v"), col("r"));
+            let (tu, tv, tr) = (col("tau_u"), col("tau_v"), col("tau_r"));
+            for k in 0..time.len() {
+                let (nu, tau) = ([u[k], v[k], r[k]], [tu[k], tv[k], tr[k]]);
+                let (real, commanded) = (plant.acceleration(nu, tau), controller.acceleration(nu, tau));
+                let delta = (real[0] - commanded[0]).hypot(real[1] - commanded[1]);
+                // Rounding only: forces ~10 N over masses ~20 kg.
+                assert!(delta <= transient.translational + 1e-12, "{draw:?} t = {}: {delta} > {}", time[k], transient.translational);
+                if time[k] >= 0.8 * s.duration {
+                    assert!(
+                        delta <= ultimate.residual.translational + 1e-12,
+                        "{draw:?} t = {}: {delta} > {}",
+                        time[k],
+                        ultimate.residual.translational
+                    );
+                    tail_max = tail_max.max(delta);
+                }
+            }
+        }
+    }
+    // Not vacuous: the corners of the box reach a fair part of the ultimate bound (measured 0.52).
+    assert!(tail_max >= 0.2 * ultimate.residual.translational, "{tail_max} vs {}", ultimate.residual.translational);
+}
