@@ -15,9 +15,9 @@ use serde::Serialize;
 
 use crate::app::AppError;
 use crate::delay::{tracking_decay_rate, tracking_l2_gain, CharacteristicRoot, MAX_PERFORMANCE_VEHICLES};
-use crate::lkf::certified_decay_rate;
 use crate::lkf::{certified_l2_gain, CertifiedL2};
-use crate::lkf::{LkfError, LkfSettings};
+use crate::lkf::{DelayRoute, LkfError, LkfSettings, LkfSystem};
+use crate::varying::certified_decay_rate_at;
 use crate::{Gains, Graph};
 
 /// A validated `performance` request.
@@ -78,6 +78,9 @@ pub struct DecayRateReport {
     pub resolved: bool,
     pub certified: Option<f64>,
     pub order: Option<usize>,
+    /// Which functional certified it (`constant`, or `range`: the delay range `[0, τ]` of any
+    /// rate, at a delay too small for the constant-delay LMI); `None` when nothing is certified.
+    pub route: Option<DelayRoute>,
     /// LMI solves of the decay-rate search.
     pub solves: usize,
     pub rightmost_roots: Vec<CharacteristicRoot>,
@@ -208,7 +211,8 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
         || -> Result<_, AppError> {
             let decay = tracking_decay_rate(g, kp, kv, tau)?;
             let order = (decay.exact > 0.0 && decay.resolved() && tau > 0.0).then_some(request.order);
-            let certificate = order.map(|k| certified_decay_rate(g, kp, kv, tau, k, decay.exact, &settings)).transpose()?;
+            let loop_system = LkfSystem::tracking(g, kp, kv)?;
+            let certificate = order.map(|k| certified_decay_rate_at(&loop_system, tau, k, decay.exact, &settings)).transpose()?;
             let gain = tracking_l2_gain(g, kp, kv, tau, beta, &decay)?;
             Ok((decay, certificate, gain))
         },
@@ -238,13 +242,9 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
     let decay_best = decay_certificate.as_ref().and_then(|c| c.certified);
     let l2_best = l2_certificate.as_ref().and_then(|c| c.certified);
     let (decay_order, l2_order) = (decay_best.and(order), l2_best.and(order));
-    if let (Some(b), Some(o)) = (decay_best, decay_order) {
-        notes.push(format!(
-            "certified decay rate {b:.6} 1/s at order {o} = {:.4} of the exact rate (Bessel-Legendre on the alpha-shifted \
-             system, bisection to {:.0e})",
-            b / decay.exact,
-            crate::lkf::DECAY_REL_TOL
-        ));
+    let decay_route = decay_best.and(decay_certificate.as_ref().map(|c| c.route));
+    if let (Some(b), Some(o), Some(route)) = (decay_best, decay_order, decay_route) {
+        notes.push(decay_note(b, o, decay.exact, route));
     }
     if let (Some(b), Some(o), Some(exact)) = (l2_best, l2_order, gain.exact) {
         notes.push(format!(
@@ -267,6 +267,7 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
             resolved: decay.resolved(),
             certified: decay_best,
             order: decay_order,
+            route: decay_route,
             solves: decay_certificate.map_or(0, |c| c.solves),
             rightmost_roots: decay.rightmost_roots,
             nodes: decay.nodes,
@@ -284,6 +285,24 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
         notes,
         contradictions: contradictions((decay.exact, decay_best), (gain.exact, l2_best)),
     })
+}
+
+/// The note on a certified decay rate `b` of order `o`, by the functional that certified it.
+pub(crate) fn decay_note(b: f64, o: usize, exact: f64, route: DelayRoute) -> String {
+    let functional = match route {
+        DelayRoute::Constant => "Bessel-Legendre on the alpha-shifted system".to_string(),
+        DelayRoute::Range => format!(
+            "the constant-delay LMI is beyond the solver's resolution at this small tau; the time-varying functional on \
+             [0, tau] of any rate, one certificate for both ends of the shift's delayed gain [1, e^(alpha tau)], proves it for \
+             every delay in [0, tau], the constant tau among them (tau x rate scale < {})",
+            crate::varying::SMALL_DELAY
+        ),
+    };
+    format!(
+        "certified decay rate {b:.6} 1/s at order {o} = {:.4} of the exact rate ({functional}, bisection to {:.0e})",
+        b / exact,
+        crate::lkf::DECAY_REL_TOL
+    )
 }
 
 /// `rayon::join` when `parallel`; else `a`, then `b` only where `a` found the loop stable at τ > 0

@@ -15,9 +15,9 @@ use serde::Serialize;
 use crate::app::performance::{DecayRateReport, Stability, DEFAULT_PERFORMANCE_ORDER};
 use crate::app::AppError;
 use crate::delay::{decay_rate, l2_gain, DelaySystem, FEEDTHROUGH_SLACK, MAX_PERFORMANCE_STATES, ROOT_RESIDUAL};
-use crate::lkf::{certified_decay_rate_of, DECAY_REL_TOL};
 use crate::lkf::{certified_l2_gain_of_system, CertifiedL2, L2_MARGIN};
 use crate::lkf::{LkfSettings, LkfSystem};
+use crate::varying::certified_decay_rate_at;
 
 /// A validated request.
 #[derive(Debug, Clone)]
@@ -118,18 +118,15 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
     }
     let settings = LkfSettings::default();
     let order = certify.then_some(request.order);
-    let decay_certificate = order.map(|k| certified_decay_rate_of(&LkfSystem::full(system), tau, k, decay.exact, &settings)).transpose()?;
+    let decay_certificate = order.map(|k| certified_decay_rate_at(&LkfSystem::full(system), tau, k, decay.exact, &settings)).transpose()?;
     let l2_certificate = match order {
         Some(k) if gain.is_some() => certified_l2_gain_of_system(system, tau, k, &settings)?,
         _ => None,
     };
     let decay_best = decay_certificate.as_ref().and_then(|c| c.certified);
-    if let (Some(b), Some(o)) = (decay_best, order) {
-        notes.push(format!(
-            "certified decay rate {b:.6} at order {o} = {:.4} of the exact rate (Bessel-Legendre on the alpha-shifted system, \
-             bisection to {DECAY_REL_TOL:.0e})",
-            b / decay.exact
-        ));
+    let decay_route = decay_best.and(decay_certificate.as_ref().map(|c| c.route));
+    if let (Some(b), Some(o), Some(route)) = (decay_best, order, decay_route) {
+        notes.push(crate::app::performance::decay_note(b, o, decay.exact, route));
     }
     let l2_best = l2_certificate.as_ref().and_then(|c| c.certified);
     if let (Some(b), Some(o), Some(exact)) = (l2_best, order, gain.as_ref().and_then(|g| g.exact)) {
@@ -169,6 +166,7 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
             resolved: decay.resolved(),
             certified: decay_best,
             order: decay_best.and(order),
+            route: decay_route,
             solves: decay_certificate.map_or(0, |c| c.solves),
             rightmost_roots: decay.rightmost_roots,
             nodes: decay.nodes,

@@ -12,7 +12,7 @@
 use nalgebra::DMatrix;
 use serde::Serialize;
 
-use crate::lkf::{check_bessel_legendre, LkfCheck, LkfError, LkfSettings, LkfSystem};
+use crate::lkf::{bisect_between, check_bessel_legendre, DelayRoute, LkfCheck, LkfError, LkfSettings, LkfSystem};
 use crate::Graph;
 
 /// The bisection on α stops when `hi − lo ≤ DECAY_REL_TOL · hi`.
@@ -27,6 +27,9 @@ pub struct CertifiedDecay {
     pub certified: Option<f64>,
     /// LMI solves of the bisection.
     pub solves: usize,
+    /// Which functional certified it: the constant-delay one, or the delay range `[0, τ]` of
+    /// any rate at a delay too small for it (`varying::certified_decay_rate_at`).
+    pub route: DelayRoute,
 }
 
 /// The α-shifted factored system `(A + αI, e^{αh} B_d, C)`.
@@ -79,30 +82,30 @@ pub fn certified_decay_rate_of(
     if !(tau.is_finite() && tau > 0.0) {
         return Err(LkfError::InvalidDelay(tau));
     }
+    let (certified, solves) = decay_search(exact_alpha, |alpha| certifies(system, order, alpha, tau, settings))?;
+    Ok(CertifiedDecay { order, certified, solves, route: DelayRoute::Constant })
+}
+
+/// The largest α below the exact rate `exact_alpha` that `certifies` passes, with the number of
+/// tests: one near the exact rate (high orders usually pass there, and one solve decides), one
+/// at 0 (stability at all), then a bisection to [`DECAY_REL_TOL`]. `None` when not even 0 passes
+/// (or the exact rate is not positive: nothing to certify).
+pub(crate) fn decay_search<E>(exact_alpha: f64, mut certifies: impl FnMut(f64) -> Result<bool, E>) -> Result<(Option<f64>, usize), E> {
     if exact_alpha.is_nan() || exact_alpha <= 0.0 {
-        return Ok(CertifiedDecay { order, certified: None, solves: 0 });
+        return Ok((None, 0));
     }
-    // High orders usually pass within the tolerance of the exact rate: one solve then decides.
     let near = exact_alpha * (1.0 - DECAY_REL_TOL);
-    if certifies(system, order, near, tau, settings)? {
-        return Ok(CertifiedDecay { order, certified: Some(near), solves: 1 });
+    if certifies(near)? {
+        return Ok((Some(near), 1));
+    }
+    if !certifies(0.0)? {
+        return Ok((None, 2));
     }
     let mut solves = 2;
-    if !certifies(system, order, 0.0, tau, settings)? {
-        return Ok(CertifiedDecay { order, certified: None, solves });
-    }
-    let (mut lo, mut hi) = (0.0, near);
-    for _ in 0..60 {
-        if hi - lo <= DECAY_REL_TOL * hi {
-            break;
-        }
-        let mid = 0.5 * (lo + hi);
+    let counted = |alpha: f64| {
         solves += 1;
-        if certifies(system, order, mid, tau, settings)? {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Ok(CertifiedDecay { order, certified: Some(lo), solves })
+        certifies(alpha)
+    };
+    let lo = bisect_between(0.0, near, |lo, hi| hi - lo <= DECAY_REL_TOL * hi, counted)?;
+    Ok((Some(lo), solves))
 }

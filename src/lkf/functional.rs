@@ -425,6 +425,16 @@ pub fn add_bessel_legendre(
     Ok(BesselLegendreVars { p, s, r })
 }
 
+/// How a constant delay was certified: the constant-delay functional at `h`, or, at a delay too
+/// small for its LMI, the time-varying functional on the range `[0, h]` of any rate, which
+/// contains the constant delay (`varying::check_constant_delay`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DelayRoute {
+    Constant,
+    Range,
+}
+
 /// The outcome of one solve at a fixed `h`.
 #[derive(Clone, Debug)]
 pub struct LkfCheck {

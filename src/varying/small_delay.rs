@@ -10,10 +10,11 @@
 //! statement at `h` (and more). [`check_constant_delay`] uses it when the constant-delay LMI
 //! fails at a delay below [`SMALL_DELAY`], and says so.
 
-use serde::Serialize;
-
-use super::tvd::{check_time_varying, DelayRange, RateBound, TvdCheck, TvdError, TvdSettings};
-use crate::lkf::{check_bessel_legendre, check_report, LkfCheck, LkfSettings, LkfSystem};
+use super::tvd::{check_common, check_time_varying, DelayRange, RateBound, TvdCheck, TvdError, TvdSettings};
+use crate::lkf::{
+    certified_decay_rate_of, check_bessel_legendre, check_report, decay_search, shifted, CertifiedDecay, DelayRoute, LkfCheck, LkfSettings,
+    LkfSystem,
+};
 use crate::report::{Certificate, CheckReport, Condition, SolverInfo};
 
 /// `h` times the loop's rate scale (the larger Frobenius norm of `A` and `B_d C`) below which a
@@ -31,14 +32,6 @@ pub enum ConstantDelayCheck {
     /// The constant-delay functional failed at a small `h`; the time-varying functional on
     /// `[0, h]` (any rate) was tried.
     Range { constant: LkfCheck, range: TvdCheck },
-}
-
-/// The route of a [`ConstantDelayCheck`], for JSON.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum DelayRoute {
-    Constant,
-    Range,
 }
 
 /// The loop's rate scale: `max(‖A‖_F, ‖B_d C‖_F)`.
@@ -62,6 +55,37 @@ pub fn check_constant_delay(system: &LkfSystem, order: usize, h: f64, settings: 
     let tvd = TvdSettings { margin: settings.margin, solver: settings.solver.clone(), ..TvdSettings::default() };
     let range = check_time_varying(system, order, &range, &tvd)?;
     Ok(ConstantDelayCheck::Range { constant, range })
+}
+
+/// The certified decay rate at a constant delay `τ > 0`: the constant-delay functional on the
+/// α-shifted loop ([`certified_decay_rate_of`]), and when it certifies nothing at a small delay
+/// ([`is_small_delay`]), the range functional on `[0, τ]` of any rate with one certificate for
+/// both ends of the shift. Why that proves decay α at τ: with `x_α = e^{αt} x`, a delay
+/// `τ(t) ∈ [0, τ]` gives `ẋ_α = (A + αI) x_α + e^{α τ(t)} B_d C x_α(t − τ(t))`, whose delayed
+/// gain lies between `B_d` and `e^{ατ} B_d`. The range LMI is matrix-convex in `B_d` (its
+/// `B_d`-terms are `He(Gᵀ P F(B_d))`, affine, and `δ² ẏᵀ R ẏ` with `R ⪰ 0`; the Legendre
+/// projections see only `C`), so holding at both ends it holds at every gain between, at every
+/// instant. So `‖x(t)‖ ≤ c e^{−αt}` for every delay function in `[0, τ]`, the constant `τ` among
+/// them.
+pub fn certified_decay_rate_at(
+    system: &LkfSystem,
+    tau: f64,
+    order: usize,
+    exact_alpha: f64,
+    settings: &LkfSettings,
+) -> Result<CertifiedDecay, TvdError> {
+    let constant = certified_decay_rate_of(system, tau, order, exact_alpha, settings)?;
+    if constant.certified.is_some() || !is_small_delay(system, tau) {
+        return Ok(constant);
+    }
+    let range = DelayRange::new(0.0, tau, RateBound::Unknown)?;
+    let tvd = TvdSettings { margin: settings.margin, solver: settings.solver.clone(), ..TvdSettings::default() };
+    let certifies = |alpha: f64| -> Result<bool, TvdError> {
+        let ends = [shifted(system, alpha, 0.0)?, shifted(system, alpha, tau)?];
+        Ok(check_common(&ends, order, &range, &tvd)?.certified)
+    };
+    let (certified, solves) = decay_search(exact_alpha, certifies)?;
+    Ok(CertifiedDecay { order, certified, solves: constant.solves + solves, route: DelayRoute::Range })
 }
 
 impl ConstantDelayCheck {

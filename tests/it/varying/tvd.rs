@@ -600,3 +600,47 @@ fn a_tiny_lower_end_or_a_tiny_range_is_certified_as_the_range_containing_it() {
     let kept = DelayRange::new(0.1, 0.5, RateBound::Bounded(0.5)).unwrap();
     assert_eq!(check_time_varying(&system, 1, &kept, &TvdSettings::default()).unwrap().range, kept);
 }
+
+#[test]
+fn tiny_delays_get_a_certified_decay_rate_from_the_range_with_both_ends_of_the_shift() {
+    // The constant-delay LMI of the α-shifted loop stops resolving path-ends between 1e-8 and
+    // 1e-9 s, so the certified decay rate was none there. The range [0, tau] of any rate, with one
+    // certificate for the delayed gains B_d and e^(alpha tau) B_d, certifies it down to 1e-300.
+    // Second routes: the exact rate bounds it from above (and the constant route at 1e-5 agrees
+    // to the bisection's tolerance), and the certified point satisfies the LMI of a gain strictly
+    // between the two ends, which is what the convexity argument claims.
+    use uuvlmi::lkf::{certified_decay_rate_of, DelayRoute, LkfSettings, DECAY_REL_TOL};
+    use uuvlmi::varying::{certified_decay_rate_at, check_common, tvd_problem_common};
+    let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
+    let system = LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
+    let settings = LkfSettings::default();
+    let rate_at = |tau: f64| uuvlmi::delay::tracking_decay_rate(&graph, 1.5, 3.0, tau).unwrap().exact;
+    let reference = certified_decay_rate_of(&system, 1e-5, 2, rate_at(1e-5), &settings).unwrap();
+    assert_eq!(reference.route, DelayRoute::Constant);
+    let reference = reference.certified.unwrap();
+    for tau in [1e-9, 1e-12, 1e-300] {
+        let exact = rate_at(tau);
+        assert!(certified_decay_rate_of(&system, tau, 2, exact, &settings).unwrap().certified.is_none(), "constant route at {tau:e}");
+        let out = certified_decay_rate_at(&system, tau, 2, exact, &settings).unwrap();
+        assert_eq!(out.route, DelayRoute::Range);
+        let alpha = out.certified.unwrap_or_else(|| panic!("nothing certified at {tau:e}"));
+        assert!(alpha <= exact && alpha >= exact * (1.0 - 2.0 * DECAY_REL_TOL), "{alpha} vs exact {exact} at {tau:e}");
+        assert!((alpha - reference).abs() <= 2.0 * DECAY_REL_TOL * reference, "{alpha} vs the constant route's {reference}");
+        // The point certified for both ends also satisfies the LMI of the shift's midpoint gain.
+        let shift = |c: f64| {
+            let n = system.dim();
+            LkfSystem::factored(&system.a + DMatrix::identity(n, n) * alpha, &system.bd * c, system.c.clone()).unwrap()
+        };
+        let range = DelayRange::new(0.0, tau, RateBound::Unknown).unwrap();
+        let ends = [shift(1.0), shift((alpha * tau).exp())];
+        let both = check_common(&ends, 2, &range, &TvdSettings::default()).unwrap();
+        assert!(both.certified);
+        let middle = tvd_problem_common(&[shift((0.5 * alpha * tau).exp())], 2, &range, TvdSettings::default().margin).unwrap();
+        let at_middle = middle.check_point(both.solution.point().to_vec(), &both.solution, &Default::default()).unwrap();
+        assert!(at_middle.certified(), "{:?}", at_middle.verdict);
+    }
+    // A loop unstable at tau certifies nothing by either route.
+    let unstable_tau = 1.5 * uuvlmi::delay::tracking_exact_margin(&graph, 1.5, 3.0).unwrap().max_tau().unwrap();
+    let none = certified_decay_rate_at(&system, unstable_tau, 2, rate_at(unstable_tau), &settings).unwrap();
+    assert!(none.certified.is_none());
+}
