@@ -192,10 +192,19 @@ pub fn default_objective(tau: f64, n: usize) -> (DesignObjective, Option<String>
 
 /// A gain range `LO:HI` of the search: positive, ordered, and at most `limit` (the graphs'
 /// [`Graph::max_gain`]: above it the closed loop has entries the analysis refuses).
-pub(crate) fn check_range(field: &str, (lo, hi): (f64, f64), limit: f64) -> Result<(f64, f64), AppError> {
+///
+/// The default box (`default`, which the user did not write) is not refused on a graph whose
+/// limit is below its top: it is shrunk to end at the limit (the search box is reported), with
+/// its lower end kept when it is below the limit's 1/400 (the default box's ratio), else moved
+/// there.
+pub(crate) fn check_range(field: &str, (lo, hi): (f64, f64), default: (f64, f64), limit: f64) -> Result<(f64, f64), AppError> {
     let number = crate::report::number;
     if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
         return Err(AppError::invalid(field, format!("{}:{}: need 0 < LO <= HI, both finite", number(lo), number(hi))));
+    }
+    if (lo, hi) == default && hi > limit {
+        let ratio = default.1 / default.0;
+        return Ok((lo.min(limit / ratio), limit));
     }
     if hi > limit {
         return Err(AppError::invalid(
@@ -265,8 +274,8 @@ impl DesignRequest {
         }
         let search = SearchSettings {
             bounds: SearchBox {
-                kp: check_range("kp_range", options.kp_range, graph.max_gain())?,
-                kv: check_range("kv_range", options.kv_range, graph.max_gain())?,
+                kp: check_range("kp_range", options.kp_range, SearchBox::default().kp, graph.max_gain())?,
+                kv: check_range("kv_range", options.kv_range, SearchBox::default().kv, graph.max_gain())?,
             },
             grid: check_count("grid", options.grid, 2, MAX_GRID)?,
             starts: check_count("starts", options.starts, 1, MAX_STARTS)?,
@@ -424,6 +433,8 @@ pub struct ScreenedReport {
     pub lkf_solves: usize,
     /// Grid points never tried because the tries ran out before one certified (0: none left).
     pub untried_grid_points: usize,
+    /// The tries allowed before one certifies ([`ScreenSettings::max_grid_tries`]).
+    pub max_grid_tries: usize,
 }
 
 impl SearchReport {
@@ -477,6 +488,7 @@ impl SearchReport {
             objective_evaluations: r.objective_evaluations,
             lkf_solves,
             untried_grid_points: r.untried_grid_points,
+            max_grid_tries: sc.max_grid_tries,
         });
         report
     }
@@ -723,11 +735,11 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
         }
         _ => notes.push(criterion.conclusion(designed.as_ref(), request.tau, found.evaluations)),
     }
-    if let Some(k) = found.report.screened.as_ref().map(|r| r.untried_grid_points).filter(|&k| k > 0 && designed.is_none()) {
+    if let Some(r) = found.report.screened.as_ref().filter(|r| r.untried_grid_points > 0 && designed.is_none()) {
         notes.push(format!(
-            "{k} grid points were not tried: when no point certifies, the tries stop after {} (largest exact margin first), so \
+            "{} grid points were not tried: when no point certifies, the tries stop after {} (largest exact margin first), so \
              'nothing certified' is about the points tried",
-            crate::search::ScreenSettings::default().max_grid_tries
+            r.untried_grid_points, r.max_grid_tries
         ));
     }
     let bounds = match &designed {

@@ -77,8 +77,8 @@ impl SwitchingDesignRequest {
         let limit = graphs.iter().map(|(_, g)| g.max_gain()).fold(f64::INFINITY, f64::min);
         let search = SearchSettings {
             bounds: SearchBox {
-                kp: check_range("kp_range", options.kp_range, limit)?,
-                kv: check_range("kv_range", options.kv_range, limit)?,
+                kp: check_range("kp_range", options.kp_range, SearchBox::default().kp, limit)?,
+                kv: check_range("kv_range", options.kv_range, SearchBox::default().kv, limit)?,
             },
             grid: check_count("grid", options.grid, 2, MAX_GRID)?,
             starts: check_count("starts", options.starts, 1, MAX_STARTS)?,

@@ -316,9 +316,12 @@ impl MuProblem for TrackingProblem {
         }
         let scale = self.h_range.1.max(1.0) * (self.kp + self.kv);
         let counted = RootsAtZero::from_eigenvalues(&roots, scale);
-        // With λ_min(H) > 0 both coefficients are positive, so every root lies in the open left
+        // A validated graph is connected with an informed vehicle (Assumptions 1 and 2), so
+        // H = L + B is positive definite exactly (xᵀHx = ½Σ a_ij (x_i − x_j)² + Σ b_i x_i² vanishes
+        // only at x = 0), whatever its computed λ_min rounds to at extreme weights. With Kp, Kv > 0
+        // both coefficients of every mode are positive, so every root lies in the open left
         // half-plane (Routh–Hurwitz) however close to the axis: no tolerance decides it.
-        Ok(match self.h_range.0 > 0.0 {
+        Ok(match self.kp > 0.0 && self.kv > 0.0 {
             true => RootsAtZero { unstable: 0, marginal: false, abscissa: counted.abscissa },
             false => counted,
         })

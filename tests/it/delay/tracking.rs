@@ -315,6 +315,23 @@ fn a_tiny_position_gain_is_stable_at_zero_with_the_slow_mode_resolved() {
     }
 }
 
+/// A validated graph makes H = L + B positive definite exactly, but at extreme weights its
+/// computed λ_min is rounding noise (for b = 1e-12 it comes out as −1.5e-10 against
+/// λ_max ≈ 3e6), and stability at τ = 0 was decided by its sign: this loop was reported not
+/// stable at zero. It is decided by the structure now (connected, an informed vehicle:
+/// xᵀHx = ½Σ a_ij (x_i − x_j)² + Σ b_i x_i² > 0 for x ≠ 0, so each mode s² + Kv λ s + Kp λ has
+/// positive Routh–Hurwitz coefficients).
+#[test]
+fn extreme_weights_do_not_turn_rounding_of_lambda_min_into_a_marginal_verdict() {
+    for b in [1e-12, 1e-15, 1e-18] {
+        let g = Graph::new(vec![vec![0.0, 1e6, 0.0], vec![1e6, 0.0, 1e6], vec![0.0, 1e6, 0.0]], vec![b, 0.0, 0.0]).unwrap();
+        let (lo, hi) = g.h_eigen_range();
+        assert!(lo.abs() < 1e-6 * hi, "b = {b:e}: the computed lambda_min {lo:e} is not at the noise level of {hi:e}");
+        let report = tracking_exact_margin(&g, 1.0, 2.0).unwrap();
+        assert!(report.stable_at_zero && !report.marginal_at_zero, "b = {b:e}: lambda_min computed as {lo:e}");
+    }
+}
+
 /// Gains whose loop has entries above what the analysis accepts are refused naming the gain
 /// and the largest one the graph admits (1e6 over the graph's largest entry of L and B).
 #[test]

@@ -349,3 +349,25 @@ fn every_signal_ends_every_command_with_one_line_and_its_status() {
     let left: Vec<String> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     assert!(left.iter().all(|f| f == ".keep"), "left behind: {left:?}");
 }
+
+/// On a graph with weights of 1e5 the largest admitted gain is about 5: the default search box
+/// (0.05:20, which the user did not write) used to be refused by the `--kp-range` flag. It is
+/// now shrunk to end at the limit, and a range the user writes past the limit is still refused
+/// by its flag.
+#[test]
+fn the_default_search_box_shrinks_to_a_heavy_graphs_limit_and_a_written_one_is_refused() {
+    use uuvlmi::app::design::{DesignOptions, DesignRequest};
+    let graph = uuvlmi::Graph::new(vec![vec![0.0, 1e5, 0.0], vec![1e5, 0.0, 1e5], vec![0.0, 1e5, 0.0]], vec![1e5, 0.0, 1e5]).unwrap();
+    let limit = graph.max_gain();
+    assert!(limit < 20.0 && limit > 0.05, "{limit}");
+    let request = DesignRequest::new(graph.clone(), 0.1, &DesignOptions::default()).unwrap();
+    let (kp, kv) = (request.search.bounds.kp, request.search.bounds.kv);
+    assert_eq!((kp.1, kv.1), (limit, limit));
+    assert!(kp.0 > 0.0 && kp.0 <= 0.05 && kp.0 < kp.1, "{kp:?}");
+    // Gains at the box's top are admitted by the loop's own check (the second route).
+    assert!(uuvlmi::lkf::LkfSystem::tracking(&graph, kp.1, kv.1).is_ok());
+    let written = DesignOptions { kp_range: (0.05, 30.0), ..DesignOptions::default() };
+    let Err(err) = DesignRequest::new(graph, 0.1, &written).map(|_| ()) else { panic!("a written range past the limit is refused") };
+    let err = err.to_string();
+    assert!(err.contains("kp") && err.contains("at most"), "{err}");
+}
