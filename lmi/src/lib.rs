@@ -76,6 +76,6 @@ pub use error::{LmiError, Result, Shape};
 pub use expr::{Expr, MatrixVar, Scalar, SymMatrixVar};
 pub use problem::{Definiteness, LmiConstraint, Margin, Objective, Problem, Relation, ScalarBound, VariableBlock};
 pub use sdpa::{SdpaExport, SdpaProblem};
-pub use solve::{Solution, SolverSettings, Status, Timings, Verdict};
+pub use solve::{solves_started, Solution, SolverSettings, Status, Timings, Verdict};
 pub use sparse::{ConstantMatrix, SparseMatrix};
 pub use verify::{BoundReport, CheckMethod, InfeasibilityCertificate, LmiReport, VerifySettings};

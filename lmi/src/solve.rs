@@ -7,7 +7,17 @@ use crate::problem::Problem;
 use crate::verify::{self, BoundReport, InfeasibilityCertificate, LmiReport, VerifySettings};
 use nalgebra::DMatrix;
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
+
+/// Solves started in this process ([`Problem::solve_canonical`]): a long search's progress display
+/// reads it, since one step of the search may be many solves.
+static SOLVES_STARTED: AtomicUsize = AtomicUsize::new(0);
+
+/// The number of SDP solves started in this process so far (every thread).
+pub fn solves_started() -> usize {
+    SOLVES_STARTED.load(Ordering::Relaxed)
+}
 
 /// Solver and verification settings. Defaults are Clarabel 0.11.1's (tolerances 1e-8,
 /// 200 iterations, no time limit, chordal decomposition on), except `verbose = false`.
@@ -340,6 +350,7 @@ impl Problem {
 
     /// Solves an already canonicalized form of this problem (see [`Problem::canonicalize`]).
     pub fn solve_canonical(&self, canon: &CanonicalForm, settings: &SolverSettings, canonicalize_time: f64) -> Result<Solution> {
+        SOLVES_STARTED.fetch_add(1, Ordering::Relaxed);
         use clarabel::solver::IPSolver;
         let (p, q, a, b, cones) = canon.to_clarabel();
         let t1 = Instant::now();

@@ -148,23 +148,39 @@ fn options(args: &Args) -> DesignOptions {
     }
 }
 
-/// A progress bar for the search's events (`None` off a terminal or with --json).
-fn progress(points: u64, json: bool) -> (Option<indicatif::ProgressBar>, impl Fn(Progress) + Sync) {
-    let bar = super::progress_bar(points, "grid {bar:40} {pos}/{len} ({elapsed})", json);
+/// A progress bar for the search's events (`None` off a terminal or with --json), with the
+/// number of LMI solves as its message.
+fn progress(points: u64, json: bool) -> (SearchBar, impl Fn(Progress) + Sync) {
+    let bar = super::progress_bar(points, "grid {bar:40} {pos}/{len}, {msg} ({elapsed})", json);
+    let ticker = super::SolveTicker::start(bar.as_ref());
     let handle = bar.clone();
     let on_progress = move |p: Progress| {
         let Some(bar) = &handle else { return };
         match p {
             Progress::Grid { .. } | Progress::Refine => bar.inc(1),
             Progress::RefineStart { starts } => {
-                if let Ok(style) = indicatif::ProgressStyle::with_template("refining {spinner} {pos} evaluations ({elapsed})") {
+                if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
+                    "refining {{spinner}} {{pos}} evaluations from {starts} starts, {{msg}} ({{elapsed}})"
+                )) {
                     bar.set_style(style);
                 }
-                bar.set_message(format!("{starts} starts"));
             }
         }
     };
-    (bar, on_progress)
+    (SearchBar { bar, ticker }, on_progress)
+}
+
+/// The search's bar and the thread that writes its message.
+struct SearchBar {
+    bar: Option<indicatif::ProgressBar>,
+    ticker: super::SolveTicker,
+}
+
+impl SearchBar {
+    fn finish(self) {
+        drop(self.ticker);
+        self.bar.iter().for_each(|b| b.finish_and_clear());
+    }
 }
 
 /// Writes the gains file to --out when the design is certified (or --out-anyway).
@@ -177,7 +193,7 @@ fn run_set(args: &Args, set: &std::path::Path) -> anyhow::Result<Outcome> {
     let request = SwitchingDesignRequest::new(graphs, args.tau, &options(args)).map_err(super::flag_error)?;
     let (bar, on_progress) = progress((request.search.grid * request.search.grid) as u64, args.json);
     let mut outcome = switching_design(&request, &on_progress)?;
-    bar.iter().for_each(|b| b.finish_and_clear());
+    bar.finish();
     outcome.graph_set = Some(set.display().to_string());
     write_gains(args, outcome.gains.as_ref(), outcome.certified, &mut outcome.notes)?;
     super::emit(&outcome, args.json)?;
@@ -200,7 +216,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         let request = RobustDesignRequest::from_design(&request, scenario, None).map_err(super::flag_error)?;
         let (bar, on_progress) = progress((request_grid_points()) as u64, args.json);
         let mut outcome = design_robust(&request, &on_progress)?;
-        bar.iter().for_each(|b| b.finish_and_clear());
+        bar.finish();
         outcome.graph = Some(graph_name);
         let certified = outcome.certified();
         write_gains(args, outcome.gains.as_ref(), certified, &mut outcome.notes)?;
@@ -217,7 +233,7 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
     }
     let (bar, on_progress) = progress((request.search.grid * request.search.grid) as u64, args.json);
     let mut outcome = design(&request, &on_progress)?;
-    bar.iter().for_each(|b| b.finish_and_clear());
+    bar.finish();
     outcome.graph = Some(graph_name);
     write_gains(args, outcome.gains.as_ref(), outcome.certified, &mut outcome.notes)?;
     super::emit(&outcome, args.json)?;

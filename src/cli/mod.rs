@@ -67,6 +67,41 @@ pub fn progress_bar(len: u64, template: &str, as_json: bool) -> Option<indicatif
     Some(indicatif::ProgressBar::new(len).with_style(style))
 }
 
+/// Shows the number of SDP solves since it started as `bar`'s message, four times a second,
+/// until dropped: one step of a long search (a design's evaluation) can be many solves, and
+/// the bar's own counters would stand still meanwhile.
+pub struct SolveTicker {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl SolveTicker {
+    pub fn start(bar: Option<&indicatif::ProgressBar>) -> SolveTicker {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let thread = bar.cloned().map(|bar| {
+            let (stop, first) = (stop.clone(), lmi::solves_started());
+            std::thread::spawn(move || {
+                while !stop.load(Ordering::Relaxed) {
+                    bar.set_message(format!("{} LMI solves", lmi::solves_started() - first));
+                    bar.tick();
+                    std::thread::sleep(std::time::Duration::from_millis(250));
+                }
+            })
+        });
+        SolveTicker { stop, thread }
+    }
+}
+
+impl Drop for SolveTicker {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 /// A request error as the flag that caused it (`rho1_safety` → `--rho1-safety`).
 /// The command-line flag of a request field: the field with `-` for `_`, except where the
 /// flag is spelled otherwise.

@@ -146,3 +146,17 @@ fn rejected_point_is_not_certified() {
     assert_eq!(sol.verdict, Verdict::Rejected);
     assert!(!sol.certified());
 }
+
+/// Every solve counts in `solves_started` (what a long search's progress display reads): the
+/// count grows by at least the solves of this test (other tests run beside it, so by at least,
+/// not exactly).
+#[test]
+fn solves_are_counted_for_progress_displays() {
+    let a = DMatrix::from_row_slice(2, 2, &[-1.0, 0.5, 0.0, -2.0]);
+    let (pb, _) = lyapunov_problem(&a, EPS);
+    let before = solves_started();
+    for _ in 0..3 {
+        assert!(pb.solve(&SolverSettings::default()).unwrap().certified());
+    }
+    assert!(solves_started() >= before + 3);
+}
