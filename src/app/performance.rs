@@ -17,7 +17,7 @@ use crate::app::AppError;
 use crate::delay::{tracking_decay_rate, tracking_l2_gain, CharacteristicRoot, MAX_PERFORMANCE_VEHICLES};
 use crate::lkf::{certified_l2_gain, CertifiedL2};
 use crate::lkf::{DelayRoute, LkfError, LkfSettings, LkfSystem};
-use crate::varying::certified_decay_rate_at;
+use crate::varying::{certified_decay_rate_at, l2_gain_at};
 use crate::{Gains, Graph};
 
 /// A validated `performance` request.
@@ -216,7 +216,10 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
             let gain = tracking_l2_gain(g, kp, kv, tau, beta, &decay)?;
             Ok((decay, certificate, gain))
         },
-        || (tau > 0.0).then(|| certified_l2_gain(g, kp, kv, tau, beta, request.order, &settings)).transpose(),
+        || {
+            let certify = |k: usize| certified_l2_gain(g, kp, kv, tau, beta, k, &settings);
+            (tau > 0.0).then(|| l2_gain_at(&LkfSystem::tracking(g, kp, kv)?, tau, request.order, certify)).transpose()
+        },
         |(decay, _, _)| decay.exact > 0.0 && decay.resolved() && tau > 0.0,
     );
     let (decay, decay_certificate, gain) = exact?;
@@ -241,10 +244,14 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
     }
     let decay_best = decay_certificate.as_ref().and_then(|c| c.certified);
     let l2_best = l2_certificate.as_ref().and_then(|c| c.certified);
-    let (decay_order, l2_order) = (decay_best.and(order), l2_best.and(order));
+    // The L2 order is the certificate's: at a tiny delay order 0 may have proved it (`l2_gain_at`).
+    let (decay_order, l2_order) = (decay_best.and(order), l2_best.and(order).and(l2_certificate.as_ref().map(|c| c.order)));
     let decay_route = decay_best.and(decay_certificate.as_ref().map(|c| c.route));
     if let (Some(b), Some(o), Some(route)) = (decay_best, decay_order, decay_route) {
         notes.push(decay_note(b, o, decay.exact, route));
+    }
+    if let Some(o) = l2_order.filter(|&o| o != request.order) {
+        notes.push(small_delay_l2_note(request.order, o));
     }
     if let (Some(b), Some(o), Some(exact)) = (l2_best, l2_order, gain.exact) {
         notes.push(format!(
@@ -285,6 +292,14 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
         notes,
         contradictions: contradictions((decay.exact, decay_best), (gain.exact, l2_best)),
     })
+}
+
+/// Why an L2 certificate has another order than the requested one (`varying::l2_gain_at`).
+pub(crate) fn small_delay_l2_note(requested: usize, used: usize) -> String {
+    format!(
+        "the L2 gain is certified at order {used}: the order-{requested} LMI (terms S/tau in V > 0) is beyond the solver's \
+         resolution at this small tau, order {used} has no such terms and proves the same bound at tau"
+    )
 }
 
 /// The note on a certified decay rate `b` of order `o`, by the functional that certified it.

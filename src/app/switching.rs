@@ -363,7 +363,21 @@ fn dwell_report(request: &SwitchingRequest, systems: &[crate::lkf::LkfSystem], t
         }
         alpha_max = alpha_max.min(rate.exact);
     }
-    let search = crate::varying::min_dwell_time(systems, request.order, tau, alpha_max, &crate::varying::DwellSettings::default())?;
+    let settings = crate::varying::DwellSettings::default();
+    let search = crate::varying::min_dwell_time(systems, request.order, tau, alpha_max, &settings)?;
+    // At a tiny delay the order-N functional's S/tau terms are beyond the solver (path-three:
+    // nothing certified at 1e-300 at order 1); order 0 has none and proves the same statement.
+    let tiny = systems.iter().any(|s| crate::varying::is_small_delay(s, tau));
+    if search.best.is_none() && tiny && request.order > 0 {
+        let zero = crate::varying::min_dwell_time(systems, 0, tau, alpha_max, &settings)?;
+        if zero.best.is_some() {
+            let note = format!(
+                "certified at order 0: the order-{} LMIs (terms S/tau) are beyond the solver's resolution at this small tau, order 0 has no such terms",
+                request.order
+            );
+            return Ok(DwellReport { search: Some(zero), note: Some(note), covers });
+        }
+    }
     Ok(DwellReport { search: Some(search), note: None, covers })
 }
 

@@ -120,7 +120,19 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
     let order = certify.then_some(request.order);
     let decay_certificate = order.map(|k| certified_decay_rate_at(&LkfSystem::full(system), tau, k, decay.exact, &settings)).transpose()?;
     let l2_certificate = match order {
-        Some(k) if gain.is_some() => certified_l2_gain_of_system(system, tau, k, &settings)?,
+        Some(k) if gain.is_some() => {
+            let certify = |k: usize| certified_l2_gain_of_system(system, tau, k, &settings);
+            let none = |order: usize| CertifiedL2 {
+                order,
+                certified: None,
+                solver_gamma_squared: None,
+                backoff: None,
+                margin: L2_MARGIN,
+                solves: 0,
+            };
+            let certified = |k: usize| certify(k).map(|c| c.unwrap_or_else(|| none(k)));
+            Some(crate::varying::l2_gain_at(&LkfSystem::full(system), tau, k, certified)?)
+        }
         _ => None,
     };
     let decay_best = decay_certificate.as_ref().and_then(|c| c.certified);
@@ -129,7 +141,14 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
         notes.push(crate::app::performance::decay_note(b, o, decay.exact, route));
     }
     let l2_best = l2_certificate.as_ref().and_then(|c| c.certified);
-    if let (Some(b), Some(o), Some(exact)) = (l2_best, order, gain.as_ref().and_then(|g| g.exact)) {
+    // The certificate's order: at a tiny delay order 0 may have proved it (`l2_gain_at`).
+    let l2_order = l2_best.and(order).and(l2_certificate.as_ref().map(|c| c.order));
+    if let (Some(o), Some(requested)) = (l2_order, order) {
+        if o != requested {
+            notes.push(crate::app::performance::small_delay_l2_note(requested, o));
+        }
+    }
+    if let (Some(b), Some(o), Some(exact)) = (l2_best, l2_order, gain.as_ref().and_then(|g| g.exact)) {
         notes.push(format!(
             "certified L2 gain {b:.6} at order {o} = {:.6} x the exact gain (Bessel-Legendre with V' + z'z - gamma^2 w'w <= -{L2_MARGIN:.0e} |zeta|^2)",
             b / exact
@@ -145,7 +164,7 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
     let l2_gain = gain.map(|g| SystemL2Report {
         exact: g.exact,
         certified: l2_best,
-        order: l2_best.and(order),
+        order: l2_order,
         certificate: l2_certificate,
         peak_omega: g.peak_omega.filter(|w| w.is_finite()),
         omega_bound: g.omega_bound,

@@ -12,8 +12,8 @@
 
 use super::tvd::{check_common, check_time_varying, DelayRange, RateBound, TvdCheck, TvdError, TvdSettings};
 use crate::lkf::{
-    certified_decay_rate_of, check_bessel_legendre, check_report, decay_search, shifted, CertifiedDecay, DelayRoute, LkfCheck, LkfSettings,
-    LkfSystem,
+    certified_decay_rate_of, check_bessel_legendre, check_report, decay_search, shifted, CertifiedDecay, CertifiedL2, DelayRoute, LkfCheck,
+    LkfSettings, LkfSystem,
 };
 use crate::report::{Certificate, CheckReport, Condition, SolverInfo};
 
@@ -86,6 +86,25 @@ pub fn certified_decay_rate_at(
     };
     let (certified, solves) = decay_search(exact_alpha, certifies)?;
     Ok(CertifiedDecay { order, certified, solves: constant.solves + solves, route: DelayRoute::Range })
+}
+
+/// An L2-gain certificate at a constant delay `τ`: `certify(order)`, and when it certifies nothing
+/// at a small delay ([`is_small_delay`]), `certify(0)`. The order-`N ≥ 1` functional has terms
+/// `S/τ` in `V > 0` that the solver cannot resolve near 10⁻³⁰⁰ (path-ends: none certified at
+/// order 2), while order 0 (Jensen) has none: its certificate at `τ` is the same statement, and
+/// the returned `order` says which order proved it.
+pub fn l2_gain_at<E>(
+    system: &LkfSystem,
+    tau: f64,
+    order: usize,
+    certify: impl Fn(usize) -> Result<CertifiedL2, E>,
+) -> Result<CertifiedL2, E> {
+    let first = certify(order)?;
+    if first.certified.is_some() || order == 0 || !is_small_delay(system, tau) {
+        return Ok(first);
+    }
+    let zero = certify(0)?;
+    Ok(CertifiedL2 { solves: first.solves + zero.solves, ..zero })
 }
 
 impl ConstantDelayCheck {

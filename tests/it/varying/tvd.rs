@@ -644,3 +644,51 @@ fn tiny_delays_get_a_certified_decay_rate_from_the_range_with_both_ends_of_the_s
     let none = certified_decay_rate_at(&system, unstable_tau, 2, rate_at(unstable_tau), &settings).unwrap();
     assert!(none.certified.is_none());
 }
+
+#[test]
+fn tiny_delays_get_a_certified_l2_gain_from_order_zero_and_say_so() {
+    // At 1e-300 the order-2 L2 LMI (S/tau in V > 0) certified nothing; order 0 has no such terms.
+    // Second route: the exact L2 gain (frequency sweep) bounds the certificate from below, and
+    // at 1e-9, where order 2 still resolves the loop, the two orders agree to 2e-4.
+    use uuvlmi::app::performance::{performance, PerformanceRequest};
+    let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
+    let at =
+        |tau: f64| performance(&PerformanceRequest::new(graph.clone(), uuvlmi::Gains::pd(1.5, 3.0), tau, 0.0, Some(2)).unwrap()).unwrap();
+    let small = at(1e-9);
+    assert_eq!(small.l2_gain.order, Some(2));
+    let reference = small.l2_gain.certified.unwrap();
+    let tiny = at(1e-300);
+    assert_eq!(tiny.l2_gain.order, Some(0), "{:?}", tiny.notes);
+    let (gamma, exact) = (tiny.l2_gain.certified.unwrap(), tiny.l2_gain.exact.unwrap());
+    assert!(gamma >= exact && gamma <= exact * (1.0 + 1e-3), "{gamma} vs exact {exact}");
+    assert!((gamma - reference).abs() <= 2e-4 * reference, "{gamma} vs order 2 at 1e-9: {reference}");
+    assert!(tiny.notes.iter().any(|n| n.contains("certified at order 0")), "{:?}", tiny.notes);
+    assert!(tiny.contradictions.is_empty(), "{:?}", tiny.contradictions);
+}
+
+#[test]
+fn a_dwell_time_at_a_tiny_delay_falls_back_to_order_zero_and_says_so() {
+    // `margin --graphs --dwell-at 1e-300` certified nothing at the default order 1 (S/tau terms);
+    // order 0 certifies, and its dwell time agrees with order 1's at 1e-9, where order 1 still
+    // resolves the loops (the second route: the same set, another functional).
+    let dwell = |tau: &str| {
+        let o = crate::common::uuvlmi(&[
+            "margin",
+            "--graphs",
+            &crate::common::example("graph-sets/path-three.json"),
+            "--gains",
+            &crate::common::example("gains/paper-example2.json"),
+            "--dwell-at",
+            tau,
+            "--json",
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["dwell_time"].clone()
+    };
+    let (small, tiny) = (dwell("1e-9"), dwell("1e-300"));
+    assert_eq!(small["order"], 1, "{small}");
+    assert_eq!(tiny["order"], 0, "{tiny}");
+    assert!(tiny["note"].as_str().unwrap().contains("certified at order 0"), "{tiny}");
+    let (a, b) = (small["best"]["dwell_time"].as_f64().unwrap(), tiny["best"]["dwell_time"].as_f64().unwrap());
+    assert!((a - b).abs() <= 0.01 * a, "{a} at 1e-9 (order 1) vs {b} at 1e-300 (order 0)");
+}
