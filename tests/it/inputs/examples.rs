@@ -55,3 +55,22 @@ fn shipped_gains_validate() {
         Gains::from_path(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
     }
 }
+
+#[test]
+fn the_shipped_fleet_graphs_validate_and_their_exact_margin_is_confirmed_by_the_dense_route() {
+    // examples/graphs/fleets/: seeded random geometric graphs of 50 and 200 vehicles (docs/scale.md),
+    // every tenth informed with unequal weights. Second route: the crossings confirmed by a dense
+    // SVD of the n×n characteristic matrix give the same margin as the witness route.
+    use uuvlmi::delay::{tracking_exact_margin_checked, CrossingCheck};
+    for (name, n) in [("fleet-50", 50), ("fleet-200", 200)] {
+        let g = Graph::from_path(Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/graphs/fleets/{name}.json"))).unwrap();
+        assert_eq!(g.n(), n);
+        let weights: Vec<f64> = g.informed().iter().copied().filter(|b| *b > 0.0).collect();
+        assert_eq!(weights.len(), n / 10, "{name}");
+        assert!(weights.iter().any(|w| (w - weights[0]).abs() > 1e-3), "{name}: unequal weights");
+        let witness = tracking_exact_margin_checked(&g, 1.5, 3.0, CrossingCheck::Witness).unwrap().max_tau().unwrap();
+        let dense = tracking_exact_margin_checked(&g, 1.5, 3.0, CrossingCheck::Svd).unwrap().max_tau().unwrap();
+        assert!((witness - dense).abs() <= 1e-9 * dense, "{name}: {witness} vs {dense}");
+        assert!(witness > 0.5 && witness < 10.0, "{name}: {witness}");
+    }
+}
