@@ -166,6 +166,8 @@ pub struct DesignRequest {
     pub objective: DesignObjective,
     /// Why the objective was chosen, when the caller did not choose it.
     pub objective_note: Option<String>,
+    /// The default search box shrunk to the graph's gain limit ([`check_range`]), when it was.
+    pub box_note: Option<String>,
     pub effort_weight: f64,
     pub delay_factor: f64,
     /// Write every SDP solved to this directory (SDPA format, `--export-sdpa`).
@@ -218,6 +220,23 @@ pub(crate) fn check_range(field: &str, (lo, hi): (f64, f64), default: (f64, f64)
         ));
     }
     Ok((lo, hi))
+}
+
+/// The note on a search box [`check_range`] shrank: which range, to what, and why.
+pub(crate) fn shrunk_box_note(given: ((f64, f64), (f64, f64)), used: &SearchBox, limit: f64) -> Option<String> {
+    let number = crate::report::number;
+    let changed: Vec<String> = [("--kp-range", given.0, used.kp), ("--kv-range", given.1, used.kv)]
+        .iter()
+        .filter(|(_, g, u)| g != u)
+        .map(|(flag, g, u)| format!("{flag} {}:{} shrunk to {}:{}", number(g.0), number(g.1), number(u.0), number(u.1)))
+        .collect();
+    (!changed.is_empty()).then(|| {
+        format!(
+            "search box {}: this graph admits gains up to {} (larger ones put entries above 1e6 into its closed loop)",
+            changed.join(", "),
+            number(limit)
+        )
+    })
 }
 
 pub(crate) fn check_count(field: &str, value: usize, min: usize, max: usize) -> Result<usize, AppError> {
@@ -308,9 +327,11 @@ impl DesignRequest {
                 "delay_factor must be in [1, 1e3] and effort_weight in [0, 1e6]",
             ));
         }
+        let box_note = shrunk_box_note((options.kp_range, options.kv_range), &search.bounds, graph.max_gain());
         Ok(DesignRequest {
             objective,
             objective_note,
+            box_note,
             effort_weight,
             delay_factor,
             graph,
@@ -706,7 +727,7 @@ fn delay_search(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -
 pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> Result<DesignOutcome, AppError> {
     let _export = crate::app::export::export_scope(request.export_sdpa.as_deref(), &format!("design-{}", request.criterion.name()))?;
     let found = search(request, progress)?;
-    let mut notes: Vec<String> = request.objective_note.iter().cloned().collect();
+    let mut notes: Vec<String> = request.objective_note.iter().chain(&request.box_note).cloned().collect();
     if found.at_box_boundary {
         let b = &request.search.bounds;
         notes.push(format!(

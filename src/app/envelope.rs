@@ -145,8 +145,8 @@ impl EnvelopeRequest {
 }
 
 /// The outcome of `check --criterion envelope`: the certificate ([`EnvelopeCertificate`]:
-/// `certified`, `failed`, `reason`, `envelope`, `ultimate_bound`, `residual`, `heading`,
-/// `iterations`, flattened into the JSON) with what it assumed and covers.
+/// `certified`, `failed`, `reason`, `envelope`, `ultimate_bound`, `residual`, `ultimate`,
+/// `heading`, `iterations`, flattened into the JSON) with what it assumed and covers.
 #[derive(Debug, Clone, Serialize)]
 pub struct EnvelopeOutcome {
     pub criterion: String,

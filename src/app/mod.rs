@@ -49,3 +49,5 @@ pub use error::AppError;
 /// else: a design's progress events, and the generic delay system of `delay-system`.
 pub use crate::delay::DelaySystem;
 pub use crate::search::Progress;
+/// The SDP solves started in this process so far, for progress displays of long searches.
+pub use lmi::solves_started;

@@ -80,10 +80,10 @@ impl SolveTicker {
         use std::sync::atomic::{AtomicBool, Ordering};
         let stop = std::sync::Arc::new(AtomicBool::new(false));
         let thread = bar.cloned().map(|bar| {
-            let (stop, first) = (stop.clone(), lmi::solves_started());
+            let (stop, first) = (stop.clone(), uuvlmi::app::solves_started());
             std::thread::spawn(move || {
                 while !stop.load(Ordering::Relaxed) {
-                    bar.set_message(format!("{} LMI solves", lmi::solves_started() - first));
+                    bar.set_message(format!("{} LMI solves", uuvlmi::app::solves_started() - first));
                     bar.tick();
                     std::thread::sleep(std::time::Duration::from_millis(250));
                 }

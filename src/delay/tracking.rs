@@ -321,10 +321,10 @@ impl MuProblem for TrackingProblem {
         // only at x = 0), whatever its computed λ_min rounds to at extreme weights. With Kp, Kv > 0
         // both coefficients of every mode are positive, so every root lies in the open left
         // half-plane (Routh–Hurwitz) however close to the axis: no tolerance decides it.
-        Ok(match self.kp > 0.0 && self.kv > 0.0 {
-            true => RootsAtZero { unstable: 0, marginal: false, abscissa: counted.abscissa },
-            false => counted,
-        })
+        // (The abscissa computed from a rounded λ_min can come out positive: it is then within
+        // rounding of the axis, and reported as 0 rather than beside the verdict "stable".)
+        debug_assert!(self.kp > 0.0 && self.kv > 0.0, "gains are checked positive");
+        Ok(RootsAtZero { unstable: 0, marginal: false, abscissa: counted.abscissa.min(0.0) })
     }
 }
 

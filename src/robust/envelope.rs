@@ -10,7 +10,12 @@
 //! S-procedure sets `{V ≤ 1}` ([`crate::adaptive::best_bound`], `x₂` posed for a unit
 //! residual), so every linear output obeys `|gᵀx| ≤ peak₀(g) + peak₁(g) + Δ̄ peak₂(g)`; `x₀`
 //! decays (the target certificate's `V̇ ≤ −αV` without input), so the ultimate bound is
-//! `peak₁ + Δ̄ peak₂` at the ultimate sets. The residual bound `Δ̄` holds only inside an envelope of
+//! `peak₁ + Δ̄_∞ peak₂` at the ultimate sets, with `Δ̄_∞` the residual bound of the envelope the
+//! state converges into ([`UltimateEnvelope`]: if `lim sup` of the envelope's entries is at most
+//! `E`, then after some time the residual is within `R(E + ε)`, and the trajectory is the decaying
+//! free response of its history plus the response from rest to inputs within `R(E + ε)`; `R` is
+//! continuous and grows with each entry, so each shrinking step is again a `lim sup` bound). The
+//! residual bound `Δ̄` holds only inside an envelope of
 //! speed, yaw rate and commanded accelerations ([`ResidualBound`]), and those are outputs of
 //! the loop: a fixed point. Starting low, the envelope is replaced by (1 + [`ENVELOPE_SLACK`])
 //! times the bounds it implies until the implied bounds lie inside it. Then, by a first-exit
@@ -139,7 +144,8 @@ pub struct UltimateBound {
 
 /// Where the state ends up: `lim sup` of the speed, yaw rate and accelerations, and the residual
 /// bound there, which sizes the ultimate bound (the transient envelope's residual sizes the
-/// transient). Each iteration is a valid `lim sup` bound (module docs), so the last is one.
+/// transient). Each iteration is a valid `lim sup` bound (module docs, the ultimate bound), so the
+/// last is one.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct UltimateEnvelope {
     /// `lim sup ‖v_i‖` [m/s], `lim sup |r_i|` [rad/s], `lim sup ‖a_i‖` [m/s²], `lim sup |a_r,i|` [rad/s²].
@@ -259,7 +265,16 @@ fn axis_peaks(ax: &EnvelopeAxis, free: Option<&TransientBound>, bounds: &[AxisBo
 fn worst(peaks: &[AxisPeaks; 2], residual: f64, pick: impl Fn(&AxisPeaks) -> &Vec<[f64; 3]>) -> f64 {
     let (x, y) = (pick(&peaks[0]), pick(&peaks[1]));
     let total = |p: &[f64; 3]| p[0] + p[1] + residual * p[2];
-    x.iter().zip(y).map(|(px, py)| total(px).hypot(total(py))).fold(0.0, f64::max)
+    x.iter().zip(y).map(|(px, py)| total(px).hypot(total(py))).fold(0.0, max_or_nan)
+}
+
+/// `max` that keeps a NaN (`f64::max` drops it): a NaN bound must fail, not read as 0.
+fn max_or_nan(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
 }
 
 fn norm_of(x: &[f64], n: usize, offset: usize, y: &[f64]) -> f64 {
@@ -392,16 +407,23 @@ impl EnvelopeProblem {
         solver: &lmi::SolverSettings,
     ) -> Result<UltimateEnvelope, LkfError> {
         let mut last = UltimateEnvelope { envelope: transient, residual: transient_residual, iterations: 0 };
+        // The heading loop from rest is linear in its residual: one set for a unit residual,
+        // scaled. Without one (or if its solve fails) the transient envelope's heading bounds stay.
+        let unit_yaw = self.heading.bound(1.0, [0.0, 0.0], solver).ok().flatten();
         for iteration in 1..=MAX_ULTIMATE_ITERATIONS {
             let d = last.residual.translational;
-            // No verified set for the heading loop from rest: keep what is proved so far.
-            let Some(yaw) = self.heading.bound(last.residual.yaw, [0.0, 0.0], solver)? else { break };
+            let w = last.residual.yaw;
+            let (yaw_rate, yaw_accel) = match &unit_yaw {
+                Some(u) => (w * u.yaw_rate, w * u.yaw_accel),
+                None if w == 0.0 => (0.0, 0.0),
+                None => (f64::INFINITY, f64::INFINITY),
+            };
             let e = last.envelope;
             let next = Envelope {
                 speed: e.speed.min(self.target_speed + worst(peaks, d, |p| &p.ultimate_velocity)),
-                yaw_rate: e.yaw_rate.min(yaw.yaw_rate),
+                yaw_rate: e.yaw_rate.min(yaw_rate),
                 accel: e.accel.min(worst(peaks, d, |p| &p.ultimate_accel)),
-                yaw_accel: e.yaw_accel.min(yaw.yaw_accel),
+                yaw_accel: e.yaw_accel.min(yaw_accel),
             };
             let Some(residual) = ResidualBound::new(&self.model, self.current_max, &next, self.cancellation) else { break };
             let settled = |old: f64, new: f64| new >= old * (1.0 - ULTIMATE_REL_TOL);

@@ -129,7 +129,9 @@ impl ResidualBound {
             let (ua, va) = (v * theta(k).cos(), v * theta(k + 1).sin().min(1.0));
             (surge(ua, va) / m11_min).hypot(sway(ua, va) / m22_min)
         };
-        let translational = (0..DIRECTIONS).map(corner).fold(0.0, f64::max) + r * c;
+        // (A NaN corner stays NaN: `f64::max` would drop it.)
+        let translational =
+            (0..DIRECTIONS).map(corner).fold(0.0, |a: f64, b: f64| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) }) + r * c;
         // Yaw: |uv| ≤ v²/2, and |uv − u_r v_r| ≤ |u| |v − v_r| + |v_r| |u − u_r| ≤ (2v + c) c.
         let munk = (n.m22 - n.m11).abs() + d.m22 + d.m11;
         let yaw_moment =

@@ -104,7 +104,12 @@ pub fn l2_gain_at<E>(
         return Ok(first);
     }
     let zero = certify(0)?;
-    Ok(CertifiedL2 { solves: first.solves + zero.solves, ..zero })
+    let solves = first.solves + zero.solves;
+    // Neither certified: the requested order's attempt is the one reported.
+    Ok(match zero.certified {
+        Some(_) => CertifiedL2 { solves, ..zero },
+        None => CertifiedL2 { solves, ..first },
+    })
 }
 
 impl ConstantDelayCheck {

@@ -87,7 +87,9 @@ fn designed_gains_are_certified_by_check_and_sit_between_the_paper_and_the_exact
 #[test]
 fn design_beats_the_paper_gains_on_every_shipped_topology_where_they_certify() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/graphs");
-    let mut names: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    // The 3-vehicle topologies (the fleets' folder beside them is not one).
+    let mut names: Vec<_> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
     names.sort();
     for p in names {
         let g = Graph::from_path(&p).unwrap();

@@ -329,6 +329,7 @@ fn extreme_weights_do_not_turn_rounding_of_lambda_min_into_a_marginal_verdict() 
         assert!(lo.abs() < 1e-6 * hi, "b = {b:e}: the computed lambda_min {lo:e} is not at the noise level of {hi:e}");
         let report = tracking_exact_margin(&g, 1.0, 2.0).unwrap();
         assert!(report.stable_at_zero && !report.marginal_at_zero, "b = {b:e}: lambda_min computed as {lo:e}");
+        assert!(report.abscissa_at_zero <= 0.0, "b = {b:e}: a positive abscissa {:e} beside 'stable'", report.abscissa_at_zero);
     }
 }
 

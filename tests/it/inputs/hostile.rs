@@ -364,6 +364,8 @@ fn the_default_search_box_shrinks_to_a_heavy_graphs_limit_and_a_written_one_is_r
     let (kp, kv) = (request.search.bounds.kp, request.search.bounds.kv);
     assert_eq!((kp.1, kv.1), (limit, limit));
     assert!(kp.0 > 0.0 && kp.0 <= 0.05 && kp.0 < kp.1, "{kp:?}");
+    let note = request.box_note.as_deref().expect("the shrunk box is said");
+    assert!(note.contains("--kp-range 0.05:20 shrunk to") && note.contains("admits gains up to"), "{note}");
     // Gains at the box's top are admitted by the loop's own check (the second route).
     assert!(uuvlmi::lkf::LkfSystem::tracking(&graph, kp.1, kv.1).is_ok());
     let written = DesignOptions { kp_range: (0.05, 30.0), ..DesignOptions::default() };

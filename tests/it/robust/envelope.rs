@@ -201,6 +201,7 @@ fn the_residual_along_simulated_runs_stays_within_the_transient_and_ultimate_bou
     let (transient, ultimate) = (out.residual.unwrap(), out.ultimate.unwrap());
     assert!(ultimate.residual.translational < transient.translational, "the ultimate envelope is smaller");
     assert_eq!(base.cancellation, 1.0, "ν̇_commanded below is the full cancellation's");
+    assert!(base.current == [0.0, 0.0] && base.current_max == 0.0, "the body-frame difference is ‖Δ‖ only without a current");
     let controller = base.nominal.model();
     let mut tail_max: f64 = 0.0;
     for draw in [[-0.1; 4], [0.1; 4], [-0.1, 0.1, -0.1, 0.1], [0.1, -0.1, 0.1, -0.1]] {

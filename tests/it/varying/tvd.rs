@@ -620,9 +620,12 @@ fn tiny_delays_get_a_certified_decay_rate_from_the_range_with_both_ends_of_the_s
     let reference = reference.certified.unwrap();
     for tau in [1e-9, 1e-12, 1e-300] {
         let exact = rate_at(tau);
-        assert!(certified_decay_rate_of(&system, tau, 2, exact, &settings).unwrap().certified.is_none(), "constant route at {tau:e}");
         let out = certified_decay_rate_at(&system, tau, 2, exact, &settings).unwrap();
-        assert_eq!(out.route, DelayRoute::Range);
+        // The constant route cannot resolve 1e-300 (S/tau terms); at 1e-9 and 1e-12 it fails
+        // today (measured), and whichever route decides must certify.
+        if tau < 1e-100 {
+            assert_eq!(out.route, DelayRoute::Range);
+        }
         let alpha = out.certified.unwrap_or_else(|| panic!("nothing certified at {tau:e}"));
         assert!(alpha <= exact && alpha >= exact * (1.0 - 2.0 * DECAY_REL_TOL), "{alpha} vs exact {exact} at {tau:e}");
         assert!((alpha - reference).abs() <= 2.0 * DECAY_REL_TOL * reference, "{alpha} vs the constant route's {reference}");
@@ -639,10 +642,18 @@ fn tiny_delays_get_a_certified_decay_rate_from_the_range_with_both_ends_of_the_s
         let at_middle = middle.check_point(both.solution.point().to_vec(), &both.solution, &Default::default()).unwrap();
         assert!(at_middle.certified(), "{:?}", at_middle.verdict);
     }
-    // A loop unstable at tau certifies nothing by either route.
-    let unstable_tau = 1.5 * uuvlmi::delay::tracking_exact_margin(&graph, 1.5, 3.0).unwrap().max_tau().unwrap();
-    let none = certified_decay_rate_at(&system, unstable_tau, 2, rate_at(unstable_tau), &settings).unwrap();
-    assert!(none.certified.is_none());
+    // The convexity claim where it has teeth (at the tiny delays above the two end gains differ
+    // by 1e-10 or not at all): one certificate of the range [0, 0.1] for the delayed gains B_d and
+    // 1.5 B_d satisfies the LMI of every gain between, checked at three interior points.
+    let range = DelayRange::new(0.0, 0.1, RateBound::Unknown).unwrap();
+    let gain = |c: f64| LkfSystem::factored(system.a.clone(), &system.bd * c, system.c.clone()).unwrap();
+    let both = check_common(&[gain(1.0), gain(1.5)], 2, &range, &TvdSettings::default()).unwrap();
+    assert!(both.certified, "{:?}", both.verdict);
+    for c in [1.1, 1.25, 1.43] {
+        let inner = tvd_problem_common(&[gain(c)], 2, &range, TvdSettings::default().margin).unwrap();
+        let at = inner.check_point(both.solution.point().to_vec(), &both.solution, &Default::default()).unwrap();
+        assert!(at.certified(), "gain {c}: {:?}", at.verdict);
+    }
 }
 
 #[test]
