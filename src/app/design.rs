@@ -166,7 +166,7 @@ pub struct DesignRequest {
     pub objective: DesignObjective,
     /// Why the objective was chosen, when the caller did not choose it.
     pub objective_note: Option<String>,
-    /// The default search box shrunk to the graph's gain limit ([`check_range`]), when it was.
+    /// The default search box shrunk to the graph's gain limit (by `check_range`), when it was.
     pub box_note: Option<String>,
     pub effort_weight: f64,
     pub delay_factor: f64,

@@ -13,7 +13,7 @@
 use super::tvd::{check_common, check_time_varying, DelayRange, RateBound, TvdCheck, TvdError, TvdSettings};
 use crate::lkf::{
     certified_decay_rate_of, check_bessel_legendre, check_report, decay_search, shifted, CertifiedDecay, CertifiedL2, DelayRoute, LkfCheck,
-    LkfSettings, LkfSystem,
+    LkfSettings, LkfSystem, DECAY_REL_TOL,
 };
 use crate::report::{Certificate, CheckReport, Condition, SolverInfo};
 
@@ -58,9 +58,9 @@ pub fn check_constant_delay(system: &LkfSystem, order: usize, h: f64, settings: 
 }
 
 /// The certified decay rate at a constant delay `τ > 0`: the constant-delay functional on the
-/// α-shifted loop ([`certified_decay_rate_of`]), and when it certifies nothing at a small delay
-/// ([`is_small_delay`]), the range functional on `[0, τ]` of any rate with one certificate for
-/// both ends of the shift. Why that proves decay α at τ: with `x_α = e^{αt} x`, a delay
+/// α-shifted loop ([`certified_decay_rate_of`]), and when it does not certify near the exact
+/// rate at a small delay ([`is_small_delay`]), also the range functional on `[0, τ]` of any rate
+/// with one certificate for both ends of the shift (the larger certified α is kept). Why that proves decay α at τ: with `x_α = e^{αt} x`, a delay
 /// `τ(t) ∈ [0, τ]` gives `ẋ_α = (A + αI) x_α + e^{α τ(t)} B_d C x_α(t − τ(t))`, whose delayed
 /// gain lies between `B_d` and `e^{ατ} B_d`. The range LMI is matrix-convex in `B_d` (its
 /// `B_d`-terms are `He(Gᵀ P F(B_d))`, affine, and `δ² ẏᵀ R ẏ` with `R ⪰ 0`; the Legendre
@@ -75,7 +75,10 @@ pub fn certified_decay_rate_at(
     settings: &LkfSettings,
 ) -> Result<CertifiedDecay, TvdError> {
     let constant = certified_decay_rate_of(system, tau, order, exact_alpha, settings)?;
-    if constant.certified.is_some() || !is_small_delay(system, tau) {
+    // Near the solver's resolution the constant route may pass at a poor α only: the range is
+    // tried too, and the better of the two kept.
+    let near_exact = constant.certified.is_some_and(|a| a >= exact_alpha * (1.0 - DECAY_REL_TOL) * (1.0 - 1e-12));
+    if near_exact || !is_small_delay(system, tau) {
         return Ok(constant);
     }
     let range = DelayRange::new(0.0, tau, RateBound::Unknown)?;
@@ -85,7 +88,12 @@ pub fn certified_decay_rate_at(
         Ok(check_common(&ends, order, &range, &tvd)?.certified)
     };
     let (certified, solves) = decay_search(exact_alpha, certifies)?;
-    Ok(CertifiedDecay { order, certified, solves: constant.solves + solves, route: DelayRoute::Range })
+    let solves = constant.solves + solves;
+    Ok(match (constant.certified, certified) {
+        (Some(c), Some(r)) if c >= r => CertifiedDecay { solves, ..constant },
+        (Some(_), None) => CertifiedDecay { solves, ..constant },
+        _ => CertifiedDecay { order, certified, solves, route: DelayRoute::Range },
+    })
 }
 
 /// An L2-gain certificate at a constant delay `τ`: `certify(order)`, and when it certifies nothing
