@@ -26,7 +26,7 @@
 
 use serde::Serialize;
 
-use super::residual::{commanded_thrust, CoefficientBox, Envelope, ResidualBound};
+use super::residual::{commanded_thrust, max_or_nan, CoefficientBox, Envelope, ResidualBound};
 use super::yaw::{HeadingLoop, YawBound};
 use crate::adaptive::{best_bound, AugmentedAxis, AxisBound, BasisBox, InputBounds, TransientBound};
 use crate::lkf::LkfError;
@@ -266,15 +266,6 @@ fn worst(peaks: &[AxisPeaks; 2], residual: f64, pick: impl Fn(&AxisPeaks) -> &Ve
     let (x, y) = (pick(&peaks[0]), pick(&peaks[1]));
     let total = |p: &[f64; 3]| p[0] + p[1] + residual * p[2];
     x.iter().zip(y).map(|(px, py)| total(px).hypot(total(py))).fold(0.0, max_or_nan)
-}
-
-/// `max` that keeps a NaN (`f64::max` drops it): a NaN bound must fail, not read as 0.
-fn max_or_nan(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
-    }
 }
 
 fn norm_of(x: &[f64], n: usize, offset: usize, y: &[f64]) -> f64 {

@@ -111,15 +111,15 @@ impl ResidualBound {
         // the uncancelled modelled forces. Each grows with ua and va.
         let surge = |ua: f64, va: f64| {
             d.m11 * body_accel
-                + (d.m22 * va * r + d.xu * ua + d.xuu * ua * ua)
+                + planar_forces(&d, ua, va, r)[0]
                 + (hi(n.m22, d.m22) * c * r + hi(n.xu, d.xu) * c + hi(n.xuu, d.xuu) * (2.0 * ua + c) * c)
-                + uncancelled * (n.m22 * va * r + n.xu * ua + n.xuu * ua * ua)
+                + uncancelled * planar_forces(&n, ua, va, r)[0]
         };
         let sway = |ua: f64, va: f64| {
             d.m22 * body_accel
-                + (d.m11 * ua * r + d.yv * va + d.yvv * va * va)
+                + planar_forces(&d, ua, va, r)[1]
                 + (hi(n.m11, d.m11) * c * r + hi(n.yv, d.yv) * c + hi(n.yvv, d.yvv) * (2.0 * va + c) * c)
-                + uncancelled * (n.m11 * ua * r + n.yv * va + n.yvv * va * va)
+                + uncancelled * planar_forces(&n, ua, va, r)[1]
         };
         // (u, v) = v̄ (cos θ, sin θ) up to sign and a smaller radius (both grow with the radius),
         // θ ∈ [0, π/2]. On each grid interval [θ_k, θ_k+1] |u| ≤ v̄ cos θ_k and |v| ≤ v̄ sin θ_k+1:
@@ -129,9 +129,7 @@ impl ResidualBound {
             let (ua, va) = (v * theta(k).cos(), v * theta(k + 1).sin().min(1.0));
             (surge(ua, va) / m11_min).hypot(sway(ua, va) / m22_min)
         };
-        // (A NaN corner stays NaN: `f64::max` would drop it.)
-        let translational =
-            (0..DIRECTIONS).map(corner).fold(0.0, |a: f64, b: f64| if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) }) + r * c;
+        let translational = (0..DIRECTIONS).map(corner).fold(0.0, max_or_nan) + r * c;
         // Yaw: |uv| ≤ v²/2, and |uv − u_r v_r| ≤ |u| |v − v_r| + |v_r| |u − u_r| ≤ (2v + c) c.
         let munk = (n.m22 - n.m11).abs() + d.m22 + d.m11;
         let yaw_moment =
@@ -140,14 +138,27 @@ impl ResidualBound {
     }
 }
 
+/// `max` that keeps a NaN (`f64::max` drops it): a NaN bound must fail, not read as 0.
+pub(super) fn max_or_nan(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// `sup` of the surge and sway Coriolis and damping forces of `model`'s entries at `|u| ≤ ua`,
+/// `|v| ≤ va`, `|r| ≤ r` (applied to the model, or to the spread of its entries for the model
+/// error).
+fn planar_forces(model: &Model, ua: f64, va: f64, r: f64) -> [f64; 2] {
+    [model.m22 * va * r + model.xu * ua + model.xuu * ua * ua, model.m11 * ua * r + model.yv * va + model.yvv * va * va]
+}
+
 /// `sup |n̂_k(ν)|` inside the envelope: the modelled Coriolis and damping forces.
 fn modelled_forces(model: &Model, env: &Envelope) -> [f64; 3] {
     let (v, r) = (env.speed, env.yaw_rate);
-    [
-        model.m22 * v * r + model.xu * v + model.xuu * v * v,
-        model.m11 * v * r + model.yv * v + model.yvv * v * v,
-        (model.m22 - model.m11).abs() * v * v / 2.0 + model.nr * r + model.nrr * r * r,
-    ]
+    let [surge, sway] = planar_forces(model, v, v, r);
+    [surge, sway, (model.m22 - model.m11).abs() * v * v / 2.0 + model.nr * r + model.nrr * r * r]
 }
 
 /// Bounds on the thrust the controller commands inside an envelope (its nominal model's
