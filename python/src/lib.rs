@@ -19,11 +19,11 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use uuvlmi::app::adaptive_design::{design_ultimate_bound, UltimateBoundDesignRequest};
 use uuvlmi::app::bounds::{bounds, BoundsRequest};
 use uuvlmi::app::check::{check as check_gains, CheckRequest};
 use uuvlmi::app::delay_system::{delay_system as delay_system_margin, DelaySystemRequest};
-use uuvlmi::app::design::{design as design_gains, DesignObjective, DesignOptions, DesignRequest};
+use uuvlmi::app::design::{DesignObjective, DesignOptions, DesignRequest};
+use uuvlmi::app::design_job::DesignJob;
 use uuvlmi::app::monte_carlo::{self, MonteCarloRequest, MAX_RUNS};
 use uuvlmi::app::performance::{performance as tracking_performance, PerformanceRequest};
 use uuvlmi::app::sdp::{sdp as solve_sdp, SdpRequest};
@@ -190,11 +190,7 @@ fn design(py: Python<'_>, adjacency: Vec<Vec<f64>>, informed: Vec<f64>, tau: f64
     py.detach(|| {
         let options: DesignOptions = from_json_object("options", &options_json)?;
         let request = DesignRequest::new(graph(adjacency, informed)?, tau, &options)?;
-        if request.objective == DesignObjective::UltimateBound {
-            let request = UltimateBoundDesignRequest::from_design(&request, None, None)?;
-            return to_json(&design_ultimate_bound(&request, &|_| {})?);
-        }
-        to_json(&design_gains(&request, &|_| {})?)
+        to_json(&DesignJob::new(request, None, None)?.run(&|_| {})?)
     })
 }
 
@@ -429,9 +425,8 @@ fn robust_design(py: Python<'_>, scenario: PathBuf, tau: f64, options_json: Stri
         options.objective = Some(DesignObjective::Robust);
         let request = DesignRequest::new(loaded.0.graph.clone(), tau, &options)?;
         let graph_name = format!("the graph of {}", loaded.1);
-        let request = uuvlmi::app::robust_design::RobustDesignRequest::from_design(&request, loaded, None)?;
-        let mut outcome = uuvlmi::app::robust_design::design_robust(&request, &|_| {})?;
-        outcome.graph = Some(graph_name);
+        let mut outcome = DesignJob::new(request, Some(loaded), None)?.run(&|_| {})?;
+        outcome.set_graph_name(graph_name);
         to_json(&outcome)
     })
 }

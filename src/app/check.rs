@@ -23,7 +23,7 @@ impl CheckRequest {
     pub fn new(graph: Graph, gains: Gains, criterion: &str, tau: Option<f64>) -> Result<Self, AppError> {
         let criterion = criterion::parse(criterion).map_err(|e| AppError::invalid("criterion", e))?;
         gains.validate()?;
-        if let (Some(ki), false) = (gains.integral(), criterion.name().starts_with("bessel-legendre")) {
+        if let (Some(ki), false) = (gains.integral(), criterion.certifies_integral_action()) {
             return Err(AppError::invalid(
                 "ki",
                 format!(

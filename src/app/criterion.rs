@@ -58,6 +58,11 @@ pub trait Criterion: Send + Sync + std::fmt::Debug {
     fn bessel_legendre_order(&self) -> Option<usize> {
         None
     }
+    /// Whether the criterion's certificate covers the law with integral action (`ki` in the
+    /// gains file); a criterion that certifies only the PD law refuses such gains by name.
+    fn certifies_integral_action(&self) -> bool {
+        false
+    }
     /// The `margin` method that reports this criterion's certified delay (its size limit applies
     /// to a design with it), `None` when there is none (Theorem 1).
     fn bound_method(&self) -> Option<Method> {

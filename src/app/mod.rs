@@ -28,6 +28,7 @@ pub mod criteria;
 pub mod criterion;
 pub mod delay_system;
 pub mod design;
+pub mod design_job;
 pub mod envelope;
 mod error;
 mod export;

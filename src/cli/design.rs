@@ -8,12 +8,11 @@
 
 use std::path::PathBuf;
 
-use uuvlmi::app::adaptive_design::{design_ultimate_bound, read_scenario, UltimateBoundDesignRequest};
-use uuvlmi::app::design::{design, DesignObjective, DesignOptions, DesignRequest, SearchMode};
-use uuvlmi::app::robust_design::{design_robust, RobustDesignRequest};
+use uuvlmi::app::adaptive_design::read_scenario;
+use uuvlmi::app::design::{DesignObjective, DesignOptions, DesignRequest, SearchMode};
+use uuvlmi::app::design_job::DesignJob;
 use uuvlmi::app::switching::read_graph_set;
 use uuvlmi::app::switching_design::{switching_design, SwitchingDesignRequest};
-use uuvlmi::app::AppError;
 use uuvlmi::app::Progress;
 use uuvlmi::Graph;
 
@@ -150,8 +149,11 @@ fn options(args: &Args) -> DesignOptions {
 
 /// A progress bar for the search's events (`None` off a terminal or with --json), with the
 /// number of LMI solves as its message.
-fn progress(points: u64, json: bool) -> (SearchBar, impl Fn(Progress) + Sync) {
-    let bar = super::progress_bar(points, "grid {bar:40} {pos}/{len}, {msg} ({elapsed})", json);
+fn progress(points: Option<u64>, json: bool) -> (SearchBar, impl Fn(Progress) + Sync) {
+    let bar = match points {
+        Some(points) => super::progress_bar(points, "grid {bar:40} {pos}/{len}, {msg} ({elapsed})", json),
+        None => super::progress_bar(0, "searching {spinner} {msg} ({elapsed})", json),
+    };
     let ticker = super::SolveTicker::start(bar.as_ref());
     let handle = bar.clone();
     let on_progress = move |p: Progress| {
@@ -191,7 +193,7 @@ fn write_gains(args: &Args, gains: Option<&uuvlmi::Gains>, certified: bool, note
 fn run_set(args: &Args, set: &std::path::Path) -> anyhow::Result<Outcome> {
     let graphs = read_graph_set(set).map_err(super::flag_error)?;
     let request = SwitchingDesignRequest::new(graphs, args.tau, &options(args)).map_err(super::flag_error)?;
-    let (bar, on_progress) = progress((request.search.grid * request.search.grid) as u64, args.json);
+    let (bar, on_progress) = progress(Some((request.search.grid * request.search.grid) as u64), args.json);
     let mut outcome = switching_design(&request, &on_progress)?;
     bar.finish();
     outcome.graph_set = Some(set.display().to_string());
@@ -211,36 +213,14 @@ pub fn run(args: &Args) -> anyhow::Result<Outcome> {
         (None, None) => anyhow::bail!("--graph is required (clap enforces --graph, --graphs or --scenario)"),
     };
     let request = DesignRequest::new(graph, args.tau, &options(args)).map_err(super::flag_error)?;
-    if request.objective == DesignObjective::Robust {
-        let scenario = scenario.ok_or_else(|| super::flag_error(AppError::invalid("scenario", "the objective robust needs --scenario")))?;
-        let request = RobustDesignRequest::from_design(&request, scenario, None).map_err(super::flag_error)?;
-        let (bar, on_progress) = progress((request_grid_points()) as u64, args.json);
-        let mut outcome = design_robust(&request, &on_progress)?;
-        bar.finish();
-        outcome.graph = Some(graph_name);
-        let certified = outcome.certified();
-        write_gains(args, outcome.gains.as_ref(), certified, &mut outcome.notes)?;
-        super::emit(&outcome, args.json)?;
-        return Ok(Outcome::from_bool(certified));
-    }
-    if request.objective == DesignObjective::UltimateBound || args.scenario.is_some() || args.w_max.is_some() {
-        let request = UltimateBoundDesignRequest::from_design(&request, scenario, args.w_max).map_err(super::flag_error)?;
-        let mut outcome = design_ultimate_bound(&request, &|_| {})?;
-        outcome.graph = Some(graph_name);
-        write_gains(args, outcome.gains().cloned().as_ref(), outcome.certified, &mut outcome.notes)?;
-        super::emit(&outcome, args.json)?;
-        return Ok(Outcome::from_bool(outcome.certified));
-    }
-    let (bar, on_progress) = progress((request.search.grid * request.search.grid) as u64, args.json);
-    let mut outcome = design(&request, &on_progress)?;
+    let job = DesignJob::new(request, scenario, args.w_max).map_err(super::flag_error)?;
+    let (bar, on_progress) = progress(job.grid_points(), args.json);
+    let mut outcome = job.run(&on_progress)?;
     bar.finish();
-    outcome.graph = Some(graph_name);
-    write_gains(args, outcome.gains.as_ref(), outcome.certified, &mut outcome.notes)?;
+    outcome.set_graph_name(graph_name);
+    let certified = outcome.certified();
+    let gains = outcome.gains().cloned();
+    write_gains(args, gains.as_ref(), certified, outcome.notes_mut())?;
     super::emit(&outcome, args.json)?;
-    Ok(Outcome::from_bool(outcome.certified))
-}
-
-/// The robust design's grid points (its progress bar's length; refinement follows).
-fn request_grid_points() -> usize {
-    uuvlmi::app::robust_design::GRID * uuvlmi::app::robust_design::GRID
+    Ok(Outcome::from_bool(certified))
 }

@@ -2,6 +2,7 @@ use std::fmt::Write;
 
 use super::{bounds_table, indent, Render};
 use crate::app::design::DesignOutcome;
+use crate::app::design_job::DesignJobOutcome;
 
 impl Render for DesignOutcome {
     fn human(&self) -> String {
@@ -133,4 +134,15 @@ fn measured_lines(m: &crate::app::measured::MeasuredPerformance) -> String {
         ));
     }
     s
+}
+
+/// The report of the search the job ran.
+impl Render for DesignJobOutcome {
+    fn human(&self) -> String {
+        match self {
+            DesignJobOutcome::Gains(o) => o.human(),
+            DesignJobOutcome::UltimateBound(o) => o.human(),
+            DesignJobOutcome::Robust(o) => o.human(),
+        }
+    }
 }

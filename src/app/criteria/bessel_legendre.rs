@@ -148,6 +148,10 @@ impl Criterion for BesselLegendre {
     fn bessel_legendre_order(&self) -> Option<usize> {
         Some(self.order)
     }
+    /// The functional is built on the loop augmented with the integrator.
+    fn certifies_integral_action(&self) -> bool {
+        true
+    }
     fn bound_method(&self) -> Option<crate::app::bounds::Method> {
         Some(crate::app::bounds::Method::BesselLegendre)
     }

@@ -8,7 +8,8 @@ use std::process::{Command, Stdio};
 use uuvlmi::app::bounds::{bounds, BoundsRequest};
 use uuvlmi::app::check::{check, CheckRequest};
 use uuvlmi::app::delay_system::DelaySystemRequest;
-use uuvlmi::app::design::{design, DesignOptions, DesignRequest};
+use uuvlmi::app::design::{design, DesignObjective, DesignOptions, DesignRequest};
+use uuvlmi::app::design_job::DesignJob;
 use uuvlmi::app::AppError;
 use uuvlmi::delay::DelaySystem;
 use uuvlmi::lkf::{self, LkfSettings};
@@ -74,6 +75,32 @@ fn designed_gains_pass_the_check_of_their_criterion() {
     assert!(tau_star <= out.bounds.max_tau.exact.flatten().unwrap());
     let report = check(&CheckRequest::new(g, gains, "bessel-legendre:2", Some(0.1)).unwrap()).unwrap();
     assert!(report.certified);
+}
+
+/// One routing of `design` for the command line and the bindings: the objective robust needs a
+/// scenario, a weight bound selects the ultimate-bound design, anything else is the gains search,
+/// whose outcome is the one `design` returns (same JSON).
+#[test]
+fn a_design_job_routes_by_objective_and_inputs() {
+    let g = Graph::from_path(example("graphs/path-ends.json")).unwrap();
+    let request = |objective| {
+        let options = DesignOptions { grid: 3, starts: 1, objective, ..DesignOptions::default() };
+        DesignRequest::new(g.clone(), 0.1, &options).unwrap()
+    };
+    assert_eq!(field_of(DesignJob::new(request(Some(DesignObjective::Robust)), None, None).unwrap_err()), "scenario");
+    assert!(matches!(DesignJob::new(request(Some(DesignObjective::UltimateBound)), None, None).unwrap(), DesignJob::UltimateBound(_)));
+    // A weight bound belongs to the ultimate-bound design only: with another objective it is refused by name.
+    assert_eq!(field_of(DesignJob::new(request(Some(DesignObjective::Delay)), None, Some(1.0)).unwrap_err()), "w_max");
+    let job = DesignJob::new(request(Some(DesignObjective::Delay)), None, None).unwrap();
+    assert!(matches!(job, DesignJob::Gains(_)));
+    assert_eq!(job.grid_points(), Some(9));
+    let routed = job.run(&|_| {}).unwrap();
+    let direct = design(&request(Some(DesignObjective::Delay)), &|_| {}).unwrap();
+    // Timings differ between runs; the answer does not.
+    let answer = |v: serde_json::Value| ["criterion", "certified", "tau_star", "gains", "max_tau", "notes"].map(|k| v[k].clone());
+    assert_eq!(answer(serde_json::to_value(&routed).unwrap()), answer(serde_json::to_value(&direct).unwrap()));
+    assert_eq!(routed.certified(), direct.certified);
+    assert_eq!(routed.gains().map(|g| (g.kp, g.kv)), direct.gains.as_ref().map(|g| (g.kp, g.kv)));
 }
 
 #[test]
