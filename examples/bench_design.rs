@@ -66,7 +66,7 @@ fn main() -> anyhow::Result<()> {
             min,
             out.search.evaluations,
             out.value.unwrap_or(f64::NAN),
-            out.bounds.max_tau.exact.flatten().unwrap_or(f64::NAN),
+            out.bounds.max_tau.exact.value().unwrap_or(f64::NAN),
             out.certified
         );
     }

@@ -51,9 +51,9 @@ fn row(graph: &Graph, gains: &Gains) -> anyhow::Result<String> {
         f(p.decay_rate.certified),
         f(p.l2_gain.exact),
         f(p.l2_gain.certified),
-        f(b.max_tau.exact.flatten()),
+        f(b.max_tau.exact.value()),
         f(bl),
-        f(b.max_tau.theorem2.flatten()),
+        f(b.max_tau.theorem2.value()),
         f(simulated)
     ))
 }

@@ -80,8 +80,8 @@ fn one(n: usize, method: &str) {
                 Ok(b) => {
                     let t = &b.max_tau;
                     let v = match m {
-                        Method::Exact => t.exact.flatten(),
-                        Method::Theorem2 => t.theorem2.flatten(),
+                        Method::Exact => t.exact.value(),
+                        Method::Theorem2 => t.theorem2.value(),
                         _ => t.bessel_legendre.as_ref().and_then(|v| v.last().copied().flatten()),
                     };
                     let skipped = b.skipped.first().map(|s| format!("skipped: {}", s.reason));

@@ -235,39 +235,81 @@ impl BoundsRequest {
     }
 }
 
+/// One method's entry in `max_tau`, `ratio_to_exact` or `max_sample_period`: the key is absent
+/// when the method was not requested, and `null` when it was but gave no number (the method's
+/// details say why: nothing certified, or for `exact` no finite margin).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub enum MethodValue {
+    /// Not requested: the key is left out.
+    #[default]
+    NotRequested,
+    /// Requested, no number: `null`.
+    NoValue,
+    /// Requested: the delay in seconds (or, in `ratio_to_exact`, the ratio).
+    Value(f64),
+}
+
+impl MethodValue {
+    /// The number, when there is one.
+    pub fn value(self) -> Option<f64> {
+        match self {
+            MethodValue::Value(v) => Some(v),
+            MethodValue::NotRequested | MethodValue::NoValue => None,
+        }
+    }
+
+    /// Whether the method was not requested (its key is left out).
+    pub fn is_not_requested(&self) -> bool {
+        matches!(self, MethodValue::NotRequested)
+    }
+}
+
+/// A requested method's answer: its number or `null`.
+impl From<Option<f64>> for MethodValue {
+    fn from(v: Option<f64>) -> Self {
+        v.map_or(MethodValue::NoValue, MethodValue::Value)
+    }
+}
+
+impl Serialize for MethodValue {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        self.value().serialize(serializer)
+    }
+}
+
 /// `max_tau`: one entry per requested method (absent when not requested, `null` when none).
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct MaxTau {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub exact: Option<Option<f64>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub theorem2: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub exact: MethodValue,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub theorem2: MethodValue,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<Option<f64>>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_varying: Option<TimeVaryingMaxTau>,
     /// The largest certified transport delay of sampled measurements (`--sample-period`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub sampled: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub sampled: MethodValue,
     /// The largest delay certified for the adaptive loop (53) itself.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub adaptive: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub adaptive: MethodValue,
     /// The largest delay with a certified operating envelope from the scenario's initial state.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub envelope: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub envelope: MethodValue,
 }
 
 /// `ratio_to_exact`: every non-exact bound divided by the exact margin.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Ratios {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub theorem2: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub theorem2: MethodValue,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<Option<f64>>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub adaptive: Option<Option<f64>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub envelope: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub adaptive: MethodValue,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub envelope: MethodValue,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -354,8 +396,8 @@ pub struct Bounds {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_tau_exact_kind: Option<&'static str>,
     /// The largest certified sampling period for a given delay (`--max-drops` with `--tau`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub max_sample_period: Option<Option<f64>>,
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub max_sample_period: MethodValue,
     pub ratio_to_exact: Ratios,
     pub crossing_omega: Option<f64>,
     pub stability_windows: Option<Vec<StabilityWindow>>,
@@ -381,10 +423,10 @@ pub const CONTRADICTION_SLACK: f64 = 1e-6;
 /// analysis missed a stable stretch or a certificate is wrong, and the tool says so rather than
 /// print both as facts. (Time-varying and sampled rows cover other delay sets: not compared.)
 pub fn contradictions(max_tau: &MaxTau) -> Vec<String> {
-    let Some(Some(exact)) = max_tau.exact else { return Vec::new() };
+    let MethodValue::Value(exact) = max_tau.exact else { return Vec::new() };
     let mut named: Vec<(String, f64)> = Vec::new();
-    let mut add = |name: &str, tau: Option<Option<f64>>| {
-        if let Some(Some(t)) = tau {
+    let mut add = |name: &str, tau: MethodValue| {
+        if let MethodValue::Value(t) = tau {
             named.push((name.to_string(), t));
         }
     };
@@ -392,7 +434,7 @@ pub fn contradictions(max_tau: &MaxTau) -> Vec<String> {
     add("adaptive", max_tau.adaptive);
     add("envelope", max_tau.envelope);
     for (order, t) in max_tau.bessel_legendre.iter().flatten().enumerate() {
-        add(&format!("bessel-legendre order {order}"), Some(*t));
+        add(&format!("bessel-legendre order {order}"), MethodValue::from(*t));
     }
     named
         .into_iter()
@@ -492,7 +534,7 @@ fn exact_row(report: DelayMarginReport, out: &mut Bounds) -> BoundRow {
         ),
         DelayMargin::UnstableAtZero => "UNSTABLE at tau = 0 (nominal loop)".into(),
     };
-    out.max_tau.exact = Some(report.max_tau());
+    out.max_tau.exact = report.max_tau().into();
     out.max_tau_exact_kind = Some(report.margin.kind());
     out.crossing_omega = report.crossing_omega();
     out.stability_windows = Some(report.stability_windows.clone());
@@ -525,8 +567,8 @@ fn theorem2_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Boun
     }
     certificate = certificate.text_entry("Q_form", "Q = C2m + delta*I (tau*r = 1)").scalar_entry("delta", m.delta).scalar_entry("r", m.r);
     let status = format!("{} (Clarabel {})", if m.certified { "certified" } else { "no tau > 0 certified" }, m.solver.status);
-    out.max_tau.theorem2 = Some(m.tau);
-    out.ratio_to_exact.theorem2 = Some(ratio(m.tau, exact));
+    out.max_tau.theorem2 = m.tau.into();
+    out.ratio_to_exact.theorem2 = ratio(m.tau, exact).into();
     out.details.theorem2 = Some(Theorem2Details {
         certified: m.certified,
         tau: m.tau,
@@ -612,8 +654,8 @@ fn adaptive_row(graph: &Graph, gains: &Gains, order: usize, exact: Option<f64>, 
     let request = AdaptiveRequest::new(graph.clone(), gains, 0.5 * upper, Some(order), None, None)?;
     let search = max_certified_tau(&request, upper, source, ADAPTIVE_REL_TOL)?;
     let top = search.certified;
-    out.max_tau.adaptive = Some(top);
-    out.ratio_to_exact.adaptive = Some(ratio(top, exact));
+    out.max_tau.adaptive = top.into();
+    out.ratio_to_exact.adaptive = ratio(top, exact).into();
     let notes = vec![format!(
         "law (29) with the update law (37) (r = {}, rho1 = {}, rho2 = {}), robust for every phi(t) in the box of the default scenario's basis; {} LMI solves",
         request.law.r,
@@ -651,7 +693,7 @@ fn nominal_upper(graph: &Graph, gains: &Gains, exact: Option<f64>) -> Result<(f6
 /// The envelope row (`--methods ...,envelope --scenario S`): [`crate::app::envelope::max_envelope_tau`].
 fn envelope_row(request: &BoundsRequest, out: &mut Bounds) -> Result<(), AppError> {
     let scenario = request.scenario.as_ref().ok_or_else(|| AppError::invalid("scenario", "the envelope method needs a scenario"))?;
-    let exact = out.max_tau.exact.flatten();
+    let exact = out.max_tau.exact.value();
     let upper = nominal_upper(&request.graph, &request.gains, exact)?;
     let search = crate::app::envelope::max_envelope_tau(scenario, &request.graph, &request.gains, request.envelope_order, upper)?;
     let top = search.certified;
@@ -689,8 +731,8 @@ fn envelope_row(request: &BoundsRequest, out: &mut Bounds) -> Result<(), AppErro
     };
     let position = request.methods.iter().position(|m| *m == Method::Envelope).unwrap_or(out.rows.len()).min(out.rows.len());
     out.rows.insert(position, row);
-    out.max_tau.envelope = Some(top);
-    out.ratio_to_exact.envelope = Some(ratio(top, exact));
+    out.max_tau.envelope = top.into();
+    out.ratio_to_exact.envelope = ratio(top, exact).into();
     out.details.envelope = Some(search);
     Ok(())
 }
@@ -740,11 +782,11 @@ fn varying_rows(request: &BoundsRequest, out: &mut Bounds) -> Result<(), AppErro
         let certified = details.search.as_ref().and_then(|s| s.certified);
         let (status, max_tau) = match spec {
             SamplingSpec::LargestDelay { period, max_drops } => {
-                out.max_tau.sampled = Some(certified);
+                out.max_tau.sampled = certified.into();
                 (format!("largest transport delay with packets every {period} s, up to {max_drops} lost in a row"), certified)
             }
             SamplingSpec::LargestPeriod { tau, max_drops } => {
-                out.max_sample_period = Some(certified);
+                out.max_sample_period = certified.into();
                 let s = format!(
                     "largest sampling period {} s with transport delay {tau} s, up to {max_drops} lost in a row",
                     certified.map_or("none".into(), |p| format!("{p:.6}"))

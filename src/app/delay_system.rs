@@ -93,6 +93,35 @@ impl DelaySystemRequest {
     }
 }
 
+/// The data the LKF LMIs were solved on, in `balancing`: absent without LMIs, `null` as given,
+/// else the balancing.
+#[derive(Debug, Clone, Default)]
+pub enum LmiData {
+    /// No LMI was solved (no order requested): the key is left out.
+    #[default]
+    NotApplicable,
+    /// The data as given (`--no-balance`): `null`.
+    AsGiven,
+    /// Balanced data.
+    Balanced(BalancingReport),
+}
+
+impl LmiData {
+    /// Whether no LMI was solved (the key is left out).
+    pub fn is_not_applicable(&self) -> bool {
+        matches!(self, LmiData::NotApplicable)
+    }
+}
+
+impl Serialize for LmiData {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            LmiData::Balanced(b) => serializer.serialize_some(b),
+            LmiData::NotApplicable | LmiData::AsGiven => serializer.serialize_none(),
+        }
+    }
+}
+
 /// The balancing the LKF LMIs were solved with ([`crate::lkf`]); the time unit of the LMI at
 /// delay `h` is `time_scale` (`delay`: `s = h`).
 #[derive(Debug, Clone, Serialize)]
@@ -141,8 +170,8 @@ pub struct DelaySystemOutcome {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub at_tau: Option<AtTau>,
     /// With an order: the balancing of the LMIs (`null` when solved on the data as given).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub balancing: Option<Option<BalancingReport>>,
+    #[serde(skip_serializing_if = "LmiData::is_not_applicable")]
+    pub balancing: LmiData,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub covers: Option<&'static str>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -256,7 +285,11 @@ pub fn delay_system(request: &DelaySystemRequest) -> Result<DelaySystemOutcome, 
         ratio_to_exact: searched.then(|| Ratios { bessel_legendre: levels.iter().map(MaxDelay::ratio_to_exact).collect() }),
         bessel_legendre: searched.then(|| levels.iter().map(OrderReport::from).collect()),
         bessel_legendre_windows: windows.map(|w| w.iter().map(|row| row.iter().map(WindowReport::from).collect()).collect()),
-        balancing: with_lkf.then_some(balancing),
+        balancing: match (with_lkf, balancing) {
+            (false, _) => LmiData::NotApplicable,
+            (true, None) => LmiData::AsGiven,
+            (true, Some(b)) => LmiData::Balanced(b),
+        },
         covers: with_lkf.then_some(if at_tau.is_some() { COVERS_AT_TAU } else { COVERS }),
         at_tau,
         exact,

@@ -125,9 +125,17 @@ pub struct PerformanceOutcome {
 /// crossing-based route, and then no rate or gain is claimed.
 pub(crate) struct Stability {
     pub stable: bool,
-    /// With an unresolved rate: the windows' answer (`None`: they do not decide either, beyond
-    /// their horizon or with a root within their tolerance of the axis at h = 0).
-    windows: Option<Option<bool>>,
+    decided_by: DecidedBy,
+}
+
+/// Which route decided [`Stability`].
+enum DecidedBy {
+    /// The resolved decay rate's sign.
+    DecayRate,
+    /// With an unresolved rate, the exact margin's windows: stable or not, or `None` when they
+    /// do not decide either (beyond their horizon, or a root within their tolerance of the axis
+    /// at h = 0).
+    Windows(Option<bool>),
 }
 
 impl Stability {
@@ -137,10 +145,10 @@ impl Stability {
         margin: impl FnOnce() -> Result<crate::delay::DelayMarginReport, crate::delay::DelayError>,
     ) -> Result<Stability, crate::delay::DelayError> {
         Ok(match decay.resolved() {
-            true => Stability { stable: decay.exact > 0.0, windows: None },
+            true => Stability { stable: decay.exact > 0.0, decided_by: DecidedBy::DecayRate },
             false => {
                 let w = margin()?.is_stable_at(tau);
-                Stability { stable: w == Some(true), windows: Some(w) }
+                Stability { stable: w == Some(true), decided_by: DecidedBy::Windows(w) }
             }
         })
     }
@@ -148,7 +156,7 @@ impl Stability {
     /// The note of an unresolved rate (`None` when it is resolved); `subject`: "loop" or
     /// "system", `delay`: the delay's name in that report ("tau" or "h").
     pub(crate) fn unresolved_note(&self, decay: &crate::delay::DecayRate, subject: &str, delay: &str, tau: f64) -> Option<String> {
-        let w = self.windows?;
+        let DecidedBy::Windows(w) = self.decided_by else { return None };
         Some(format!(
             "the rightmost root's real part {} is within the discretization's resolution {} of 0: its sign is not resolved, so \
              no decay rate or L2 gain is claimed; the exact delay margin's stability windows find the {subject} {} at {delay} = {}",

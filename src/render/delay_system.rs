@@ -1,7 +1,7 @@
 use std::fmt::Write;
 
 use super::{opt6, Render};
-use crate::app::delay_system::{AtTau, BalancingReport, DelaySystemOutcome};
+use crate::app::delay_system::{AtTau, DelaySystemOutcome, LmiData};
 use crate::delay::{windows_text, DelayMargin, DelayMarginReport};
 use crate::lkf::WindowReport;
 use crate::lkf::{MaxDelay, UpperBracket};
@@ -18,8 +18,8 @@ impl Render for DelaySystemOutcome {
         if let Some(at) = &self.at_tau {
             s.push_str(&at_tau_table(at));
         }
-        if let Some(b) = &self.balancing {
-            s.push_str(&balancing_line(b.as_ref()));
+        if !self.balancing.is_not_applicable() {
+            s.push_str(&balancing_line(&self.balancing));
         }
         if let Some(tv) = &self.time_varying {
             s.push_str(&time_varying_table(tv, self.exact.max_tau()));
@@ -183,9 +183,9 @@ fn at_tau_table(at: &AtTau) -> String {
 }
 
 /// How the LMIs were solved: on balanced data (`D`, time unit) or as given.
-fn balancing_line(b: Option<&BalancingReport>) -> String {
-    match b {
-        Some(b) => {
+fn balancing_line(data: &LmiData) -> String {
+    match data {
+        LmiData::Balanced(b) => {
             let d: Vec<String> = b.state_scaling.iter().map(|v| format!("{v}")).collect();
             format!(
                 "  LMIs solved on balanced data (x = D z, D = diag({}); time unit: {:?}), certificates mapped back and re-verified on the given data\n",
@@ -193,6 +193,6 @@ fn balancing_line(b: Option<&BalancingReport>) -> String {
                 b.time_scale
             )
         }
-        None => "  LMIs solved on the data as given (--no-balance)\n".to_string(),
+        LmiData::AsGiven | LmiData::NotApplicable => "  LMIs solved on the data as given (--no-balance)\n".to_string(),
     }
 }

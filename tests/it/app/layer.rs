@@ -72,7 +72,7 @@ fn designed_gains_pass_the_check_of_their_criterion() {
     // The reported tau* is the LKF's largest certified delay for the file's gains, below the exact margin.
     let again = lkf::tracking_max_delay(&g, gains.kp, gains.kv, 2, &LkfSettings::default()).unwrap();
     assert_eq!(again.certified, Some(tau_star));
-    assert!(tau_star <= out.bounds.max_tau.exact.flatten().unwrap());
+    assert!(tau_star <= out.bounds.max_tau.exact.value().unwrap());
     let report = check(&CheckRequest::new(g, gains, "bessel-legendre:2", Some(0.1)).unwrap()).unwrap();
     assert!(report.certified);
 }

@@ -66,7 +66,7 @@ fn margin_certifies_the_integral_loop_below_its_exact_margin() {
     let request = BoundsRequest::new(ring(), fleet_gains(0.2), Some(&["exact", "bessel-legendre"]), Some(1)).unwrap();
     let out = bounds(&request).unwrap();
     assert_eq!(out.ki, Some(0.2));
-    let exact = out.bounds.max_tau.exact.flatten().unwrap();
+    let exact = out.bounds.max_tau.exact.value().unwrap();
     let by_order = out.bounds.max_tau.bessel_legendre.clone().unwrap();
     let top = by_order[1].expect("order 1 certifies a delay");
     // A verified certificate of the same loop can never pass its exact margin; order 1 reaches
@@ -140,7 +140,7 @@ fn the_shipped_robust_fleet_stays_within_half_a_metre_and_keeps_its_certificate(
     let mut margin = BoundsRequest::new(fleet.graph.clone(), fleet.gains.clone(), Some(&["exact"]), None).unwrap();
     margin.sampling = Some(SamplingSpec::new(Some(0.25), None, 1).unwrap());
     let b = bounds(&margin).unwrap().bounds;
-    let sampled = b.max_tau.sampled.flatten().expect("a sampled certificate");
+    let sampled = b.max_tau.sampled.value().expect("a sampled certificate");
     assert!(sampled >= 1.0, "certified transport delay {sampled} s below the scenario's 1 s");
-    assert!(sampled < b.max_tau.exact.flatten().unwrap());
+    assert!(sampled < b.max_tau.exact.value().unwrap());
 }
