@@ -10,6 +10,37 @@ use nalgebra::DMatrix;
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
+/// Kinds written as one word in reports and JSON: `name()` gives the word, and `Serialize` and
+/// `Display` write it, so they cannot disagree. `named_kinds! { Kind { Variant => "word", .. } .. }`
+/// for enums of unit variants declared beside it.
+macro_rules! named_kinds {
+    ($($kind:ident { $($variant:ident => $word:literal),+ $(,)? })*) => {
+        $(
+            impl $kind {
+                /// The word in reports and JSON.
+                pub fn name(self) -> &'static str {
+                    match self {
+                        $($kind::$variant => $word),+
+                    }
+                }
+            }
+
+            impl serde::Serialize for $kind {
+                fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+                    serializer.serialize_str(self.name())
+                }
+            }
+
+            impl std::fmt::Display for $kind {
+                fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                    f.write_str(self.name())
+                }
+            }
+        )*
+    };
+}
+pub(crate) use named_kinds;
+
 /// One condition of a theorem, rebuilt and checked at the returned point.
 #[derive(Debug, Clone, Serialize)]
 pub struct Condition {

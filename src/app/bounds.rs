@@ -24,7 +24,11 @@ use crate::{Gains, Graph};
 /// ≥ 0.997) and the whole hierarchy 0..3 takes ~0.2 s (docs/lkf.md).
 pub const DEFAULT_HIERARCHY_ORDER: usize = 3;
 
-/// The delay bounds `margin` knows.
+crate::report::named_kinds! {
+    Method { Exact => "exact", Theorem2 => "theorem2", BesselLegendre => "bessel-legendre", Adaptive => "adaptive", Envelope => "envelope" }
+}
+
+/// The delay bounds `margin` knows (`--methods`; `name()` is the flag's word).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
     /// The exact delay margin of the nominal loop (W̃ = 0): the physical limit.
@@ -46,17 +50,6 @@ impl Method {
     pub const ALL: &'static [Method] = &[Method::Exact, Method::Theorem2, Method::BesselLegendre];
     /// Every method `--methods` accepts.
     pub const KNOWN: &'static [Method] = &[Method::Exact, Method::Theorem2, Method::BesselLegendre, Method::Adaptive, Method::Envelope];
-
-    /// The `--methods` name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Exact => "exact",
-            Method::Theorem2 => "theorem2",
-            Method::BesselLegendre => "bessel-legendre",
-            Method::Adaptive => "adaptive",
-            Method::Envelope => "envelope",
-        }
-    }
 
     /// Why this method refuses `graph` up front (its size limit, with the reason), or `None`.
     pub fn size_limit_error(self, graph: &Graph) -> Option<String> {
@@ -121,7 +114,7 @@ pub struct BoundsRequest {
 /// A method `margin` left out of its defaults, and why.
 #[derive(Debug, Clone, Serialize)]
 pub struct Skipped {
-    pub method: &'static str,
+    pub method: Method,
     pub reason: String,
 }
 
@@ -136,7 +129,7 @@ fn integral_action_methods(methods: Vec<Method>, gains: &Gains, defaults: bool) 
     if let Some(m) = methods.iter().find(|m| !covers(m)).filter(|_| !defaults) {
         return Err(AppError::invalid("ki", format!("{}; methods for it: exact, bessel-legendre, envelope", reason(m))));
     }
-    let skipped = methods.iter().filter(|m| !covers(m)).map(|m| Skipped { method: m.name(), reason: reason(m) }).collect();
+    let skipped = methods.iter().filter(|m| !covers(m)).map(|m| Skipped { method: *m, reason: reason(m) }).collect();
     Ok((methods.into_iter().filter(covers).collect(), skipped))
 }
 
@@ -165,7 +158,7 @@ fn within_size_limits(methods: Vec<Method>, graph: &Graph) -> (Vec<Method>, Vec<
     let mut skipped = Vec::new();
     for m in methods {
         match m.size_limit_error(graph) {
-            Some(reason) => skipped.push(Skipped { method: m.name(), reason }),
+            Some(reason) => skipped.push(Skipped { method: m, reason }),
             None => kept.push(m),
         }
     }
@@ -389,12 +382,12 @@ pub struct BoundRow {
 /// Every requested bound, in the order requested.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Bounds {
-    pub methods: Vec<&'static str>,
+    pub methods: Vec<Method>,
     pub max_tau: MaxTau,
     /// Why `max_tau.exact` is what it is: `finite`, `stable_for_all_delays` (null: no delay
     /// destabilizes) or `unstable_at_zero` (null: nothing to certify).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub max_tau_exact_kind: Option<&'static str>,
+    pub max_tau_exact_kind: Option<crate::delay::MarginKind>,
     /// The largest certified sampling period for a given delay (`--max-drops` with `--tau`).
     #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
     pub max_sample_period: MethodValue,
@@ -500,7 +493,7 @@ fn ratio(tau: Option<f64>, exact: Option<f64>) -> Option<f64> {
 
 /// The bounds for `methods` (`order`: highest Bessel–Legendre order).
 pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -> Result<Bounds, AppError> {
-    let mut out = Bounds { methods: methods.iter().map(|m| m.name()).collect(), ..Bounds::default() };
+    let mut out = Bounds { methods: methods.to_vec(), ..Bounds::default() };
     // The exact margin first: every other bound's ratio refers to it.
     let exact = if methods.contains(&Method::Exact) { Some(nominal_exact_margin(graph, gains)?) } else { None };
     let exact_tau = exact.as_ref().and_then(DelayMarginReport::max_tau);

@@ -366,7 +366,7 @@ impl DesignRequest {
 #[derive(Debug, Clone, Serialize)]
 pub struct RefinementReport {
     /// What it ran on: `objective` or `bound`.
-    pub on: &'static str,
+    pub on: SearchedValue,
     pub start: Point,
     pub end: Point,
     pub iterations: usize,
@@ -375,7 +375,7 @@ pub struct RefinementReport {
 }
 
 impl RefinementReport {
-    fn new(r: &Refinement, on: &'static str) -> Self {
+    fn new(r: &Refinement, on: SearchedValue) -> Self {
         RefinementReport { on, start: r.start, end: r.end, iterations: r.iterations, evaluations: r.evaluations, converged: r.converged }
     }
 }
@@ -384,7 +384,43 @@ impl RefinementReport {
 pub struct BoxReport {
     pub kp: (f64, f64),
     pub kv: (f64, f64),
-    pub spacing: &'static str,
+    pub spacing: Spacing,
+}
+
+/// How a search box's grid is spaced (`box.spacing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Spacing {
+    /// Evenly in `(ln Kp, ln Kv)`.
+    Log,
+}
+
+/// What a search's grid values and Nelder–Mead runs are (`grid_values`, `refinements[].on`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SearchedValue {
+    /// The design objective itself.
+    Objective,
+    /// The screened search's bound on it (the exact delay margin).
+    Bound,
+}
+
+/// Where the criterion's certificate was required in the `l2` and `decay` searches
+/// (`criterion_checked_at`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CheckedAt {
+    /// The criterion certifies the best point under the margin alone, so it is the best under
+    /// both constraints.
+    BestPoint,
+    /// It did not, and the search ran again with the certificate required wherever the margin
+    /// holds.
+    EveryPoint,
+    /// No point keeps the margin, so nothing was checked.
+    Nowhere,
+}
+
+crate::report::named_kinds! {
+    Spacing { Log => "log" }
+    SearchedValue { Objective => "objective", Bound => "bound" }
+    CheckedAt { BestPoint => "best point", EveryPoint => "every point", Nowhere => "none" }
 }
 
 /// What the search did (`search` in the JSON).
@@ -392,12 +428,12 @@ pub struct BoxReport {
 pub struct SearchReport {
     pub objective: &'static str,
     /// `full` or `screened`.
-    pub method: &'static str,
+    pub method: SearchMode,
     #[serde(rename = "box")]
     pub bounds: BoxReport,
     pub grid_points_per_axis: usize,
     /// What the grid values are: `objective` or `bound`.
-    pub grid_values: &'static str,
+    pub grid_values: SearchedValue,
     /// Grid points with a value.
     pub grid_certified: usize,
     pub best_grid_point: Option<Point>,
@@ -432,7 +468,7 @@ pub struct ConstraintReport {
     /// alone, so it is the best under both constraints; `every point`: it did not, and the search
     /// ran again with the certificate required wherever the margin holds (the search reported);
     /// `none`: no point keeps the margin, so nothing was checked.
-    pub criterion_checked_at: &'static str,
+    pub criterion_checked_at: CheckedAt,
     /// With `every point`: the best point under the margin alone, which the criterion did not
     /// certify.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -463,15 +499,15 @@ impl SearchReport {
         let with_value = r.grid.iter().filter(|p| p.value.is_some());
         SearchReport {
             objective,
-            method: "full",
-            bounds: BoxReport { kp: s.bounds.kp, kv: s.bounds.kv, spacing: "log" },
+            method: SearchMode::Full,
+            bounds: BoxReport { kp: s.bounds.kp, kv: s.bounds.kv, spacing: Spacing::Log },
             grid_points_per_axis: s.grid,
-            grid_values: "objective",
+            grid_values: SearchedValue::Objective,
             grid_certified: with_value.clone().count(),
             best_grid_point: with_value.max_by(|a, b| a.value.partial_cmp(&b.value).unwrap_or(std::cmp::Ordering::Equal)).copied(),
             refinement: "Nelder-Mead on (ln Kp, ln Kv), projected onto the box",
             rel_tol: s.rel_tol,
-            refinements: r.refinements.iter().map(|x| RefinementReport::new(x, "objective")).collect(),
+            refinements: r.refinements.iter().map(|x| RefinementReport::new(x, SearchedValue::Objective)).collect(),
             best: r.best,
             at_box_boundary: r.at_box_boundary,
             evaluations: r.evaluations,
@@ -492,12 +528,12 @@ impl SearchReport {
         lkf_solves: usize,
     ) -> Self {
         let mut report = SearchReport::full(&r.screen, s, objective, seconds);
-        report.method = "screened";
-        report.grid_values = "bound";
+        report.method = SearchMode::Screened;
+        report.grid_values = SearchedValue::Bound;
         report.refinement = "Nelder-Mead on the bound from the best grid points; the objective at their ends (candidates); \
                              compass search on the objective from the best, skipping points whose bound does not beat the incumbent";
-        report.refinements = r.screen.refinements.iter().map(|x| RefinementReport::new(x, "bound")).collect();
-        report.refinements.extend(r.refinement.iter().map(|x| RefinementReport::new(x, "objective")));
+        report.refinements = r.screen.refinements.iter().map(|x| RefinementReport::new(x, SearchedValue::Bound)).collect();
+        report.refinements.extend(r.refinement.iter().map(|x| RefinementReport::new(x, SearchedValue::Objective)));
         report.best = r.best;
         report.at_box_boundary = r.at_box_boundary;
         report.evaluations = r.bound_evaluations + r.objective_evaluations;
@@ -532,7 +568,7 @@ pub struct DesignOutcome {
     pub graph: Option<String>,
     pub n: usize,
     /// `delay`, `l2` or `decay`.
-    pub objective: &'static str,
+    pub objective: DesignObjective,
     pub criterion: String,
     pub tau: f64,
     /// The requested τ is certified (re-checked from the gains file).
@@ -694,7 +730,7 @@ fn performance_search(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sy
     };
     if margin_only.value.is_none() || certifies_best {
         let mut report = SearchReport::full(&first, &request.search, name, started.elapsed().as_secs_f64());
-        let (checked_at, checks) = if certifies_best { ("best point", 1) } else { ("none", 0) };
+        let (checked_at, checks) = if certifies_best { (CheckedAt::BestPoint, 1) } else { (CheckedAt::Nowhere, 0) };
         report.constraints = Some(constraints(checked_at, None, tally, checks, checks));
         return Ok(Found { best: first.best, at_box_boundary: first.at_box_boundary, evaluations: first.evaluations, report });
     }
@@ -704,7 +740,7 @@ fn performance_search(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sy
     let mut report = SearchReport::full(&r, &request.search, name, started.elapsed().as_secs_f64());
     report.evaluations = evaluations;
     let (checks, certified) = (tally.keeps_margin.load(Ordering::Relaxed), tally.certified.load(Ordering::Relaxed));
-    report.constraints = Some(constraints("every point", Some(margin_only), tally, checks, certified));
+    report.constraints = Some(constraints(CheckedAt::EveryPoint, Some(margin_only), tally, checks, certified));
     Ok(Found { best: r.best, at_box_boundary: r.at_box_boundary, evaluations, report })
 }
 
@@ -811,7 +847,7 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
     Ok(DesignOutcome {
         graph: None,
         n: request.graph.n(),
-        objective: request.objective.name(),
+        objective: request.objective,
         performance,
         criterion: criterion.name(),
         tau: request.tau,

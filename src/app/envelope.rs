@@ -66,7 +66,7 @@ impl EnvelopeRequest {
         }
         // The certificate is for one constant delay and one graph: a scenario whose delay varies
         // or whose topology switches is outside what it proves (refused, not certified wrongly).
-        if let Some(profile) = scenario.delay.as_ref().filter(|p| p.kind() != "constant") {
+        if let Some(profile) = scenario.delay.as_ref().filter(|p| !matches!(p, crate::sim::DelayProfile::Constant { .. })) {
             return Err(AppError::invalid(
                 "delay",
                 format!(

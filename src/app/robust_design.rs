@@ -86,7 +86,7 @@ pub struct RobustCandidate {
     /// The certified `lim sup ‖e_p‖` \[m\] (`None`: not certified).
     pub ultimate_position_m: Option<f64>,
     /// The constraint that fails when not certified.
-    pub failed: Option<&'static str>,
+    pub failed: Option<crate::robust::Failure>,
 }
 
 impl RobustCandidate {
@@ -96,7 +96,7 @@ impl RobustCandidate {
             gains,
             certified: c.certified,
             ultimate_position_m: c.certified.then(|| c.ultimate_bound.map(|u| u.position_m)).flatten(),
-            failed: c.failed.map(|f| f.name()),
+            failed: c.failed,
         }
     }
     fn position(&self) -> f64 {

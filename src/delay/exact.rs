@@ -815,7 +815,7 @@ impl serde::Serialize for DelayMarginReport {
             unstable_roots_at_zero: usize,
             marginal_at_zero: bool,
             abscissa_at_zero: f64,
-            margin: &'static str,
+            margin: MarginKind,
             crossing_omega: Option<f64>,
             stable_for_all_delays: bool,
             first_crossing: Option<FirstCrossing>,
@@ -856,13 +856,29 @@ impl serde::Serialize for DelayMarginReport {
     }
 }
 
+/// Which [`DelayMargin`] it is, without the numbers (the JSON's `margin` and
+/// `max_tau_exact_kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarginKind {
+    /// A first crossing destabilizes.
+    Finite,
+    /// No delay destabilizes.
+    StableForAllDelays,
+    /// Unstable already at τ = 0: nothing to certify.
+    UnstableAtZero,
+}
+
+crate::report::named_kinds! {
+    MarginKind { Finite => "finite", StableForAllDelays => "stable_for_all_delays", UnstableAtZero => "unstable_at_zero" }
+}
+
 impl DelayMargin {
-    /// The JSON name: `finite`, `stable_for_all_delays`, `unstable_at_zero`.
-    pub fn kind(&self) -> &'static str {
+    /// Which margin it is.
+    pub fn kind(&self) -> MarginKind {
         match self {
-            DelayMargin::Finite { .. } => "finite",
-            DelayMargin::StableForAllDelays => "stable_for_all_delays",
-            DelayMargin::UnstableAtZero => "unstable_at_zero",
+            DelayMargin::Finite { .. } => MarginKind::Finite,
+            DelayMargin::StableForAllDelays => MarginKind::StableForAllDelays,
+            DelayMargin::UnstableAtZero => MarginKind::UnstableAtZero,
         }
     }
 }

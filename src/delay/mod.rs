@@ -25,7 +25,7 @@ mod system;
 mod tracking;
 
 pub use exact::{
-    exact_delay_margin, windows_text, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, StabilityWindow, SweepStats,
+    exact_delay_margin, windows_text, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, MarginKind, StabilityWindow, SweepStats,
 };
 pub use performance::{
     decay_rate, l2_gain, tracking_decay_rate, tracking_l2_gain, tracking_l2_gain_of_stable_loop, tracking_response, tracking_sensitivity,

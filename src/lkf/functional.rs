@@ -568,7 +568,31 @@ pub enum UpperBracket {
     Given(f64),
 }
 
+/// Where a search's upper bracket came from, without its value (`upper_kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BracketKind {
+    /// The exact delay margin.
+    Exact,
+    /// A cap: nothing destabilizes below it.
+    Cap,
+    /// Given by the caller.
+    Given,
+}
+
+crate::report::named_kinds! {
+    BracketKind { Exact => "exact", Cap => "cap", Given => "given" }
+}
+
 impl UpperBracket {
+    /// Where it came from.
+    pub fn kind(self) -> BracketKind {
+        match self {
+            UpperBracket::Exact(_) => BracketKind::Exact,
+            UpperBracket::Cap(_) => BracketKind::Cap,
+            UpperBracket::Given(_) => BracketKind::Given,
+        }
+    }
+
     pub fn value(self) -> f64 {
         match self {
             UpperBracket::Exact(h) | UpperBracket::Cap(h) | UpperBracket::Given(h) => h,
@@ -857,7 +881,7 @@ pub struct OrderReport {
     pub ratio_to_exact: Option<f64>,
     pub failed_above: Option<f64>,
     pub upper: Option<f64>,
-    pub upper_kind: Option<&'static str>,
+    pub upper_kind: Option<BracketKind>,
     pub margin: f64,
     pub rel_tol: f64,
     pub solves: usize,
@@ -867,12 +891,7 @@ pub struct OrderReport {
 
 impl From<&MaxDelay> for OrderReport {
     fn from(m: &MaxDelay) -> Self {
-        let (upper_kind, upper) = match m.upper {
-            Some(UpperBracket::Exact(h)) => (Some("exact"), Some(h)),
-            Some(UpperBracket::Cap(h)) => (Some("cap"), Some(h)),
-            Some(UpperBracket::Given(h)) => (Some("given"), Some(h)),
-            None => (None, None),
-        };
+        let (upper_kind, upper) = (m.upper.map(UpperBracket::kind), m.upper.map(UpperBracket::value));
         OrderReport {
             order: m.order,
             certified: m.certified,

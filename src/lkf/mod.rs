@@ -15,8 +15,8 @@ pub(crate) use decay::{decay_search, shifted};
 pub use functional::{
     add_bessel_legendre, check_bessel_legendre, check_report, hierarchy, hierarchy_with_margin, legendre_derivative_coefficients,
     max_certified_delay, max_certified_delay_above, max_certified_delay_in, tracking_check, tracking_hierarchy, tracking_max_delay,
-    tracking_max_delay_above, tracking_upper_bracket, DelayRoute, LkfCheck, LkfError, LkfSettings, LkfSystem, MaxDelay, OrderReport,
-    Selectors, UpperBracket, MAX_BISECTIONS, MIN_RELATIVE_DELAY, TRACKING_MAX_N,
+    tracking_max_delay_above, tracking_upper_bracket, BracketKind, DelayRoute, LkfCheck, LkfError, LkfSettings, LkfSystem, MaxDelay,
+    OrderReport, Selectors, UpperBracket, MAX_BISECTIONS, MIN_RELATIVE_DELAY, TRACKING_MAX_N,
 };
 pub(crate) use functional::{append_integrator, bisect_between, grow};
 pub use l2::{certified_l2_gain, certified_l2_gain_of_system, CertifiedL2, L2_MARGIN};

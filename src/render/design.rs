@@ -1,7 +1,7 @@
 use std::fmt::Write;
 
 use super::{bounds_table, indent, Render};
-use crate::app::design::DesignOutcome;
+use crate::app::design::{DesignOutcome, SearchMode};
 use crate::app::design_job::DesignJobOutcome;
 
 impl Render for DesignOutcome {
@@ -12,13 +12,13 @@ impl Render for DesignOutcome {
             s,
             "Design for {source} (n = {}), objective {}, criterion {}, requested tau = {}",
             self.n,
-            self.objective,
+            self.objective.name(),
             self.criterion,
             crate::report::number(self.tau)
         );
         let r = &self.search;
         let how = match r.method {
-            "screened" => "screened by the exact margin (Nelder-Mead on it), then a compass search on the LKF delay",
+            SearchMode::Screened => "screened by the exact margin (Nelder-Mead on it), then a compass search on the LKF delay",
             _ => "then Nelder-Mead",
         };
         s.push_str(&search_line(r, how));
@@ -26,7 +26,7 @@ impl Render for DesignOutcome {
             let _ = writeln!(
                 s,
                 "  constraints: exact margin >= {} s ({} points kept it) and {} certifying every delay up to {} s: checked at {} ({} of {} certified)",
-                c.exact_margin_at_least, c.keeps_margin, c.certified_by, c.certified_at, c.criterion_checked_at, c.certified, c.criterion_checks
+                c.exact_margin_at_least, c.keeps_margin, c.certified_by, c.certified_at, c.criterion_checked_at.name(), c.certified, c.criterion_checks
             );
             if let Some(b) = &c.uncertified_best {
                 let _ = writeln!(
@@ -71,7 +71,7 @@ impl Render for DesignOutcome {
                 s,
                 "  Performance of the designed gains at tau = {} (objective {}):",
                 crate::report::number(self.tau),
-                self.objective
+                self.objective.name()
             );
             s.push_str(&indent(&p.human()));
         }

@@ -74,8 +74,7 @@ pub struct EnvelopeProblem {
 }
 
 /// Which constraint a not-certified envelope fails.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Failure {
     /// No verified invariant set of the delayed loop (at this τ, order and inputs).
     Delay,
@@ -90,17 +89,8 @@ pub enum Failure {
     Thrust,
 }
 
-impl Failure {
-    /// The JSON name (`delay`, `residual`, `heading`, `envelope`, `thrust`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Failure::Delay => "delay",
-            Failure::Residual => "residual",
-            Failure::Heading => "heading",
-            Failure::Envelope => "envelope",
-            Failure::Thrust => "thrust",
-        }
-    }
+crate::report::named_kinds! {
+    Failure { Delay => "delay", Residual => "residual", Heading => "heading", Envelope => "envelope", Thrust => "thrust" }
 }
 
 /// Thrust per axis.

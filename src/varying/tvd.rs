@@ -45,7 +45,7 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 use crate::delay::{DelayMarginReport, StabilityWindow};
-use crate::lkf::{LkfError, LkfSystem};
+use crate::lkf::{BracketKind, LkfError, LkfSystem};
 
 /// How fast the delay may vary.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -779,11 +779,11 @@ pub(super) fn bisect_largest(
 /// constant delay in `[τ1, τ2]` is one of the delay profiles a certificate covers, so no
 /// certified `τ2` can exceed it. `h_cap` when the window is unbounded; `Err(note)` when `τ1` is in
 /// no window (then nothing can be certified).
-pub fn upper_bracket(report: &DelayMarginReport, tau_min: f64, h_cap: f64) -> Result<(f64, &'static str), String> {
+pub fn upper_bracket(report: &DelayMarginReport, tau_min: f64, h_cap: f64) -> Result<(f64, BracketKind), String> {
     let inside = |w: &&StabilityWindow| (w.start < tau_min || (w.start == 0.0 && tau_min == 0.0)) && w.end.is_none_or(|e| tau_min < e);
     match report.stability_windows.iter().find(inside) {
-        Some(StabilityWindow { end: Some(e), .. }) => Ok((*e, "exact")),
-        Some(StabilityWindow { end: None, .. }) if report.windows_horizon.is_none() => Ok((h_cap.max(2.0 * tau_min), "cap")),
+        Some(StabilityWindow { end: Some(e), .. }) => Ok((*e, BracketKind::Exact)),
+        Some(StabilityWindow { end: None, .. }) if report.windows_horizon.is_none() => Ok((h_cap.max(2.0 * tau_min), BracketKind::Cap)),
         Some(_) => Err(format!(
             "the exact analysis enumerated the stability windows only up to {}: no upper bracket above tau_min",
             crate::report::number(report.windows_horizon.unwrap_or(f64::NAN))
@@ -803,7 +803,7 @@ pub struct TimeVaryingReport {
     pub rate: RateBound,
     /// The bracket (the exact window's end, or the cap) and its kind (`exact`, `cap`).
     pub upper: Option<f64>,
-    pub upper_kind: Option<&'static str>,
+    pub upper_kind: Option<BracketKind>,
     pub orders: Vec<MaxTauMax>,
     /// Why nothing was searched, when that is known before solving.
     pub note: Option<String>,

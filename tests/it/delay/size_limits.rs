@@ -88,7 +88,7 @@ fn library_refuses_beyond_the_limits() {
     let gains = Gains::from_path(example("gains/paper-example2.json")).unwrap();
     let request = BoundsRequest::new::<&str>(graph, gains, None, None).unwrap();
     assert_eq!(request.skipped.len(), 1);
-    assert_eq!(request.skipped[0].method, "bessel-legendre");
+    assert_eq!(request.skipped[0].method.name(), "bessel-legendre");
 }
 
 fn refused(args: &[&str], needles: &[&str]) {
