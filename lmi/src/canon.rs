@@ -27,7 +27,9 @@ pub type ClarabelData =
 /// A cone of the standard form (mirrors the Clarabel cones used).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Cone {
+    /// `ZeroConeT(n)`: `n` equality rows, slack `= 0`.
     Zero(usize),
+    /// `NonnegativeConeT(n)`: `n` inequality rows, slack `≥ 0`.
     Nonnegative(usize),
     /// `PSDTriangleConeT(n)`: `n(n+1)/2` rows.
     PsdTriangle(usize),
@@ -50,6 +52,7 @@ pub struct CanonicalForm {
     pub a: SparseMatrix,
     /// Right-hand side `b` (length `m`).
     pub b: Vec<f64>,
+    /// The cones, in row order; their row counts add up to `m`.
     pub cones: Vec<Cone>,
     /// Row of each scalar bound, in the problem's order.
     pub bound_rows: Vec<usize>,

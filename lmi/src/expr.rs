@@ -93,6 +93,7 @@ impl SymMatrixVar {
 }
 
 impl MatrixVar {
+    /// `(rows, cols)`.
     pub fn shape(&self) -> (usize, usize) {
         (self.rows, self.cols)
     }
@@ -160,12 +161,15 @@ impl Expr {
         Expr::constant(SparseMatrix::from_triplets(1, 1, [(0, 0, v)]))
     }
 
+    /// Number of rows.
     pub fn nrows(&self) -> usize {
         self.nrows
     }
+    /// Number of columns.
     pub fn ncols(&self) -> usize {
         self.ncols
     }
+    /// `(rows, cols)`.
     pub fn shape(&self) -> (usize, usize) {
         (self.nrows, self.ncols)
     }
@@ -437,12 +441,12 @@ impl Expr {
         worst
     }
 
-    /// Largest absolute entry over the constant and the coefficients (a scale for tolerances).
     /// Whether every constant and coefficient is finite (no NaN, no infinity).
     pub(crate) fn all_finite(&self) -> bool {
         std::iter::once(&self.constant).chain(self.terms.values()).all(|m| m.values().iter().all(|v| v.is_finite()))
     }
 
+    /// Largest absolute entry over the constant and the coefficients (a scale for tolerances).
     pub(crate) fn scale_estimate(&self) -> f64 {
         self.terms.values().fold(self.constant.max_abs(), |m, c| m.max(c.max_abs()))
     }

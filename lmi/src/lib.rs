@@ -57,6 +57,8 @@
 //! # let _ = (pm, Expr::identity(1));
 //! ```
 
+#![warn(missing_docs)]
+
 // Clarabel's PSD cone needs BLAS/LAPACK symbols; name the pure-Rust provider here so every
 // binary and test that links this crate links it too (GNU ld and lld alike).
 use lapack_faer as _;

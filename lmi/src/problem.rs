@@ -29,33 +29,46 @@ impl Definiteness {
 /// [`Objective::MaximizeMargin`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Margin {
+    /// A fixed `ε ≥ 0`.
     Fixed(f64),
+    /// The common margin `t`, maximized by [`Objective::MaximizeMargin`].
     Common,
 }
 
 /// Relation of a scalar bound `a·x + c ⋈ rhs`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Relation {
+    /// `≤`.
     Le,
+    /// `≥`.
     Ge,
+    /// `=`.
     Eq,
 }
 
 /// An LMI `σ F(x) ⪰ margin · I`.
 #[derive(Clone, Debug)]
 pub struct LmiConstraint {
+    /// Name, used in reports and errors.
     pub name: String,
+    /// The matrix `F(x)` (square and symmetric, checked when added).
     pub expr: Expr,
+    /// The sign `σ`: `F ⪰ …` or `F ⪯ −…`.
     pub definiteness: Definiteness,
+    /// The required margin: fixed `ε` or the common `t`.
     pub margin: Margin,
 }
 
 /// A linear scalar bound `expr ⋈ rhs` (`expr` is 1×1).
 #[derive(Clone, Debug)]
 pub struct ScalarBound {
+    /// Name, used in reports and errors.
     pub name: String,
+    /// The 1×1 affine expression `a·x + c`.
     pub expr: Expr,
+    /// `≤`, `≥` or `=`.
     pub relation: Relation,
+    /// The right-hand side (finite).
     pub rhs: f64,
 }
 
@@ -71,14 +84,22 @@ pub enum Objective {
     /// Maximize the common margin `t` of every LMI with [`Margin::Common`], subject to
     /// `t ≤ cap` (without a cap a strictly feasible homogeneous LMI has `t → ∞`). The point
     /// certifies only if every such LMI is proved with margin at least `min_margin`.
-    MaximizeMargin { cap: f64, min_margin: f64 },
+    MaximizeMargin {
+        /// Upper bound on `t` (finite, `> 0`).
+        cap: f64,
+        /// Margin every common-margin LMI must be proved with to certify (`0 ≤ min_margin ≤ cap`).
+        min_margin: f64,
+    },
 }
 
 /// A named block of unknowns, for reports.
 #[derive(Clone, Debug)]
 pub struct VariableBlock {
+    /// The name given when the variable was created.
     pub name: String,
+    /// Index in `x` of its first unknown.
     pub offset: usize,
+    /// Number of unknowns (`1`, `n(n+1)/2` or `r·c`).
     pub len: usize,
 }
 
@@ -100,6 +121,7 @@ impl Default for Problem {
 }
 
 impl Problem {
+    /// An empty problem: no unknowns, no constraints, objective [`Objective::Feasibility`].
     pub fn new() -> Self {
         Problem {
             id: NEXT_PROBLEM_ID.fetch_add(1, Ordering::Relaxed),
@@ -135,15 +157,19 @@ impl Problem {
     pub fn num_unknowns(&self) -> usize {
         self.num_unknowns
     }
+    /// The variables created so far, in order of creation (their unknowns are contiguous).
     pub fn variable_blocks(&self) -> &[VariableBlock] {
         &self.blocks
     }
+    /// The LMIs, in the order added (the index [`Problem::lmi`] returned).
     pub fn lmis(&self) -> &[LmiConstraint] {
         &self.lmis
     }
+    /// The scalar bounds, in the order added (the index [`Problem::bound`] returned).
     pub fn bounds(&self) -> &[ScalarBound] {
         &self.bounds
     }
+    /// The current objective.
     pub fn objective(&self) -> &Objective {
         &self.objective
     }

@@ -23,14 +23,21 @@ pub fn solves_started() -> usize {
 /// 200 iterations, no time limit, chordal decomposition on), except `verbose = false`.
 #[derive(Clone, Debug)]
 pub struct SolverSettings {
+    /// Maximum number of interior-point iterations.
     pub max_iter: u32,
     /// Seconds; `f64::INFINITY` for none.
     pub time_limit: f64,
+    /// Whether Clarabel prints its iteration log.
     pub verbose: bool,
+    /// Clarabel's absolute duality-gap tolerance.
     pub tol_gap_abs: f64,
+    /// Clarabel's relative duality-gap tolerance.
     pub tol_gap_rel: f64,
+    /// Clarabel's primal and dual feasibility tolerance.
     pub tol_feas: f64,
+    /// Clarabel's absolute tolerance for declaring infeasibility.
     pub tol_infeas_abs: f64,
+    /// Clarabel's relative tolerance for declaring infeasibility.
     pub tol_infeas_rel: f64,
     /// Clarabel's chordal decomposition of PSD cones (exploits the aggregate sparsity of
     /// the LMIs; on by default: a planning prototype found it decisive for large sparse LMIs,
@@ -44,6 +51,7 @@ pub struct SolverSettings {
     /// Soundness never depends on it, since every point is verified independently: less
     /// accurate steps can only turn passes into failures.
     pub iterative_refinement: bool,
+    /// Settings of the independent check of the returned point.
     pub verify: VerifySettings,
     /// Where to write every canonical form before it is solved (`None`: nowhere, unless a
     /// [`crate::sdpa::ExportScope`] is alive).
@@ -93,17 +101,29 @@ impl SolverSettings {
 /// Clarabel's termination status, mapped one to one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Status {
+    /// Converged to the full tolerances.
     Solved,
+    /// Converged to Clarabel's reduced tolerances.
     AlmostSolved,
+    /// A certificate of primal infeasibility was found.
     PrimalInfeasible,
+    /// A primal infeasibility certificate to reduced tolerances.
     AlmostPrimalInfeasible,
+    /// A certificate of dual infeasibility (unbounded objective) was found.
     DualInfeasible,
+    /// A dual infeasibility certificate to reduced tolerances.
     AlmostDualInfeasible,
+    /// Stopped at [`SolverSettings::max_iter`].
     MaxIterations,
+    /// Stopped at [`SolverSettings::time_limit`].
     MaxTime,
+    /// Stopped by a numerical failure (e.g. of the KKT factorization).
     NumericalError,
+    /// Stopped because the iterates no longer improved.
     InsufficientProgress,
+    /// Stopped by a user callback.
     CallbackTerminated,
+    /// The solver did not run to any conclusion.
     Unsolved,
 }
 
@@ -168,18 +188,22 @@ impl std::fmt::Display for Verdict {
 /// Where the time went, in seconds.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Timings {
+    /// Building the standard form ([`Problem::canonicalize`]).
     pub canonicalize: f64,
     /// Clarabel's setup (presolve, chordal decomposition, equilibration, KKT setup).
     pub setup: f64,
     /// Clarabel's iterations.
     pub solve: f64,
+    /// The independent check of the point, or of the infeasibility certificate.
     pub verify: f64,
 }
 
 /// The result of [`Problem::solve`].
 #[derive(Clone, Debug)]
 pub struct Solution {
+    /// Clarabel's termination status.
     pub status: Status,
+    /// What the independent check established; only [`Verdict::Certified`] is a certificate.
     pub verdict: Verdict,
     /// Per-LMI checks (empty for infeasible/unbounded outcomes, which have no point).
     pub lmis: Vec<LmiReport>,
@@ -191,10 +215,13 @@ pub struct Solution {
     pub objective: Option<f64>,
     /// The solver's common margin `t` (margin objective only).
     pub margin: Option<f64>,
+    /// Clarabel's iteration count.
     pub iterations: u32,
+    /// Time per phase.
     pub timings: Timings,
-    /// Clarabel's primal/dual residuals at exit.
+    /// Clarabel's primal residual at exit.
     pub primal_residual: f64,
+    /// Clarabel's dual residual at exit.
     pub dual_residual: f64,
     x: Vec<f64>,
     z: Vec<f64>,
@@ -213,12 +240,15 @@ impl Solution {
     pub fn point(&self) -> &[f64] {
         &self.x
     }
+    /// The value of a scalar variable at the returned point.
     pub fn scalar(&self, s: Scalar) -> f64 {
         self.x[s.index()]
     }
+    /// The value of a symmetric matrix variable at the returned point (symmetric by construction).
     pub fn symmetric(&self, p: &SymMatrixVar) -> DMatrix<f64> {
         DMatrix::from_fn(p.size(), p.size(), |i, j| self.x[p.index(i, j)])
     }
+    /// The value of a general matrix variable at the returned point.
     pub fn matrix(&self, m: &MatrixVar) -> DMatrix<f64> {
         let (r, c) = m.shape();
         DMatrix::from_fn(r, c, |i, j| self.x[m.index(i, j)])

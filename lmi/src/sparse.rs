@@ -123,9 +123,11 @@ impl SparseMatrix {
         m
     }
 
+    /// Number of rows.
     pub fn nrows(&self) -> usize {
         self.nrows
     }
+    /// Number of columns.
     pub fn ncols(&self) -> usize {
         self.ncols
     }
@@ -137,12 +139,16 @@ impl SparseMatrix {
     pub fn nnz(&self) -> usize {
         self.values.len()
     }
+    /// Column pointers (length `ncols + 1`): column `j` is `col_ptr[j]..col_ptr[j+1]` of
+    /// [`row_indices`](Self::row_indices) and [`values`](Self::values).
     pub fn col_ptr(&self) -> &[usize] {
         &self.col_ptr
     }
+    /// Row index of each stored entry, sorted and without duplicates within each column.
     pub fn row_indices(&self) -> &[usize] {
         &self.row_idx
     }
+    /// Value of each stored entry, aligned with [`row_indices`](Self::row_indices).
     pub fn values(&self) -> &[f64] {
         &self.values
     }

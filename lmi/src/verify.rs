@@ -44,7 +44,7 @@ pub struct VerifySettings {
     /// Relative tolerance on the margin (see the module docs).
     pub margin_tolerance: f64,
     /// Relative tolerance on scalar bounds: `a·x + c ≤ rhs` passes if the violation is at most
-    /// `bound_tolerance · max(1, |rhs|, |c|, Σ|aₖ xₖ|)`.
+    /// `bound_tolerance · max(1, |rhs|, |c| + Σ|aₖ xₖ|)`.
     pub bound_tolerance: f64,
     /// Bisection steps of the sparse route after the first factorization.
     pub cholesky_steps: usize,
@@ -68,14 +68,19 @@ impl Default for VerifySettings {
 /// How an LMI was checked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CheckMethod {
+    /// All eigenvalues by faer, also of the diagonally equilibrated matrix when its diagonal is
+    /// badly scaled (side ≤ `dense_threshold`).
     DenseEigenvalues,
+    /// Shifted sparse Cholesky factorizations with Higham's roundoff bound (larger sides).
     SparseCholesky,
 }
 
 /// The independent check of one LMI at the returned point.
 #[derive(Clone, Debug)]
 pub struct LmiReport {
+    /// Name of the LMI.
     pub name: String,
+    /// The sign `σ` it was checked with.
     pub definiteness: Definiteness,
     /// Side of the matrix.
     pub size: usize,
@@ -86,7 +91,10 @@ pub struct LmiReport {
     pub achieved_margin: f64,
     /// Absolute tolerance used: `margin_tolerance · max(1, max|F_ij|)`.
     pub tolerance: f64,
+    /// `achieved_margin ≥ requested_margin − tolerance`, and `achieved_margin > 0` when the
+    /// requested margin is positive (a finite achieved margin is required either way).
     pub passed: bool,
+    /// Which route proved `achieved_margin`.
     pub method: CheckMethod,
     /// Cholesky factorizations performed (sparse route).
     pub factorizations: usize,
@@ -103,14 +111,19 @@ impl LmiReport {
 /// The check of one scalar bound.
 #[derive(Clone, Debug)]
 pub struct BoundReport {
+    /// Name of the bound.
     pub name: String,
+    /// `≤`, `≥` or `=`.
     pub relation: Relation,
+    /// The right-hand side.
     pub rhs: f64,
     /// `a·x* + c`.
     pub value: f64,
     /// Violation (0 if satisfied exactly): `max(0, value − rhs)` for `≤`, etc.
     pub violation: f64,
+    /// Absolute tolerance used: `bound_tolerance · max(1, |rhs|, |c| + Σ|aₖ xₖ|)`.
     pub tolerance: f64,
+    /// `violation ≤ tolerance` (and finite).
     pub passed: bool,
 }
 
@@ -373,7 +386,9 @@ pub struct InfeasibilityCertificate {
     pub dual_value: f64,
     /// `‖g‖₂` over all unknowns (including the common margin).
     pub residual_norm: f64,
+    /// No feasible point has `‖x‖₂ <` this: `−g₀ / ‖g‖₂` if `g₀ < 0` (∞ when `g = 0`), else 0.
     pub radius: f64,
+    /// Every dual was checked, `g₀ < 0` and `radius ≥ VerifySettings::infeasibility_radius`.
     pub verified: bool,
     /// Why the certificate could not be checked, if it could not.
     pub unchecked_reason: Option<String>,

@@ -55,32 +55,47 @@ pub enum BoundSource {
     /// whose first entries are the solver's points).
     Route(usize),
     /// The point of the perturbed problem with this `η` (module docs).
-    Perturbed { eta: f64 },
+    Perturbed {
+        /// The absolute perturbation `η` (a [`PERTURBATIONS`] entry times the data's scale).
+        eta: f64,
+    },
     /// `(1 − weight)` times the point of route `route` plus `weight` times the proved feasible
     /// point found before (module docs).
-    Blend { route: usize, weight: f64 },
+    Blend {
+        /// Index of the blended route's point (as in [`BoundSource::Route`]).
+        route: usize,
+        /// The weight `θ ∈ (0, 1]` of the proved feasible point.
+        weight: f64,
+    },
     /// The facially reduced problem's proved bound ([`super::facial`]), which holds for this
     /// problem: the reduced dual feasible set is this one's, exactly.
-    Reduced { constraint: usize },
+    Reduced {
+        /// The constraint that exposed the face ([`super::DataFace::constraint`], 1-based).
+        constraint: usize,
+    },
 }
 
 /// A proved upper bound `min cᵀx ≤ value`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ProvedUpper {
+    /// `cᵀx` at the proved feasible point, rounded up.
     pub value: f64,
     /// Proved smallest eigenvalue of `X(x)` over the blocks (≥ 0).
     pub min_eig: f64,
+    /// The point the bound comes from.
     pub source: BoundSource,
 }
 
 /// A proved lower bound `value ≤ max tr(F₀ Y) ≤ min cᵀx`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ProvedLower {
+    /// The proved lower bound on `tr(F₀ Y*)`, rounded down.
     pub value: f64,
     /// Proved smallest eigenvalue of the exactly feasible `Y*` (≥ 0).
     pub min_eig: f64,
     /// The bound on `‖δ‖₂`, the distance of the computed `Y₁` to `Y*` in the weights of `Fᵢ`.
     pub correction: f64,
+    /// The point the bound comes from.
     pub source: BoundSource,
 }
 
@@ -95,10 +110,13 @@ pub struct ProvedLower {
 /// `enclosed`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConditionalLower {
+    /// The bound: `value ≤ min cᵀx` under the assumption on `trace_bound`.
     pub value: f64,
+    /// The assumed bound on `tr X_b(x*)` of each block `b`.
     pub trace_bound: Vec<f64>,
     /// The most negative proved eigenvalue bound of `Y*` over the blocks.
     pub min_eig: f64,
+    /// The dual point the bound comes from.
     pub source: BoundSource,
 }
 
@@ -130,7 +148,9 @@ fn blend_weights(deficit: f64, margin: f64) -> impl Iterator<Item = f64> {
 /// What was proved about the optimal value, independently of the solver.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Enclosure {
+    /// The best proved lower bound, if any.
     pub lower: Option<ProvedLower>,
+    /// The best proved upper bound, if any.
     pub upper: Option<ProvedUpper>,
     /// Reported only when `lower` is not proved.
     pub conditional_lower: Option<ConditionalLower>,

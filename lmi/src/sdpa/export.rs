@@ -20,6 +20,8 @@ pub struct ExportScope {
 }
 
 impl ExportScope {
+    /// Makes `sink` the process-wide sink until the scope is dropped (the previous one, if any,
+    /// is restored then).
     pub fn new(sink: Arc<SdpaExport>) -> ExportScope {
         let previous = SCOPED.lock().unwrap_or_else(|p| p.into_inner()).replace(sink);
         ExportScope { previous }
@@ -65,6 +67,7 @@ impl SdpaExport {
         Ok(SdpaExport { dir, label, counter: AtomicUsize::new(0) })
     }
 
+    /// The directory the files are written to.
     pub fn dir(&self) -> &Path {
         &self.dir
     }

@@ -47,9 +47,13 @@ const LIFT_DOUBLINGS: usize = 64;
 /// `tr(F_k Y) = 0` with `F_k = a u uᵀ` on block `block` (0-based), `u ∈ {0, ±1}ⁿ`, `u_pivot = 1`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DataFace {
+    /// The constraint `k` (1-based; its cost `c_k` is 0).
     pub constraint: usize,
+    /// The PSD block that holds `F_k` (0-based).
     pub block: usize,
+    /// The index `p`: the first with `u_p ≠ 0` (0-based, within the block).
     pub pivot: usize,
+    /// The vector `u`, entries in `{0, ±1}`, `u[pivot] = 1`.
     pub u: Vec<f64>,
 }
 

@@ -95,9 +95,13 @@ impl Block {
 pub struct Entry {
     /// `0` for `F₀`, `i` for `Fᵢ`.
     pub matrix: usize,
+    /// Index of the block (0-based).
     pub block: usize,
+    /// Row within the block (0-based, `≤ col`).
     pub row: usize,
+    /// Column within the block (0-based; `= row` in a diagonal block).
     pub col: usize,
+    /// The entry (finite); `(col, row)` holds the same value.
     pub value: f64,
 }
 
@@ -138,9 +142,11 @@ impl SdpaProblem {
     pub fn m(&self) -> usize {
         self.c.len()
     }
+    /// The cost vector `c` (length `m`; `c[i-1]` belongs to `xᵢ`).
     pub fn c(&self) -> &[f64] {
         &self.c
     }
+    /// The block structure, in order.
     pub fn blocks(&self) -> &[Block] {
         &self.blocks
     }
@@ -148,6 +154,7 @@ impl SdpaProblem {
     pub fn entries(&self) -> &[Entry] {
         &self.entries
     }
+    /// The comment lines, without their `"` or `*` marker (written after a `"` at the top of the file).
     pub fn comments(&self) -> &[String] {
         &self.comments
     }

@@ -104,8 +104,9 @@ impl Basis {
 pub struct BlockReduction {
     /// The block (0-based) of the problem this step reduces.
     pub block: usize,
-    /// Its side before and after.
+    /// Its side before the step.
     pub side: usize,
+    /// Its side after the step (on the face; 0 when the block is removed).
     pub reduced_side: usize,
     /// Largest eigenvalue of `S_b` kept in the face, relative to `λ_max(S)` (`None`: none kept).
     pub largest_kept: Option<f64>,
@@ -140,8 +141,9 @@ pub struct FaceSearch {
     pub stopping_trace: Option<f64>,
     /// [`FACE_RANK_THRESHOLD`].
     pub threshold: f64,
-    /// The unknowns `m` and block sizes of the final reduced problem.
+    /// The number of unknowns `m` of the final reduced problem.
     pub reduced_m: usize,
+    /// The block sizes of the final reduced problem.
     pub reduced_blocks: Vec<Block>,
 }
 

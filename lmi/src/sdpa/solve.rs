@@ -47,8 +47,11 @@ use std::time::Instant;
 /// (as [`crate::VerifySettings::infeasibility_radius`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SdpaTolerances {
+    /// Relative feasibility tolerance `tol_feas` of `X(x)`, `Y` and `tr(Fᵢ Y) = cᵢ`.
     pub feasibility: f64,
+    /// Relative tolerance `tol_gap` on `|cᵀx − tr(F₀ Y)|`.
     pub gap: f64,
+    /// Least radius (norm of `x`, or trace of `Y`) an infeasibility certificate must exclude.
     pub infeasibility_radius: f64,
 }
 
@@ -71,11 +74,15 @@ pub enum Formulation {
 /// One solve of one formulation and the check of its point.
 #[derive(Clone, Debug)]
 pub struct RouteCheck {
+    /// The model the solver was given.
     pub formulation: Formulation,
     /// Clarabel's status on this formulation.
     pub status: Status,
+    /// Clarabel's iterations on this formulation.
     pub iterations: u32,
+    /// The optimality check of `(x, Y)` on this problem's data.
     pub check: OptimalityCheck,
+    /// The checked `x` (SDPA's unknowns, length `m`).
     pub x: Vec<f64>,
     /// The solver's point was refined by our own linear algebra before this check (the
     /// [`enclosure`](super::enclosure) module's): `Y` moved onto `tr(Fᵢ Y) = cᵢ` by
@@ -177,30 +184,38 @@ pub struct OptimalityCheck {
     pub primal_objective: f64,
     /// `tr(F₀ Y)`.
     pub dual_objective: f64,
-    /// `|cᵀx − tr(F₀ Y)|` and its tolerance.
+    /// `|cᵀx − tr(F₀ Y)|`.
     pub gap: f64,
+    /// `tol_gap · (1 + |cᵀx| + |tr(F₀ Y)|)`.
     pub gap_tolerance: f64,
-    /// Smallest proved eigenvalue of `X(x)` over the blocks, and the tolerance it is held to.
+    /// Smallest proved eigenvalue of `X(x)` over the blocks.
     pub primal_min_eig: f64,
+    /// `tol_feas · (1 + max|F₀|)`: `X(x)` passes if `primal_min_eig ≥ −primal_tolerance`.
     pub primal_tolerance: f64,
-    /// Smallest proved eigenvalue of `Y`, and its tolerance.
+    /// Smallest proved eigenvalue of `Y` over the blocks.
     pub dual_min_eig: f64,
+    /// `tol_feas · (1 + max|c|)`: `Y` passes if `dual_min_eig ≥ −dual_tolerance`.
     pub dual_tolerance: f64,
-    /// `maxᵢ |tr(Fᵢ Y) − cᵢ|`, and its tolerance.
+    /// `maxᵢ |tr(Fᵢ Y) − cᵢ|`.
     pub dual_residual: f64,
+    /// `tol_feas · (1 + max|c|)`: the equalities pass if `dual_residual ≤ dual_residual_tolerance`.
     pub dual_residual_tolerance: f64,
 }
 
 impl OptimalityCheck {
+    /// `X(x)` is positive semidefinite to the tolerance: `primal_min_eig ≥ −primal_tolerance`.
     pub fn primal_feasible(&self) -> bool {
         self.primal_min_eig >= -self.primal_tolerance
     }
+    /// `Y` is positive semidefinite and meets `tr(Fᵢ Y) = cᵢ`, both to the tolerance.
     pub fn dual_feasible(&self) -> bool {
         self.dual_min_eig >= -self.dual_tolerance && self.dual_residual <= self.dual_residual_tolerance
     }
+    /// `gap ≤ gap_tolerance`.
     pub fn gap_closed(&self) -> bool {
         self.gap <= self.gap_tolerance
     }
+    /// Primal feasible, dual feasible and the gap closed: the tolerance check passes.
     pub fn verified(&self) -> bool {
         self.primal_feasible() && self.dual_feasible() && self.gap_closed()
     }
@@ -239,17 +254,24 @@ pub struct DualRay {
 /// The result of [`SdpaProblem::solve`].
 #[derive(Clone, Debug)]
 pub struct SdpaSolution {
+    /// What was proved (the strongest applicable outcome).
     pub outcome: SdpaOutcome,
     /// Clarabel's own status (not a proof of anything).
     pub status: Status,
+    /// Clarabel's iterations on the first solve (of the reduced problem when a face is exact
+    /// in the data, else of the primal formulation).
     pub iterations: u32,
     /// Wall-clock seconds of the whole solve, checks included.
     pub seconds: f64,
+    /// The tolerances the checks used.
     pub tolerances: SdpaTolerances,
     /// The checked points, primal formulation first; the dual formulation is tried only when
     /// the primal one returned a point that is not verified.
     pub routes: Vec<RouteCheck>,
+    /// The check of the primal-infeasibility certificate, when Clarabel reported primal
+    /// infeasibility.
     pub farkas: Option<FarkasCertificate>,
+    /// The check of the dual-infeasibility ray, when Clarabel reported dual infeasibility.
     pub ray: Option<DualRay>,
     /// The rigorous bounds on the optimal value ([`super::enclosure`]), when the solver
     /// returned points: from the routes' points, and, unless the outcome is optimal, from
