@@ -44,7 +44,10 @@ impl Condition {
 pub struct SolverInfo {
     /// Clarabel's status, e.g. "Solved", "AlmostSolved", "PrimalInfeasible".
     pub status: String,
+    /// Clarabel's interior-point iterations.
     pub iterations: u32,
+    /// Time spent on the solve, in seconds (Clarabel's setup and solve for the paper's theorems;
+    /// for the LKF criteria the whole computation, retries and checks included).
     pub solve_time_s: f64,
 }
 
@@ -69,6 +72,7 @@ pub struct Certificate {
 }
 
 impl Certificate {
+    /// An empty certificate.
     pub fn new() -> Self {
         Self::default()
     }
@@ -79,6 +83,7 @@ impl Certificate {
         self
     }
 
+    /// Adds one entry, or replaces the value of the entry of that name in its place.
     pub fn set(&mut self, name: &str, value: Value) {
         match self.entries.iter_mut().find(|(k, _)| k == name) {
             Some(slot) => slot.1 = value,
@@ -86,18 +91,22 @@ impl Certificate {
         }
     }
 
+    /// Adds (or replaces) a scalar entry; `None` is written as JSON `null`. Chainable.
     pub fn scalar_entry(self, name: &str, x: impl Into<Option<f64>>) -> Self {
         self.with(name, Value::Scalar(x.into()))
     }
 
+    /// Adds (or replaces) a matrix entry (copied). Chainable.
     pub fn matrix_entry(self, name: &str, m: &DMatrix<f64>) -> Self {
         self.with(name, Value::Matrix(m.clone()))
     }
 
+    /// Adds (or replaces) a text entry. Chainable.
     pub fn text_entry(self, name: &str, s: &str) -> Self {
         self.with(name, Value::Text(s.to_string()))
     }
 
+    /// The entry of that name, if any.
     pub fn get(&self, name: &str) -> Option<&Value> {
         self.entries.iter().find(|(k, _)| k == name).map(|(_, v)| v)
     }
@@ -118,10 +127,12 @@ impl Certificate {
         }
     }
 
+    /// Whether there are no entries.
     pub fn is_empty(&self) -> bool {
         self.entries.is_empty()
     }
 
+    /// The entries' names, in the order they were added.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.entries.iter().map(|(k, _)| k.as_str())
     }
@@ -169,7 +180,9 @@ pub struct CheckReport {
     pub certified: bool,
     /// The delay the conditions were evaluated at (0 for Theorem 1).
     pub tau: f64,
+    /// Every condition, as checked at the returned point.
     pub conditions: Vec<Condition>,
+    /// The certificate's matrices and scalars (of the best point found when not certified).
     pub certificate: Certificate,
     /// None when no solver was needed (e.g. Theorem 1 with every gain given).
     pub solver: Option<SolverInfo>,

@@ -19,12 +19,27 @@ pub(super) const MAX_UPDATE_GAIN: f64 = 1e9;
 /// Why a gains file was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum GainsError {
+    /// The file could not be read (missing, unreadable, or above the input size limit).
     #[error("cannot read gains file {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        /// The file as given.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The text is not valid JSON for [`Gains`] (a missing or unknown field, a wrong type).
     #[error("gains JSON is malformed: {0}")]
     Json(#[from] crate::model::json::JsonError),
+    /// A value is not finite or outside its accepted range.
     #[error("gain `{name}` = {} must be {requirement}", crate::report::number(*.value))]
-    Invalid { name: &'static str, value: f64, requirement: &'static str },
+    Invalid {
+        /// The JSON field, e.g. `"kp"`.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The accepted range, as printed (e.g. `"in (0, 1e6]"`).
+        requirement: &'static str,
+    },
 }
 
 /// Gains of the tracking laws; fields a theorem does not use are ignored by it.

@@ -10,36 +10,91 @@ use std::path::Path;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::Deserialize;
 
-/// Why a graph was rejected.
 /// Largest edge weight and b_i accepted: the analyses square and multiply them (H², Kp² H B),
 /// and far beyond this the conditioning, not the vehicles, would decide every answer.
 pub(super) const MAX_WEIGHT: f64 = 1e6;
 
+/// Why a graph was rejected. Vehicle indices are 0-based, as positions in the JSON arrays.
 #[derive(Debug, thiserror::Error)]
 pub enum GraphError {
+    /// The file could not be read (missing, unreadable, or above the input size limit).
     #[error("cannot read graph file {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        /// The file as given.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The text is not valid JSON for a graph (a missing or unknown field, a wrong type).
     #[error("graph JSON is malformed: {0}")]
     Json(#[from] crate::model::json::JsonError),
+    /// `adjacency` has no rows.
     #[error("the graph is empty: `adjacency` has no rows")]
     Empty,
+    /// A row of `adjacency` does not have `n` entries.
     #[error("adjacency is not square: row {row} has {len} entries, expected {n}")]
-    NotSquare { row: usize, len: usize, n: usize },
+    NotSquare {
+        /// The first such row.
+        row: usize,
+        /// Its number of entries.
+        len: usize,
+        /// The number of rows.
+        n: usize,
+    },
+    /// An edge weight `a_ij` is not in `[0, 1e6]` (NaN included).
     #[error("adjacency[{i}][{j}] = {} is not a weight in [0, 1e6]", crate::report::number(*.value))]
-    InvalidWeight { i: usize, j: usize, value: f64 },
+    InvalidWeight {
+        /// Row of the entry.
+        i: usize,
+        /// Column of the entry.
+        j: usize,
+        /// The value given.
+        value: f64,
+    },
+    /// A nonzero diagonal entry `a_ii`.
     #[error("adjacency[{i}][{i}] = {value}: self-loops are not allowed (the diagonal must be 0)")]
-    SelfLoop { i: usize, value: f64 },
+    SelfLoop {
+        /// The vehicle.
+        i: usize,
+        /// The value given.
+        value: f64,
+    },
+    /// `a_ij ≠ a_ji`: a directed graph, which breaks Assumption 1.
     #[error(
         "adjacency is not symmetric: adjacency[{i}][{j}] = {aij} but adjacency[{j}][{i}] = {aji}; \
          a directed graph breaks Assumption 1 (undirected communication)"
     )]
-    Asymmetric { i: usize, j: usize, aij: f64, aji: f64 },
+    Asymmetric {
+        /// Row of the first asymmetric entry (`i < j`).
+        i: usize,
+        /// Its column.
+        j: usize,
+        /// `a_ij`.
+        aij: f64,
+        /// `a_ji`.
+        aji: f64,
+    },
+    /// `informed` does not have one entry per vehicle.
     #[error("`informed` has {got} entries but the graph has {n} vehicles")]
-    InformedLength { got: usize, n: usize },
+    InformedLength {
+        /// The number of entries of `informed`.
+        got: usize,
+        /// The number of vehicles.
+        n: usize,
+    },
+    /// A pinning gain `b_i` is not in `[0, 1e6]` (NaN included).
     #[error("informed[{i}] = {} is not a weight b_i in [0, 1e6]", crate::report::number(*.value))]
-    InvalidInformed { i: usize, value: f64 },
+    InvalidInformed {
+        /// The vehicle.
+        i: usize,
+        /// The value given.
+        value: f64,
+    },
+    /// Every `b_i` is 0: Assumption 2 fails and `H = L + B` is singular.
     #[error("no vehicle is informed (all b_i = 0): this breaks Assumption 2, H = L + B is singular")]
     NoInformed,
+    /// The graph has more than one connected component (breaks Assumption 1); the payload
+    /// lists them, each sorted.
     #[error("the graph is disconnected (breaks Assumption 1); its components are {}", format_components(.0))]
     Disconnected(Vec<Vec<usize>>),
 }

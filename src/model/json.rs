@@ -7,6 +7,7 @@
 pub struct JsonError {
     /// The field, e.g. `adjacency[1][0]`; empty for the document itself.
     pub path: String,
+    /// serde_json's error (its line and column are those of the document).
     pub inner: serde_json::Error,
 }
 
