@@ -57,15 +57,22 @@ const UNIT_ROUNDOFF: f64 = f64::EPSILON / 2.0;
 /// Why Theorem 1 could not be evaluated.
 #[derive(Debug, thiserror::Error)]
 pub enum Theorem1Error {
+    /// Some but not all of k1, k2, k3 are given (all three are checked; none, searched).
     #[error(
         "Theorem 1 needs all of k1, k2, k3 (to check them) or none of them (to search them); \
          the gains give only {given}"
     )]
-    PartialWeights { given: String },
+    PartialWeights {
+        /// The weights that were given, e.g. `"k1, k3"`.
+        given: String,
+    },
+    /// The gains are invalid.
     #[error(transparent)]
     Gains(#[from] GainsError),
+    /// The `lmi` crate rejected the LMI while it was built or solved.
     #[error("building or solving the Theorem 1 LMI failed: {0}")]
     Lmi(#[from] lmi::LmiError),
+    /// The search's `min_margin` is not in `(0, 1]`; the payload is the value given.
     #[error("min_margin = {0} must be finite and in (0, 1] (the normalization P0 <= I caps the margin at 1)")]
     BadMinMargin(f64),
 }
@@ -259,6 +266,7 @@ pub enum Formulation {
 }
 
 impl Formulation {
+    /// A short description for reports.
     pub fn name(self) -> &'static str {
         match self {
             Formulation::Full => "full 2n x 2n LMI",
@@ -270,9 +278,11 @@ impl Formulation {
 /// Settings of the weight search.
 #[derive(Debug, Clone)]
 pub struct SearchSettings {
+    /// Which LMI to solve (default: the exact reduction).
     pub formulation: Formulation,
     /// Margin to prove, relative to `P0 ⪯ I` (see [`DEFAULT_MIN_MARGIN`]).
     pub min_margin: f64,
+    /// Settings of the solver and of the `lmi` crate's independent check.
     pub solver: SolverSettings,
 }
 
@@ -285,6 +295,7 @@ impl Default for SearchSettings {
 /// The outcome of a weight search.
 #[derive(Debug, Clone)]
 pub struct WeightSearch {
+    /// The LMI that was solved.
     pub formulation: Formulation,
     /// The returned `P0 = [[k3, k2], [k2, k1]]` (normalized, `P0 ⪯ I`).
     pub p0: DMatrix<f64>,
@@ -292,15 +303,20 @@ pub struct WeightSearch {
     pub margin: Option<f64>,
     /// The lmi crate's own independent check of its LMIs at the point.
     pub lmi_certified: bool,
+    /// Clarabel's termination status.
     pub status: lmi::Status,
+    /// The `lmi` crate's verdict on the point.
     pub verdict: lmi::Verdict,
+    /// Interior-point iterations.
     pub iterations: u32,
+    /// Clarabel's setup and solve time, in seconds.
     pub solve_time_s: f64,
     /// The lmi crate's summary (per-LMI achieved margins), for diagnostics.
     pub summary: String,
 }
 
 impl WeightSearch {
+    /// `(k1, k2, k3)` of the returned `P0` (see [`weights_of`]).
     pub fn weights(&self) -> (f64, f64, f64) {
         weights_of(&self.p0)
     }

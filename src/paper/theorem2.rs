@@ -56,16 +56,22 @@ pub const CHECK_MARGIN_CAP: f64 = 1.0;
 /// Certificates whose matrices are reported entry by entry up to this many vehicles.
 const FULL_MATRIX_MAX_N: usize = 20;
 
+/// Why Theorem 2 could not be evaluated.
 #[derive(Debug, thiserror::Error)]
 pub enum Theorem2Error {
+    /// The delay τ is not finite and positive; the payload is the value given.
     #[error("tau = {0} must be finite and > 0 for Theorem 2")]
     BadTau(f64),
+    /// The gains are invalid.
     #[error(transparent)]
     Gains(#[from] GainsError),
+    /// The `lmi` crate rejected the SDP while it was built or solved.
     #[error("building the Theorem 2 SDP: {0}")]
     Model(#[from] LmiError),
+    /// The bisection's relative tolerance is not in `(0, 1)`; the payload is the value given.
     #[error("relative tolerance {0} must be in (0, 1)")]
     BadTolerance(f64),
+    /// The graph is too large for Clarabel to hold C1 in memory (see [`size_check`]).
     #[error(
         "n = {n} vehicles with graph bandwidth {bandwidth} (the largest |i - j| over the edges, in the file's vehicle \
          order) exceeds the limits: n <= {MAX_N_ANY_STRUCTURE} for any graph, or bandwidth <= {MAX_BANDWIDTH} above \
@@ -76,7 +82,12 @@ pub enum Theorem2Error {
          run to n = 2000 in 32 s); number the vehicles along the graph if it is banded, or use the exact margin \
          (--methods exact)"
     )]
-    TooLarge { n: usize, bandwidth: usize },
+    TooLarge {
+        /// Number of vehicles.
+        n: usize,
+        /// The largest `|i − j|` over the edges, in the file's vehicle order.
+        bandwidth: usize,
+    },
 }
 
 /// Largest n Theorem 2 accepts whatever the graph's structure (see [`Theorem2Error::TooLarge`]).
@@ -100,11 +111,17 @@ pub fn size_check(graph: &Graph) -> Result<(), Theorem2Error> {
 /// The constant matrices of Theorem 2 for one graph and one `K = [Kp Kv]`, sparse.
 #[derive(Clone, Debug)]
 pub struct Theorem2Data {
+    /// Number of vehicles.
     pub n: usize,
+    /// Position feedback gain `Kp`.
     pub kp: f64,
+    /// Velocity feedback gain `Kv`.
     pub kv: f64,
+    /// Laplacian `L` (n×n).
     pub l: SparseMatrix,
+    /// Pinning matrix `B = diag(b_i)` (n×n).
     pub b: SparseMatrix,
+    /// `H = L + B` (n×n).
     pub h: SparseMatrix,
     /// `M⊗I − NK⊗H` (2n×2n).
     pub a_h: SparseMatrix,
@@ -121,6 +138,7 @@ fn small(rows: usize, cols: usize, v: &[f64]) -> DMatrix<f64> {
 }
 
 impl Theorem2Data {
+    /// Builds every constant matrix for the graph and `K = [Kp Kv]`.
     pub fn new(graph: &Graph, kp: f64, kv: f64) -> Self {
         let n = graph.n();
         let l = SparseMatrix::from_dense(&graph.laplacian());
@@ -212,7 +230,9 @@ impl Theorem2Data {
 pub enum EigRoute {
     /// Dense eigenvalues up to the lmi crate's dense threshold, sparse Cholesky above.
     Auto,
+    /// Dense eigenvalues at every size.
     Dense,
+    /// Shifted sparse Cholesky at every size.
     SparseCholesky,
 }
 
@@ -456,6 +476,7 @@ pub fn pn_norm_sq(p: &DMatrix<f64>) -> f64 {
 pub struct MaxDelayOptions {
     /// Margin ε of every LMI (`F ⪯ −εI`, `P' ⪰ εI`, `δ ≥ ε`).
     pub margin: f64,
+    /// Settings of the solver and of the `lmi` crate's independent check.
     pub solver: SolverSettings,
     /// Route of the independent check of the rebuilt conditions.
     pub route: EigRoute,
@@ -490,20 +511,28 @@ pub struct MaxDelay {
     pub gamma: Option<f64>,
     /// Certificate at τ*: `P'`, `Q = C2m + δI` (τ r = 1), `r = 1/τ*`.
     pub p_prime: Option<DMatrix<f64>>,
+    /// `δ` of `Q = C2m + δI` at the SDP's point (`None` when the SDP gave no usable point).
     pub delta: Option<f64>,
+    /// `r = 1/τ*` (`None` when no delay is certified).
     pub r: Option<f64>,
     /// What C3 then asks of ρ1 at `r = 1/τ*`: `ρ1 > τ*(r + ‖P'N‖²) sup‖φ‖² = (1 + τ*‖P'N‖²) s`,
     /// for `s = sup‖φ‖²` = `phi_sq_max`.
     pub rho1_needed: Option<f64>,
+    /// `s = sup_t ‖φ(t)‖²` used for `rho1_needed`.
     pub phi_sq_max: f64,
     /// The printed conditions "P' > 0", "Q > 0", "C1", "C2" rebuilt at τ*.
     pub conditions: Vec<Condition>,
+    /// A delay was certified: `tau` is `Some` and every rebuilt condition holds there.
     pub certified: bool,
+    /// Clarabel's status, iterations and time for the one SDP.
     pub solver: SolverInfo,
+    /// The `lmi` crate's verdict on the SDP's point (the rebuilt conditions decide `certified`).
     pub verdict: String,
+    /// The SDP's timings, from the `lmi` crate.
     pub timings: lmi::Timings,
     /// Seconds spent on the independent rebuild-and-check at τ*.
     pub verify_time_s: f64,
+    /// Plain-language remarks: infeasibility, back-off of τ, what C3 then needs.
     pub notes: Vec<String>,
 }
 
@@ -643,10 +672,13 @@ pub fn max_delay(graph: &Graph, kp: f64, kv: f64, phi_sq_max: f64, opts: &MaxDel
 /// Outcome of one fixed-τ feasibility solve of C1–C2.
 #[derive(Clone, Debug)]
 pub struct Feasibility {
+    /// The delay τ tried (s).
     pub tau: f64,
     /// The solver's point passed the lmi crate's check AND the rebuilt printed conditions.
     pub feasible: bool,
+    /// Clarabel's termination status.
     pub status: String,
+    /// Clarabel's setup and solve time, in seconds.
     pub solve_time_s: f64,
 }
 
@@ -711,6 +743,7 @@ pub struct Bisection {
     pub tau: Option<f64>,
     /// Smallest τ found infeasible above it.
     pub tau_infeasible: Option<f64>,
+    /// Number of calls of [`feasible_at`].
     pub solves: usize,
 }
 
