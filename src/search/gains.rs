@@ -29,7 +29,9 @@ use rayon::prelude::*;
 /// The search box over the gains (log-spaced grid between the ends, inclusive).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchBox {
+    /// `(min, max)` of Kp, `0 < min ≤ max < ∞`.
     pub kp: (f64, f64),
+    /// `(min, max)` of Kv, `0 < min ≤ max < ∞`.
     pub kv: (f64, f64),
 }
 
@@ -44,6 +46,7 @@ impl Default for SearchBox {
 /// Settings of [`search`].
 #[derive(Debug, Clone)]
 pub struct SearchSettings {
+    /// The box searched.
     pub bounds: SearchBox,
     /// Points per axis of the coarse grid (≥ 2).
     pub grid: usize,
@@ -61,16 +64,29 @@ impl Default for SearchSettings {
     }
 }
 
+/// Invalid search settings (checked before any evaluation).
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
+    /// An axis of the [`SearchBox`] is not `0 < lo ≤ hi < ∞`.
     #[error("search box {name} = [{lo}, {hi}] must satisfy 0 < lo <= hi < inf")]
-    BadBox { name: &'static str, lo: f64, hi: f64 },
+    BadBox {
+        /// The axis, `"kp"` or `"kv"`.
+        name: &'static str,
+        /// Its lower end.
+        lo: f64,
+        /// Its upper end.
+        hi: f64,
+    },
+    /// [`SearchSettings::grid`] is below 2; the payload is the value given.
     #[error("the grid needs at least 2 points per axis, got {0}")]
     BadGrid(usize),
+    /// [`SearchSettings::starts`] is 0.
     #[error("the refinement needs at least one start, got 0")]
     NoStarts,
+    /// [`SearchSettings::rel_tol`] is not in `(0, 1)`; the payload is the value given.
     #[error("relative tolerance {0} must be in (0, 1)")]
     BadTolerance(f64),
+    /// [`ScreenSettings::min_step`] is not finite and positive; the payload is the value given.
     #[error("the compass search's minimum step {0} must be finite and > 0")]
     BadMinStep(f64),
 }
@@ -78,18 +94,25 @@ pub enum DesignError {
 /// One evaluated point (JSON `{kp, kv, value}`).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Point {
+    /// Position feedback gain Kp.
     pub kp: f64,
+    /// Velocity feedback gain Kv.
     pub kv: f64,
     /// The objective (None: nothing certified there).
     pub value: Option<f64>,
 }
 
-/// One Nelder–Mead run.
+/// One Nelder–Mead run (or, in [`ScreenedResult::refinement`], one compass search).
 #[derive(Debug, Clone)]
 pub struct Refinement {
+    /// The point it started from.
     pub start: Point,
+    /// The best point it reached (never worse than `start`).
     pub end: Point,
+    /// Nelder–Mead iterations (compass search: polls).
     pub iterations: usize,
+    /// Objective evaluations it made (the start's not included; compass search: the
+    /// objective's only, not the bound's).
     pub evaluations: usize,
     /// True when it stopped on the tolerance (false: iteration limit).
     pub converged: bool,
@@ -102,6 +125,7 @@ pub struct SearchResult {
     pub best: Point,
     /// Every grid point, row-major over (Kp, Kv).
     pub grid: Vec<Point>,
+    /// The Nelder–Mead runs, one per start, in start order (best grid point first).
     pub refinements: Vec<Refinement>,
     /// Objective evaluations in all.
     pub evaluations: usize,
@@ -114,9 +138,16 @@ pub struct SearchResult {
 #[derive(Debug, Clone, Copy)]
 pub enum Progress {
     /// One grid point was evaluated (out of `total`).
-    Grid { total: usize },
+    Grid {
+        /// Number of grid points.
+        total: usize,
+    },
     /// The grid is done; refinement of `starts` points begins.
-    RefineStart { starts: usize },
+    RefineStart {
+        /// Number of starts (at most [`SearchSettings::starts`]; fewer when fewer grid points
+        /// have a value).
+        starts: usize,
+    },
     /// One refinement evaluation.
     Refine,
 }
