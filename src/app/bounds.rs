@@ -94,8 +94,11 @@ impl Method {
 /// A validated `margin` request.
 #[derive(Debug, Clone)]
 pub struct BoundsRequest {
+    /// The graph.
     pub graph: Graph,
+    /// The gains; `ki` > 0 restricts the methods to those of the loop with integral action.
     pub gains: Gains,
+    /// The bounds to compute, in the order reported (without those in `skipped`).
     pub methods: Vec<Method>,
     /// Highest Bessel–Legendre order (orders `0..=order` are reported).
     pub order: usize,
@@ -121,7 +124,9 @@ pub struct BoundsRequest {
 /// A method `margin` left out of its defaults, and why.
 #[derive(Debug, Clone, Serialize)]
 pub struct Skipped {
+    /// The method's name ([`Method::name`]).
     pub method: &'static str,
+    /// Why it was left out: its size limit, or integral action it does not cover.
     pub reason: String,
 }
 
@@ -173,6 +178,9 @@ fn within_size_limits(methods: Vec<Method>, graph: &Graph) -> (Vec<Method>, Vec<
 }
 
 impl BoundsRequest {
+    /// Validates the request: `methods` by name (`None`: the defaults [`Method::ALL`], minus those
+    /// beyond their size limit or not covering integral action), `order` defaults to
+    /// [`DEFAULT_HIERARCHY_ORDER`].
     pub fn new<S: AsRef<str>>(graph: Graph, gains: Gains, methods: Option<&[S]>, order: Option<usize>) -> Result<Self, AppError> {
         gains.validate()?;
         let order_given = order;
@@ -238,12 +246,18 @@ impl BoundsRequest {
 /// `max_tau`: one entry per requested method (absent when not requested, `null` when none).
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct MaxTau {
+    /// The exact delay margin of the nominal loop \[s\]; `null` when it is stable for every delay or
+    /// unstable at τ = 0 (`max_tau_exact_kind` says which).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exact: Option<Option<f64>>,
+    /// The largest delay Theorem 2 (C1–C2) certifies \[s\]; `null`: none.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub theorem2: Option<Option<f64>>,
+    /// The largest delay the Bessel–Legendre LKF certifies \[s\], per order (index = order; `null`:
+    /// none at that order).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<Option<f64>>>,
+    /// The largest certified upper end τ2 of a time-varying delay, per order.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_varying: Option<TimeVaryingMaxTau>,
     /// The largest certified transport delay of sampled measurements (`--sample-period`).
@@ -260,66 +274,102 @@ pub struct MaxTau {
 /// `ratio_to_exact`: every non-exact bound divided by the exact margin.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Ratios {
+    /// Theorem 2's certified delay over the exact margin; `null` without both.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub theorem2: Option<Option<f64>>,
+    /// Each order's certified delay over the exact margin (index = order; `null` without both).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<Option<f64>>>,
+    /// The adaptive loop's certified delay over the exact margin; `null` without both.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adaptive: Option<Option<f64>>,
+    /// The envelope's certified delay over the exact margin; `null` without both.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub envelope: Option<Option<f64>>,
 }
 
+/// `details.exact`: the exact analysis of the nominal loop.
 #[derive(Debug, Clone, Serialize)]
 pub struct ExactDetails {
+    /// The exact analysis (flattened): the margin, every imaginary-axis crossing, the stability
+    /// windows.
     #[serde(flatten)]
     pub report: DelayMarginReport,
+    /// What the exact margin describes, in words.
     pub covers: &'static str,
 }
 
+/// `details.theorem2`: Theorem 2's largest certified delay and its certificate at τ*.
 #[derive(Debug, Clone, Serialize)]
 pub struct Theorem2Details {
+    /// A delay τ* > 0 is certified (the conditions rebuilt at τ* passed the independent check).
     pub certified: bool,
+    /// The certified delay τ* \[s\]; `None` if none.
     pub tau: Option<f64>,
+    /// The SDP's optimum `γ* = 1/τ²` before any back-off (`notes` says when τ* was backed off).
     pub gamma: Option<f64>,
     /// `P'`, the form of Q, `delta`, `r` at τ*.
     pub certificate: Certificate,
+    /// What C3 then asks of ρ1 at `r = 1/τ*`: `ρ1 > (1 + τ*‖P'N‖²) phi_sq_max`.
     pub rho1_needed: Option<f64>,
+    /// What C3 asks of ρ1 with the certificate rescaled to the gains' `r`; `None` without `r` or τ*.
     pub rho1_needed_at_gains_r: Option<f64>,
+    /// The bound `sup ‖φ‖²` of C3.
     pub phi_sq_max: f64,
+    /// The conditions `P' > 0`, `Q > 0`, C1, C2 rebuilt at τ* and checked independently.
     pub conditions: Vec<Condition>,
+    /// Clarabel's status, iterations and solve time.
     pub solver: SolverInfo,
+    /// The `lmi` crate's verdict on the SDP's point (`certified`, `infeasible`, …).
     pub verdict: String,
+    /// Time spent on the independent rebuild-and-check at τ* \[s\].
     pub verify_time_s: f64,
+    /// The margin ε every LMI is required to hold with (`F ⪯ −ε I`).
     pub margin_eps: f64,
+    /// What Theorem 2 proves when C1–C3 hold.
     pub covers: &'static str,
+    /// Back-offs, the C3 requirement at the gains' `r`, and other remarks.
     pub notes: Vec<String>,
 }
 
+/// `details.bessel_legendre`: the search of each order of the hierarchy.
 #[derive(Debug, Clone, Serialize)]
 pub struct BesselLegendreDetails {
+    /// The highest order; orders `0..=order` were searched.
     pub order: usize,
+    /// Each order's search: certified delay, bracket, solves, time.
     pub orders: Vec<OrderReport>,
+    /// The functional, in words.
     pub functional: &'static str,
+    /// What a certificate proves, in words.
     pub covers: &'static str,
+    /// The certified delay of every order, and the searches' remarks.
     pub notes: Vec<String>,
 }
 
 /// `details`: what each method computed.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Details {
+    /// The exact analysis; `None` when `exact` was not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exact: Option<ExactDetails>,
+    /// Theorem 2's search; `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub theorem2: Option<Theorem2Details>,
+    /// The Bessel–Legendre hierarchy; `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<BesselLegendreDetails>,
+    /// The time-varying delay searches (`--mu`); `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_varying: Option<TimeVaryingDetails>,
+    /// The sampled-measurement search (`--sample-period` or `--max-drops` with `--tau`); `None`
+    /// when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sampled: Option<SampledDetails>,
+    /// The adaptive loop's search; `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub adaptive: Option<crate::app::adaptive::AdaptiveMaxTau>,
+    /// The operating envelope's search; `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub envelope: Option<crate::app::envelope::EnvelopeMaxTau>,
     /// `--falsify`: delay profiles searched for growth of the nominal loop below and above the
@@ -333,12 +383,16 @@ pub struct Details {
 pub struct BoundRow {
     /// The method's name ([`Method::name`], or `time-varying`, `sampled`).
     pub method: &'static str,
+    /// The row's delay \[s\] (for `exact` the exact margin); `None`: none certified, or no finite
+    /// margin.
     pub max_tau: Option<f64>,
     /// The exact analysis found no crossing: stable for every delay.
     pub stable_for_all_delays: bool,
     /// `max_tau / exact` (`None` without both numbers; the exact row has none).
     pub ratio: Option<f64>,
+    /// One line on the outcome (certified, not certified, stable for every delay, …).
     pub status: String,
+    /// Further lines: the orders' values, the brackets, the assumptions.
     pub notes: Vec<String>,
     /// The bound certifies no τ > 0.
     pub negative: bool,
@@ -347,7 +401,9 @@ pub struct BoundRow {
 /// Every requested bound, in the order requested.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Bounds {
+    /// The methods run, by name, in the order requested.
     pub methods: Vec<&'static str>,
+    /// The largest delay of each method.
     pub max_tau: MaxTau,
     /// Why `max_tau.exact` is what it is: `finite`, `stable_for_all_delays` (null: no delay
     /// destabilizes) or `unstable_at_zero` (null: nothing to certify).
@@ -356,9 +412,14 @@ pub struct Bounds {
     /// The largest certified sampling period for a given delay (`--max-drops` with `--tau`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_sample_period: Option<Option<f64>>,
+    /// Every non-exact bound over the exact margin.
     pub ratio_to_exact: Ratios,
+    /// The frequency \[rad/s\] at which the roots reach the imaginary axis at the exact margin;
+    /// `None` when the margin is not finite or `exact` was not requested.
     pub crossing_omega: Option<f64>,
+    /// The delay intervals of stability, increasing; `None` when `exact` was not requested.
     pub stability_windows: Option<Vec<StabilityWindow>>,
+    /// What each method computed.
     pub details: Details,
     /// Default methods not run (size limits), with the reason.
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -367,6 +428,7 @@ pub struct Bounds {
     /// and one is wrong ([`contradictions`]); empty when they agree.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub contradictions: Vec<String>,
+    /// The human table, one row per bound (not in the JSON).
     #[serde(skip)]
     pub rows: Vec<BoundRow>,
 }
@@ -421,12 +483,16 @@ pub struct BoundsOutcome {
     /// Where the graph came from (a path), when the caller says.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub graph: Option<String>,
+    /// Number of vehicles.
     pub n: usize,
+    /// Position gain Kp.
     pub kp: f64,
+    /// Velocity gain Kv.
     pub kv: f64,
     /// The integral gain when the loop has integral action (every bound is then of that loop).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ki: Option<f64>,
+    /// The bounds (flattened: their keys are this object's).
     #[serde(flatten)]
     pub bounds: Bounds,
 }

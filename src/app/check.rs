@@ -8,8 +8,11 @@ use crate::{Gains, Graph};
 /// A validated check: the criterion is stated for this delay and the gains are in range.
 #[derive(Debug)]
 pub struct CheckRequest {
+    /// The graph the gains are certified on.
     pub graph: Graph,
+    /// The gains to certify (validated, in range).
     pub gains: Gains,
+    /// The criterion that certifies them ([`criterion::parse`]).
     pub criterion: Box<dyn Criterion>,
     /// The delay (0 for Theorem 1).
     pub tau: f64,

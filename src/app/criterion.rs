@@ -16,6 +16,7 @@ use crate::{Gains, Graph};
 /// Designed gains (a file ready for `check` and `simulate`) and their re-check.
 #[derive(Debug, Clone)]
 pub struct Designed {
+    /// The gains file: Kp, Kv and what the criterion adds (e.g. Theorem 2's r, ρ1, ρ2).
     pub gains: Gains,
     /// The objective at the designed gains (a certified delay τ*, or Theorem 1's margin).
     pub value: f64,

@@ -20,9 +20,11 @@ use crate::report::number;
 /// A validated request.
 #[derive(Debug, Clone)]
 pub struct DelaySystemRequest {
+    /// The delay system `ẋ = A x + A_d x(t − h)`.
     pub system: DelaySystem,
     /// Also certify with the Bessel–Legendre hierarchy of orders `0..=order`.
     pub order: Option<usize>,
+    /// Settings of the LKF searches (LMI margin ε, bisection tolerance, balancing).
     pub lkf: LkfSettings,
     /// Test this one delay instead of searching ([`DelaySystemRequest::with_tau`]).
     pub tau: Option<f64>,
@@ -97,6 +99,7 @@ impl DelaySystemRequest {
 /// delay `h` is `time_scale` (`delay`: `s = h`).
 #[derive(Debug, Clone, Serialize)]
 pub struct BalancingReport {
+    /// How the time unit of the balanced LMI was chosen.
     pub time_scale: TimeScale,
     /// The diagonal of `D` in `x = D z` (powers of 2).
     pub state_scaling: Vec<f64>,
@@ -104,18 +107,24 @@ pub struct BalancingReport {
     pub output_scaling: Vec<f64>,
 }
 
+/// `max_tau`: the largest delay \[s\] each method proves.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct MaxTau {
     /// The exact delay margin (`null`: stable for every delay, or unstable at h = 0).
     pub exact: Option<f64>,
+    /// The largest certified delay \[s\] per Bessel–Legendre order (index = order; `None`: nothing
+    /// certified at that order); `None` without an order, or with `tau`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<Option<f64>>>,
+    /// The largest certified upper end τ2 of a time-varying delay; `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_varying: Option<TimeVaryingMaxTau>,
 }
 
+/// `ratio_to_exact`: the certified delays over the exact margin.
 #[derive(Debug, Clone, Serialize)]
 pub struct Ratios {
+    /// Per order (index = order); `None` where nothing is certified or the margin is not exact.
     pub bessel_legendre: Vec<Option<f64>>,
 }
 
@@ -126,11 +135,16 @@ pub struct DelaySystemOutcome {
     /// Where the system came from (a path), when the caller says.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+    /// The largest delay each method proves.
     pub max_tau: MaxTau,
+    /// The exact analysis (flattened: its keys are this object's): the margin, every
+    /// imaginary-axis crossing, the stability windows.
     #[serde(flatten)]
     pub exact: DelayMarginReport,
+    /// The certified delays over the exact margin; `None` without an order, or with `tau`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ratio_to_exact: Option<Ratios>,
+    /// The search of each order `0..=N` from h = 0; `None` without an order, or with `tau`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<OrderReport>>,
     /// With an order, when the system is unstable at `h = 0` or has more than one stability
@@ -143,8 +157,10 @@ pub struct DelaySystemOutcome {
     /// With an order: the balancing of the LMIs (`null` when solved on the data as given).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub balancing: Option<Option<BalancingReport>>,
+    /// What a certificate covers, in words; `None` without an order.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub covers: Option<&'static str>,
+    /// The searches of a time-varying delay, per order; `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_varying: Option<TimeVaryingDetails>,
     /// `--falsify`: the search below and above the certified bound.
@@ -158,6 +174,7 @@ pub struct DelaySystemOutcome {
 /// The verdicts at one delay `tau`.
 #[derive(Debug, Clone, Serialize)]
 pub struct AtTau {
+    /// The delay tested \[s\].
     pub tau: f64,
     /// From the exact stability windows: asymptotically stable at `tau` (`null`: not decided,
     /// beyond the windows' horizon or with an eigenvalue of `A + A_d` on the imaginary axis).
@@ -174,6 +191,7 @@ pub struct AtTau {
 /// One order's LMI at `tau`.
 #[derive(Debug, Clone, Serialize)]
 pub struct PointVerdict {
+    /// The Bessel–Legendre order.
     pub order: usize,
     /// The independent check on the given data passed.
     pub certified: bool,
@@ -184,6 +202,7 @@ pub struct PointVerdict {
     pub worst_margin: Option<f64>,
     /// The margin `ε` each LMI was required to hold with.
     pub margin: f64,
+    /// Wall time of the solves \[s\].
     pub seconds: f64,
     /// `constant`: the constant-delay functional at tau; `range`: it failed at this small tau
     /// and the time-varying functional on `[0, tau]` decided ([`crate::varying::check_constant_delay`]).
@@ -211,6 +230,7 @@ const COVERS: &str = "the nominal system x' = A x + Ad x(t-h): every certified d
 const COVERS_AT_TAU: &str = "the nominal system x' = A x + Ad x(t-h) at the one delay tau: a certified order is a verified \
      Lyapunov-Krasovskii certificate of asymptotic stability at that delay";
 
+/// Runs the exact analysis and, with an order, the certificates the request asks for.
 pub fn delay_system(request: &DelaySystemRequest) -> Result<DelaySystemOutcome, AppError> {
     let _export = crate::app::export::export_scope(request.export_sdpa.as_deref(), "delay-system")?;
     let exact = exact_delay_margin(&request.system)?;

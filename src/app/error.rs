@@ -15,25 +15,40 @@ use crate::varying::TvdError;
 pub enum AppError {
     /// A request field is out of range or inconsistent with another.
     #[error("{field}: {message}")]
-    Invalid { field: String, message: String },
+    Invalid {
+        /// The field at fault: the command line's flag, the Python keyword.
+        field: String,
+        /// What is wrong with its value.
+        message: String,
+    },
+    /// The graph file is unreadable, malformed or not a valid topology.
     #[error(transparent)]
     Graph(#[from] GraphError),
+    /// The gains file is unreadable, malformed or out of range.
     #[error(transparent)]
     Gains(#[from] GainsError),
+    /// Theorem 1 could not be checked (a bad input, or its SDP).
     #[error("Theorem 1: {0}")]
     Theorem1(#[from] Theorem1Error),
+    /// Theorem 2 could not be checked or searched (a bad input, a size limit, or its SDP).
     #[error("Theorem 2: {0}")]
     Theorem2(#[from] Theorem2Error),
+    /// A Bessel–Legendre certificate could not be computed (a bad input, or its SDP).
     #[error("Bessel-Legendre certificate: {0}")]
     Lkf(#[from] LkfError),
+    /// A time-varying delay certificate could not be computed (a bad input, or its SDP).
     #[error("time-varying delay certificate: {0}")]
     TimeVarying(#[from] TvdError),
+    /// The exact delay analysis could not run (a bad input, or a numerical failure).
     #[error("exact delay analysis: {0}")]
     Delay(#[from] DelayError),
+    /// A simulation's input is malformed, or writing its outputs failed.
     #[error("simulation: {0}")]
     Sim(#[from] SimError),
+    /// The gain search's settings are invalid (box, grid, tolerance).
     #[error("gain search: {0}")]
     Design(#[from] DesignError),
+    /// An SDP could not be built, solved or exported; never an input error.
     #[error("SDP: {0}")]
     Sdp(#[from] lmi::LmiError),
     /// A computation disagreed with itself (e.g. a point certified during a search but not on
@@ -43,6 +58,7 @@ pub enum AppError {
 }
 
 impl AppError {
+    /// An [`AppError::Invalid`] naming `field`.
     pub fn invalid(field: &str, message: impl Into<String>) -> Self {
         AppError::Invalid { field: field.to_string(), message: message.into() }
     }

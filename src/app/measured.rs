@@ -38,24 +38,31 @@ const MAX_STEPS: usize = 2_000_000;
 /// One measured number beside the exact and certified ones.
 #[derive(Debug, Clone, Serialize)]
 pub struct Measured {
+    /// The value measured by simulation (a decay rate \[1/s\] or an L2 gain).
     pub measured: f64,
+    /// The exact value of `performance`, the reference of the measurement.
     pub exact: Option<f64>,
+    /// The verified certificate's value; `None`: nothing certified.
     pub certified: Option<f64>,
     /// The measurement agrees with the certificate within [`MEASUREMENT_REL_TOL`]: decay
     /// measured ≥ (1 − tol) × certified, gain measured ≤ (1 + tol) × certified.
     pub consistent_with_certificate: Option<bool>,
-    /// Integration step and horizon \[s\].
+    /// Integration step \[s\].
     pub dt: f64,
+    /// Time integrated \[s\].
     pub horizon: f64,
 }
 
 /// The nominal loop's measured decay rate and L2 gain (module docs).
 #[derive(Debug, Clone, Serialize)]
 pub struct MeasuredPerformance {
+    /// The decay rate α \[1/s\]: the slope of the state's envelope `ln max |x|`.
     pub decay_rate: Measured,
     /// `None` when the loop has no finite gain (unstable at τ).
     pub l2_gain: Option<Measured>,
+    /// The slack of `consistent_with_certificate`, [`MEASUREMENT_REL_TOL`].
     pub relative_tolerance: f64,
+    /// How both numbers were measured, in words.
     pub method: &'static str,
 }
 

@@ -23,8 +23,11 @@ use crate::{Gains, Graph};
 /// A validated `performance` request.
 #[derive(Debug, Clone)]
 pub struct PerformanceRequest {
+    /// The graph.
     pub graph: Graph,
+    /// The gains; only Kp and Kv enter (integral action is refused).
     pub gains: Gains,
+    /// The constant delay τ ≥ 0 \[s\].
     pub tau: f64,
     /// β ≥ 0: the weight of the feedback acceleration in the performance output.
     pub effort_weight: f64,
@@ -39,6 +42,8 @@ pub struct PerformanceRequest {
 pub const DEFAULT_PERFORMANCE_ORDER: usize = 2;
 
 impl PerformanceRequest {
+    /// Validates the request: `order` defaults to [`DEFAULT_PERFORMANCE_ORDER`]; refuses integral
+    /// action, τ < 0, β outside \[0, 10⁶\] and more than [`MAX_PERFORMANCE_VEHICLES`] vehicles.
     pub fn new(graph: Graph, gains: Gains, tau: f64, effort_weight: f64, order: Option<usize>) -> Result<Self, AppError> {
         let order = order.unwrap_or(DEFAULT_PERFORMANCE_ORDER);
         if order > 3 {
@@ -66,6 +71,8 @@ impl PerformanceRequest {
     }
 }
 
+/// The decay rate at one delay (of the nominal loop, or of a generic system): exact, and
+/// certified from below.
 #[derive(Debug, Clone, Serialize)]
 pub struct DecayRateReport {
     /// α = −max Re s over the characteristic roots [1/s]; > 0 iff exponentially stable, when
@@ -76,28 +83,43 @@ pub struct DecayRateReport {
     /// `|exact| > resolution`: otherwise its sign is not known, and `stable` comes from the exact
     /// margin's stability windows.
     pub resolved: bool,
+    /// The largest decay rate \[1/s\] a verified certificate of `order` proves (≤ `exact`); `None`:
+    /// nothing certified (τ = 0, not stable at τ, or no certificate found).
     pub certified: Option<f64>,
+    /// The Bessel–Legendre order of `certified`; `None` when nothing is certified.
     pub order: Option<usize>,
     /// Which functional certified it (`constant`, or `range`: the delay range `[0, τ]` of any
     /// rate, at a delay too small for the constant-delay LMI); `None` when nothing is certified.
     pub route: Option<DelayRoute>,
     /// LMI solves of the decay-rate search.
     pub solves: usize,
+    /// The rightmost characteristic roots with `Im ≥ 0` (conjugates omitted), rightmost first.
     pub rightmost_roots: Vec<CharacteristicRoot>,
+    /// Chebyshev nodes of the two discretizations whose rightmost roots agreed.
     pub nodes: [usize; 2],
 }
 
+/// The nominal loop's L2 gain from w to `[E_p; β u]` at τ: exact, and certified from above.
 #[derive(Debug, Clone, Serialize)]
 pub struct L2GainReport {
     /// sup_ω σ_max G(jω); `null` = infinite (unstable at τ).
     pub exact: Option<f64>,
+    /// The smallest L2 gain a verified certificate proves (≥ `exact`); `None`: nothing certified
+    /// (τ = 0, not stable at τ, or no certificate found).
     pub certified: Option<f64>,
+    /// The Bessel–Legendre order of `certified` (at a tiny delay order 0 can stand in for the
+    /// requested one, said in `notes`); `None` when nothing is certified.
     pub order: Option<usize>,
     /// The solver's γ² optimum, the back-off that verified, the LMI margin and solves.
     pub certificate: Option<CertifiedL2>,
+    /// The frequency ω* \[rad/s\] where `σ_max G(jω)` peaks; `None` when the gain is infinite.
     pub peak_omega: Option<f64>,
+    /// β, the weight of the feedback acceleration in the output `[E_p; β u]`.
     pub effort_weight: f64,
+    /// The frequency \[rad/s\] above which no gain can exceed `‖G(0)‖` (where the sweep stops);
+    /// `None` when the gain is infinite.
     pub omega_bound: Option<f64>,
+    /// Frequencies at which `σ_max G(jω)` was evaluated (0 when the gain is infinite).
     pub evaluations: usize,
 }
 
@@ -106,14 +128,21 @@ pub struct L2GainReport {
 pub struct PerformanceOutcome {
     /// The graph file, when the caller knows it.
     pub graph: Option<String>,
+    /// Number of vehicles.
     pub n: usize,
+    /// Position gain Kp.
     pub kp: f64,
+    /// Velocity gain Kv.
     pub kv: f64,
+    /// The delay τ \[s\].
     pub tau: f64,
     /// Exponentially stable at τ (decay rate > 0).
     pub stable: bool,
+    /// The decay rate.
     pub decay_rate: DecayRateReport,
+    /// The L2 gain.
     pub l2_gain: L2GainReport,
+    /// How the numbers were obtained, and why any is missing.
     pub notes: Vec<String>,
     /// An exact value on the wrong side of its verified certificate (see `contradictions`).
     #[serde(skip_serializing_if = "Vec::is_empty")]

@@ -19,6 +19,7 @@ const CSV_BYTES_PER_NUMBER: f64 = 18.0;
 /// A validated scenario (relative paths already resolved).
 #[derive(Debug, Clone)]
 pub struct SimulateRequest {
+    /// The scenario to run.
     pub scenario: Scenario,
     /// Run even if `trajectory.csv` would exceed [`MAX_CSV_BYTES_WITHOUT_FORCE`].
     pub force: bool,
@@ -30,6 +31,7 @@ impl SimulateRequest {
         SimulateRequest { scenario, force: false }
     }
 
+    /// A scenario file; its relative paths are resolved against the file's folder.
     pub fn from_path(path: &Path) -> Result<Self, AppError> {
         Ok(Self::new(Scenario::from_path(path)?))
     }
@@ -74,8 +76,10 @@ impl SimulateRequest {
 /// The answer: the summary (the JSON form, as `summary.json`) and the sampled trajectory.
 #[derive(Debug, Clone, Serialize)]
 pub struct SimulationOutcome {
+    /// The run's summary; its fields are the outcome's JSON keys (`summary.json`).
     #[serde(flatten)]
     pub summary: Summary,
+    /// The sampled trajectory (`trajectory.csv`; not in the JSON).
     #[serde(skip)]
     pub trajectory: Trajectory,
     /// Files written by [`write_outputs`], in order.
@@ -92,6 +96,7 @@ pub struct SimulationOutcome {
 pub struct BoundComparison {
     /// The unforced loop is certified (robust in φ(t)).
     pub certified: bool,
+    /// The Bessel–Legendre order of the adaptive loop's certificate.
     pub order: usize,
     /// `lim sup ‖e_p,i‖` per vehicle \[m\]; `None` when no bound verified.
     pub position_m: Option<Vec<f64>>,
@@ -102,6 +107,7 @@ pub struct BoundComparison {
     /// The certificate covers this run's loop (no mismatch, current, saturation, delay profile
     /// or switching topology).
     pub covers_run: bool,
+    /// The certificate's notes (what it assumes, why a bound did not verify).
     pub notes: Vec<String>,
 }
 

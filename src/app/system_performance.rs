@@ -22,7 +22,9 @@ use crate::varying::certified_decay_rate_at;
 /// A validated request.
 #[derive(Debug, Clone)]
 pub struct SystemPerformanceRequest {
+    /// The delay system.
     pub system: DelaySystem,
+    /// The constant delay h ≥ 0 at which it is analysed \[s\].
     pub tau: f64,
     /// Bessel–Legendre order of the certificates (0..=3).
     pub order: usize,
@@ -31,6 +33,8 @@ pub struct SystemPerformanceRequest {
 }
 
 impl SystemPerformanceRequest {
+    /// Validates the request: `tau` is required (≥ 0), `order` defaults to
+    /// [`DEFAULT_PERFORMANCE_ORDER`], and at most [`MAX_PERFORMANCE_STATES`] states are taken.
     pub fn new(system: DelaySystem, tau: Option<f64>, order: Option<usize>) -> Result<Self, AppError> {
         let Some(tau) = tau else {
             return Err(AppError::invalid("tau", "the performance analysis is at one delay: give --tau H (H >= 0)"));
@@ -57,7 +61,11 @@ impl SystemPerformanceRequest {
 pub struct SystemL2Report {
     /// `sup_ω σ_max(C(jωI − A − A_d e^{−jωh})⁻¹B_w + D)`; `null` = infinite (unstable at h).
     pub exact: Option<f64>,
+    /// The smallest L2 gain a verified certificate proves (≥ `exact`); `None`: nothing certified
+    /// (h = 0, not stable at h, or no certificate found).
     pub certified: Option<f64>,
+    /// The Bessel–Legendre order of `certified` (at a tiny delay order 0 can stand in for the
+    /// requested one, said in `notes`); `None` when nothing is certified.
     pub order: Option<usize>,
     /// The solver's γ² optimum, the back-off that verified, the LMI margin and solves.
     pub certificate: Option<CertifiedL2>,
@@ -65,6 +73,7 @@ pub struct SystemL2Report {
     pub peak_omega: Option<f64>,
     /// No frequency above this exceeds the reported gain (or `(1 + 1e-6)‖D‖`).
     pub omega_bound: Option<f64>,
+    /// Frequencies at which `σ_max G(jω)` was evaluated.
     pub evaluations: usize,
 }
 
@@ -74,12 +83,17 @@ pub struct SystemPerformanceOutcome {
     /// Where the system came from (a path), when the caller says.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+    /// The delay h \[s\].
     pub tau: f64,
+    /// Number of states (the dimension of `x`).
     pub n: usize,
     /// Exponentially stable at `tau` (decay rate > 0).
     pub stable: bool,
+    /// The decay rate.
     pub decay_rate: DecayRateReport,
+    /// The L2 gain from `w` to `z`; `None` when the system has no `b_w`, `c`.
     pub l2_gain: Option<SystemL2Report>,
+    /// How the numbers were obtained, and why any is missing.
     pub notes: Vec<String>,
     /// An exact value on the wrong side of its verified certificate
     /// (`crate::app::performance::contradictions`).

@@ -30,7 +30,9 @@ pub const MAX_DROPS: u32 = 1000;
 /// `τ(t) ∈ [tau_min, τ2]`, `|τ̇| ≤ μ` or any rate; `τ2` is what the search finds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VariationSpec {
+    /// The lower end τ1 ≥ 0 of the delay interval \[s\].
     pub tau_min: f64,
+    /// How fast the delay may vary: `|τ̇| ≤ μ`, or any rate.
     pub rate: RateBound,
 }
 
@@ -72,8 +74,20 @@ fn bounded_delay(field: &str, value: f64, strict: bool) -> Result<f64, AppError>
 /// (the largest certified `τ` is searched) or the delay (the largest certified `T_s`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SamplingSpec {
-    LargestDelay { period: f64, max_drops: u32 },
-    LargestPeriod { tau: f64, max_drops: u32 },
+    /// The period is given: the largest certified delay `τ` is searched.
+    LargestDelay {
+        /// The sample period `T_s` > 0 \[s\].
+        period: f64,
+        /// Most consecutive lost packets (at most [`MAX_DROPS`]).
+        max_drops: u32,
+    },
+    /// The delay is given: the largest certified period `T_s` is searched.
+    LargestPeriod {
+        /// The delay `τ` ≥ 0 of every packet \[s\].
+        tau: f64,
+        /// Most consecutive lost packets (at most [`MAX_DROPS`]).
+        max_drops: u32,
+    },
 }
 
 impl SamplingSpec {
@@ -97,18 +111,26 @@ impl SamplingSpec {
 /// `max_tau.time_varying`.
 #[derive(Debug, Clone, Serialize)]
 pub struct TimeVaryingMaxTau {
+    /// The rate bound μ on `|τ̇|`; `None`: the rate is unknown (any rate, jumps included).
     pub mu: Option<f64>,
+    /// `bounded` (`|τ̇| ≤ mu`) or `unknown`.
     pub rate: &'static str,
+    /// The lower end τ1 of the delay interval \[s\].
     pub tau_min: f64,
+    /// The largest certified upper end τ2 \[s\] per Bessel–Legendre order (index = order); `None`:
+    /// nothing certified at that order.
     pub by_order: Vec<Option<f64>>,
 }
 
 /// `time_varying`: the searches behind `max_tau.time_varying`.
 #[derive(Debug, Clone, Serialize)]
 pub struct TimeVaryingDetails {
+    /// The per-order searches (flattened: their keys are this object's).
     #[serde(flatten)]
     pub report: TimeVaryingReport,
+    /// The functional, in words ([`FUNCTIONAL`]).
     pub functional: &'static str,
+    /// What a certificate proves ([`COVERS`]).
     pub covers: &'static str,
 }
 
@@ -142,9 +164,12 @@ pub fn time_varying(
 /// `sampled`: the search for the sampled-measurement spec at one order.
 #[derive(Debug, Clone, Serialize)]
 pub struct SampledDetails {
+    /// The search (flattened); `None` when there was nothing to search below (`note` says why).
     #[serde(flatten)]
     pub search: Option<SampledSearch>,
+    /// Why nothing was searched (no upper bracket above the start); `None` when the search ran.
     pub note: Option<String>,
+    /// What a certificate proves, in words.
     pub covers: &'static str,
 }
 

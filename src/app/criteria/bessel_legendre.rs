@@ -23,11 +23,16 @@ pub const COVERS: &str = "the nominal tracking loop (W~ = 0): asymptotic stabili
 pub const COVERS_INTEGRAL: &str =
     "the nominal tracking loop with integral action (W~ = 0, states E_p, E_v, Z): asymptotic stability for every delay up to tau";
 
+/// The order-N Bessel–Legendre LKF on the nominal loop (`bessel-legendre[:N]`): a delay τ > 0,
+/// with or without integral action.
 #[derive(Debug, Clone, Copy)]
 pub struct BesselLegendre {
+    /// The order N, 0..=[`MAX_ORDER`].
     pub order: usize,
 }
 
+/// Parses `bessel-legendre` (order [`crate::app::criterion::DEFAULT_CRITERION_ORDER`]) and
+/// `bessel-legendre:N`; `None` when `name` is not this criterion's, an error for a bad order.
 pub fn parse(name: &str) -> Option<Result<Box<dyn Criterion>, String>> {
     let rest = name.strip_prefix("bessel-legendre")?;
     let order = match rest.strip_prefix(':') {

@@ -8,9 +8,11 @@ use crate::report::CheckReport;
 use crate::sim::{Estimator, Law};
 use crate::{Gains, Graph};
 
+/// Theorem 1 (`theorem1`): the loop without delay, τ = 0 only.
 #[derive(Debug, Clone, Copy)]
 pub struct Theorem1;
 
+/// Parses `theorem1`; `None` for any other name.
 pub fn parse(name: &str) -> Option<Result<Box<dyn Criterion>, String>> {
     (name == "theorem1").then(|| Ok(Box::new(Theorem1) as Box<dyn Criterion>))
 }

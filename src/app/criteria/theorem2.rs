@@ -8,9 +8,11 @@ use crate::report::CheckReport;
 use crate::sim::{Estimator, Law};
 use crate::{Gains, Graph};
 
+/// Theorem 2 (`theorem2`): the adaptive loop (29)/(37) at a delay τ > 0.
 #[derive(Debug, Clone, Copy)]
 pub struct Theorem2;
 
+/// Parses `theorem2`; `None` for any other name.
 pub fn parse(name: &str) -> Option<Result<Box<dyn Criterion>, String>> {
     (name == "theorem2").then(|| Ok(Box::new(Theorem2) as Box<dyn Criterion>))
 }
