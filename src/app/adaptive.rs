@@ -44,15 +44,23 @@ pub struct AxisTarget {
 /// A validated adaptive-loop certificate request.
 #[derive(Debug, Clone)]
 pub struct AdaptiveRequest {
+    /// The graph.
     pub graph: Graph,
+    /// Position gain Kp.
     pub kp: f64,
+    /// Velocity gain Kv.
     pub kv: f64,
     /// The integral gain (0: none). Only the envelope certificate covers integral action;
     /// [`check_adaptive`] and [`max_certified_tau`] refuse it.
     pub ki: f64,
+    /// The update law (37): r, ρ1, ρ2 from the gains, and P′'s entries (the scenario's, or the
+    /// default for Kp, Kv).
     pub law: UpdateLaw,
+    /// The constant delay τ ∈ (0, 10³\] \[s\].
     pub tau: f64,
+    /// Order of the robust functional, 0..=[`MAX_ADAPTIVE_ORDER`].
     pub order: usize,
+    /// The target model of each axis (`x`, then `y`) and its number of basis functions.
     pub axes: Vec<(AxisTarget, usize)>,
     /// Where the target model came from, in words.
     pub target_source: String,
@@ -260,7 +268,9 @@ impl AdaptiveRequest {
 /// One axis's certificate.
 #[derive(Debug, Clone, Serialize)]
 pub struct AxisReport {
+    /// What the certificate assumes about the target on this axis.
     pub target: AxisTarget,
+    /// The robust stability certificate of the unforced loop on this axis.
     pub stability: StabilityCheck,
     /// `None` when no invariant set verified.
     pub bound: Option<AxisBound>,
@@ -273,7 +283,9 @@ pub struct UltimateBound {
     pub position_m: f64,
     /// Max over vehicles [m/s].
     pub velocity_m_s: f64,
+    /// `lim sup ‖e_p,i‖` per vehicle \[m\].
     pub per_vehicle_position_m: Vec<f64>,
+    /// `lim sup ‖e_v,i‖` per vehicle \[m/s\].
     pub per_vehicle_velocity_m_s: Vec<f64>,
     /// The weight bound per axis the inputs were computed for (`[x, y]`).
     pub w_max: [f64; 2],
@@ -282,21 +294,33 @@ pub struct UltimateBound {
 /// The outcome of `check --criterion adaptive`.
 #[derive(Debug, Clone, Serialize)]
 pub struct AdaptiveReport {
+    /// `adaptive:N`, N the order.
     pub criterion: String,
     /// Robust exponential stability of the unforced loop on both axes, verified.
     pub certified: bool,
+    /// Order of the robust functional.
     pub order: usize,
+    /// The delay τ \[s\].
     pub tau: f64,
+    /// Position gain Kp.
     pub kp: f64,
+    /// Velocity gain Kv.
     pub kv: f64,
+    /// The update law (37)'s parameters and P′'s entries it uses.
     pub update_law: UpdateLaw,
+    /// The certified ultimate bound over both axes; `None` when an axis has none verified.
     pub ultimate_bound: Option<UltimateBound>,
+    /// Each axis's certificate (`x`, then `y`).
     pub axes: Vec<AxisReport>,
     /// Every LMI of the stability certificates, axis-prefixed, in the "M ≺ 0" convention.
     pub conditions: Vec<Condition>,
+    /// Where the target model came from, in words.
     pub target_source: String,
+    /// What the certificate covers, in words.
     pub covers: String,
+    /// Remarks: a bound that did not verify, and what of the scenario's loop is not covered.
     pub notes: Vec<String>,
+    /// Wall time \[s\].
     pub seconds: f64,
 }
 
@@ -392,14 +416,19 @@ pub fn check_adaptive(request: &AdaptiveRequest) -> Result<AdaptiveReport, AppEr
 /// The largest delay at which the unforced adaptive loop is certified.
 #[derive(Debug, Clone, Serialize)]
 pub struct AdaptiveMaxTau {
+    /// Order of the robust functional.
     pub order: usize,
     /// The largest τ that passed verification on both axes (`None` if none did).
     pub certified: Option<f64>,
     /// The bisection's upper bracket and where it came from.
     pub upper: f64,
+    /// Where `upper` came from, in words.
     pub upper_source: &'static str,
+    /// Relative tolerance of the bisection.
     pub rel_tol: f64,
+    /// Every delay tested \[s\], in order, and whether both axes passed there.
     pub tested: Vec<(f64, bool)>,
+    /// Wall time \[s\].
     pub seconds: f64,
 }
 

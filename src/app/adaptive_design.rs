@@ -44,16 +44,22 @@ const REL_TOL: f64 = 1e-2;
 /// A validated `design --objective ultimate-bound` request.
 #[derive(Debug, Clone)]
 pub struct UltimateBoundDesignRequest {
+    /// The graph.
     pub graph: Graph,
+    /// The constant delay τ \[s\] the bound is certified at.
     pub tau: f64,
     /// Order of the adaptive certificate (default 1).
     pub order: Option<usize>,
     /// The target model (default: the default validation scenario's).
     pub scenario: Option<(Scenario, String)>,
+    /// Certify every weight vector with `‖w‖ ≤ w_max` per axis instead of the scenario's weights;
+    /// `None`: the scenario's weights only.
     pub w_max: Option<f64>,
     /// The (Kp, Kv) box of the first stage.
     pub bounds: SearchBox,
+    /// The first stage admits only (Kp, Kv) whose nominal exact delay margin is at least this × τ.
     pub delay_factor: f64,
+    /// Also simulate the designed gains on the default scenario.
     pub validate: bool,
 }
 
@@ -97,9 +103,11 @@ fn paper_gains() -> Gains {
 /// One certified gain set of the outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct DesignedBound {
+    /// The gains file: Kp, Kv, r, ρ1, ρ2.
     pub gains: Gains,
     /// `None`: not certified.
     pub ultimate_bound: Option<UltimateBound>,
+    /// Robust stability on both axes is certified.
     pub certified: bool,
 }
 
@@ -117,17 +125,21 @@ impl DesignedBound {
 pub struct StageReport {
     /// What it varied.
     pub over: &'static str,
+    /// What the search of that stage did.
     pub report: SearchReport,
 }
 
 /// The answer of `design --objective ultimate-bound`.
 #[derive(Debug, Clone, Serialize)]
 pub struct UltimateBoundDesignOutcome {
+    /// Where the graph came from (a path), when the caller says.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub graph: Option<String>,
+    /// Number of vehicles.
     pub n: usize,
     /// `ultimate-bound`.
     pub objective: &'static str,
+    /// The delay τ \[s\].
     pub tau: f64,
     /// The designed gains are certified (robust stability on both axes, re-checked in full).
     pub certified: bool,
@@ -149,7 +161,10 @@ pub struct UltimateBoundDesignOutcome {
     pub r_values: Vec<(f64, Option<f64>)>,
     /// Screen evaluations (SDP solves) in all.
     pub screen_solves: usize,
+    /// Remarks: gains on the box boundary, what was kept of the paper's parameters, a failed
+    /// certificate or step check, the simulated error beside the bound.
     pub notes: Vec<String>,
+    /// Wall time \[s\].
     pub seconds: f64,
 }
 

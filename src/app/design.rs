@@ -48,6 +48,7 @@ pub enum DesignObjective {
 }
 
 impl DesignObjective {
+    /// The `--objective` name (also in JSON).
     pub fn name(self) -> &'static str {
         match self {
             DesignObjective::Delay => "delay",
@@ -92,7 +93,9 @@ pub struct DesignOptions {
     /// `theorem1`, `theorem2`, `bessel-legendre[:N]`; default: theorem1 at τ = 0, else
     /// bessel-legendre (the strongest certificate offered).
     pub criterion: Option<String>,
+    /// The search box's Kp range `(lo, hi)`, 0 < lo ≤ hi.
     pub kp_range: (f64, f64),
+    /// The search box's Kv range `(lo, hi)`, 0 < lo ≤ hi.
     pub kv_range: (f64, f64),
     /// Grid points per axis.
     pub grid: usize,
@@ -150,25 +153,38 @@ pub const MAX_RHO1_SAFETY: f64 = 1e3;
 /// A validated design request.
 #[derive(Debug)]
 pub struct DesignRequest {
+    /// The graph.
     pub graph: Graph,
     /// The required delay.
     pub tau: f64,
+    /// The criterion that certifies the designed gains.
     pub criterion: Box<dyn Criterion>,
+    /// The search box (shrunk to the graph's gain limit when it is the default), grid and starts.
     pub search: SearchSettings,
+    /// Full or screened search.
     pub mode: SearchMode,
+    /// sup‖φ‖² of the target basis (what C3 needs of ρ1 scales with it).
     pub phi_sq_max: f64,
+    /// ρ1 = this × the smallest ρ1 C3 admits at τ*; > 1 and at most [`MAX_RHO1_SAFETY`].
     pub rho1_safety: f64,
+    /// ρ2 ≥ 0 of the update law.
     pub rho2: f64,
+    /// The delay bounds reported for the designed gains.
     pub methods: Vec<Method>,
     /// Highest Bessel–Legendre order of the reported bounds.
     pub bounds_order: usize,
+    /// Also simulate the designed gains on the default scenario for the graph.
     pub validate: bool,
+    /// What the search optimizes.
     pub objective: DesignObjective,
     /// Why the objective was chosen, when the caller did not choose it.
     pub objective_note: Option<String>,
     /// The default search box shrunk to the graph's gain limit (by `check_range`), when it was.
     pub box_note: Option<String>,
+    /// β ≥ 0 of the L2 objective's output `[E_p; β u]`.
     pub effort_weight: f64,
+    /// k ∈ \[1, 10³\]: for `l2` and `decay`, the designed loop must be stable, and certified, for
+    /// every delay in \[0, k τ\].
     pub delay_factor: f64,
     /// Write every SDP solved to this directory (SDPA format, `--export-sdpa`).
     pub export_sdpa: Option<std::path::PathBuf>,
@@ -248,6 +264,8 @@ pub(crate) fn check_count(field: &str, value: usize, min: usize, max: usize) -> 
 }
 
 impl DesignRequest {
+    /// Validates the options for a required delay `tau` ≥ 0 on `graph`, filling in the defaults
+    /// (criterion, search mode, objective, methods); refuses up front what a later step would.
     pub fn new(graph: Graph, tau: f64, options: &DesignOptions) -> Result<Self, AppError> {
         let tau = require("tau", tau, 0.0, false)?;
         let criterion = match &options.criterion {
@@ -367,10 +385,15 @@ impl DesignRequest {
 pub struct RefinementReport {
     /// What it ran on: `objective` or `bound`.
     pub on: &'static str,
+    /// Where it started.
     pub start: Point,
+    /// Where it ended.
     pub end: Point,
+    /// Iterations run.
     pub iterations: usize,
+    /// Evaluations of what it ran on.
     pub evaluations: usize,
+    /// It stopped on the tolerance (false: on the iteration limit).
     pub converged: bool,
 }
 
@@ -380,33 +403,48 @@ impl RefinementReport {
     }
 }
 
+/// The search box (`search.box`).
 #[derive(Debug, Clone, Serialize)]
 pub struct BoxReport {
+    /// Kp range `[lo, hi]`.
     pub kp: (f64, f64),
+    /// Kv range `[lo, hi]`.
     pub kv: (f64, f64),
+    /// Spacing of the grid: `log`.
     pub spacing: &'static str,
 }
 
 /// What the search did (`search` in the JSON).
 #[derive(Debug, Clone, Serialize)]
 pub struct SearchReport {
+    /// What the search maximizes, in words (`l2`: minus the L2 gain).
     pub objective: &'static str,
     /// `full` or `screened`.
     pub method: &'static str,
+    /// The search box.
     #[serde(rename = "box")]
     pub bounds: BoxReport,
+    /// Grid points per axis (the grid has their square).
     pub grid_points_per_axis: usize,
     /// What the grid values are: `objective` or `bound`.
     pub grid_values: &'static str,
     /// Grid points with a value.
     pub grid_certified: usize,
+    /// The grid point with the largest value (of `grid_values`); `None` when none has one.
     pub best_grid_point: Option<Point>,
+    /// How the grid's best points were refined, in words.
     pub refinement: &'static str,
+    /// Relative spread of the objective over the simplex at which a Nelder–Mead run stops.
     pub rel_tol: f64,
+    /// Every refinement run, in order.
     pub refinements: Vec<RefinementReport>,
+    /// The best point found (its value is the objective, never the screening bound).
     pub best: Point,
+    /// The best gains lie on the box boundary: the optimum may be outside the box.
     pub at_box_boundary: bool,
+    /// Evaluations in all (objective, plus the bound for a screened search).
     pub evaluations: usize,
+    /// Wall time of the search \[s\].
     pub search_seconds: f64,
     /// Screened search only: the bound, the compass step, the candidates and the counts.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
@@ -439,18 +477,27 @@ pub struct ConstraintReport {
     pub uncertified_best: Option<Point>,
     /// Points of the search reported whose exact margin is at least `exact_margin_at_least`.
     pub keeps_margin: usize,
-    /// Points the criterion was checked at, and those it certified at `certified_at`.
+    /// Points the criterion was checked at.
     pub criterion_checks: usize,
+    /// Points it certified at `certified_at`.
     pub certified: usize,
 }
 
+/// What the screened search adds to `search` (flattened into it).
 #[derive(Debug, Clone, Serialize)]
 pub struct ScreenedReport {
+    /// The bound that screens the box, in words (the exact delay margin).
     pub bound: &'static str,
+    /// The compass search stops when its step, in `ln Kp` / `ln Kv` units, falls below this.
     pub compass_min_step: f64,
+    /// The objective at the screening's Nelder–Mead end points, best bound first (value `None`: not
+    /// certified above the incumbent, or skipped because its bound was not above it).
     pub candidates: Vec<Point>,
+    /// Evaluations of the bound (screening and compass search).
     pub bound_evaluations: usize,
+    /// Evaluations of the objective.
     pub objective_evaluations: usize,
+    /// LKF LMI solves in all.
     pub lkf_solves: usize,
     /// Grid points never tried because the tries ran out before one certified (0: none left).
     pub untried_grid_points: usize,
@@ -459,6 +506,7 @@ pub struct ScreenedReport {
 }
 
 impl SearchReport {
+    /// The report of a full search (grid and Nelder–Mead on the objective itself).
     pub fn full(r: &SearchResult, s: &SearchSettings, objective: &'static str, seconds: f64) -> Self {
         let with_value = r.grid.iter().filter(|p| p.value.is_some());
         SearchReport {
@@ -518,9 +566,13 @@ impl SearchReport {
 /// What a search found, whichever method.
 #[derive(Debug, Clone)]
 pub struct Found {
+    /// The best point (value `None`: nothing certified anywhere evaluated).
     pub best: Point,
+    /// The best gains lie on the box boundary.
     pub at_box_boundary: bool,
+    /// Evaluations in all.
     pub evaluations: usize,
+    /// What the search did.
     pub report: SearchReport,
 }
 
@@ -530,10 +582,13 @@ pub struct DesignOutcome {
     /// Where the graph came from (a path), when the caller says.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub graph: Option<String>,
+    /// Number of vehicles.
     pub n: usize,
     /// `delay`, `l2` or `decay`.
     pub objective: &'static str,
+    /// The criterion (its `--criterion` name).
     pub criterion: String,
+    /// The required delay τ \[s\].
     pub tau: f64,
     /// The requested τ is certified (re-checked from the gains file).
     pub certified: bool,
@@ -542,13 +597,18 @@ pub struct DesignOutcome {
     /// Delay bounds of the designed gains (empty when there are none).
     #[serde(flatten)]
     pub bounds: Bounds,
+    /// The criterion's check of the gains file (at τ, or at τ* when τ > τ*); `None` without gains.
     pub certificate: Option<CheckReport>,
+    /// What the search did.
     pub search: SearchReport,
+    /// `--validate`: what the simulation measured; `None` when not requested or not simulated
+    /// (`notes` says why).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub validation: Option<Validation>,
     /// For `l2` and `decay`: the `performance` outcome of the designed gains at τ.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub performance: Option<PerformanceOutcome>,
+    /// The conclusion and remarks (search box, constraints, stiffness, validation).
     pub notes: Vec<String>,
     /// The largest delay the criterion certifies for the designed gains (absent for Theorem 1).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -572,8 +632,9 @@ pub struct CriterionBest {
     /// The largest certified delay τ* in seconds; `None` when the criterion certifies no delay at any
     /// point evaluated.
     pub tau_star: Option<f64>,
-    /// Where (`None` with `tau_star`).
+    /// Kp of that point (`None` with `tau_star`).
     pub kp: Option<f64>,
+    /// Kv of that point (`None` with `tau_star`).
     pub kv: Option<f64>,
     /// Evaluations of that search.
     pub evaluations: usize,
@@ -587,8 +648,11 @@ pub struct CriterionBest {
 /// certified ones.
 #[derive(Debug, Clone, Serialize)]
 pub struct Validation {
+    /// The default scenario's summary (flattened: its keys are this object's).
     #[serde(flatten)]
     pub scenario: Summary,
+    /// `l2` and `decay`: the measured decay rate and L2 gain; `None` otherwise, or when the loop is
+    /// unstable at τ or the measurement failed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub performance: Option<MeasuredPerformance>,
 }

@@ -16,8 +16,12 @@ use crate::{Gains, Graph};
 /// A validated envelope request.
 #[derive(Debug, Clone)]
 pub struct EnvelopeRequest {
+    /// The adaptive loop (graph, gains, update law, τ, order, target model) the envelope is of.
     pub adaptive: AdaptiveRequest,
+    /// The envelope problem: both axes, the coefficient box, the current, the heading loop, the
+    /// thrust limits and the initial state.
     pub problem: EnvelopeProblem,
+    /// What the certificate assumes (echoed in the outcome).
     pub assumptions: Assumptions,
     /// Where the scenario came from.
     pub source: String,
@@ -30,8 +34,10 @@ pub struct Assumptions {
     pub uncertainty: BTreeMap<String, f64>,
     /// `sup ‖V_c‖` [m/s], constant current of unknown direction.
     pub current_max: f64,
-    /// The thrust limits checked, and where they come from.
+    /// The thrust limits checked; `None`: none stated (the thrust is bounded, not checked).
     pub thrust_limit: Option<ThrustLimit>,
+    /// Where the limits come from (the scenario's `thrust_limit`, the vehicle file's `thrust_max`),
+    /// or that none is stated.
     pub thrust_source: String,
     /// Per axis: φ's box and the target's input bounds.
     pub target: Vec<AxisTarget>,
@@ -149,20 +155,29 @@ impl EnvelopeRequest {
 /// `heading`, `iterations`, flattened into the JSON) with what it assumed and covers.
 #[derive(Debug, Clone, Serialize)]
 pub struct EnvelopeOutcome {
+    /// `envelope:N`, N the order of the functional.
     pub criterion: String,
+    /// The constant delay τ \[s\].
     pub tau: f64,
+    /// Position gain Kp.
     pub kp: f64,
+    /// Velocity gain Kv.
     pub kv: f64,
     /// The integral gain when the law has integral action.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ki: Option<f64>,
+    /// The certificate (flattened: its keys are this object's).
     #[serde(flatten)]
     pub certificate: EnvelopeCertificate,
+    /// What the certificate assumed.
     pub assumptions: Assumptions,
     /// What a positive answer covers, and what it does not.
     pub covers: String,
+    /// What it does not cover, in words.
     pub not_covered: String,
+    /// Where the scenario came from, in words.
     pub scenario: String,
+    /// Wall time \[s\].
     pub seconds: f64,
 }
 
@@ -209,7 +224,9 @@ pub const ENVELOPE_FLOOR: f64 = 1e-3;
 /// One τ tested by [`max_envelope_tau`].
 #[derive(Debug, Clone, Serialize)]
 pub struct EnvelopeTest {
+    /// The delay tested \[s\].
     pub tau: f64,
+    /// The envelope certificate passed there.
     pub certified: bool,
     /// The constraint that failed there.
     pub failed: Option<Failure>,
@@ -219,6 +236,7 @@ pub struct EnvelopeTest {
 /// envelope certificate holds from the scenario's initial state.
 #[derive(Debug, Clone, Serialize)]
 pub struct EnvelopeMaxTau {
+    /// Order of the functional.
     pub order: usize,
     /// The largest τ whose envelope certificate passed (`None` if none did).
     pub certified: Option<f64>,
@@ -230,19 +248,28 @@ pub struct EnvelopeMaxTau {
     /// The bisection's upper bracket (the nominal loop's exact margin: no certificate of a loop
     /// containing the nominal one exceeds it) and where it came from.
     pub upper: f64,
+    /// Where `upper` came from, in words.
     pub upper_source: &'static str,
+    /// Relative tolerance of the bisection ([`ENVELOPE_REL_TOL`]).
     pub rel_tol: f64,
+    /// Every delay tested, in order.
     pub tested: Vec<EnvelopeTest>,
+    /// What the certificates assume.
     pub assumptions: Assumptions,
+    /// Where the scenario came from, in words.
     pub scenario: String,
+    /// Wall time \[s\].
     pub seconds: f64,
 }
 
 /// Where the envelope search's first failure above the certified τ lies.
 #[derive(Debug, Clone, Serialize)]
 pub struct FailedAt {
+    /// The delay \[s\].
     pub tau: f64,
+    /// The constraint that failed there.
     pub failed: Option<Failure>,
+    /// The failure in words, with its numbers.
     pub reason: Option<String>,
 }
 

@@ -46,6 +46,7 @@ pub enum DrawKind {
 /// What one run draws.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Draw {
+    /// How the draw was made.
     pub kind: DrawKind,
     /// `ε` per uncertain coefficient: `true = model (1 + ε)`.
     pub mismatch: BTreeMap<String, f64>,
@@ -58,8 +59,11 @@ pub struct Draw {
 /// A validated Monte-Carlo request.
 #[derive(Debug, Clone)]
 pub struct MonteCarloRequest {
+    /// The scenario the runs are drawn from (its `uncertainty` and `current_max`).
     pub scenario: Scenario,
+    /// Number of runs, `1..=`[`MAX_RUNS`].
     pub runs: usize,
+    /// The seed: run `i`'s draw is a function of it and `i` only.
     pub seed: u64,
     /// Where the scenario came from (for the report).
     pub source: String,
@@ -156,30 +160,40 @@ impl MonteCarloRequest {
 /// One run, compactly.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunRow {
+    /// The run's index (0-based).
     pub index: usize,
+    /// How its draw was made.
     pub kind: DrawKind,
+    /// `ε` per uncertain coefficient: plant = nominal × (1 + ε).
     pub mismatch: BTreeMap<String, f64>,
+    /// Earth-frame current \[m/s\].
     pub current: [f64; 2],
+    /// The channel's seed (`Scenario::seed`).
     pub seed: u64,
+    /// Converged, bounded or diverged.
     pub verdict: Verdict,
     /// Max over vehicles of the ultimate position bound \[m\]; `null` if the run blew up first.
     pub ultimate_position_error_m: Option<f64>,
     /// Max over vehicles of |τ_u|, |τ_v|, |τ_r| [N, N, N m].
     pub peak_thrust: [f64; 3],
-    /// Max over vehicles and time of the position error \[m\] and of the velocity error [m/s].
+    /// Max over vehicles and time of the position error \[m\].
     pub peak_position_error_m: f64,
+    /// Max over vehicles and time of the velocity error \[m/s\].
     pub peak_velocity_error_m_s: f64,
 }
 
 /// The distribution of the ultimate position error over the runs that did not diverge.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Distribution {
+    /// Runs counted (those that did not diverge).
     pub count: usize,
+    /// The largest \[m\].
     pub worst_m: f64,
     /// Nearest-rank 95th percentile.
     pub p95_m: f64,
     /// Nearest-rank median.
     pub median_m: f64,
+    /// The smallest \[m\].
     pub best_m: f64,
 }
 
@@ -201,6 +215,7 @@ impl Distribution {
 /// The envelope certificate (`check --criterion envelope`) beside the runs.
 #[derive(Debug, Clone, Serialize)]
 pub struct EnvelopeComparison {
+    /// The envelope certificate holds for the scenario.
     pub certified: bool,
     /// The failing constraint or why the certificate does not apply.
     pub reason: Option<String>,
@@ -209,10 +224,12 @@ pub struct EnvelopeComparison {
     /// Runs whose ultimate position error exceeds the certified bound (diverged runs included);
     /// 0 for a sound certificate.
     pub runs_exceeding: Option<usize>,
-    /// The certified envelope the runs are compared with: the transient position and velocity
-    /// errors and the commanded thrust per axis ([`crate::robust::EnvelopeReport`]).
+    /// The certified envelope the runs are compared with ([`crate::robust::EnvelopeReport`]):
+    /// the bound on the transient position error \[m\]; `None` when not certified.
     pub position_error_max_m: Option<f64>,
+    /// The envelope's bound on the transient velocity error \[m/s\].
     pub velocity_error_max_m_s: Option<f64>,
+    /// The envelope's bound on the commanded thrust per axis.
     pub thrust_max: Option<crate::robust::Thrust>,
     /// Runs that leave that envelope anywhere: a peak position or velocity error, or a thrust,
     /// above its certified bound (diverged runs included); 0 for a sound certificate.
@@ -222,20 +239,31 @@ pub struct EnvelopeComparison {
 /// The outcome (`DIR/summary.json`, `--json`).
 #[derive(Debug, Clone, Serialize)]
 pub struct MonteCarloOutcome {
+    /// Where the scenario came from, in words.
     pub scenario: String,
+    /// Number of runs.
     pub runs: usize,
+    /// The seed the draws came from.
     pub seed: u64,
+    /// The scenario's relative bound per model coefficient (the draws' box).
     pub uncertainty: BTreeMap<String, f64>,
+    /// The scenario's largest current speed \[m/s\].
     pub current_max: f64,
+    /// Runs at the corners of the uncertainty box ([`MonteCarloRequest::corners`]).
     pub corner_runs: usize,
+    /// Runs at `current_max` in the 8 directions ([`MonteCarloRequest::directions`]).
     pub direction_runs: usize,
+    /// Runs that diverged.
     pub diverged: usize,
     /// Over the runs that did not diverge; `null` when every run diverged.
     pub ultimate_position_error: Option<Distribution>,
     /// Max over runs and vehicles, per axis [N, N, N m].
     pub peak_thrust: [f64; 3],
+    /// The envelope certificate beside the runs.
     pub envelope: EnvelopeComparison,
+    /// Wall time \[s\].
     pub seconds: f64,
+    /// Every run, by index.
     pub rows: Vec<RunRow>,
     /// Files written by [`write_outputs`].
     #[serde(skip)]

@@ -29,9 +29,11 @@ pub const MAX_SDPA_BYTES: u64 = 500_000_000;
 /// A validated request: a parsed problem and the check's tolerances.
 #[derive(Debug, Clone)]
 pub struct SdpRequest {
+    /// The parsed problem.
     pub problem: SdpaProblem,
     /// Where the problem came from (a path), for the report.
     pub source: Option<String>,
+    /// The independent check's tolerances.
     pub tolerances: SdpaTolerances,
 }
 
@@ -71,19 +73,33 @@ pub struct PointCheck {
     pub unreduced_x: Option<usize>,
     /// Clarabel's status on that model (not a proof of anything).
     pub solver_status: String,
+    /// Clarabel's iterations.
     pub iterations: u32,
+    /// `cᵀx`.
     pub primal_objective: f64,
+    /// `tr(F₀ Y)`.
     pub dual_objective: f64,
+    /// `|cᵀx − tr(F₀ Y)|`.
     pub gap: f64,
+    /// The gap allowed: `gap_tol · (1 + |cᵀx| + |tr(F₀ Y)|)`.
     pub gap_tolerance: f64,
+    /// Smallest proved eigenvalue of `X(x)` over the blocks.
     pub primal_min_eig: f64,
+    /// How far below 0 it may be: `feasibility_tol · (1 + max|F₀|)`.
     pub primal_tolerance: f64,
+    /// Smallest proved eigenvalue of `Y` over the blocks.
     pub dual_min_eig: f64,
+    /// How far below 0 it may be: `feasibility_tol · (1 + max|c|)`.
     pub dual_tolerance: f64,
+    /// `maxᵢ |tr(Fᵢ Y) − cᵢ|`.
     pub dual_residual: f64,
+    /// The residual allowed: `feasibility_tol · (1 + max|c|)`.
     pub dual_residual_tolerance: f64,
+    /// `primal_min_eig ≥ −primal_tolerance`.
     pub primal_feasible: bool,
+    /// `dual_min_eig ≥ −dual_tolerance` and `dual_residual ≤ dual_residual_tolerance`.
     pub dual_feasible: bool,
+    /// Both feasible and the gap within its tolerance.
     pub verified: bool,
 }
 
@@ -94,7 +110,9 @@ pub struct CertificateCheck {
     /// `farkas` (a `Y` proving no `x` exists; the radius bounds ‖x‖₂) or `ray` (a direction `d`
     /// proving no `Y` exists; the radius bounds tr Y).
     pub kind: &'static str,
+    /// The proved radius; `None`: infinite (no feasible point at all).
     pub radius: Option<f64>,
+    /// The radius a certificate must reach (`tolerances.infeasibility_radius`).
     pub required_radius: f64,
     /// The radius is at least the required one.
     pub verified: bool,
@@ -102,16 +120,21 @@ pub struct CertificateCheck {
     pub proved: bool,
 }
 
+/// The tolerances the check used.
 #[derive(Debug, Clone, Serialize)]
 pub struct Tolerances {
+    /// Feasibility tolerance, relative to the data's scale (module docs of [`lmi::sdpa::solve`]).
     pub feasibility: f64,
+    /// Duality-gap tolerance, relative to `1 + |cᵀx| + |tr(F₀ Y)|`.
     pub gap: f64,
+    /// The radius an infeasibility certificate must reach to be accepted.
     pub infeasibility_radius: f64,
 }
 
 /// The answer (the `--json` form).
 #[derive(Debug, Clone, Serialize)]
 pub struct SdpOutcome {
+    /// Where the problem came from (a path), when known.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
     /// `optimal`, `primal_infeasible`, `dual_infeasible`, `enclosed`, `no_x_within_radius`,
@@ -128,6 +151,7 @@ pub struct SdpOutcome {
     pub proved_enclosure: ProvedEnclosure,
     /// Wall-clock seconds: solves and checks.
     pub seconds: f64,
+    /// Number of unknowns `x`.
     pub m: usize,
     /// SDPA block sizes (negative: diagonal).
     pub blocks: Vec<i64>,
@@ -137,10 +161,13 @@ pub struct SdpOutcome {
     /// (upper) and `tr(F₀ Y)` of such a `Y` (lower). Bounds on a problem perturbed by the
     /// tolerance, not on this one: `proved_enclosure` holds the proved bounds.
     pub epsilon_upper_bound: Option<f64>,
+    /// `tr(F₀ Y)` of a `Y` feasible to the tolerance (see `epsilon_upper_bound`); `None`: no such `Y`.
     pub epsilon_lower_bound: Option<f64>,
     /// Every point checked, primal model first.
     pub checks: Vec<PointCheck>,
+    /// The checked infeasibility certificate; `None` when the solver returned none.
     pub certificate: Option<CertificateCheck>,
+    /// The tolerances of the check.
     pub tolerances: Tolerances,
     /// The face of the PSD cone the checked points were reduced to: one the data expose exactly,
     /// or one found numerically (docs/sdplib.md#facial-reduction).
@@ -206,8 +233,11 @@ pub enum FacialReduction {
     /// `tr(F_k Y) = 0` with `F_k = a u uᵀ` on one block forces `Y u = 0`, exactly: the checked
     /// points are those of the reduced problem, with block `block` of side `reduced_side`.
     Data {
+        /// The constraint `k` that exposes the face (1-based).
         constraint: usize,
+        /// The block it acts on (1-based).
         block: usize,
+        /// The block's side on the face (one less than before).
         reduced_side: usize,
         /// How many entries of `u` are nonzero (each is ±1).
         u_support: usize,
@@ -217,12 +247,17 @@ pub enum FacialReduction {
     /// are the checks marked `reduced`, held to the same check as the others;
     /// `lifted_verified` says whether one of them is the verified optimum.
     Numerical {
+        /// Eigenvalues of `S` at most this × `λ_max(S)` span the face.
         threshold: f64,
+        /// The reduction steps, in order.
         steps: Vec<NumericalStep>,
         /// The auxiliary optimum tr S that ended the search (below 0.5: no further face).
         stopping_trace: Option<f64>,
+        /// Number of unknowns of the final reduced problem.
         reduced_m: usize,
+        /// SDPA block sizes of the final reduced problem (negative: diagonal).
         reduced_blocks: Vec<i64>,
+        /// The verified optimum is one of the lifted points.
         lifted_verified: bool,
     },
 }
@@ -234,6 +269,7 @@ pub struct NumericalStep {
     pub exposing_trace: f64,
     /// The constraint dropped (implied on the face), numbered in the problem this step reduces.
     pub dropped_constraint: usize,
+    /// Every block of the problem this step reduces.
     pub blocks: Vec<BlockStep>,
 }
 
@@ -241,10 +277,15 @@ pub struct NumericalStep {
 /// (relative to λ_max(S)).
 #[derive(Debug, Clone, Serialize)]
 pub struct BlockStep {
+    /// The block (1-based).
     pub block: usize,
+    /// Its side before the step.
     pub side: usize,
+    /// Its side after the step.
     pub reduced_side: usize,
+    /// Largest eigenvalue of `S_b` kept in the face, relative to `λ_max(S)` (`None`: none kept).
     pub largest_kept: Option<f64>,
+    /// Smallest eigenvalue of `S_b` removed, relative to `λ_max(S)` (`None`: none removed).
     pub smallest_removed: Option<f64>,
 }
 
@@ -286,7 +327,9 @@ fn facial_reduction(s: &SdpaSolution) -> Option<FacialReduction> {
 /// Both sides of the proved enclosure (`null`: not proved).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct ProvedEnclosure {
+    /// The proved lower bound on the optimal value; `None`: not proved.
     pub lower: Option<f64>,
+    /// The proved upper bound on the optimal value; `None`: not proved.
     pub upper: Option<f64>,
     /// A lower bound that holds only if some optimal `Y`'s trace is at most the stated bound
     /// (an assumption, never counted as proved); only when `lower` is not proved.
