@@ -40,10 +40,13 @@ pub const VALIDATION_RUNS: usize = 32;
 pub struct RobustDesignRequest {
     /// The vehicles, model error, current, thrust limits, initial state and update law.
     pub scenario: (Scenario, String),
+    /// The graph.
     pub graph: Graph,
+    /// The constant delay τ \[s\] the envelope is certified at.
     pub tau: f64,
     /// Order of the envelope certificate (default: its default, 1).
     pub order: Option<usize>,
+    /// The (Kp, Kv) search box.
     pub bounds: SearchBox,
     /// Monte-Carlo validation runs of the designed gains (`--validate`), or none.
     pub validation_runs: Option<usize>,
@@ -81,7 +84,9 @@ impl RobustDesignRequest {
 /// One gain set and what its envelope certificate says.
 #[derive(Debug, Clone, Serialize)]
 pub struct RobustCandidate {
+    /// The gain set (Kp, Kv with the scenario's update law).
     pub gains: Gains,
+    /// Its envelope certificate holds.
     pub certified: bool,
     /// The certified `lim sup ‖e_p‖` \[m\] (`None`: not certified).
     pub ultimate_position_m: Option<f64>,
@@ -108,17 +113,21 @@ impl RobustCandidate {
 /// of `check --criterion envelope`, flattened) with the gains and the search.
 #[derive(Debug, Clone, Serialize)]
 pub struct RobustDesignOutcome {
+    /// Where the graph came from (a path), when the caller says.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub graph: Option<String>,
+    /// Number of vehicles.
     pub n: usize,
     /// `robust`.
     pub objective: &'static str,
     /// The designed gains (the gains file), when certified.
     pub gains: Option<Gains>,
+    /// The designed gains' envelope certificate (flattened: its keys are this object's).
     #[serde(flatten)]
     pub certificate: EnvelopeOutcome,
     /// The scenario's own gains, certified the same way, for reference.
     pub reference: RobustCandidate,
+    /// What the search did.
     pub search: SearchReport,
     /// Per failing constraint, how many evaluated gain sets it refused (`exact-margin`: skipped
     /// because the nominal loop's exact margin is at most τ).
@@ -126,11 +135,15 @@ pub struct RobustDesignOutcome {
     /// The Monte-Carlo runs of the designed gains (`--validate`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub validation: Option<MonteCarloOutcome>,
+    /// Remarks: nothing certified in the box, the scenario's gains kept, the box boundary, the
+    /// validation.
     pub notes: Vec<String>,
+    /// Wall time of the design \[s\].
     pub design_seconds: f64,
 }
 
 impl RobustDesignOutcome {
+    /// Whether the designed gains' envelope certificate holds.
     pub fn certified(&self) -> bool {
         self.certificate.certificate.certified
     }

@@ -134,9 +134,13 @@ pub fn validate_set(graphs: &[(String, Graph)], order: usize) -> Result<usize, A
 /// how the delay varies (default: constant, unknown, in `[0, τ2]`).
 #[derive(Debug, Clone)]
 pub struct SwitchingRequest {
+    /// The set's graphs, named, all with the same number of vehicles.
     pub graphs: Vec<(String, Graph)>,
+    /// The gains, one pair (Kp, Kv) for every graph (integral action refused).
     pub gains: Gains,
+    /// The highest Bessel–Legendre order (orders `0..=order` are searched).
     pub order: usize,
+    /// How the delay varies: `τ(t) ∈ [tau_min, τ2]` and its rate bound.
     pub variation: VariationSpec,
     /// Also the smallest certified average dwell time at this constant delay ([`crate::varying`],
     /// at the highest order).
@@ -156,6 +160,8 @@ impl SwitchingRequest {
         Ok(self)
     }
 
+    /// Validates the set ([`validate_set`]) and the gains; `variation` defaults to a delay of rate 0
+    /// (constant, unknown) in `[0, τ2]`.
     pub fn new(graphs: Vec<(String, Graph)>, gains: Gains, order: usize, variation: Option<VariationSpec>) -> Result<Self, AppError> {
         gains.validate()?;
         crate::app::error::refuse_integral(&gains, "the switching certificate")?;
@@ -168,6 +174,7 @@ impl SwitchingRequest {
     }
 }
 
+/// `max_tau`: the members' exact margins and the set's certified delays.
 #[derive(Debug, Clone, Serialize)]
 pub struct SwitchingMaxTau {
     /// The smallest exact constant-delay margin of the members (`null`: every member is stable
@@ -175,6 +182,7 @@ pub struct SwitchingMaxTau {
     pub exact_min: Option<f64>,
     /// Each member's exact margin, in the set's order.
     pub exact: Vec<Option<f64>>,
+    /// The delays certified for arbitrary switching among the members.
     pub switching: SwitchingTau,
 }
 
@@ -182,8 +190,10 @@ pub struct SwitchingMaxTau {
 /// `falsify`, the counterexample search.
 #[derive(Debug, Clone, Serialize)]
 pub struct SwitchingTau {
+    /// The largest certified `τ2` per order (flattened: `mu`, `rate`, `tau_min`, `by_order`).
     #[serde(flatten)]
     pub certified: TimeVaryingMaxTau,
+    /// The counterexample search; `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub falsification: Option<FalsificationReport>,
 }
@@ -191,18 +201,23 @@ pub struct SwitchingTau {
 /// The counterexample search, or why it was not run.
 #[derive(Debug, Clone, Serialize)]
 pub struct FalsificationReport {
+    /// The search below and above the certified delay (flattened); `None` when it was not run.
     #[serde(flatten)]
     pub gap: Option<SwitchingGap>,
+    /// Why it was not run (nothing certified); `None` when it ran.
     pub note: Option<String>,
     /// What was searched.
     pub signals: &'static str,
 }
 
+/// `details`: the searches behind `max_tau.switching`.
 #[derive(Debug, Clone, Serialize)]
 pub struct SwitchingDetails {
+    /// Each order's search.
     pub orders: Vec<MaxTauMax>,
     /// The search's bracket: the smallest window end among the members.
     pub upper: Option<f64>,
+    /// Why nothing was searched (no bracket); `None` when the searches ran.
     pub note: Option<String>,
     /// Members whose loop equals an earlier member's (the same LMIs, solved once). A member that
     /// is another relabelled is not one: a common functional must hold for both orderings.
@@ -212,18 +227,26 @@ pub struct SwitchingDetails {
     pub solves: Vec<usize>,
     /// Derivative conditions `(member, vertex)` kept at the end, of members × vertices.
     pub conditions_kept: usize,
+    /// The functional, in words.
     pub functional: &'static str,
+    /// What a certificate proves, in words.
     pub covers: String,
 }
 
 /// The answer of `margin --graphs`.
 #[derive(Debug, Clone, Serialize)]
 pub struct SwitchingOutcome {
+    /// The members' names, in the set's order.
     pub graphs: Vec<String>,
+    /// Number of vehicles (of every member).
     pub n: usize,
+    /// Position gain Kp.
     pub kp: f64,
+    /// Velocity gain Kv.
     pub kv: f64,
+    /// The exact margins and the certified delays.
     pub max_tau: SwitchingMaxTau,
+    /// The searches.
     pub details: SwitchingDetails,
     /// `--dwell-at`: the smallest certified average dwell time at that delay.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -233,9 +256,13 @@ pub struct SwitchingOutcome {
 /// The dwell-time search, or why it was not run.
 #[derive(Debug, Clone, Serialize)]
 pub struct DwellReport {
+    /// The search (flattened); `None` when it was not run (`note` says why).
     #[serde(flatten)]
     pub search: Option<DwellTime>,
+    /// Why it was not run (a member unstable at the delay), or at which order it certified when
+    /// not the requested one; `None` otherwise.
     pub note: Option<String>,
+    /// What a certified dwell time proves, in words.
     pub covers: &'static str,
 }
 

@@ -39,11 +39,14 @@ const OBJECTIVE: &str = "largest delay certified for arbitrary switching among t
 /// A validated request: the set, the required delay, the order and the search.
 #[derive(Debug, Clone)]
 pub struct SwitchingDesignRequest {
+    /// The set's graphs, named, all with the same number of vehicles.
     pub graphs: Vec<(String, Graph)>,
     /// The required delay: certified when the common functional holds for every constant delay
     /// in `[0, tau]` at the designed gains.
     pub tau: f64,
+    /// Order of the common Bessel–Legendre functional.
     pub order: usize,
+    /// The search box (within every member's gain limit), grid and starts.
     pub search: SearchSettings,
     /// How the delay varies (a constant delay in `[0, τ2]`, like `margin --graphs` by default).
     pub variation: VariationSpec,
@@ -91,10 +94,13 @@ impl SwitchingDesignRequest {
 /// The verified solve at the requested delay.
 #[derive(Debug, Clone, Serialize)]
 pub struct AtTau {
+    /// The requested delay \[s\].
     pub tau: f64,
+    /// The common functional holds for every constant delay in `[0, tau]` (verified).
     pub certified: bool,
     /// The `lmi` crate's verdict (`Certified` only after its independent check).
     pub verdict: String,
+    /// The margin ε every LMI was required to hold with.
     pub margin: f64,
 }
 
@@ -104,13 +110,19 @@ pub struct SwitchingDesignOutcome {
     /// Where the set came from (a path), when the caller says.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub graph_set: Option<String>,
+    /// The members' names, in the set's order.
     pub graphs: Vec<String>,
+    /// Number of vehicles (of every member).
     pub n: usize,
+    /// What the search maximizes: `switching delay`.
     pub objective: &'static str,
+    /// `bessel-legendre:N`, N the order of the common functional.
     pub criterion: String,
+    /// The requested delay τ \[s\].
     pub tau: f64,
     /// The requested τ is certified for arbitrary switching (`at_tau`, re-solved at the gains).
     pub certified: bool,
+    /// The designed gains file; `None` when the search certified nothing in the box.
     pub gains: Option<Gains>,
     /// The largest switching delay certified at the designed gains (the `margin --graphs`
     /// route's value at the design's order).
@@ -118,9 +130,13 @@ pub struct SwitchingDesignOutcome {
     /// `margin --graphs` at the designed gains: each member's exact margin, the smallest, and
     /// the certified switching delay of every order up to the design's.
     pub max_tau: Option<SwitchingMaxTau>,
+    /// The searches of `margin --graphs` at the designed gains; `None` without gains.
     pub details: Option<SwitchingDetails>,
+    /// The verified solve at the requested delay; `None` without gains.
     pub at_tau: Option<AtTau>,
+    /// What the search did.
     pub search: SearchReport,
+    /// The conclusion and remarks (search box, untried grid points).
     pub notes: Vec<String>,
 }
 
