@@ -9,7 +9,7 @@
 //! model error, current, thrust limits), [`search`] (the generic gain
 //! search), [`app`] (one function per job), [`render`] (human and JSON output).
 
-#![warn(unreachable_pub)]
+#![warn(unreachable_pub, missing_docs)]
 
 pub mod adaptive;
 pub mod app;

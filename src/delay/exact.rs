@@ -99,6 +99,7 @@ impl CrossingDirection {
         }
     }
 
+    /// `destabilizing` or `stabilizing`, as reported.
     pub fn as_str(self) -> &'static str {
         match self {
             CrossingDirection::Destabilizing => "destabilizing",
@@ -143,7 +144,9 @@ impl Crossing {
 /// there); `end = None` means stable for every larger delay.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StabilityWindow {
+    /// The smallest delay of the window (0 or a crossing delay).
     pub start: f64,
+    /// The crossing delay that ends it; `None`: it never ends.
     pub end: Option<f64>,
 }
 
@@ -151,7 +154,12 @@ pub struct StabilityWindow {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DelayMargin {
     /// Stable for `0 ≤ τ < tau`; a root pair reaches `±jω` at `tau`.
-    Finite { tau: f64, omega: f64 },
+    Finite {
+        /// The delay margin: the smallest crossing delay.
+        tau: f64,
+        /// The crossing frequency at `tau` (rad per unit time).
+        omega: f64,
+    },
     /// Stable at `τ = 0` and no root ever reaches the imaginary axis: stable for every delay.
     StableForAllDelays,
     /// Not asymptotically stable at `τ = 0` (see `unstable_roots_at_zero`, `marginal_at_zero`).
@@ -200,11 +208,13 @@ pub struct DelayMarginReport {
     pub crossings: Vec<Crossing>,
     /// The crossing with the smallest delay `tau0` (the margin when stable at 0).
     pub first_crossing: Option<Crossing>,
+    /// The delay margin: finite, stable for every delay, or unstable at `τ = 0`.
     pub margin: DelayMargin,
     /// Delay intervals of stability, increasing; complete unless `windows_horizon` is set.
     pub stability_windows: Vec<StabilityWindow>,
     /// Set when the windows could only be enumerated up to this delay.
     pub windows_horizon: Option<f64>,
+    /// What the frequency sweep that found the crossings did.
     pub sweep: SweepStats,
 }
 

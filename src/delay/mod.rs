@@ -41,63 +41,177 @@ pub use tracking::{
 /// Why a delay system or a margin computation was rejected.
 #[derive(Debug, thiserror::Error)]
 pub enum DelayError {
+    /// The delay-system file could not be read.
     #[error("cannot read delay-system file {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        /// The file as given.
+        path: String,
+        /// The operating-system error.
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON of the expected form.
     #[error("delay-system JSON is malformed: {0}")]
     Json(#[from] crate::model::json::JsonError),
+    /// `a` has no rows.
     #[error("the delay system is empty: `a` has no rows")]
     EmptySystem,
     #[error("`{name}` row {row} has {len} entries, expected {expected} (rows must have equal length)")]
-    RaggedRows { name: &'static str, row: usize, len: usize, expected: usize },
+    /// A matrix given as rows has rows of unequal length.
+    RaggedRows {
+        /// The matrix (`a`, `ad`, `b_w`, `c` or `d`).
+        name: &'static str,
+        /// The first offending row (0-based).
+        row: usize,
+        /// Its length.
+        len: usize,
+        /// The length of the first row.
+        expected: usize,
+    },
     #[error("`{name}` is not square: it is {rows}x{cols}")]
-    NotSquare { name: &'static str, rows: usize, cols: usize },
+    /// `a` or `ad` is not square.
+    NotSquare {
+        /// The matrix (`a` or `ad`).
+        name: &'static str,
+        /// Its row count.
+        rows: usize,
+        /// Its column count.
+        cols: usize,
+    },
     #[error("`a` is {a}x{a} but `ad` is {ad}x{ad}: both must have the same size")]
-    SizeMismatch { a: usize, ad: usize },
+    /// `a` and `ad` are square but of different sizes.
+    SizeMismatch {
+        /// The size of `a`.
+        a: usize,
+        /// The size of `ad`.
+        ad: usize,
+    },
     #[error("`{name}` is {rows}x{cols}, expected {expected}")]
-    IoShape { name: &'static str, rows: usize, cols: usize, expected: String },
+    /// `b_w`, `c` or `d` has a shape that does not fit the state dimension or the other two.
+    IoShape {
+        /// The matrix (`b_w`, `c` or `d`).
+        name: &'static str,
+        /// Its row count.
+        rows: usize,
+        /// Its column count.
+        cols: usize,
+        /// The shape it must have, in words (e.g. `4x1, nonempty`).
+        expected: String,
+    },
     #[error("`{given}` is given without `{missing}`: the L2 gain needs both b_w and c (d defaults to 0)")]
-    IoMissing { missing: &'static str, given: &'static str },
+    /// Only part of the L2-gain input and output is given (`b_w` and `c` go together).
+    IoMissing {
+        /// The matrix that is absent.
+        missing: &'static str,
+        /// The matrices that are present.
+        given: &'static str,
+    },
     #[error("{name}[{i}][{j}] = {} is not a finite number of magnitude <= 1e6", crate::report::number(*.value))]
-    NonFinite { name: &'static str, i: usize, j: usize, value: f64 },
+    /// An entry is not finite or exceeds 1e6 in magnitude.
+    NonFinite {
+        /// The matrix holding it.
+        name: &'static str,
+        /// Its row (0-based).
+        i: usize,
+        /// Its column (0-based).
+        j: usize,
+        /// The offending value.
+        value: f64,
+    },
     #[error("gain {name} = {value} must be finite and > 0 (the tracking loop needs Kp > 0, Kv > 0)")]
-    InvalidGain { name: &'static str, value: f64 },
+    /// A tracking gain is not finite and positive.
+    InvalidGain {
+        /// `Kp` or `Kv`.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
     #[error(
         "gain {name} = {} is too large for this graph: it puts {} into the closed loop ({name} times the largest \
          entry {} of L and B), above the 1e6 the exact analysis and the certificates accept; use {name} <= {}",
         crate::report::number(*.value), crate::report::number(*.entry), crate::report::number(*.graph_scale),
         crate::report::number(1e6 / *.graph_scale)
     )]
-    GainTooLarge { name: &'static str, value: f64, entry: f64, graph_scale: f64 },
+    /// A tracking gain times the largest entry of `L` and `B` exceeds the 1e6 accepted in the
+    /// closed-loop matrices.
+    GainTooLarge {
+        /// `Kp` or `Kv`.
+        name: &'static str,
+        /// The gain given.
+        value: f64,
+        /// The closed-loop entry it produces, `value · graph_scale`.
+        entry: f64,
+        /// The largest entry of the Laplacian `L` and the pinning matrix `B`.
+        graph_scale: f64,
+    },
     #[error(
         "T(j{omega}) is singular to working precision: a root on the imaginary axis, or a loop so close to it \
          (e.g. a gain near 0) that its L2 gain is not finite in floating point"
     )]
-    SingularOnAxis { omega: f64 },
+    /// The characteristic matrix `T(jω)` is singular to working precision on the L2 sweep.
+    SingularOnAxis {
+        /// The frequency at which it is singular, in rad/s.
+        omega: f64,
+    },
     #[error(
         "the rightmost characteristic root has real part {} within the resolution {} of the axis: the L2 gain is not resolved",
         crate::report::number(*.abscissa), crate::report::number(*.resolution)
     )]
-    RateNotResolved { abscissa: f64, resolution: f64 },
+    /// The rightmost root is too close to the imaginary axis for a finite L2 gain to be resolved.
+    RateNotResolved {
+        /// The real part of the rightmost root, in 1/s.
+        abscissa: f64,
+        /// The distance from the axis below which roots are not resolved, in 1/s.
+        resolution: f64,
+    },
+    /// The delay (s) is negative or not finite.
     #[error("delay tau = {0} must be finite and >= 0")]
     InvalidDelay(f64),
     #[error("the exact performance analysis takes at most {limit} vehicles (its discretized generator is dense), got {n}")]
-    TooManyVehicles { n: usize, limit: usize },
+    /// The fleet is larger than the exact performance analysis accepts.
+    TooManyVehicles {
+        /// The vehicle count.
+        n: usize,
+        /// The largest count accepted.
+        limit: usize,
+    },
     #[error(
         "tau = {tau:e} s is too long for the exact performance analysis of this loop: at most {longest:.4} s \
          (its Chebyshev discretization would need more than 160 nodes to resolve the roots that matter)"
     )]
-    DelayTooLong { tau: f64, longest: f64 },
+    /// The delay is too long for the Chebyshev discretization of the exact performance analysis.
+    DelayTooLong {
+        /// The delay given, in s.
+        tau: f64,
+        /// The longest delay accepted for this loop, in s.
+        longest: f64,
+    },
     #[error(
         "the exact performance analysis of a generic system takes at most {limit} states (its discretized generator is dense), got {n}"
     )]
-    TooManyStates { n: usize, limit: usize },
+    /// A generic delay system has more states than the exact performance analysis accepts.
+    TooManyStates {
+        /// The state dimension.
+        n: usize,
+        /// The largest dimension accepted.
+        limit: usize,
+    },
     #[error(
         "h = {tau} is too long for the exact performance analysis of this system: its discretized generator \
          would be {size} square (at most {limit}); the nodes grow with h (||A|| + ||Ad||)"
     )]
-    GeneratorTooLarge { size: usize, limit: usize, tau: f64 },
+    /// The discretized infinitesimal generator of a generic system would be too large at this delay.
+    GeneratorTooLarge {
+        /// Its size (rows = columns).
+        size: usize,
+        /// The largest size accepted.
+        limit: usize,
+        /// The delay `h`, in s.
+        tau: f64,
+    },
+    /// The control-effort weight β of the L2 gain is negative or not finite.
     #[error("effort weight beta = {0} must be finite and >= 0")]
     InvalidWeight(f64),
+    /// Fewer than 2 Chebyshev nodes were asked of the spectral discretization.
     #[error("spectral discretization needs at least 2 Chebyshev nodes, got {0}")]
     TooFewNodes(usize),
     #[error(
@@ -105,12 +219,26 @@ pub enum DelayError {
          frequency of the sweep then costs a {informed}x{informed} complex eigenvalue problem (measured: 100 informed took \
          11 s, 300 did not finish in 120 s); give fewer vehicles a nonzero weight, or every vehicle the same one"
     )]
-    TooManyInformed { informed: usize, n: usize, limit: usize },
+    /// Too many vehicles are informed of the target with unequal weights for the n×n reduction.
+    TooManyInformed {
+        /// The informed vehicles (nonzero pinning weight).
+        informed: usize,
+        /// The vehicle count.
+        n: usize,
+        /// The largest informed count accepted with unequal weights.
+        limit: usize,
+    },
+    /// An eigenvalue computation failed, or its result could not be confirmed; the text says which.
     #[error("eigenvalue computation did not converge ({0})")]
     Eigen(String),
     #[error(
         "the crossings found are inconsistent: the count of unstable roots would become negative at \
          tau = {tau}; a crossing was missed or misclassified (please report this system)"
     )]
-    InconsistentCrossings { tau: f64 },
+    /// The crossings found would make the count of unstable roots negative: one was missed or
+    /// misclassified.
+    InconsistentCrossings {
+        /// The delay at which the count would become negative, in s.
+        tau: f64,
+    },
 }

@@ -55,7 +55,9 @@ const REPORTED_ROOTS: usize = 6;
 /// A characteristic root, refined and confirmed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CharacteristicRoot {
+    /// Real part (1/s for the tracking loop); negative in the stable half-plane.
     pub re: f64,
+    /// Imaginary part, the root's frequency (rad/s for the tracking loop).
     pub im: f64,
     /// The relative residual at the root on the matrix it was confirmed on.
     pub residual: f64,
@@ -70,6 +72,7 @@ pub struct CharacteristicRoot {
 /// the loop is exponentially stable at τ.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DecayRate {
+    /// `α = −Re` of the rightmost root; positive iff exponentially stable (see `resolution`).
     pub exact: f64,
     /// The rightmost roots with `Im ≥ 0` (conjugates omitted), rightmost first.
     pub rightmost_roots: Vec<CharacteristicRoot>,
@@ -105,8 +108,12 @@ impl DecayRate {
 /// The exact L2 gain from `w` to `[E_p; β u]`; `exact = None` means infinite (unstable at τ).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct L2Gain {
+    /// The gain, `sup_ω σ_max G(jω)`; `None`: infinite.
     pub exact: Option<f64>,
+    /// The frequency at which the supremum is attained (`∞`: approached at high frequency);
+    /// `None` with `exact`.
     pub peak_omega: Option<f64>,
+    /// The control-effort weight β of the output `β u` (0 for a generic system's `z`).
     pub effort_weight: f64,
     /// No frequency above this can exceed `‖G(0)‖` (the bound in the module docs).
     pub omega_bound: Option<f64>,

@@ -15,7 +15,9 @@ use super::DelayError;
 /// optionally with a disturbance input and a performance output ([`Io`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DelaySystem {
+    /// `A`, the undelayed state matrix (n×n).
     pub a: DMatrix<f64>,
+    /// `A_d`, the matrix of the delayed state `x(t − h)` (n×n).
     pub ad: DMatrix<f64>,
     /// `ẋ = A x + A_d x(t − h) + B_w w`, `z = C x + D w`: the input and output of the L2 gain
     /// (`None`: the file has no `b_w`, and there is no L2 gain).
@@ -26,8 +28,11 @@ pub struct DelaySystem {
 /// delay system: `z = C x + D w`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Io {
+    /// `B_w` (n×m), the disturbance input.
     pub b_w: DMatrix<f64>,
+    /// `C` (p×n), the state-to-output matrix.
     pub c: DMatrix<f64>,
+    /// `D` (p×m), the feedthrough; zero when the file omits it.
     pub d: DMatrix<f64>,
 }
 
