@@ -21,6 +21,7 @@ pub const DECAY_REL_TOL: f64 = 1e-3;
 /// The certified decay rate of one order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CertifiedDecay {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
     /// The largest α whose shifted LMI was certified; `None` when not even α = 0 (stability at τ)
     /// is certified at this order.

@@ -84,27 +84,53 @@ use crate::lkf::{Balancing, TimeScale};
 /// not an error).
 #[derive(Debug, thiserror::Error)]
 pub enum LkfError {
+    /// The delay `h` is not finite and positive.
     #[error("delay h = {0} must be finite and > 0")]
     InvalidDelay(f64),
+    /// The LMI margin `ε` ([`LkfSettings::margin`]) is not finite and positive.
     #[error("LKF margin {0} must be finite and > 0")]
     InvalidMargin(f64),
+    /// The bisection's relative tolerance ([`LkfSettings::rel_tol`]) is outside `(0, 0.5)`.
     #[error("relative tolerance {0} must be in (0, 0.5)")]
     InvalidTolerance(f64),
+    /// The bisection bracket is not `0 ≤ lo < hi < ∞`.
     #[error("bisection bracket [{lo}, {hi}] is not a valid 0 <= lo < hi < inf")]
-    InvalidBracket { lo: f64, hi: f64 },
+    InvalidBracket {
+        /// Lower end.
+        lo: f64,
+        /// Upper end.
+        hi: f64,
+    },
+    /// The factors of `A_d = B_d C` do not have the shapes `n×n`, `n×m`, `m×n` with `n, m ≥ 1`.
     #[error("factored delayed term: A is {a:?}, Bd {bd:?}, C {c:?}; need n x n, n x m, m x n with n, m >= 1")]
-    FactorShapes { a: (usize, usize), bd: (usize, usize), c: (usize, usize) },
+    FactorShapes {
+        /// `(rows, cols)` of `A`.
+        a: (usize, usize),
+        /// `(rows, cols)` of `B_d`.
+        bd: (usize, usize),
+        /// `(rows, cols)` of `C`.
+        c: (usize, usize),
+    },
+    /// `A`, `B_d` or `C` has a non-finite entry.
     #[error("the factored system has a non-finite entry")]
     NonFinite,
+    /// The `lmi` crate could not build or solve the problem.
     #[error("building the Bessel-Legendre LMI: {0}")]
     Lmi(#[from] LmiError),
+    /// The fleet is larger than [`TRACKING_MAX_N`], refused before any LMI is built.
     #[error(
         "n = {n} vehicles exceeds the limit {limit}: the functional's P is a full (2n + N m)-sided variable block, so \
          Clarabel's KKT system grows like the cube of its triangle (measured on a path with 3 informed: n = 10 took \
          7.5 s of CPU for orders 0..3, n = 20 did not finish in 150 s, n = 300 ran out of memory); use the exact \
          margin and theorem2 (margin --methods exact,theorem2; design --criterion theorem2)"
     )]
-    TooLarge { n: usize, limit: usize },
+    TooLarge {
+        /// The vehicle count.
+        n: usize,
+        /// The largest count accepted.
+        limit: usize,
+    },
+    /// The exact delay margin, the bisection's upper bracket, could not be computed.
     #[error("exact delay margin (the bisection's upper bracket): {0}")]
     Delay(#[from] DelayError),
 }
@@ -127,6 +153,7 @@ pub struct LkfSettings {
     pub balance: bool,
     /// The balanced system's time unit ([`TimeScale`]).
     pub time_scale: TimeScale,
+    /// The interior-point solver's settings and the tolerances of the independent check.
     pub solver: SolverSettings,
 }
 
@@ -173,8 +200,11 @@ pub struct BesselLegendreVars {
 /// `n + (N+1)m` instead of `(N+2)n`. `C = I`, `B_d = A_d` is the plain hierarchy.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LkfSystem {
+    /// `A` (n×n), the undelayed state matrix.
     pub a: DMatrix<f64>,
+    /// `B_d` (n×m), the input of the delayed output.
     pub bd: DMatrix<f64>,
+    /// `C` (m×n), the delayed output `y = C x`.
     pub c: DMatrix<f64>,
 }
 
@@ -327,6 +357,7 @@ pub struct Selectors {
 }
 
 impl Selectors {
+    /// The selectors of `system` at order `order` (`N`) and delay `h`.
     pub fn new(system: &LkfSystem, order: usize, h: f64) -> Selectors {
         let (n, m) = (system.dim(), system.delayed_dim());
         let cols = n + (order + 1) * m;
@@ -431,25 +462,33 @@ pub fn add_bessel_legendre(
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DelayRoute {
+    /// The constant-delay Bessel–Legendre functional at `h`.
     Constant,
+    /// The time-varying functional on the delay range `[0, h]`, any rate.
     Range,
 }
 
 /// The outcome of one solve at a fixed `h`.
 #[derive(Clone, Debug)]
 pub struct LkfCheck {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// The delay the LMI was posed at (the system's time unit).
     pub h: f64,
+    /// The margin `ε` of the LMI on the user's data.
     pub margin: f64,
     /// True exactly when the independent check on the user's data passed ([`Verdict::Certified`]).
     pub certified: bool,
+    /// The `lmi` crate's verdict on the user's data.
     pub verdict: Verdict,
     /// Smallest proved margin over the four LMIs on the user's data (NaN without a point).
     pub worst_margin: f64,
+    /// Wall-clock time of the solve(s) and checks, in s.
     pub seconds: f64,
     /// The check on the user's data: `P`, `S`, `R` (through `vars`) are the user's certificate,
     /// also when the LMI was solved on balanced data.
     pub solution: Solution,
+    /// The unknowns `P`, `S`, `R`, to read from `solution`.
     pub vars: BesselLegendreVars,
     /// How the balanced LMI was solved (`None` with [`LkfSettings::balance`] off).
     pub balanced: Option<BalancedSolve>,
@@ -569,6 +608,7 @@ pub enum UpperBracket {
 }
 
 impl UpperBracket {
+    /// The bracket's delay, whatever its source.
     pub fn value(self) -> f64 {
         match self {
             UpperBracket::Exact(h) | UpperBracket::Cap(h) | UpperBracket::Given(h) => h,
@@ -579,6 +619,7 @@ impl UpperBracket {
 /// The maximum certified delay of one order.
 #[derive(Clone, Debug)]
 pub struct MaxDelay {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
     /// The largest `h` that passed verification (`None` if none did).
     pub certified: Option<f64>,
@@ -586,10 +627,13 @@ pub struct MaxDelay {
     pub failed_above: Option<f64>,
     /// The bisection's upper bracket (`None` when the system is unstable at `h = 0`).
     pub upper: Option<UpperBracket>,
+    /// The LMI margin `ε` used ([`LkfSettings::margin`]).
     pub margin: f64,
+    /// The bisection's relative tolerance used ([`LkfSettings::rel_tol`]).
     pub rel_tol: f64,
     /// Every `(h, certified)` tested, in order.
     pub tested: Vec<(f64, bool)>,
+    /// Wall-clock time of the whole search, in s.
     pub seconds: f64,
     /// Why nothing could be certified, when that is known before solving.
     pub note: Option<String>,
@@ -852,16 +896,27 @@ fn not_certifiable(order: usize, note: &str, settings: &LkfSettings) -> MaxDelay
 /// `rel_tol`, `solves`, `seconds`, `note`.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct OrderReport {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// [`MaxDelay::certified`].
     pub certified: Option<f64>,
+    /// [`MaxDelay::ratio_to_exact`].
     pub ratio_to_exact: Option<f64>,
+    /// [`MaxDelay::failed_above`].
     pub failed_above: Option<f64>,
+    /// The upper bracket's value ([`UpperBracket::value`]).
     pub upper: Option<f64>,
+    /// Where it came from: `exact`, `cap` or `given`.
     pub upper_kind: Option<&'static str>,
+    /// [`MaxDelay::margin`].
     pub margin: f64,
+    /// [`MaxDelay::rel_tol`].
     pub rel_tol: f64,
+    /// How many delays were tested (the length of [`MaxDelay::tested`]).
     pub solves: usize,
+    /// [`MaxDelay::seconds`].
     pub seconds: f64,
+    /// [`MaxDelay::note`].
     pub note: Option<String>,
 }
 

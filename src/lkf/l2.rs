@@ -30,6 +30,7 @@ const BACKOFFS: [f64; 5] = [1e-6, 1e-5, 1e-4, 1e-3, 1e-2];
 /// The certified L2 gain of one order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CertifiedL2 {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
     /// The γ whose LMI passed the independent check; `None` when none did.
     pub certified: Option<f64>,
@@ -37,7 +38,9 @@ pub struct CertifiedL2 {
     pub solver_gamma_squared: Option<f64>,
     /// The relative increase of γ² that verified.
     pub backoff: Option<f64>,
+    /// The margin ε of the LMIs ([`L2_MARGIN`]).
     pub margin: f64,
+    /// LMI solves: the optimization of γ² and each fixed-γ² check tried.
     pub solves: usize,
 }
 

@@ -75,7 +75,9 @@ pub fn has_windows_beyond_first(report: &DelayMarginReport) -> bool {
 /// What one order certifies in one window.
 #[derive(Clone, Debug)]
 pub struct WindowCertificate {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// The stability window searched, as a bounded bracket.
     pub window: WindowBracket,
     /// `[a, b]`, both ends verified (module docs); `a = 0` in the first window of a system stable
     /// at `h = 0` means every `h ∈ (0, b]`. `None` when no tested point passed.
@@ -86,7 +88,10 @@ pub struct WindowCertificate {
     pub failed_above: Option<f64>,
     /// Every `(h, certified)` tested, in order.
     pub tested: Vec<(f64, bool)>,
+    /// Wall-clock time of this window's search, in s.
     pub seconds: f64,
+    /// Why nothing was certified (no scan point passed), or that the scan certified several
+    /// separate stretches and only the longest was extended.
     pub note: Option<String>,
 }
 
@@ -303,15 +308,23 @@ pub fn window_hierarchy(
 /// (`[a, b]` or null), `failed_below`, `failed_above`, `solves`, `seconds`, `note`.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct WindowReport {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// The window's bracket `[lo, hi]`.
     pub window: [f64; 2],
     /// `hi` is the cap (unbounded window) or the windows' horizon, not a crossing delay.
     pub capped: bool,
+    /// [`WindowCertificate::certified`], as `[a, b]`.
     pub certified: Option<[f64; 2]>,
+    /// [`WindowCertificate::failed_below`].
     pub failed_below: Option<f64>,
+    /// [`WindowCertificate::failed_above`].
     pub failed_above: Option<f64>,
+    /// How many delays were tested (the length of [`WindowCertificate::tested`]).
     pub solves: usize,
+    /// [`WindowCertificate::seconds`].
     pub seconds: f64,
+    /// [`WindowCertificate::note`].
     pub note: Option<String>,
 }
 
