@@ -33,6 +33,7 @@ pub struct DwellSettings {
     pub mu_max: f64,
     /// Bisection steps on `ln μ`.
     pub bisections: usize,
+    /// The Bessel–Legendre settings: the margin `ε` and the solver.
     pub lkf: LkfSettings,
 }
 
@@ -56,14 +57,19 @@ pub struct DwellPoint {
 /// The smallest certified average dwell time at a delay.
 #[derive(Clone, Debug, Serialize)]
 pub struct DwellTime {
+    /// The constant delay `h`, in s.
     pub tau: f64,
+    /// The Bessel–Legendre order `N` of every mode's functional.
     pub order: usize,
     /// The grid's top: the smallest exact decay rate of the members at `tau`.
     pub alpha_max: f64,
     /// The point with the smallest dwell time (`None`: nothing certified).
     pub best: Option<DwellPoint>,
+    /// Every decay rate of the grid, in increasing order of `α`.
     pub points: Vec<DwellPoint>,
+    /// The LMI margin `ε` used.
     pub margin: f64,
+    /// Wall-clock time of the whole search, in s.
     pub seconds: f64,
 }
 

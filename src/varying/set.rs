@@ -62,6 +62,7 @@ pub struct ActiveSet {
 }
 
 impl ActiveSet {
+    /// An empty set: no condition kept, no support, no solves.
     pub fn new() -> ActiveSet {
         ActiveSet::default()
     }
@@ -71,10 +72,12 @@ impl ActiveSet {
         self.kept.len()
     }
 
+    /// Whether no condition is kept.
     pub fn is_empty(&self) -> bool {
         self.kept.is_empty()
     }
 
+    /// Whether the derivative condition of vertex `vertex` of system `system` is kept.
     pub fn contains(&self, system: usize, vertex: usize) -> bool {
         self.kept.contains(&(system, vertex))
     }

@@ -31,7 +31,12 @@ pub enum ConstantDelayCheck {
     Constant(LkfCheck),
     /// The constant-delay functional failed at a small `h`; the time-varying functional on
     /// `[0, h]` (any rate) was tried.
-    Range { constant: LkfCheck, range: TvdCheck },
+    Range {
+        /// The constant-delay check that failed.
+        constant: LkfCheck,
+        /// The check of the time-varying functional on the range `[0, h]`.
+        range: TvdCheck,
+    },
 }
 
 /// The loop's rate scale: `max(‖A‖_F, ‖B_d C‖_F)`.
@@ -129,6 +134,7 @@ impl ConstantDelayCheck {
         }
     }
 
+    /// Which functional decided: [`DelayRoute::Constant`] or [`DelayRoute::Range`].
     pub fn route(&self) -> DelayRoute {
         match self {
             ConstantDelayCheck::Constant(_) => DelayRoute::Constant,

@@ -70,26 +70,52 @@ impl RateBound {
 /// `τ(t) ∈ [tau_min, tau_max]` with a rate bound.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct DelayRange {
+    /// `τ1`, the smallest delay (≥ 0).
     pub tau_min: f64,
+    /// `τ2`, the largest delay (> `tau_min`).
     pub tau_max: f64,
+    /// The bound on `τ̇`, or none.
     pub rate: RateBound,
 }
 
 /// Why a time-varying-delay computation could not be carried out.
 #[derive(Debug, thiserror::Error)]
 pub enum TvdError {
+    /// The interval is not `0 ≤ tau_min < tau_max < ∞` (or a sampling period is not positive).
     #[error("delay interval [{tau_min}, {tau_max}] must satisfy 0 <= tau_min < tau_max < inf")]
-    InvalidInterval { tau_min: f64, tau_max: f64 },
+    InvalidInterval {
+        /// `τ1` as given.
+        tau_min: f64,
+        /// `τ2` as given.
+        tau_max: f64,
+    },
+    /// The rate bound `μ` is negative or not finite.
     #[error("delay rate bound mu = {0} must be finite and >= 0")]
     InvalidRate(f64),
+    /// A switching set was given no system.
     #[error("a switching set needs at least one system")]
     NoSystems,
+    /// A system of a set has a state or delayed-output dimension unlike the first one's.
     #[error("system {index} has n = {n}, m = {m}; a common functional needs every system like the first (n = {n0}, m = {m0})")]
-    ShapeMismatch { index: usize, n: usize, m: usize, n0: usize, m0: usize },
+    ShapeMismatch {
+        /// Its index in the set.
+        index: usize,
+        /// Its state dimension.
+        n: usize,
+        /// Its delayed-output dimension.
+        m: usize,
+        /// The first system's state dimension.
+        n0: usize,
+        /// The first system's delayed-output dimension.
+        m0: usize,
+    },
+    /// The Bessel–Legendre order is above [`MAX_ORDER`].
     #[error("order {0} must be 0, 1, 2 or 3")]
     InvalidOrder(usize),
+    /// An error of the constant-delay machinery (settings, system, exact margin).
     #[error(transparent)]
     Lkf(#[from] LkfError),
+    /// The `lmi` crate could not build or solve the problem.
     #[error("building the time-varying-delay LMI: {0}")]
     Lmi(#[from] lmi::LmiError),
 }
@@ -98,6 +124,7 @@ pub enum TvdError {
 pub const MAX_ORDER: usize = 3;
 
 impl DelayRange {
+    /// Checks `0 ≤ tau_min < tau_max < ∞` and, for a bounded rate, `μ` finite and `≥ 0`.
     pub fn new(tau_min: f64, tau_max: f64, rate: RateBound) -> Result<DelayRange, TvdError> {
         if !(tau_min.is_finite() && tau_max.is_finite() && tau_min >= 0.0 && tau_max > tau_min) {
             return Err(TvdError::InvalidInterval { tau_min, tau_max });
@@ -342,8 +369,11 @@ impl Layout {
 /// segment (module docs): `top[k]·y(t − a) + bottom[k]·y(t − b) + Σ_j omega[(k, j)]·Ω_j`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IntegralRates {
+    /// The coefficients of `y(t − a)`, one per `k`.
     pub top: Vec<f64>,
+    /// The coefficients of `y(t − b)`, one per `k`.
     pub bottom: Vec<f64>,
+    /// The coefficients of the averages `Ω_j` (`N×N`, row `k`).
     pub omega: DMatrix<f64>,
 }
 
@@ -384,6 +414,7 @@ pub struct TvdSettings {
     pub rel_tol: f64,
     /// Upper bracket when every constant delay above `τ1` is stable.
     pub h_cap: f64,
+    /// The interior-point solver's settings and the tolerances of the independent check.
     pub solver: SolverSettings,
     /// Searches on sets ([`crate::varying::max_set_tau_max`]) test two `τ2` at once on two
     /// threads where they bisect on the support (off by default; never while exporting).
@@ -551,8 +582,11 @@ pub fn check_common(systems: &[LkfSystem], order: usize, range: &DelayRange, set
 /// The largest certified `τ2` of one order for a given `τ1` and rate bound.
 #[derive(Clone, Debug, Serialize)]
 pub struct MaxTauMax {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// The given `τ1`.
     pub tau_min: f64,
+    /// The given rate bound.
     pub rate: RateBound,
     /// The largest `τ2` that passed verification (`None` if none did).
     pub certified: Option<f64>,
@@ -561,10 +595,13 @@ pub struct MaxTauMax {
     /// The search's upper bracket: no certificate can exceed it (the constant delays of the
     /// range must all be stable, so it is the end of the exact stability window containing `τ1`).
     pub upper: f64,
+    /// The LMI margin `ε` used ([`TvdSettings::margin`]).
     pub margin: f64,
+    /// The search's relative tolerance used ([`TvdSettings::rel_tol`]).
     pub rel_tol: f64,
     /// Every `(τ2, certified)` tested, in order.
     pub tested: Vec<(f64, bool)>,
+    /// Wall-clock time of the search, in s.
     pub seconds: f64,
 }
 
@@ -799,11 +836,15 @@ pub fn upper_bracket(report: &DelayMarginReport, tau_min: f64, h_cap: f64) -> Re
 /// The largest certified `τ2` of orders `0..=max_order` for `τ1 = tau_min` and a rate bound.
 #[derive(Clone, Debug, Serialize)]
 pub struct TimeVaryingReport {
+    /// The given `τ1`.
     pub tau_min: f64,
+    /// The given rate bound.
     pub rate: RateBound,
     /// The bracket (the exact window's end, or the cap) and its kind (`exact`, `cap`).
     pub upper: Option<f64>,
+    /// The kind of `upper`: `exact` or `cap`; `None` with it.
     pub upper_kind: Option<&'static str>,
+    /// One search per order, `0..=max_order` (empty when nothing was searched).
     pub orders: Vec<MaxTauMax>,
     /// Why nothing was searched, when that is known before solving.
     pub note: Option<String>,
@@ -858,18 +899,24 @@ pub enum SampledQuantity {
 /// possibly lost measurements ([`DelayRange::sampled`]), at one order.
 #[derive(Clone, Debug, Serialize)]
 pub struct SampledSearch {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// What was searched for: the delay or the period.
     pub quantity: SampledQuantity,
     /// The given period (quantity `delay`) or the given delay (quantity `period`).
     pub given: f64,
+    /// Consecutive lost packets allowed (the last received value is held).
     pub max_drops: u32,
     /// The largest value of `quantity` that passed verification.
     pub certified: Option<f64>,
+    /// The smallest tested value above `certified` that failed.
     pub failed_above: Option<f64>,
     /// The search's upper bracket for `quantity` (from the exact window: every constant delay in
     /// the range must be stable).
     pub upper: f64,
+    /// Every `(value, certified)` tested, in order.
     pub tested: Vec<(f64, bool)>,
+    /// Wall-clock time of the search, in s.
     pub seconds: f64,
 }
 
