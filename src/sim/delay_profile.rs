@@ -29,20 +29,48 @@ const EVENT_TOLERANCE: f64 = 1e-9;
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum DelayProfile {
     /// τ(t) = tau: the legacy `tau` field.
-    Constant { tau: f64 },
+    Constant {
+        /// The delay, in s.
+        tau: f64,
+    },
     /// Packets sampled every `period`, each arriving `tau` later, each lost with probability
     /// `drop_probability` but never more than `max_drops` in a row; the last received sample is
     /// held. τ(t) = t − (sample time of the last received packet), a sawtooth in
     /// [tau, tau + (max_drops + 1) period].
-    Sampled { period: f64, tau: f64, max_drops: u32, drop_probability: f64 },
+    Sampled {
+        /// The sampling period, in s.
+        period: f64,
+        /// The transport delay of every packet, in s.
+        tau: f64,
+        /// The most consecutive packets lost.
+        max_drops: u32,
+        /// The probability that a packet is lost (while fewer than `max_drops` in a row are).
+        drop_probability: f64,
+    },
     /// Piecewise linear between random targets in [min, max], moving at exactly `max_rate`.
-    Random { min: f64, max: f64, max_rate: f64 },
+    Random {
+        /// The smallest delay, in s.
+        min: f64,
+        /// The largest delay, in s.
+        max: f64,
+        /// `|τ̇|` while moving (s per s).
+        max_rate: f64,
+    },
     /// A square wave of period `period`: `max` on the first half of every period, `min` on the
     /// second (the fast-varying pattern delay-dependent certificates find hardest).
-    Switching { min: f64, max: f64, period: f64 },
+    Switching {
+        /// The delay on the second half of every period, in s.
+        min: f64,
+        /// The delay on the first half of every period, in s.
+        max: f64,
+        /// The square wave's period, in s.
+        period: f64,
+    },
     /// Linear interpolation of the (t, tau) rows of a CSV file, the end values held outside.
     Csv {
+        /// The file (a relative path in the scenario is taken from the scenario file's folder).
         file: PathBuf,
+        /// Its `(t, τ)` rows in s, `t` strictly increasing (not serialized).
         #[serde(skip)]
         points: Vec<(f64, f64)>,
     },
@@ -306,18 +334,26 @@ pub enum Side {
 /// One run's delay τ(t), drawn from a [`DelayProfile`].
 #[derive(Debug, Clone, PartialEq)]
 pub enum DelayRealization {
+    /// τ(t) = the value, in s.
     Constant(f64),
+    /// The sawtooth of sampled, delayed and possibly lost packets ([`DelayProfile::Sampled`]).
     Sampled {
+        /// The sampling period, in s.
         period: f64,
+        /// The transport delay of every packet, in s.
         tau: f64,
         /// Whether packet k (sampled at k·period) was lost.
         lost: Vec<bool>,
     },
     /// Piecewise linear through (t, τ) knots, t increasing; the end values held outside.
     Knots(Vec<(f64, f64)>),
+    /// The square wave of [`DelayProfile::Switching`].
     Switching {
+        /// The delay on the second half of every period, in s.
         min: f64,
+        /// The delay on the first half of every period, in s.
         max: f64,
+        /// The square wave's period, in s.
         period: f64,
     },
 }
@@ -413,15 +449,20 @@ fn interpolate(knots: &[(f64, f64)], t: f64) -> f64 {
 /// What the packet channel did in one run (`summary.json`, `delay.realized.packets`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct PacketCounts {
+    /// Packets whose arrival time (sample time + `tau`) falls within the run.
     pub sent: usize,
+    /// How many of them were lost.
     pub lost: usize,
+    /// The most consecutive losses among them.
     pub longest_loss_run: u32,
 }
 
 /// The delay actually applied in a run, over its RK4 grid points.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RealizedDelay {
+    /// The smallest τ at a grid point, in s.
     pub min: f64,
+    /// The largest τ at a grid point, in s.
     pub max: f64,
     /// Largest |τ(t_{k+1}) − τ(t_k)| / dt over the grid steps without a jump.
     pub max_rate: f64,
@@ -429,6 +470,7 @@ pub struct RealizedDelay {
     pub jumps: usize,
     /// Largest |τ(t_{k+1}) − τ(t_k)| over the steps containing a jump \[s\].
     pub largest_jump: f64,
+    /// What the packet channel did (`None` unless the profile is sampled).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub packets: Option<PacketCounts>,
 }
@@ -481,9 +523,11 @@ impl DelayRecorder {
 /// The scenario's delay profile and what one run realized of it (`summary.json`, `delay`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DelayReport {
+    /// The profile as the scenario gives it.
     pub profile: DelayProfile,
     /// The scenario's `seed` (random choices of the profile).
     pub seed: u64,
+    /// What the run applied.
     pub realized: RealizedDelay,
 }
 

@@ -43,20 +43,24 @@ const BLOW_UP: f64 = 1e12;
 /// Sampled time series of one run (the rows of `trajectory.csv`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
+    /// The column names, the CSV header (`t` first).
     pub columns: Vec<String>,
     /// Row-major samples, `columns.len()` values per row.
     pub data: Vec<f64>,
 }
 
 impl Trajectory {
+    /// Values per row: the column count.
     pub fn width(&self) -> usize {
         self.columns.len()
     }
 
+    /// Samples recorded.
     pub fn rows(&self) -> usize {
         self.data.len() / self.width()
     }
 
+    /// Row `k`, in column order (panics when `k ≥ rows()`).
     pub fn row(&self, k: usize) -> &[f64] {
         &self.data[k * self.width()..(k + 1) * self.width()]
     }
@@ -90,7 +94,9 @@ impl Trajectory {
 /// A finished run: the summary and the sampled trajectory.
 #[derive(Debug, Clone)]
 pub struct Run {
+    /// The run's verdict and metrics (`summary.json`).
     pub summary: Summary,
+    /// The sampled time series (`trajectory.csv`).
     pub trajectory: Trajectory,
 }
 

@@ -216,8 +216,11 @@ pub fn bound_figure(run: &Run, bounds: &[f64], path: &Path, title: &str) -> Resu
 /// One curve of [`curves_figure`]: a line through its points, or markers only.
 #[derive(Debug, Clone)]
 pub struct Curve {
+    /// The legend entry.
     pub label: String,
+    /// The `(x, y)` points, in drawing order.
     pub points: Vec<(f64, f64)>,
+    /// Draw a marker at each point and no line.
     pub markers_only: bool,
 }
 

@@ -9,6 +9,7 @@ pub struct SplitMix64 {
 }
 
 impl SplitMix64 {
+    /// The generator whose state starts at `seed`.
     pub fn new(seed: u64) -> Self {
         Self { state: seed }
     }

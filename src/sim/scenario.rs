@@ -88,7 +88,9 @@ pub struct PPrime {
     /// Accepted so a certificate's P' can be pasted; the update law does not use it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p11: Option<f64>,
+    /// `P'₁₂`, the weight of the position terms in (37).
     pub p12: f64,
+    /// `P'₂₂`, the weight of the velocity terms in (37).
     pub p22: f64,
 }
 
@@ -252,7 +254,9 @@ struct TopologyFile {
 /// The target after resolution: initial state and the per-axis basis with true weights.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetSetup {
+    /// Initial position `[x (north), y (east)]` \[m\].
     pub position: [f64; 2],
+    /// Initial velocity `[v_x, v_y]` [m/s].
     pub velocity: [f64; 2],
     /// Acceleration basis of the x (north) axis.
     pub x: AxisBasis,
@@ -273,8 +277,11 @@ pub(super) const MAX_SAMPLES: usize = 200_000_000;
 /// A validated scenario, ready to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
+    /// The communication graph: the followers' adjacency and who is informed of the target.
     pub graph: Graph,
+    /// The control and update-law gains.
     pub gains: Gains,
+    /// The tracking and update laws.
     pub law: Law,
     /// Detection delay τ \[s\]: 0, or at least `dt` (any value, not only multiples of dt). With a
     /// `delay` profile, the τ of the update law (37) (the parser sets the profile's upper bound).
@@ -297,14 +304,19 @@ pub struct Scenario {
     pub plant: VehicleParams,
     /// The applied mismatch fractions (for the report).
     pub mismatch: BTreeMap<String, f64>,
+    /// Each vehicle's state at t = 0, one per graph node.
     pub initial: Vec<VehicleInitial>,
+    /// The target's initial state and acceleration basis.
     pub target: TargetSetup,
+    /// What the vehicles use as the acceleration feedforward.
     pub estimator: Estimator,
     /// P' entries for the update law (37).
     pub p_prime: PPrime,
     /// True when `p_prime` came from the scenario, false for [`PPrime::lyapunov_default`].
     pub p_prime_given: bool,
+    /// The heading loop.
     pub heading: HeadingControl,
+    /// Symmetric saturation of the thrust; `None`: unlimited.
     pub thrust_limit: Option<ThrustLimit>,
     /// Constant, irrotational current in the earth frame [m/s].
     pub current: [f64; 2],
@@ -318,6 +330,7 @@ pub struct Scenario {
     /// cancels: 1 (the paper's law, the default) to 0 (none: PD on the kinematics with
     /// acceleration feed-forward).
     pub cancellation: f64,
+    /// The thresholds of the run's verdict.
     pub thresholds: Thresholds,
 }
 

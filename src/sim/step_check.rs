@@ -43,6 +43,7 @@ pub struct StepCheck {
     pub worst_amplification: Option<f64>,
     /// Largest dt for which every decaying mode has |R(λ dt)| ≤ 1 \[s\].
     pub max_stable_dt: Option<f64>,
+    /// How the eigenvalues were obtained (Jacobian, times, graphs), or why they were not.
     pub note: String,
 }
 

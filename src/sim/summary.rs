@@ -23,8 +23,11 @@ use super::scenario::Thresholds;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Verdict {
+    /// The ultimate position and velocity bounds are within their thresholds.
     Converged,
+    /// Neither converged nor diverged: the errors stayed bounded over the horizon.
     Bounded,
+    /// A state became non-finite, or the errors were still growing at the end (module docs).
     Diverged,
 }
 
@@ -49,13 +52,19 @@ impl Verdict {
 pub struct VehicleSummary {
     /// 0-based index (position in the graph's arrays).
     pub index: usize,
+    /// ‖p_i − p0‖ at t = 0 \[m\].
     pub initial_position_error: f64,
+    /// max ‖p_i − p0‖ over the run \[m\].
     pub peak_position_error: f64,
+    /// ‖p_i − p0‖ at the last grid point \[m\].
     pub final_position_error: f64,
     /// max ‖p_i − p0‖ over t ≥ 0.8 T; `null` if the run blew up before 0.8 T.
     pub ultimate_position_bound: Option<f64>,
+    /// ‖v_i − v0‖ at t = 0 [m/s].
     pub initial_velocity_error: f64,
+    /// max ‖v_i − v0‖ over the run [m/s].
     pub peak_velocity_error: f64,
+    /// ‖v_i − v0‖ at the last grid point [m/s].
     pub final_velocity_error: f64,
     /// max ‖v_i − v0‖ over t ≥ 0.8 T; `null` if the run blew up before 0.8 T.
     pub ultimate_velocity_bound: Option<f64>,
@@ -66,14 +75,21 @@ pub struct VehicleSummary {
 /// What `summary.json` holds (and `--json` prints).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
+    /// The outcome class of the run.
     pub verdict: Verdict,
     /// One sentence: why this verdict.
     pub reason: String,
+    /// The scenario's tracking law.
     pub law: super::Law,
+    /// The scenario's feedforward.
     pub estimator: super::Estimator,
+    /// The scenario's detection delay τ \[s\] (with a delay profile, the τ of the update law).
     pub tau: f64,
+    /// The horizon T \[s\].
     pub duration: f64,
+    /// The RK4 step \[s\].
     pub dt: f64,
+    /// RK4 steps completed.
     pub steps: usize,
     /// Time the run ended (< duration when a state became non-finite).
     pub end_time: f64,
@@ -81,20 +97,25 @@ pub struct Summary {
     pub ultimate_position_bound: Option<f64>,
     /// Max over vehicles of the ultimate velocity bound [m/s]; `null` likewise.
     pub ultimate_velocity_bound: Option<f64>,
+    /// The thresholds the verdict applied.
     pub thresholds: Thresholds,
     /// P' entries (p12, p22) for the update law (37), and where they came from (or that they
     /// were not used).
     pub p_prime: [f64; 2],
+    /// `scenario`, the default's equation, or why P' was not used.
     pub p_prime_source: &'static str,
     /// The plant's departures from the controller's model: mismatch fractions, current [m/s],
     /// thrust limits.
     pub mismatch: std::collections::BTreeMap<String, f64>,
+    /// The current in the earth frame [m/s].
     pub current: [f64; 2],
+    /// The thrust saturation; `None`: unlimited.
     pub thrust_limit: Option<super::ThrustLimit>,
     /// The target's initial position and velocity (resolved from a seed if random).
     pub target_initial: [f64; 4],
     /// `dt` against RK4's stability region for the explicitly integrated part (`step_check.rs`).
     pub step_check: super::StepCheck,
+    /// Each vehicle's error statistics, in graph order.
     pub vehicles: Vec<VehicleSummary>,
     /// The delay profile and what the run realized of it (only when the scenario gives `delay`).
     #[serde(skip_serializing_if = "Option::is_none")]

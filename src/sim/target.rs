@@ -10,8 +10,11 @@ use super::SimError;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BasisKind {
+    /// `sin(ω t)`.
     Sin,
+    /// `cos(ω t)`.
     Cos,
+    /// The constant 1.
     Const,
 }
 
@@ -21,23 +24,32 @@ pub enum BasisKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BasisTermSpec {
+    /// The function.
     pub kind: BasisKind,
+    /// The angular frequency [rad/s].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub omega: Option<f64>,
+    /// The angular frequency in multiples of π rad/s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub omega_pi: Option<f64>,
+    /// The true weight w_k [m/s²].
     pub weight: f64,
 }
 
 /// A validated term: kind, angular frequency [rad/s] and weight.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BasisTerm {
+    /// The function.
     pub kind: BasisKind,
+    /// The angular frequency [rad/s] (0 for `const`).
     pub omega: f64,
+    /// The true weight w_k [m/s²].
     pub weight: f64,
 }
 
 impl BasisTermSpec {
+    /// Checks the term (a finite weight; exactly one of `omega`, `omega_pi` for `sin`/`cos`,
+    /// neither for `const`) and converts it; `axis` and `index` name it in the error.
     pub fn resolve(&self, axis: &str, index: usize) -> Result<BasisTerm, SimError> {
         let at = || format!("target.acceleration.{axis}[{index}]");
         if !self.weight.is_finite() {
@@ -73,6 +85,7 @@ impl BasisTerm {
 /// The basis of one axis.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct AxisBasis {
+    /// The terms, in the order of the axis's w.
     pub terms: Vec<BasisTerm>,
 }
 
@@ -82,6 +95,7 @@ impl AxisBasis {
         self.terms.len()
     }
 
+    /// Whether the axis has no basis function (zero target acceleration).
     pub fn is_empty(&self) -> bool {
         self.terms.is_empty()
     }

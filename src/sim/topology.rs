@@ -24,7 +24,10 @@ pub enum Switching {
     Schedule(Vec<f64>),
     /// Starts on graph 0; after a dwell drawn uniformly in [min_dwell, 2 min_dwell] switches to
     /// a graph drawn uniformly among the others.
-    Random { min_dwell: f64 },
+    Random {
+        /// The shortest dwell on a graph \[s\].
+        min_dwell: f64,
+    },
 }
 
 /// A topology that changes during a run (`"topology"` in a scenario).
@@ -32,6 +35,7 @@ pub enum Switching {
 pub struct Topology {
     /// The schedule's entries in order, or the random topology's candidates.
     pub graphs: Vec<Graph>,
+    /// When the graph changes.
     pub switching: Switching,
     /// How the file names each graph's field (`topology.schedule[1].graph`), for errors.
     pub fields: Vec<String>,

@@ -197,14 +197,23 @@ impl VehicleParams {
 /// `M = diag(m11, m22, m33)` and the damping `d_kk = lin + quad |·|` with positive coefficients.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Model {
+    /// Surge inertia `m − X_u̇` \[kg\].
     pub m11: f64,
+    /// Sway inertia `m − Y_v̇` \[kg\].
     pub m22: f64,
+    /// Yaw inertia `I_z − N_ṙ` [kg m²].
     pub m33: f64,
+    /// Linear surge damping `−X_u` [kg/s].
     pub xu: f64,
+    /// Linear sway damping `−Y_v` [kg/s].
     pub yv: f64,
+    /// Linear yaw damping `−N_r` [kg m²/s].
     pub nr: f64,
+    /// Quadratic surge damping `−X_u|u|` [kg/m].
     pub xuu: f64,
+    /// Quadratic sway damping `−Y_v|v|` [kg/m].
     pub yvv: f64,
+    /// Quadratic yaw damping `−N_r|r|` [kg m²].
     pub nrr: f64,
 }
 
