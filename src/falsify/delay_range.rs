@@ -41,6 +41,7 @@ pub struct FalsifySettings {
     pub dt: f64,
     /// A fitted growth rate above this [1/s] is a counterexample.
     pub growth_threshold: f64,
+    /// Seeds the random profiles and initial states: the same seed gives the same search.
     pub seed: u64,
 }
 
@@ -54,36 +55,53 @@ impl Default for FalsifySettings {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Profile {
+    /// τ(t) = `tau`.
     Constant {
+        /// The delay \[s\].
         tau: f64,
     },
     /// Between `low` and `high` at rate `rate`, starting at `low`.
     Triangle {
+        /// The lower level \[s\].
         low: f64,
+        /// The upper level \[s\].
         high: f64,
+        /// `|τ̇|` on both slopes (s per s).
         rate: f64,
     },
+    /// `center + amplitude · sin(omega t + phase)`.
     Sinusoid {
+        /// The mean delay \[s\].
         center: f64,
+        /// The amplitude \[s\].
         amplitude: f64,
+        /// The angular frequency [rad/s].
         omega: f64,
+        /// The phase at t = 0 \[rad\].
         phase: f64,
     },
     /// `high` for `duty·period`, then `low`.
     Square {
+        /// The lower level \[s\].
         low: f64,
+        /// The upper level \[s\].
         high: f64,
+        /// The period \[s\].
         period: f64,
+        /// The fraction of each period at `high`, in `[0, 1]`.
         duty: f64,
     },
     /// From `low` up at rate 1 to `high`, then back to `low`.
     Sawtooth {
+        /// The level after each jump \[s\].
         low: f64,
+        /// The level before each jump \[s\].
         high: f64,
     },
 }
 
 impl Profile {
+    /// τ(t) \[s\], before it is clamped into the searched range.
     pub fn value(&self, t: f64) -> f64 {
         match *self {
             Profile::Constant { tau } => tau,
@@ -118,15 +136,21 @@ impl Profile {
 /// What the search found.
 #[derive(Clone, Debug, Serialize)]
 pub struct Falsification {
+    /// The range searched.
     pub range: DelayRange,
     /// The largest fitted growth rate [1/s] and the profile that gave it.
     pub max_growth: f64,
+    /// The profile with the largest growth rate.
     pub worst: Profile,
     /// A profile with growth above the threshold was found.
     pub diverged: bool,
+    /// Simulations run (random profiles and refinements).
     pub simulations: usize,
+    /// The growth threshold applied, in 1/s ([`FalsifySettings::growth_threshold`]).
     pub growth_threshold: f64,
+    /// The simulated time used \[s\] (at least 40 τ2).
     pub duration: f64,
+    /// The RK4 step used \[s\] (reduced for the range and the system's rates).
     pub dt: f64,
 }
 
@@ -296,15 +320,21 @@ pub(crate) fn refine_best<P>(
 /// `ceiling` (e.g. 1.2 × the exact constant-delay margin) at which the search finds growth.
 #[derive(Clone, Debug, Serialize)]
 pub struct CertificateGap {
+    /// The certified `τ2` the gap is measured from.
     pub certified: f64,
     /// The search inside the certified range, up to `below · certified`.
     pub at_certified: Falsification,
     /// The smallest `τ2` found with a growing profile (`None`: none up to `ceiling`).
     pub smallest_counterexample: Option<f64>,
+    /// The search at `smallest_counterexample`.
     pub counterexample: Option<Falsification>,
+    /// The largest `τ2` tried.
     pub ceiling: f64,
 }
 
+/// Measures the [`CertificateGap`] of a delay-range certificate of `system` with lower end
+/// `tau_min` and rate bound `rate`: one search at `below · certified`, then one per grid value
+/// upwards until one finds growth.
 #[allow(clippy::too_many_arguments)]
 pub fn certificate_gap(
     system: &DelaySystem,

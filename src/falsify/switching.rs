@@ -206,14 +206,19 @@ pub fn falsify_switching(
 /// from `certified` up to `ceiling` at which it finds a growing signal.
 #[derive(Clone, Debug, Serialize)]
 pub struct SwitchingGap {
+    /// The certified delay the gap is measured from \[s\].
     pub certified: f64,
     /// "no divergence found at the certified bound" when `at_certified.diverged` is false.
     pub verdict: String,
+    /// The search at `below · certified`.
     pub at_certified: SwitchingFalsification,
     /// The smallest delay of the grid with a growing signal (`None`: none up to `ceiling`).
     pub smallest_counterexample: Option<f64>,
+    /// The search at `smallest_counterexample`.
     pub counterexample: Option<SwitchingFalsification>,
+    /// The largest delay of the grid \[s\].
     pub ceiling: f64,
+    /// Grid values between `certified` and `ceiling` (at least 1).
     pub steps: usize,
 }
 
