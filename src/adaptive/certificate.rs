@@ -46,8 +46,11 @@ const BACKOFFS: [f64; 3] = [1e-3, 1e-2, 1e-1];
 /// the double integrator, docs/robustness.md; 0 for the nominal loop).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct InputBounds {
+    /// The bound on the target's acceleration `|a0(t)|` [m/s²].
     pub a_max: f64,
+    /// The bound on the delayed-target term `|δ(t)|` of the update law.
     pub delta_max: f64,
+    /// The bound on every vehicle's residual acceleration `|Δ_i(t)|` [m/s²] (not serialized when 0).
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_max: f64,
 }
@@ -340,9 +343,13 @@ fn solve_posed(
 /// One robust stability solve of the unforced loop.
 #[derive(Clone, Debug, Serialize)]
 pub struct StabilityCheck {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// The loop's delay τ \[s\].
     pub tau: f64,
+    /// How many vertices φ's box has (a degenerate side counted once).
     pub vertices: usize,
+    /// The LMI margin ε ([`STABILITY_MARGIN`]).
     pub margin: f64,
     /// True exactly when the `lmi` crate's independent check accepted the point.
     pub certified: bool,
@@ -350,6 +357,7 @@ pub struct StabilityCheck {
     pub worst_margin: f64,
     /// Every LMI as checked at the returned point (empty without a point).
     pub conditions: Vec<crate::report::Condition>,
+    /// Wall-clock time of the solve(s) and the check \[s\].
     pub seconds: f64,
 }
 
@@ -427,18 +435,23 @@ pub enum Verification {
 /// A certified invariant set on one axis: the bounds it proves on every vehicle's errors.
 #[derive(Clone, Debug, Serialize)]
 pub struct AxisBound {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// The loop's delay τ \[s\].
     pub tau: f64,
     /// The decay rate α of the functional used.
     pub alpha: f64,
+    /// The input bounds the set is invariant under.
     pub inputs: InputBounds,
     /// `lim sup |e_p,i|` on this axis \[m\], per vehicle, at the verified point.
     pub position: Vec<f64>,
     /// `lim sup |e_v,i|` on this axis [m/s], per vehicle, at the verified point.
     pub velocity: Vec<f64>,
+    /// The LMI margin ε ([`BOUND_MARGIN`]).
     pub margin: f64,
     /// SDP solves of this axis's bound (search and verification; 0 when transferred).
     pub solves: usize,
+    /// Which point passed the independent check.
     pub verified_by: Verification,
     /// For [`Verification::FixedT`]: the relative increase of `t` that verified.
     pub backoff: Option<f64>,
@@ -773,6 +786,7 @@ pub fn bound_at_alpha(
 /// How a bound is solved: [`bound_at_alpha`] uses `Form::Symmetric` and the search tolerances.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BoundOptions {
+    /// How the LMIs are posed.
     pub form: Form,
     /// Stop at [`SEARCH_GAP_REL`] / [`SEARCH_FEAS`] when the solver's own tolerances are
     /// tighter (`false`: the solver's settings as given, e.g. a reference solve).
@@ -1033,7 +1047,9 @@ pub const TRANSIENT_CAP: f64 = 1e3;
 /// loop from that state stays in `{V ≤ 1}` (docs/robustness.md#superposition).
 #[derive(Clone, Debug)]
 pub struct TransientBound {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// The LMI margin ε ([`BOUND_MARGIN`]).
     pub margin: f64,
     /// The initial state was divided by this for the solve (the loop is linear).
     multiplier: f64,

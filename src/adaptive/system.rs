@@ -30,17 +30,24 @@ use crate::Graph;
 /// The update law (37)'s parameters and P′'s entries it uses.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct UpdateLaw {
+    /// `r` of `R = rI`, the weight of the delayed terms `τ r (…)` in `g_i`.
     pub r: f64,
+    /// `ρ1`, the leakage `−ρ1 ŵ_i`.
     pub rho1: f64,
+    /// `ρ2`, the consensus of the estimates `−ρ2 Σ_j a_ij (ŵ_i − ŵ_j)`.
     pub rho2: f64,
+    /// `P′₁₂`, the weight of the position errors `(H E_p)_i` in `g_i`.
     pub p12: f64,
+    /// `P′₂₂`, the weight of the velocity errors `(H E_v)_i` in `g_i`.
     pub p22: f64,
 }
 
 /// `M(φ) = M_0 + Σ_k φ_k M_k`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Affine {
+    /// `M_0`.
     pub constant: DMatrix<f64>,
+    /// `M_1, …, M_m`, one per basis function, each of `M_0`'s shape.
     pub slopes: Vec<DMatrix<f64>>,
 }
 
@@ -66,8 +73,11 @@ pub struct AugmentedAxis {
     pub n: usize,
     /// Basis functions of this axis.
     pub m: usize,
+    /// The detection delay τ \[s\].
     pub tau: f64,
+    /// `A(φ)`, the undelayed state matrix.
     pub a: Affine,
+    /// `B_d(φ)`, the input of the delayed output `y(t − τ)`.
     pub bd: Affine,
     /// `y = C x` (does not depend on φ).
     pub c: DMatrix<f64>,
@@ -172,7 +182,9 @@ impl AugmentedAxis {
 /// A box containing the range of φ(t) on one axis.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct BasisBox {
+    /// The lower bound of each `φ_k`.
     pub lower: Vec<f64>,
+    /// The upper bound of each `φ_k`.
     pub upper: Vec<f64>,
 }
 
