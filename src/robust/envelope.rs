@@ -48,26 +48,36 @@ pub const ULTIMATE_REL_TOL: f64 = 1e-4;
 /// state `[E_p; E_v; Ŵ]`.
 #[derive(Clone, Debug)]
 pub struct EnvelopeAxis {
+    /// The augmented loop (53) of this axis.
     pub axis: AugmentedAxis,
+    /// A box containing φ(t) on this axis.
     pub basis: BasisBox,
+    /// The bounds of the target's inputs `a0` and `δ` on this axis.
     pub target: InputBounds,
+    /// The initial state `[E_p; E_v; Ŵ]` of this axis.
     pub initial: Vec<f64>,
 }
 
 /// Everything the certificate reads.
 #[derive(Clone, Debug)]
 pub struct EnvelopeProblem {
+    /// The x (north) and y (east) axes.
     pub axes: [EnvelopeAxis; 2],
+    /// The Bessel–Legendre order `N` of every functional.
     pub order: usize,
     /// The bound search's decay-rate scale (the nominal loop's decay rate).
     pub decay_scale: Option<f64>,
     /// `sup ‖v0(t)‖` [m/s], the target's speed.
     pub target_speed: f64,
+    /// The controller's model and the stated error of each coefficient.
     pub model: CoefficientBox,
+    /// A bound on the current's speed [m/s].
     pub current_max: f64,
+    /// The heading loop's gains.
     pub heading: HeadingLoop,
     /// Per vehicle, `(ψ(0) − ψ_d, r(0))`.
     pub heading_initial: Vec<[f64; 2]>,
+    /// The thrust limits the commanded thrust must stay within; `None`: unlimited.
     pub thrust: Option<ThrustLimit>,
     /// The fraction of the modelled Coriolis and damping forces the controller cancels.
     pub cancellation: f64,
@@ -106,10 +116,13 @@ impl Failure {
 /// Thrust per axis.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Thrust {
+    /// Surge force `|τ_u|` \[N\].
     #[serde(rename = "surge_N")]
     pub surge: f64,
+    /// Sway force `|τ_v|` \[N\].
     #[serde(rename = "sway_N")]
     pub sway: f64,
+    /// Yaw moment `|τ_r|` [N m].
     #[serde(rename = "yaw_N_m")]
     pub yaw: f64,
 }
@@ -138,7 +151,9 @@ pub struct EnvelopeReport {
 /// `lim sup` of the errors.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct UltimateBound {
+    /// `lim sup ‖p_i(t) − p0(t)‖` \[m\], over every vehicle.
     pub position_m: f64,
+    /// `lim sup ‖v_i(t) − v0(t)‖` [m/s], over every vehicle.
     pub velocity_m_s: f64,
 }
 
@@ -152,24 +167,31 @@ pub struct UltimateEnvelope {
     pub envelope: Envelope,
     /// The residual bound inside [`Self::envelope`].
     pub residual: ResidualBound,
+    /// Shrinking steps taken (0: the transient envelope itself).
     pub iterations: usize,
 }
 
 /// The outcome.
 #[derive(Clone, Debug, Serialize)]
 pub struct EnvelopeCertificate {
+    /// Every step verified and the commanded thrust within its limits.
     pub certified: bool,
     /// The constraint that fails when not certified.
     pub failed: Option<Failure>,
     /// The failure in words, with its numbers.
     pub reason: Option<String>,
+    /// The envelope at the fixed point (`None` when it was not reached; present when only the
+    /// thrust check fails).
     pub envelope: Option<EnvelopeReport>,
+    /// The ultimate bound of the errors, present with `envelope`.
     pub ultimate_bound: Option<UltimateBound>,
     /// The residual bound at the final envelope.
     pub residual: Option<ResidualBound>,
     /// The envelope the state converges into and its residual, behind `ultimate_bound`.
     pub ultimate: Option<UltimateEnvelope>,
+    /// The heading loop's invariant ellipsoid at the final envelope.
     pub heading: Option<YawBound>,
+    /// Fixed-point iterations run (up to the failure, when not certified).
     pub iterations: usize,
     /// Per axis: the target part's and the unit residual's certificates.
     #[serde(skip)]

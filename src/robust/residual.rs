@@ -38,7 +38,9 @@ pub struct Envelope {
 /// (`true = model (1 + ε)`, `|ε| ≤ bound`; absent coefficients are exact).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoefficientBox {
+    /// The controller's model (nominal, Fossen-signed coefficients).
     pub model: VehicleParams,
+    /// The relative bound `|ε|` per coefficient name (the names of the parameter file).
     pub bound: BTreeMap<String, f64>,
 }
 

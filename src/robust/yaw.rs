@@ -25,14 +25,18 @@ pub struct YawBound {
     pub yaw_rate: f64,
     /// `sup |a_r|` [rad/s²], the commanded yaw acceleration.
     pub yaw_accel: f64,
+    /// The α of the verified LMI, `V̇ ≤ −α (V − 1)` [1/s] (0 for a loop at rest).
     pub alpha: f64,
+    /// The LMI margin ([`YAW_MARGIN`]).
     pub margin: f64,
 }
 
 /// The heading loop's gains.
 #[derive(Clone, Copy, Debug)]
 pub struct HeadingLoop {
+    /// Proportional gain `k_p` [1/s²].
     pub kp: f64,
+    /// Derivative gain `k_d` [1/s].
     pub kd: f64,
 }
 
