@@ -1,5 +1,7 @@
 //! The `uuvlmi` command: parse, validate into a config, dispatch one function per subcommand.
 
+#![warn(missing_docs, unreachable_pub)]
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};

@@ -16,6 +16,7 @@
 //! All computations run sequentially (`Par::Seq`): clarabel's blocks are small and the
 //! machine is shared; threading belongs to the caller.
 
+#![warn(missing_docs, unreachable_pub)]
 #![allow(clippy::missing_safety_doc)]
 
 mod blas;

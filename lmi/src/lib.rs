@@ -57,7 +57,7 @@
 //! # let _ = (pm, Expr::identity(1));
 //! ```
 
-#![warn(missing_docs)]
+#![warn(missing_docs, unreachable_pub)]
 
 // Clarabel's PSD cone needs BLAS/LAPACK symbols; name the pure-Rust provider here so every
 // binary and test that links this crate links it too (GNU ld and lld alike).

@@ -12,6 +12,7 @@
 //! crate has no `unsafe` code and forbids it (the macros' expansion passes the lint).
 
 #![forbid(unsafe_code)]
+#![warn(missing_docs, unreachable_pub)]
 
 use std::path::{Path, PathBuf};
 

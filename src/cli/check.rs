@@ -61,7 +61,7 @@ Exit codes:
 
 #[derive(Debug, clap::Args)]
 #[command(about = "Certify given gains with Theorem 1, Theorem 2 or a Bessel-Legendre functional", long_about = ABOUT, after_help = FILES)]
-pub struct Args {
+pub(crate) struct Args {
     /// Graph JSON file (adjacency and informed vehicles); envelope: the scenario's by default.
     #[arg(long, value_name = "G.json", required_unless_present = "scenario")]
     pub graph: Option<PathBuf>,
@@ -104,7 +104,7 @@ fn read_gains(args: &Args) -> anyhow::Result<Option<Gains>> {
     args.gains.as_ref().map(|p| Gains::from_path(p).with_context(|| format!("gains file {}", p.display()))).transpose()
 }
 
-pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
     let criterion = match (&args.criterion, args.theorem) {
         (Some(c), _) => c.clone(),
         (None, Some(t)) => format!("theorem{t}"),

@@ -18,7 +18,7 @@ use uuvlmi::app::DelaySystem;
 use super::Outcome;
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// JSON file `{"a": [[...]], "ad": [[...]]}` for x' = A x + Ad x(t-h).
     #[arg(long)]
     pub system: PathBuf,
@@ -56,7 +56,7 @@ pub struct Args {
     pub json: bool,
 }
 
-pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
     let system = DelaySystem::from_path(&args.system)?;
     if args.performance {
         let mut request = SystemPerformanceRequest::new(system, args.tau, args.order.map(usize::from)).map_err(super::flag_error)?;

@@ -25,7 +25,7 @@ fn parse_range(s: &str) -> Result<(f64, f64), String> {
 }
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// Graph JSON (adjacency, informed); default with --scenario: the scenario's graph.
     #[arg(long, required_unless_present_any = ["graphs", "scenario"], conflicts_with = "graphs")]
     pub graph: Option<PathBuf>,
@@ -116,7 +116,7 @@ pub struct Args {
 
 /// `--search` values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SearchArg {
+pub(crate) enum SearchArg {
     /// Grid + Nelder-Mead on the criterion itself (every grid point costs the criterion).
     Full,
     /// Bessel-Legendre only: grid + Nelder-Mead on the exact delay margin (no solver), then the
@@ -202,7 +202,7 @@ fn run_set(args: &Args, set: &std::path::Path) -> anyhow::Result<Outcome> {
     Ok(Outcome::from_bool(outcome.certified))
 }
 
-pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
     if let Some(set) = &args.graphs {
         return run_set(args, set);
     }

@@ -10,7 +10,7 @@ type Cleanup = Box<dyn Fn() -> Option<String> + Send>;
 static CLEANUPS: Mutex<Vec<Cleanup>> = Mutex::new(Vec::new());
 
 /// Runs `cleanup` if a signal ends the command; the line it returns is added to the message.
-pub fn on_interrupt(cleanup: impl Fn() -> Option<String> + Send + 'static) {
+pub(crate) fn on_interrupt(cleanup: impl Fn() -> Option<String> + Send + 'static) {
     if let Ok(mut list) = CLEANUPS.lock() {
         list.push(Box::new(cleanup));
     }
@@ -30,7 +30,7 @@ fn finish(signal: &str, status: i32) -> ! {
 /// Takes SIGINT, SIGTERM and SIGHUP on one thread: they are blocked here, before any other
 /// thread starts (threads inherit the mask), and `sigwait` returns them to that thread.
 #[cfg(unix)]
-pub fn install() {
+pub(crate) fn install() {
     use nix::sys::signal::{SigSet, Signal};
     let mut set = SigSet::empty();
     for s in [Signal::SIGINT, Signal::SIGTERM, Signal::SIGHUP] {

@@ -16,7 +16,7 @@ use uuvlmi::{Gains, Graph};
 use super::Outcome;
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// Graph JSON (adjacency, informed).
     #[arg(long, required_unless_present = "graphs", conflicts_with = "graphs")]
     pub graph: Option<PathBuf>,
@@ -71,7 +71,7 @@ pub struct Args {
     pub json: bool,
 }
 
-pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
     if args.graphs.is_none() && args.dwell_at.is_some() {
         anyhow::bail!("--dwell-at: applies with --graphs only (the dwell time of switching among a set of graphs)");
     }

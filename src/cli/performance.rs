@@ -14,7 +14,7 @@ use uuvlmi::{Gains, Graph};
 use super::Outcome;
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// Graph JSON (adjacency, informed).
     #[arg(long)]
     pub graph: PathBuf,
@@ -39,7 +39,7 @@ pub struct Args {
     pub json: bool,
 }
 
-pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
     let graph = Graph::from_path(&args.graph)?;
     let gains = Gains::from_path(&args.gains)?;
     let mut request =

@@ -38,7 +38,7 @@ Exit codes:
 
 #[derive(Debug, clap::Args)]
 #[command(about = "Solve an SDP in SDPA format (.dat-s) and verify the optimum independently", long_about = ABOUT, after_help = EXIT)]
-pub struct Args {
+pub(crate) struct Args {
     /// The SDPA sparse file.
     #[arg(long, value_name = "F.dat-s")]
     pub file: PathBuf,
@@ -53,7 +53,7 @@ pub struct Args {
     pub json: bool,
 }
 
-pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
     let request = SdpRequest::from_path(&args.file, args.feas_tol, args.gap_tol).map_err(super::flag_error)?;
     let outcome = sdp(&request)?;
     super::emit(&outcome, args.json)?;

@@ -13,7 +13,7 @@ use uuvlmi::app::simulate::{remove_partial_outputs, simulate, write_outputs, Sim
 use super::Outcome;
 
 #[derive(Debug, clap::Args)]
-pub struct Args {
+pub(crate) struct Args {
     /// Scenario JSON (see docs/simulator.md); its relative paths are resolved against its directory.
     #[arg(long)]
     pub scenario: PathBuf,
@@ -45,7 +45,7 @@ pub struct Args {
     pub seed: u64,
 }
 
-pub fn run(args: &Args) -> anyhow::Result<Outcome> {
+pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
     if let Some(n) = args.monte_carlo {
         return run_monte_carlo(args, n);
     }

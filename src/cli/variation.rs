@@ -3,7 +3,7 @@
 use uuvlmi::app::time_varying::{parse_mu, VariationSpec};
 
 #[derive(Debug, clap::Args)]
-pub struct VariationArgs {
+pub(crate) struct VariationArgs {
     /// Also certify time-varying delays tau(t) in [tau-min, tau_max] with |tau'| <= MU (MU a
     /// number, at least 0, or `unknown` for any rate, jumps included): the largest certified
     /// tau_max for each order 0..=--order, in max_tau.time_varying (docs/time-varying.md).
@@ -24,7 +24,7 @@ pub struct VariationArgs {
 
 impl VariationArgs {
     /// The validated range specification, `None` without `--mu`; `--falsify` needs `--mu`.
-    pub fn spec(&self) -> anyhow::Result<Option<VariationSpec>> {
+    pub(crate) fn spec(&self) -> anyhow::Result<Option<VariationSpec>> {
         if self.falsify && self.mu.is_none() {
             anyhow::bail!("--falsify: needs --mu (the delay range whose certificate is falsified), or --graphs with margin");
         }
@@ -33,7 +33,7 @@ impl VariationArgs {
 
     /// [`VariationArgs::spec`] for a set of graphs, whose `--falsify` searches switching signals at
     /// a constant delay and needs no `--mu`.
-    pub fn spec_for_set(&self) -> anyhow::Result<Option<VariationSpec>> {
+    pub(crate) fn spec_for_set(&self) -> anyhow::Result<Option<VariationSpec>> {
         let Some(mu) = &self.mu else { return Ok(None) };
         let mu = parse_mu(mu).map_err(super::flag_error)?;
         Ok(Some(VariationSpec::new(mu, self.tau_min).map_err(super::flag_error)?))
