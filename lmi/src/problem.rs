@@ -157,10 +157,6 @@ impl Problem {
     pub fn num_unknowns(&self) -> usize {
         self.num_unknowns
     }
-    /// The variables created so far, in order of creation (their unknowns are contiguous).
-    pub fn variable_blocks(&self) -> &[VariableBlock] {
-        &self.blocks
-    }
     /// The LMIs, in the order added (the index [`Problem::lmi`] returned).
     pub fn lmis(&self) -> &[LmiConstraint] {
         &self.lmis

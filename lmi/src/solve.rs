@@ -225,7 +225,6 @@ pub struct Solution {
     pub dual_residual: f64,
     x: Vec<f64>,
     z: Vec<f64>,
-    s: Vec<f64>,
     lmi_rows: Vec<Range<usize>>,
     bound_rows: Vec<usize>,
 }
@@ -266,11 +265,6 @@ impl Solution {
     /// point; free for equalities); `None` as for [`Solution::lmi_dual`].
     pub fn bound_dual(&self, j: usize) -> Option<f64> {
         self.bound_rows.get(j).map(|&r| self.z[r])
-    }
-    /// Clarabel's slack matrix of LMI `i` (`σF − εI`, or `σF − tI`), as the solver saw it;
-    /// `None` as for [`Solution::lmi_dual`].
-    pub fn lmi_slack(&self, i: usize) -> Option<DMatrix<f64>> {
-        self.lmi_rows.get(i).map(|r| crate::svec::smat(&self.s[r.clone()]))
     }
     /// Smallest achieved margin over the LMIs (∞ without LMIs).
     pub fn worst_margin(&self) -> f64 {
@@ -423,7 +417,6 @@ impl Problem {
             dual_residual: sol.r_dual,
             x: user_x,
             z: sol.z.clone(),
-            s: sol.s.clone(),
             lmi_rows: canon.lmi_rows.clone(),
             bound_rows: canon.bound_rows.clone(),
         })
