@@ -356,7 +356,6 @@ impl Problem {
             dual_residual: origin.dual_residual,
             x,
             z: Vec::new(),
-            s: Vec::new(),
             lmi_rows: Vec::new(),
         })
     }
