@@ -91,7 +91,7 @@ fn main() {
             rows.push((t.elapsed().as_secs_f64(), m));
         }
         let total = median(rows.iter().map(|r| r.0).collect());
-        let pick = |f: &dyn Fn(&theorem2::MaxDelay) -> f64| median(rows.iter().map(|r| f(&r.1)).collect());
+        let pick = |f: &dyn Fn(&theorem2::Theorem2MaxDelay) -> f64| median(rows.iter().map(|r| f(&r.1)).collect());
         let m = &rows[0].1;
         println!(
             "{n:>5} {total:>10.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>5} {:>14} {:>10} {:>10}",

@@ -15,8 +15,8 @@ use crate::adaptive::{
     UpdateLaw,
 };
 use crate::app::AppError;
-use crate::lkf::bisect_between;
 use crate::report::Condition;
+use crate::search::bisect_between;
 use crate::sim::{AxisBasis, BasisKind, Scenario};
 use crate::{Gains, Graph};
 
@@ -457,7 +457,7 @@ pub fn max_certified_tau(
     };
     let top = upper * (1.0 - rel_tol);
     let pass =
-        if passes(top)? { top } else { bisect_between(0.0, top, |lo, hi| hi - lo <= rel_tol * hi || hi < 1e-6 * upper, &mut passes)? };
+        if passes(top)? { top } else { bisect_between(0.0, top, |lo, hi| hi - lo <= rel_tol * hi || hi < 1e-6 * upper, &mut passes)?.pass };
     let certified = (pass > 0.0).then_some(pass);
     Ok(AdaptiveMaxTau { order: request.order, certified, upper, upper_source, rel_tol, tested, seconds: t0.elapsed().as_secs_f64() })
 }

@@ -138,7 +138,7 @@ pub struct BalancingReport {
 
 /// `max_tau`: the largest delay \[s\] each method proves.
 #[derive(Debug, Clone, Default, Serialize)]
-pub struct MaxTau {
+pub struct SystemMaxTau {
     /// The exact delay margin (`null`: stable for every delay, or unstable at h = 0).
     pub exact: Option<f64>,
     /// The largest certified delay \[s\] per Bessel–Legendre order (index = order; `None`: nothing
@@ -152,7 +152,7 @@ pub struct MaxTau {
 
 /// `ratio_to_exact`: the certified delays over the exact margin.
 #[derive(Debug, Clone, Serialize)]
-pub struct Ratios {
+pub struct SystemRatios {
     /// Per order (index = order); `None` where nothing is certified or the margin is not exact.
     pub bessel_legendre: Vec<Option<f64>>,
 }
@@ -165,14 +165,14 @@ pub struct DelaySystemOutcome {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
     /// The largest delay each method proves.
-    pub max_tau: MaxTau,
+    pub max_tau: SystemMaxTau,
     /// The exact analysis (flattened: its keys are this object's): the margin, every
     /// imaginary-axis crossing, the stability windows.
     #[serde(flatten)]
     pub exact: DelayMarginReport,
     /// The certified delays over the exact margin; `None` without an order, or with `tau`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub ratio_to_exact: Option<Ratios>,
+    pub ratio_to_exact: Option<SystemRatios>,
     /// The search of each order `0..=N` from h = 0; `None` without an order, or with `tau`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<OrderReport>>,
@@ -182,7 +182,7 @@ pub struct DelaySystemOutcome {
     pub bessel_legendre_windows: Option<Vec<Vec<WindowReport>>>,
     /// With a delay `tau`: the verdicts at that delay (the searches are not run).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub at_tau: Option<AtTau>,
+    pub at_tau: Option<SystemAtTau>,
     /// With an order: the balancing of the LMIs (`null` when solved on the data as given).
     #[serde(skip_serializing_if = "LmiData::is_not_applicable")]
     pub balancing: LmiData,
@@ -202,7 +202,7 @@ pub struct DelaySystemOutcome {
 
 /// The verdicts at one delay `tau`.
 #[derive(Debug, Clone, Serialize)]
-pub struct AtTau {
+pub struct SystemAtTau {
     /// The delay tested \[s\].
     pub tau: f64,
     /// From the exact stability windows: asymptotically stable at `tau` (`null`: not decided,
@@ -295,14 +295,14 @@ pub fn delay_system(request: &DelaySystemRequest) -> Result<DelaySystemOutcome, 
     });
     Ok(DelaySystemOutcome {
         source: None,
-        max_tau: MaxTau {
+        max_tau: SystemMaxTau {
             exact: exact.max_tau(),
             bessel_legendre: searched.then(|| levels.iter().map(|m| m.certified).collect()),
             time_varying: varying_max,
         },
         time_varying: varying_details,
         falsification,
-        ratio_to_exact: searched.then(|| Ratios { bessel_legendre: levels.iter().map(MaxDelay::ratio_to_exact).collect() }),
+        ratio_to_exact: searched.then(|| SystemRatios { bessel_legendre: levels.iter().map(MaxDelay::ratio_to_exact).collect() }),
         bessel_legendre: searched.then(|| levels.iter().map(OrderReport::from).collect()),
         bessel_legendre_windows: windows.map(|w| w.iter().map(|row| row.iter().map(WindowReport::from).collect()).collect()),
         balancing: match (with_lkf, balancing) {
@@ -324,7 +324,7 @@ fn verdicts_at(
     tau: f64,
     exact: &DelayMarginReport,
     settings: &LkfSettings,
-) -> Result<AtTau, AppError> {
+) -> Result<SystemAtTau, AppError> {
     let exact_stable = if exact.marginal_at_zero { None } else { exact.is_stable_at(tau) };
     let window = exact.stability_windows.iter().copied().find(|w| tau > w.start && w.end.is_none_or(|e| tau < e));
     let mut verdicts = Vec::with_capacity(max_order + 1);
@@ -359,5 +359,5 @@ fn verdicts_at(
             number(tau)
         )
     });
-    Ok(AtTau { tau, exact_stable, window, bessel_legendre: verdicts, note })
+    Ok(SystemAtTau { tau, exact_stable, window, bessel_legendre: verdicts, note })
 }

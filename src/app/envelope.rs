@@ -311,7 +311,7 @@ pub fn max_envelope_tau(
     let floor = ENVELOPE_FLOOR * upper.0;
     let own = scenario.0.tau;
     let bisect = |pass: f64, fail: f64, passes: &mut dyn FnMut(f64) -> Result<bool, AppError>| {
-        crate::lkf::bisect_between(pass, fail, |lo, hi| hi - lo <= ENVELOPE_REL_TOL * hi, passes)
+        crate::search::bisect_between(pass, fail, |lo, hi| hi - lo <= ENVELOPE_REL_TOL * hi, passes).map(|b| b.pass)
     };
     if !passes(top)? {
         if own > floor && own < top {

@@ -23,7 +23,7 @@ use serde::Serialize;
 use crate::app::AppError;
 use crate::sim::figures::{curves_figure, Curve};
 use crate::sim::rng::SplitMix64;
-use crate::sim::{self, Scenario, SimError, Verdict};
+use crate::sim::{self, RunVerdict, Scenario, SimError};
 
 /// Largest number of runs accepted.
 pub const MAX_RUNS: usize = 100_000;
@@ -171,7 +171,7 @@ pub struct RunRow {
     /// The channel's seed (`Scenario::seed`).
     pub seed: u64,
     /// Converged, bounded or diverged.
-    pub verdict: Verdict,
+    pub verdict: RunVerdict,
     /// Max over vehicles of the ultimate position bound \[m\]; `null` if the run blew up first.
     pub ultimate_position_error_m: Option<f64>,
     /// Max over vehicles of |τ_u|, |τ_v|, |τ_r| [N, N, N m].
@@ -278,7 +278,7 @@ impl MonteCarloOutcome {
 
     /// The ultimate position errors of the runs that did not diverge, in run order.
     pub fn ultimate_errors(&self) -> Vec<f64> {
-        self.rows.iter().filter(|r| r.verdict != Verdict::Diverged).filter_map(|r| r.ultimate_position_error_m).collect()
+        self.rows.iter().filter(|r| r.verdict != RunVerdict::Diverged).filter_map(|r| r.ultimate_position_error_m).collect()
     }
 }
 
@@ -365,7 +365,7 @@ pub fn monte_carlo(request: &MonteCarloRequest, progress: &(dyn Fn(usize) + Sync
     );
     let rows = rows?;
     let mut envelope = envelope;
-    let diverged = rows.iter().filter(|r| r.verdict == Verdict::Diverged).count();
+    let diverged = rows.iter().filter(|r| r.verdict == RunVerdict::Diverged).count();
     let mut peak_thrust = [0.0f64; 3];
     for r in &rows {
         for (p, t) in peak_thrust.iter_mut().zip(r.peak_thrust) {
@@ -373,13 +373,14 @@ pub fn monte_carlo(request: &MonteCarloRequest, progress: &(dyn Fn(usize) + Sync
         }
     }
     if let Some(bound) = envelope.ultimate_bound_m {
-        envelope.runs_exceeding =
-            Some(rows.iter().filter(|r| r.verdict == Verdict::Diverged || r.ultimate_position_error_m.is_none_or(|e| e > bound)).count());
+        envelope.runs_exceeding = Some(
+            rows.iter().filter(|r| r.verdict == RunVerdict::Diverged || r.ultimate_position_error_m.is_none_or(|e| e > bound)).count(),
+        );
     }
     if let (Some(p), Some(v), Some(t)) = (envelope.position_error_max_m, envelope.velocity_error_max_m_s, envelope.thrust_max) {
         // The simulator's peaks are taken on its RK4 grid, the bounds hold for all t.
         let outside = |r: &RunRow| {
-            r.verdict == Verdict::Diverged
+            r.verdict == RunVerdict::Diverged
                 || r.peak_position_error_m > p
                 || r.peak_velocity_error_m_s > v
                 || r.peak_thrust.iter().zip([t.surge, t.sway, t.yaw]).any(|(peak, bound)| *peak > bound)

@@ -93,7 +93,7 @@ impl SwitchingDesignRequest {
 
 /// The verified solve at the requested delay.
 #[derive(Debug, Clone, Serialize)]
-pub struct AtTau {
+pub struct SetAtTau {
     /// The requested delay \[s\].
     pub tau: f64,
     /// The common functional holds for every constant delay in `[0, tau]` (verified).
@@ -133,7 +133,7 @@ pub struct SwitchingDesignOutcome {
     /// The searches of `margin --graphs` at the designed gains; `None` without gains.
     pub details: Option<SwitchingDetails>,
     /// The verified solve at the requested delay; `None` without gains.
-    pub at_tau: Option<AtTau>,
+    pub at_tau: Option<SetAtTau>,
     /// What the search did.
     pub search: SearchReport,
     /// The conclusion and remarks (search box, untried grid points).
@@ -235,7 +235,7 @@ fn recheck(
     let loops = set_loops(&request.graphs, gains.kp, gains.kv, request.variation.tau_min, settings.h_cap)?;
     let range = DelayRange::new(request.variation.tau_min, request.tau, request.variation.rate)?;
     let at = check_common(&loops.systems, order, &range, settings)?;
-    out.at_tau = Some(AtTau { tau: request.tau, certified: at.certified, verdict: at.verdict.to_string(), margin: at.margin });
+    out.at_tau = Some(SetAtTau { tau: request.tau, certified: at.certified, verdict: at.verdict.to_string(), margin: at.margin });
     out.certified = at.certified;
     let star = tau_star.map_or("none".to_string(), |t| format!("{t:.9}"));
     out.notes.push(if at.certified {

@@ -12,7 +12,7 @@
 use nalgebra::DMatrix;
 use serde::Serialize;
 
-use crate::lkf::{bisect_between, check_bessel_legendre, DelayRoute, LkfCheck, LkfError, LkfSettings, LkfSystem};
+use crate::lkf::{check_bessel_legendre, DelayRoute, LkfCheck, LkfError, LkfSettings, LkfSystem};
 use crate::Graph;
 
 /// The bisection on α stops when `hi − lo ≤ DECAY_REL_TOL · hi`.
@@ -107,6 +107,6 @@ pub(crate) fn decay_search<E>(exact_alpha: f64, mut certifies: impl FnMut(f64) -
         solves += 1;
         certifies(alpha)
     };
-    let lo = bisect_between(0.0, near, |lo, hi| hi - lo <= DECAY_REL_TOL * hi, counted)?;
+    let lo = crate::search::bisect_between(0.0, near, |lo, hi| hi - lo <= DECAY_REL_TOL * hi, counted)?.pass;
     Ok((Some(lo), solves))
 }

@@ -673,35 +673,9 @@ impl MaxDelay {
     }
 }
 
-/// Bisection steps at most in one search (the tolerance stops it long before: 2⁻¹⁰⁰ relative).
-pub const MAX_BISECTIONS: usize = 100;
-
 /// A search whose every test failed stops once `h` is below this fraction of the upper bracket:
 /// nothing that small is worth certifying (the LMI's margin, not the system, is then at fault).
 pub const MIN_RELATIVE_DELAY: f64 = 1e-6;
-
-/// Bisects between `pass` (a point that passed, or a bracket end taken as one) and `fail` (a point
-/// that failed, or a bracket end taken as one), on either side of it, until `done(pass, fail)` or
-/// [`MAX_BISECTIONS`] steps; `passes` solves and verifies. Returns the last `pass`.
-pub(crate) fn bisect_between<E>(
-    mut pass: f64,
-    mut fail: f64,
-    done: impl Fn(f64, f64) -> bool,
-    mut passes: impl FnMut(f64) -> Result<bool, E>,
-) -> Result<f64, E> {
-    for _ in 0..MAX_BISECTIONS {
-        if done(pass, fail) {
-            break;
-        }
-        let h = 0.5 * (pass + fail);
-        if passes(h)? {
-            pass = h;
-        } else {
-            fail = h;
-        }
-    }
-    Ok(pass)
-}
 
 /// One order's search for the largest certified `h`: every solve is recorded, the last `h` that
 /// passed verification is the certified value, nothing untested is ever claimed.
@@ -744,7 +718,7 @@ impl<'a> DelaySearch<'a> {
     fn bisect(&mut self, lo: f64, hi: f64) -> Result<(), LkfError> {
         let smallest = MIN_RELATIVE_DELAY * hi;
         let tol = self.settings.rel_tol;
-        bisect_between(lo, hi, |lo, hi| hi - lo <= tol * hi || (lo == 0.0 && hi < smallest), |h| self.passes(h))?;
+        crate::search::bisect_between(lo, hi, |lo, hi| hi - lo <= tol * hi || (lo == 0.0 && hi < smallest), |h| self.passes(h))?;
         Ok(())
     }
 

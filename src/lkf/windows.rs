@@ -35,7 +35,7 @@
 use std::time::Instant;
 
 use crate::delay::DelayMarginReport;
-use crate::lkf::{bisect_between, check_bessel_legendre, LkfError, LkfSettings, LkfSystem, MaxDelay};
+use crate::lkf::{check_bessel_legendre, LkfError, LkfSettings, LkfSystem, MaxDelay};
 
 /// Points of the coarse scan of a window with no seed from the previous order.
 pub(super) const WINDOW_SCAN_POINTS: usize = 7;
@@ -141,7 +141,8 @@ impl WindowSearch<'_> {
                 fail = probe;
             }
         }
-        bisect_between(pass, fail, |pass, fail| (pass - fail).abs() <= tol * pass.max(fail), |h| self.passes(h))
+        crate::search::bisect_between(pass, fail, |pass, fail| (pass - fail).abs() <= tol * pass.max(fail), |h| self.passes(h))
+            .map(|b| b.pass)
     }
 
     /// The previous order's interval, if both its ends pass at this order.

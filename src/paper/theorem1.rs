@@ -277,7 +277,7 @@ impl Formulation {
 
 /// Settings of the weight search.
 #[derive(Debug, Clone)]
-pub struct SearchSettings {
+pub struct WeightSearchSettings {
     /// Which LMI to solve (default: the exact reduction).
     pub formulation: Formulation,
     /// Margin to prove, relative to `P0 ⪯ I` (see [`DEFAULT_MIN_MARGIN`]).
@@ -286,7 +286,7 @@ pub struct SearchSettings {
     pub solver: SolverSettings,
 }
 
-impl Default for SearchSettings {
+impl Default for WeightSearchSettings {
     fn default() -> Self {
         Self { formulation: Formulation::Reduced, min_margin: DEFAULT_MIN_MARGIN, solver: SolverSettings::default() }
     }
@@ -324,7 +324,7 @@ impl WeightSearch {
 
 /// Searches `(k1, k2, k3)` for the given `Kp, Kv`: maximize t subject to `P0 ⪯ I`, `P ⪰ t I`,
 /// `P E + Eᵀ P ⪯ −t I` (module docs), in the chosen formulation.
-pub fn search_weights(graph: &Graph, kp: f64, kv: f64, settings: &SearchSettings) -> Result<WeightSearch, Theorem1Error> {
+pub fn search_weights(graph: &Graph, kp: f64, kv: f64, settings: &WeightSearchSettings) -> Result<WeightSearch, Theorem1Error> {
     let min_margin = settings.min_margin;
     if !(min_margin.is_finite() && min_margin > 0.0 && min_margin <= 1.0) {
         return Err(Theorem1Error::BadMinMargin(min_margin));
@@ -442,11 +442,11 @@ fn interval_note(kp: f64, kv: f64, (k1, k2, k3): (f64, f64, f64), h_range: (f64,
 /// Theorem 1 for a graph and gains: checks the given (k1, k2, k3), or searches them when all
 /// three are absent (exact reduction, then rebuilt and re-checked on the 2n×2n matrices).
 pub fn check(graph: &Graph, gains: &Gains) -> Result<CheckReport, Theorem1Error> {
-    check_with(graph, gains, &SearchSettings::default())
+    check_with(graph, gains, &WeightSearchSettings::default())
 }
 
 /// [`check`] with explicit search settings.
-pub fn check_with(graph: &Graph, gains: &Gains, settings: &SearchSettings) -> Result<CheckReport, Theorem1Error> {
+pub fn check_with(graph: &Graph, gains: &Gains, settings: &WeightSearchSettings) -> Result<CheckReport, Theorem1Error> {
     gains.validate()?;
     let (kp, kv) = (gains.kp, gains.kv);
     let given = [("k1", gains.k1), ("k2", gains.k2), ("k3", gains.k3)];

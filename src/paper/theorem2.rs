@@ -504,7 +504,7 @@ impl Default for MaxDelayOptions {
 
 /// The largest delay Theorem 2 (C1–C2) certifies for given `Kp`, `Kv`, and its certificate.
 #[derive(Clone, Debug)]
-pub struct MaxDelay {
+pub struct Theorem2MaxDelay {
     /// The certified delay τ* (verified by the rebuilt conditions), `None` if none.
     pub tau: Option<f64>,
     /// The SDP's optimum `γ* = 1/τ²` (before any back-off, see `notes`).
@@ -536,7 +536,7 @@ pub struct MaxDelay {
     pub notes: Vec<String>,
 }
 
-impl MaxDelay {
+impl Theorem2MaxDelay {
     /// `ρ1` that C3 needs if the certificate is rescaled to a given `r` (scaling invariance:
     /// `(P', Q, r) → α(P', Q, r)`, α = r τ*): `τ*(r + α²‖P'N‖²) s`.
     pub fn rho1_needed_at(&self, r: f64) -> Option<f64> {
@@ -558,7 +558,7 @@ impl MaxDelay {
 /// (the solver's point is only accurate to its tolerances), τ is backed off by relative steps
 /// of 1e-6 … 1e-2 with the same certificate (every τ term of C1 is PSD, so C1 only improves)
 /// and the first τ that verifies is reported, with a note.
-pub fn max_delay(graph: &Graph, kp: f64, kv: f64, phi_sq_max: f64, opts: &MaxDelayOptions) -> Result<MaxDelay, Theorem2Error> {
+pub fn max_delay(graph: &Graph, kp: f64, kv: f64, phi_sq_max: f64, opts: &MaxDelayOptions) -> Result<Theorem2MaxDelay, Theorem2Error> {
     Gains::pd(kp, kv).validate()?;
     size_check(graph)?;
     let data = Theorem2Data::new(graph, kp, kv);
@@ -585,7 +585,7 @@ pub fn max_delay(graph: &Graph, kp: f64, kv: f64, phi_sq_max: f64, opts: &MaxDel
     let solver = solver_info(&sol);
     let mut notes = Vec::new();
     let phi_sq = phi_sq_max;
-    let mut out = MaxDelay {
+    let mut out = Theorem2MaxDelay {
         tau: None,
         gamma: None,
         p_prime: None,
@@ -738,7 +738,7 @@ pub fn feasible_at(graph: &Graph, kp: f64, kv: f64, tau: f64, opts: &MaxDelayOpt
 
 /// Result of [`bisect_max_delay`].
 #[derive(Clone, Debug)]
-pub struct Bisection {
+pub struct Theorem2Bisection {
     /// Largest τ found feasible (`None`: not even `TAU_MIN`).
     pub tau: Option<f64>,
     /// Smallest τ found infeasible above it.
@@ -757,7 +757,7 @@ pub const TAU_MIN: f64 = 1e-6;
 /// `(P', Q, r) → α(P', Q, r)`), every τ-dependent term of C1 and C2 (`τ r S`,
 /// `(τ/r)XXᵀ`, `τ r C2m`) is positive semidefinite, so a point `(P', Q)` feasible at τ2 is
 /// feasible, with the same margins, at every τ1 < τ2: the feasible set of τ is an interval.
-pub fn bisect_max_delay(graph: &Graph, kp: f64, kv: f64, rel_tol: f64, opts: &MaxDelayOptions) -> Result<Bisection, Theorem2Error> {
+pub fn bisect_max_delay(graph: &Graph, kp: f64, kv: f64, rel_tol: f64, opts: &MaxDelayOptions) -> Result<Theorem2Bisection, Theorem2Error> {
     if !(rel_tol > 0.0 && rel_tol < 1.0) {
         return Err(Theorem2Error::BadTolerance(rel_tol));
     }
@@ -789,17 +789,10 @@ pub fn bisect_max_delay(graph: &Graph, kp: f64, kv: f64, rel_tol: f64, opts: &Ma
             }
         }
     }
-    if let (Some(mut l), Some(mut h)) = (lo, hi) {
-        while h - l > rel_tol * l {
-            let mid = 0.5 * (l + h);
-            if feas(mid)? {
-                l = mid
-            } else {
-                h = mid
-            }
-        }
-        lo = Some(l);
-        hi = Some(h);
+    if let (Some(l), Some(h)) = (lo, hi) {
+        let b = crate::search::bisect_between(l, h, |l, h| h - l <= rel_tol * l, &mut feas)?;
+        lo = Some(b.pass);
+        hi = Some(b.fail);
     }
-    Ok(Bisection { tau: lo, tau_infeasible: hi, solves })
+    Ok(Theorem2Bisection { tau: lo, tau_infeasible: hi, solves })
 }

@@ -1,7 +1,7 @@
 use std::fmt::Write;
 
 use super::{opt6, Render};
-use crate::app::delay_system::{AtTau, DelaySystemOutcome, LmiData};
+use crate::app::delay_system::{DelaySystemOutcome, LmiData, SystemAtTau};
 use crate::delay::{windows_text, DelayMargin, DelayMarginReport};
 use crate::lkf::WindowReport;
 use crate::lkf::{MaxDelay, UpperBracket};
@@ -159,7 +159,7 @@ fn windows_table(windows: &[Vec<WindowReport>]) -> String {
 }
 
 /// The verdicts at one delay.
-fn at_tau_table(at: &AtTau) -> String {
+fn at_tau_table(at: &SystemAtTau) -> String {
     let mut s = String::new();
     let exact = match (at.exact_stable, at.window) {
         (Some(true), Some(w)) => format!("STABLE (stability window {})", windows_text(&[w], 6)),

@@ -2,7 +2,11 @@
 //! parallel, Nelder–Mead from its best points, and the screened variant for an expensive
 //! objective under a cheap upper bound. It knows nothing about what it maximizes.
 
+mod bisect;
 mod gains;
+
+pub(crate) use bisect::bisect_between;
+pub use bisect::MAX_BISECTIONS;
 
 pub use gains::{
     screened_search, search, DesignError, Point, Progress, Refinement, ScreenSettings, ScreenedResult, SearchBox, SearchResult,

@@ -38,7 +38,7 @@ pub use scenario::{
     MAX_UNCERTAINTY,
 };
 pub use step_check::{rk4_amplification, StepCheck, MAX_CHECKED_STATES};
-pub use summary::{Summary, VehicleSummary, Verdict};
+pub use summary::{RunVerdict, Summary, VehicleSummary};
 pub use target::{AxisBasis, BasisKind, BasisTerm};
 pub use topology::{Switching, Topology, TopologyReport};
 pub use vehicle::VehicleParams;

@@ -103,7 +103,7 @@ impl PPrime {
     }
 }
 
-/// Verdict thresholds (see [`super::Verdict`]).
+/// The run verdict's thresholds (see [`super::RunVerdict`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Thresholds {

@@ -4,7 +4,7 @@
 //! `‖v_i − v0‖` (Euclidean norms in the horizontal plane, earth frame, current target state).
 //! The ultimate bound is the maximum over the last 20% of the horizon, `t ≥ 0.8 T`.
 //!
-//! Verdict (thresholds in [`super::Thresholds`], scenario field `verdict`):
+//! The run verdict ([`RunVerdict`]; thresholds in [`super::Thresholds`], scenario field `verdict`):
 //! - `diverged`: a state became non-finite, or the ultimate position bound exceeds both the
 //!   position threshold and `growth` × the peak position error over `t < 0.8 T` (the errors were
 //!   still setting records at the end of the horizon);
@@ -22,7 +22,7 @@ use super::scenario::Thresholds;
 /// The outcome class of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Verdict {
+pub enum RunVerdict {
     /// The ultimate position and velocity bounds are within their thresholds.
     Converged,
     /// Neither converged nor diverged: the errors stayed bounded over the horizon.
@@ -31,18 +31,18 @@ pub enum Verdict {
     Diverged,
 }
 
-impl Verdict {
+impl RunVerdict {
     /// Exit-code meaning: converged and bounded are successes.
     pub fn is_success(self) -> bool {
-        self != Verdict::Diverged
+        self != RunVerdict::Diverged
     }
 
     /// The JSON name: `converged`, `bounded`, `diverged`.
     pub fn as_str(self) -> &'static str {
         match self {
-            Verdict::Converged => "converged",
-            Verdict::Bounded => "bounded",
-            Verdict::Diverged => "diverged",
+            RunVerdict::Converged => "converged",
+            RunVerdict::Bounded => "bounded",
+            RunVerdict::Diverged => "diverged",
         }
     }
 }
@@ -76,7 +76,7 @@ pub struct VehicleSummary {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
     /// The outcome class of the run.
-    pub verdict: Verdict,
+    pub verdict: RunVerdict,
     /// One sentence: why this verdict.
     pub reason: String,
     /// The scenario's tracking law.
@@ -184,12 +184,12 @@ impl Metrics {
     }
 
     /// The verdict and its reason.
-    pub(super) fn verdict(&self, thresholds: &Thresholds) -> (Verdict, String, Option<f64>, Option<f64>) {
+    pub(super) fn verdict(&self, thresholds: &Thresholds) -> (RunVerdict, String, Option<f64>, Option<f64>) {
         let max = |f: fn(&VehicleSummary) -> Option<f64>| self.per_vehicle.iter().map(f).try_fold(0.0f64, |acc, v| v.map(|v| acc.max(v)));
         let (ubp_opt, ubv_opt) = (max(|s| s.ultimate_position_bound), max(|s| s.ultimate_velocity_bound));
         if let Some(t) = self.nonfinite_at {
             return (
-                Verdict::Diverged,
+                RunVerdict::Diverged,
                 format!("a state became non-finite or exceeded 1e12 at t = {t}: the run stopped there"),
                 ubp_opt,
                 ubv_opt,
@@ -199,7 +199,7 @@ impl Metrics {
         let early = self.early_peak_position.iter().copied().fold(0.0, f64::max);
         if ubp > thresholds.position && ubp > thresholds.growth * early {
             return (
-                Verdict::Diverged,
+                RunVerdict::Diverged,
                 format!(
                     "the position error over the last 20% of the horizon ({ubp:.4} m) exceeds {} x its \
                      peak before ({early:.4} m): still growing",
@@ -211,7 +211,7 @@ impl Metrics {
         }
         if ubp <= thresholds.position && ubv <= thresholds.velocity {
             return (
-                Verdict::Converged,
+                RunVerdict::Converged,
                 format!(
                     "over the last 20% of the horizon every position error is <= {ubp:.3e} m (threshold {}) \
                      and every velocity error <= {ubv:.3e} m/s (threshold {})",
@@ -222,7 +222,7 @@ impl Metrics {
             );
         }
         (
-            Verdict::Bounded,
+            RunVerdict::Bounded,
             format!(
                 "errors stay bounded but above the convergence thresholds: ultimate bounds {ubp:.4} m and \
                  {ubv:.4} m/s (thresholds {} m, {} m/s); peak position error before 0.8 T was {early:.4} m",
@@ -239,7 +239,7 @@ mod tests {
     use super::*;
 
     /// Feeds one vehicle's error history e(t) on t = 0, 0.1, …, 100 and returns the verdict.
-    fn verdict_of(e: impl Fn(f64) -> (f64, f64)) -> (Verdict, Option<f64>) {
+    fn verdict_of(e: impl Fn(f64) -> (f64, f64)) -> (RunVerdict, Option<f64>) {
         let mut m = Metrics::new(1, 100.0);
         for k in 0..=1000 {
             let t = k as f64 * 0.1;
@@ -253,19 +253,19 @@ mod tests {
     #[test]
     fn verdicts_follow_the_documented_thresholds() {
         let (v, ubp) = verdict_of(|t| (40.0 * (-0.2 * t).exp(), 5.0 * (-0.2 * t).exp()));
-        assert_eq!(v, Verdict::Converged);
+        assert_eq!(v, RunVerdict::Converged);
         // The ultimate bound is the maximum over t >= 80: the value at t = 80.
         assert!((ubp.unwrap() - 40.0 * (-16.0f64).exp()).abs() < 1e-15);
         // Settles into a persistent oscillation of 0.5 m: bounded.
         let (v, ubp) = verdict_of(|t| (0.5 * (0.3 * t).sin().abs() + 40.0 * (-0.5 * t).exp(), 0.05));
-        assert_eq!(v, Verdict::Bounded);
+        assert_eq!(v, RunVerdict::Bounded);
         assert!((ubp.unwrap() - 0.5).abs() < 1e-3);
         // Position fine, velocity above its threshold: bounded, not converged.
-        assert_eq!(verdict_of(|_| (0.01, 0.2)).0, Verdict::Bounded);
+        assert_eq!(verdict_of(|_| (0.01, 0.2)).0, RunVerdict::Bounded);
         // Still growing at the end: diverged.
-        assert_eq!(verdict_of(|t| (1.0 + 0.05 * t, 0.0)).0, Verdict::Diverged);
+        assert_eq!(verdict_of(|t| (1.0 + 0.05 * t, 0.0)).0, RunVerdict::Diverged);
         // Growth that has not overtaken the initial transient: bounded (documented limitation).
-        assert_eq!(verdict_of(|t| (40.0 * (-t).exp() + 0.05 * (0.05 * t).exp(), 0.0)).0, Verdict::Bounded);
+        assert_eq!(verdict_of(|t| (40.0 * (-t).exp() + 0.05 * (0.05 * t).exp(), 0.0)).0, RunVerdict::Bounded);
     }
 
     #[test]
@@ -277,7 +277,7 @@ mod tests {
         }
         m.nonfinite_at = Some(10.0);
         let (v, reason, ubp, ubv) = m.verdict(&Thresholds::default());
-        assert_eq!(v, Verdict::Diverged);
+        assert_eq!(v, RunVerdict::Diverged);
         assert!(reason.contains("t = 10") && ubp.is_none() && ubv.is_none(), "{reason}");
     }
 }

@@ -22,7 +22,7 @@ use lmi::Problem;
 use serde::Serialize;
 
 use crate::lkf::shifted;
-use crate::lkf::{add_bessel_legendre, bisect_between, LkfError, LkfSettings, LkfSystem};
+use crate::lkf::{add_bessel_legendre, LkfError, LkfSettings, LkfSystem};
 
 /// How the dwell-time search runs.
 #[derive(Clone, Debug)]
@@ -108,7 +108,8 @@ fn smallest_mu(systems: &[LkfSystem], order: usize, h: f64, alpha: f64, settings
     } else {
         // ln μ: passes at ln mu_max, fails at 0; `bisections` halvings of that bracket.
         let width = settings.mu_max.ln() / 2f64.powi(settings.bisections as i32);
-        let ln_mu = bisect_between(settings.mu_max.ln(), 0.0, |p, f| p - f <= width * (1.0 + 1e-12), |v| test(v.exp()))?;
+        let ln_mu =
+            crate::search::bisect_between(settings.mu_max.ln(), 0.0, |p, f| p - f <= width * (1.0 + 1e-12), |v| test(v.exp()))?.pass;
         Some(ln_mu.exp())
     };
     Ok(DwellPoint { alpha, mu, dwell_time: mu.map(|m| m.ln() / (2.0 * alpha)), solves })

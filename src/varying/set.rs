@@ -276,15 +276,11 @@ pub fn max_set_tau_max(
     let known = known.filter(|&k| k > tau_min && k < upper);
     search(&mut run, known, active)?;
     if let Some(k) = known.filter(|_| !run.tested.iter().any(|t| t.1)) {
-        // Nothing above `known` passed: it was only assumed.
-        let mut b = Bracket::new(tau_min, k);
-        let mut t = k;
-        for _ in 0..crate::lkf::MAX_BISECTIONS {
-            b.record(t, run.test(t, false, active)?);
-            if run.done(b.lo, b.hi) {
-                break;
-            }
-            t = 0.5 * (b.lo + b.hi);
+        // Nothing above `known` passed: it was only assumed. Tested now; when it fails, the
+        // bisection below it (everything above it failed already).
+        if run.test(k, false, active)? != SetOutcome::Certified {
+            let done = run.stopping_rule();
+            crate::search::bisect_between(tau_min, k, done, |t| Ok::<_, TvdError>(run.test(t, false, active)? == SetOutcome::Certified))?;
         }
     }
     Ok(run.finish())
@@ -403,8 +399,15 @@ impl<'a> Run<'a> {
 
     /// The bracket `[p, f]` is closed.
     fn done(&self, p: f64, f: f64) -> bool {
+        self.stopping_rule()(p, f)
+    }
+
+    /// When a bisection between a pass `p` and a failure `f` stops: within the relative
+    /// tolerance, or the failure below 10⁻⁶ of the bracket above `tau_min`.
+    fn stopping_rule(&self) -> impl Fn(f64, f64) -> bool + use<> {
         let smallest = self.tau_min + crate::lkf::MIN_RELATIVE_DELAY * (self.upper - self.tau_min);
-        f - p <= self.settings.rel_tol * f.abs() || f <= smallest
+        let rel_tol = self.settings.rel_tol;
+        move |p, f| f - p <= rel_tol * f.abs() || f <= smallest
     }
 
     fn finish(self) -> MaxTauMax {

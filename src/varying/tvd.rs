@@ -763,14 +763,14 @@ pub fn max_common_tau_max_warm(
         }
     }
     let smallest = tau_min + crate::lkf::MIN_RELATIVE_DELAY * (upper - tau_min);
-    crate::lkf::bisect_between(pass, fail, |p, f| f - p <= settings.rel_tol * f.abs() || f <= smallest, &mut test)?;
+    crate::search::bisect_between(pass, fail, |p, f| f - p <= settings.rel_tol * f.abs() || f <= smallest, &mut test)?;
     Ok(MaxTauMax::from_tests(order, tau_min, rate, upper, settings, tested, started))
 }
 
 /// What [`bisect_largest`] found: the largest value that passed, the smallest failure above it,
 /// and every test in order.
 #[derive(Clone, Debug, Default)]
-pub(super) struct Bisection {
+pub(super) struct BisectionTests {
     pub passed: Option<f64>,
     pub failed_above: Option<f64>,
     pub tested: Vec<(f64, bool)>,
@@ -786,9 +786,9 @@ pub(super) fn bisect_largest(
     hi: f64,
     rel_tol: f64,
     mut passes: impl FnMut(f64) -> Result<bool, TvdError>,
-) -> Result<Bisection, TvdError> {
-    let mut out = Bisection::default();
-    let mut test = |v: f64, out: &mut Bisection| -> Result<bool, TvdError> {
+) -> Result<BisectionTests, TvdError> {
+    let mut out = BisectionTests::default();
+    let mut test = |v: f64, out: &mut BisectionTests| -> Result<bool, TvdError> {
         let ok = passes(v)?;
         out.tested.push((v, ok));
         if ok {
@@ -806,7 +806,7 @@ pub(super) fn bisect_largest(
         }
     }
     let smallest = floor + 1e-6 * (hi - floor);
-    crate::lkf::bisect_between(lo, hi, |p, f| f - p <= rel_tol * f.abs() || f <= smallest, |v| test(v, &mut out))?;
+    crate::search::bisect_between(lo, hi, |p, f| f - p <= rel_tol * f.abs() || f <= smallest, |v| test(v, &mut out))?;
     let passed = out.passed;
     out.failed_above = out.tested.iter().filter(|&&(v, ok)| !ok && passed.is_none_or(|p| v > p)).map(|t| t.0).reduce(f64::min);
     Ok(out)
@@ -936,14 +936,14 @@ pub fn max_certified_sampled_delay(
     let mut passes = |tau: f64| Ok(check_time_varying(system, order, &DelayRange::sampled(tau, period, max_drops)?, settings)?.certified);
     let bracket = upper - width;
     let search = if bracket <= 0.0 {
-        Bisection { failed_above: Some(0.0), ..Bisection::default() }
+        BisectionTests { failed_above: Some(0.0), ..BisectionTests::default() }
     } else if passes(0.0)? {
         let mut s = bisect_largest(0.0, bracket, settings.rel_tol, &mut passes)?;
         s.tested.insert(0, (0.0, true));
         s.passed = s.passed.or(Some(0.0));
         s
     } else {
-        Bisection { failed_above: Some(0.0), tested: vec![(0.0, false)], ..Bisection::default() }
+        BisectionTests { failed_above: Some(0.0), tested: vec![(0.0, false)], ..BisectionTests::default() }
     };
     Ok(SampledSearch {
         order,

@@ -38,11 +38,11 @@ impl Criterion for Theorem1 {
         "Theorem 1 margin t (P0 <= I, P > tI, PE + E'P < -tI)"
     }
     fn objective(&self, graph: &Graph, kp: f64, kv: f64, _: &DesignRequest) -> Result<Option<f64>, AppError> {
-        let w = theorem1::search_weights(graph, kp, kv, &theorem1::SearchSettings::default())?;
+        let w = theorem1::search_weights(graph, kp, kv, &theorem1::WeightSearchSettings::default())?;
         Ok(if w.lmi_certified { w.margin } else { None })
     }
     fn complete(&self, graph: &Graph, kp: f64, kv: f64, _: &DesignRequest) -> Result<Designed, AppError> {
-        let w = theorem1::search_weights(graph, kp, kv, &theorem1::SearchSettings::default())?;
+        let w = theorem1::search_weights(graph, kp, kv, &theorem1::WeightSearchSettings::default())?;
         let (k1, k2, k3) = w.weights();
         let margin = w.margin.unwrap_or(f64::NAN);
         let gains = Gains {

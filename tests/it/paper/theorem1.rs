@@ -5,7 +5,7 @@ use crate::common::{self, lambda_max, lambda_min, EnsureInformed, GraphLaw, Pinn
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
-use uuvlmi::paper::theorem1::{self, Formulation, SearchSettings};
+use uuvlmi::paper::theorem1::{self, Formulation, WeightSearchSettings};
 use uuvlmi::render::Render;
 use uuvlmi::{Gains, Graph};
 
@@ -78,8 +78,8 @@ proptest! {
     /// (e.g. H with λ_min ≈ 0.07, λ_max ≈ 1.4 and Kp ≈ 0.7, Kv ≈ 0.77 has optimal margin ≈ 0).
     #[test]
     fn search_formulations_agree_and_certificates_check(g in graph_strategy(), kp in 0.2f64..4.0, kv in 0.2f64..4.0) {
-        let settings = SearchSettings::default();
-        let full = theorem1::search_weights(&g, kp, kv, &SearchSettings { formulation: Formulation::Full, ..Default::default() }).unwrap();
+        let settings = WeightSearchSettings::default();
+        let full = theorem1::search_weights(&g, kp, kv, &WeightSearchSettings { formulation: Formulation::Full, ..Default::default() }).unwrap();
         let reduced = theorem1::search_weights(&g, kp, kv, &settings).unwrap();
         let (tf, tr) = (full.margin.unwrap(), reduced.margin.unwrap());
         // Absolute 5e-8: each solve's optimum is accurate to Clarabel's gap and feasibility
@@ -94,14 +94,20 @@ proptest! {
         }
         prop_assert!(full.lmi_certified, "{}", full.summary);
         prop_assert!(reduced.lmi_certified, "{}", reduced.summary);
+        // Clarabel's feasibility tolerance (1e-8) is relative to the data's scale: in PE + E'P
+        // the unknown P0 (normalized to P0 ≤ I) is multiplied by E, so the margin the solver
+        // reports can exceed the rebuilt one by about 1e-8 ‖E‖ (a recorded case: 1.1e-7 at
+        // ‖E‖_F ≈ 13). P > t I involves no data: the O(1) normalization alone.
+        let e_scale = theorem1::error_matrix(&g, kp, kv).norm().max(1.0);
+        let (lyap_tol, p_tol) = (1e-7 * e_scale, 1e-7);
         for (name, s) in [("full", &full), ("reduced", &reduced)] {
             let ev = theorem1::evaluate(&g, kp, kv, &s.p0);
             let t = s.margin.unwrap();
             // Each certificate, rebuilt on the other route, proves the margin it claims (to the
-            // solver's feasibility tolerance, relative to the O(1) normalization P0 ≤ I).
-            prop_assert!(ev.lyapunov_max_eig <= -t + 1e-7, "{}: full check {} vs t {}", name, ev.lyapunov_max_eig, t);
-            prop_assert!(ev.reduced_lyapunov_max_eig() <= -t + 1e-7, "{}: reduced check {} vs t {}", name, ev.reduced_lyapunov_max_eig(), t);
-            prop_assert!(ev.p_max_eig <= -t + 1e-7 && ev.reduced_p_max_eig <= -t + 1e-7);
+            // solver's feasibility tolerance, scaled as above).
+            prop_assert!(ev.lyapunov_max_eig <= -t + lyap_tol, "{}: full check {} vs t {}", name, ev.lyapunov_max_eig, t);
+            prop_assert!(ev.reduced_lyapunov_max_eig() <= -t + lyap_tol, "{}: reduced check {} vs t {}", name, ev.reduced_lyapunov_max_eig(), t);
+            prop_assert!(ev.p_max_eig <= -t + p_tol && ev.reduced_p_max_eig <= -t + p_tol);
             // Independent rebuild: P0 ⊗ I_n and PE + E'P assembled here, not by the module.
             let n = g.n();
             let p = s.p0.kronecker(&DMatrix::identity(n, n));
@@ -181,7 +187,7 @@ fn indefinite_p_fails_the_positivity_condition() {
 #[test]
 fn bad_min_margin_is_rejected() {
     let g = Graph::path(2, &[0]).unwrap();
-    let s = SearchSettings { min_margin: 0.0, ..Default::default() };
+    let s = WeightSearchSettings { min_margin: 0.0, ..Default::default() };
     assert!(theorem1::search_weights(&g, 1.0, 1.0, &s).unwrap_err().to_string().contains("min_margin"));
 }
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use uuvlmi::app::envelope::{check_envelope, EnvelopeRequest};
 use uuvlmi::robust::Failure;
-use uuvlmi::sim::{simulate_with_progress, Scenario, Verdict};
+use uuvlmi::sim::{simulate_with_progress, RunVerdict, Scenario};
 
 fn scenario(name: &str) -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/scenarios/real-vehicle").join(name);
@@ -25,7 +25,7 @@ fn the_escaping_damping_case_is_refused_and_says_why() {
     // time (over-cancelled quadratic damping is positive feedback).
     let s = scenario("damping-minus-20.json");
     let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
-    assert_eq!(run.summary.verdict, Verdict::Diverged, "{}", run.summary.reason);
+    assert_eq!(run.summary.verdict, RunVerdict::Diverged, "{}", run.summary.reason);
     let out = certify(&s);
     assert!(!out.certified);
     assert_eq!(out.failed, Some(Failure::Envelope), "{:?}", out.reason);
@@ -66,7 +66,7 @@ fn a_certified_envelope_holds_for_plants_drawn_from_its_box() {
         s.plant = s.nominal.perturbed(&mismatch).unwrap();
         s.mismatch = mismatch;
         let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
-        assert_eq!(run.summary.verdict, Verdict::Converged, "{draw:?}: {}", run.summary.reason);
+        assert_eq!(run.summary.verdict, RunVerdict::Converged, "{draw:?}: {}", run.summary.reason);
         for v in &run.summary.vehicles {
             // The simulator's errors are measured on the RK4 grid, the bounds hold for all t.
             assert!(
@@ -115,7 +115,7 @@ fn partial_cancellation_keeps_the_over_cancelled_plant_bounded() {
     let mut s = scenario("damping-minus-20.json");
     s.cancellation = 0.7;
     let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
-    assert_ne!(run.summary.verdict, Verdict::Diverged, "{}", run.summary.reason);
+    assert_ne!(run.summary.verdict, RunVerdict::Diverged, "{}", run.summary.reason);
     let ultimate = run.summary.ultimate_position_bound.unwrap();
     assert!(ultimate < 1.0, "lim sup {ultimate} m");
     // The envelope certificate bounds the uncancelled forces as a residual (it does not use
@@ -182,7 +182,7 @@ fn a_target_at_rest_on_one_axis_is_certified_with_that_axis_bound_zero() {
     let moving = certify(&scenario("near-formation.json")).ultimate_bound.unwrap();
     assert!(ultimate.position_m <= moving.position_m * (1.0 + 1e-6), "{} > {}", ultimate.position_m, moving.position_m);
     let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
-    assert_eq!(run.summary.verdict, Verdict::Converged, "{}", run.summary.reason);
+    assert_eq!(run.summary.verdict, RunVerdict::Converged, "{}", run.summary.reason);
     for v in &run.summary.vehicles {
         assert!(v.ultimate_position_bound.unwrap() <= ultimate.position_m);
     }

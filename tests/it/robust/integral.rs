@@ -11,7 +11,7 @@ use uuvlmi::app::check::CheckRequest;
 use uuvlmi::app::performance::PerformanceRequest;
 use uuvlmi::delay::{exact_delay_margin, rightmost_roots};
 use uuvlmi::lkf::LkfSystem;
-use uuvlmi::sim::{simulate, Scenario, Verdict};
+use uuvlmi::sim::{simulate, RunVerdict, Scenario};
 use uuvlmi::{Gains, Graph};
 
 fn ring() -> Graph {
@@ -110,7 +110,7 @@ fn integral_action_takes_out_most_of_a_currents_steady_error() {
     let without = simulate(&current_scenario(0.0, 0.6)).unwrap();
     let with = simulate(&current_scenario(0.1, 0.6)).unwrap();
     for run in [&without, &with] {
-        assert_eq!(run.summary.verdict, Verdict::Bounded, "{}", run.summary.reason);
+        assert_eq!(run.summary.verdict, RunVerdict::Bounded, "{}", run.summary.reason);
     }
     let (e0, e1) = (without.summary.ultimate_position_bound.unwrap(), with.summary.ultimate_position_bound.unwrap());
     assert!(e1 < 0.5 * e0, "with ki: {e1} m, without: {e0} m");
@@ -133,7 +133,7 @@ fn the_shipped_robust_fleet_stays_within_half_a_metre_and_keeps_its_certificate(
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/bluerov2-fleet-robust.json");
     let request = MonteCarloRequest::from_path(&path, 24, 7).unwrap().with_envelope(false);
     let out = monte_carlo(&request, &|_| {}).unwrap();
-    assert_eq!(out.diverged, 0, "{:?}", out.rows.iter().filter(|r| r.verdict == Verdict::Diverged).map(|r| r.index).collect::<Vec<_>>());
+    assert_eq!(out.diverged, 0, "{:?}", out.rows.iter().filter(|r| r.verdict == RunVerdict::Diverged).map(|r| r.index).collect::<Vec<_>>());
     let worst = out.ultimate_position_error.as_ref().unwrap().worst_m;
     assert!(worst <= 0.5, "worst ultimate error {worst} m");
     let fleet = Scenario::from_path(&path).unwrap();

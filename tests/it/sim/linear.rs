@@ -13,7 +13,7 @@ use std::path::Path;
 
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
-use uuvlmi::sim::{self, Estimator, Scenario, Verdict};
+use uuvlmi::sim::{self, Estimator, RunVerdict, Scenario};
 use uuvlmi::{Gains, Graph};
 
 /// A scenario with three vehicles at nontrivial headings and yaw rates (so R(ψ) is exercised).
@@ -267,11 +267,11 @@ fn errors_converge_just_below_the_exact_delay_margin_and_grow_just_above() {
     // stops at the 1e12 blow-up guard or ends far above its start).
     let duration = 200.0;
     let (below, t, e) = margin_run(0.95 * margin, duration);
-    assert_eq!(below.verdict, Verdict::Converged, "{}", below.reason);
+    assert_eq!(below.verdict, RunVerdict::Converged, "{}", below.reason);
     assert!(window_max(&t, &e, 0.8 * duration, duration) < 1e-3 * window_max(&t, &e, 0.0, 0.2 * duration));
 
     let (above, t, e) = margin_run(1.05 * margin, duration);
-    assert_eq!(above.verdict, Verdict::Diverged, "{}", above.reason);
+    assert_eq!(above.verdict, RunVerdict::Diverged, "{}", above.reason);
     let last = t.len() - 1;
     assert!(window_max(&t, &e, t[last] - 20.0, t[last]) > 1e3 * window_max(&t, &e, 0.0, 20.0), "{}", above.reason);
 }
@@ -285,5 +285,5 @@ fn validate_runs_the_default_scenario() {
     assert!(summary.verdict.is_success(), "{}", summary.reason);
     // Far beyond the margin of this loop the same call reports divergence.
     let summary = sim::validate(&graph, &gains, sim::Law::Theorem2, 2.0).unwrap();
-    assert_eq!(summary.verdict, Verdict::Diverged, "{}", summary.reason);
+    assert_eq!(summary.verdict, RunVerdict::Diverged, "{}", summary.reason);
 }

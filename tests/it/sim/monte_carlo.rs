@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use uuvlmi::app::monte_carlo::{monte_carlo, DrawKind, MonteCarloOutcome, MonteCarloRequest};
 use uuvlmi::app::AppError;
-use uuvlmi::sim::{Scenario, Verdict};
+use uuvlmi::sim::{RunVerdict, Scenario};
 
 fn real_vehicle(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenarios/real-vehicle").join(name)
@@ -81,7 +81,7 @@ fn monte_carlo_on_a_certified_scenario_never_exceeds_its_bound() {
     let (p, v, t) =
         (out.envelope.position_error_max_m.unwrap(), out.envelope.velocity_error_max_m_s.unwrap(), out.envelope.thrust_max.unwrap());
     for row in &out.rows {
-        assert_ne!(row.verdict, Verdict::Diverged);
+        assert_ne!(row.verdict, RunVerdict::Diverged);
         assert!(row.ultimate_position_error_m.unwrap() <= bound);
         assert!(row.peak_position_error_m <= p && row.peak_velocity_error_m_s <= v, "{row:?}");
         assert!(row.peak_position_error_m > 0.0, "the transient is measured");

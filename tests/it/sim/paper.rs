@@ -7,7 +7,7 @@ use std::process::Command;
 
 use proptest::prelude::*;
 use uuvlmi::sim::vehicle::Model;
-use uuvlmi::sim::{self, Estimator, Scenario, VehicleParams, Verdict};
+use uuvlmi::sim::{self, Estimator, RunVerdict, Scenario, VehicleParams};
 
 fn examples() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")
@@ -29,7 +29,7 @@ fn paper_example1_is_bounded_and_the_estimator_helps() {
     // condition, docs/paper-gains.md), so the verdict is "bounded", not the paper's "converges to zero".
     let s = example(1);
     let adaptive = sim::simulate(&s).unwrap().summary;
-    assert_eq!(adaptive.verdict, Verdict::Bounded, "{}", adaptive.reason);
+    assert_eq!(adaptive.verdict, RunVerdict::Bounded, "{}", adaptive.reason);
     let peak = adaptive.vehicles.iter().map(|v| v.peak_position_error).fold(0.0, f64::max);
     assert!(peak > 50.0 && ultimate(&adaptive) < 0.5, "peak {peak}, ultimate {:?}", adaptive.ultimate_position_bound);
 
@@ -41,7 +41,7 @@ fn paper_example1_is_bounded_and_the_estimator_helps() {
     let mut known = s;
     known.estimator = Estimator::Known;
     let known = sim::simulate(&known).unwrap().summary;
-    assert_eq!(known.verdict, Verdict::Converged, "{}", known.reason);
+    assert_eq!(known.verdict, RunVerdict::Converged, "{}", known.reason);
 }
 
 #[test]
@@ -51,7 +51,7 @@ fn paper_example2_is_bounded_with_the_leaky_update_law() {
     // claims uniform ultimate boundedness); the nominal loop (ŵ = w) converges.
     let s = example(2);
     let adaptive = sim::simulate(&s).unwrap().summary;
-    assert_eq!(adaptive.verdict, Verdict::Bounded, "{}", adaptive.reason);
+    assert_eq!(adaptive.verdict, RunVerdict::Bounded, "{}", adaptive.reason);
     assert!(ultimate(&adaptive) < 6.0, "{:?}", adaptive.ultimate_position_bound);
     let mut off = s.clone();
     off.estimator = Estimator::Off;
@@ -60,7 +60,7 @@ fn paper_example2_is_bounded_with_the_leaky_update_law() {
     let mut known = s;
     known.estimator = Estimator::Known;
     let known = sim::simulate(&known).unwrap().summary;
-    assert_eq!(known.verdict, Verdict::Converged, "{}", known.reason);
+    assert_eq!(known.verdict, RunVerdict::Converged, "{}", known.reason);
 }
 
 fn rk4_unforced(model: &Model, nu: [f64; 3], h: f64) -> [f64; 3] {
@@ -293,6 +293,6 @@ fn mismatch_current_and_thrust_limits_change_the_outcome() {
     let mut limited = example(2);
     limited.thrust_limit = Some(sim::ThrustLimit { surge: 80.0, sway: 80.0, yaw: 20.0 });
     let limited = sim::simulate(&limited).unwrap().summary;
-    assert_eq!(limited.verdict, Verdict::Diverged, "{}", limited.reason);
+    assert_eq!(limited.verdict, RunVerdict::Diverged, "{}", limited.reason);
     assert!(limited.vehicles.iter().all(|v| v.peak_thrust[0] <= 80.0 && v.peak_thrust[1] <= 80.0));
 }

@@ -34,7 +34,7 @@ fn the_designed_stiff_law_does_not_depend_on_the_step() {
     };
     let coarse = run(&scenario, 1e-3, designed);
     let fine = run(&scenario, 1e-4, designed);
-    assert_ne!(coarse.verdict, uuvlmi::sim::Verdict::Diverged, "{}", coarse.reason);
+    assert_ne!(coarse.verdict, uuvlmi::sim::RunVerdict::Diverged, "{}", coarse.reason);
     // ETDRK4 is exact on the stiff part; what remains is RK4's O(dt^4) on the rest.
     assert_same(&coarse, &fine, 1e-5, "designed gains, path-ends");
 }
