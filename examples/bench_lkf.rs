@@ -8,7 +8,7 @@
 use std::time::Instant;
 
 use uuvlmi::delay::{exact_delay_margin, DelaySystem};
-use uuvlmi::lkf::{max_certified_delay_in, LkfSettings, LkfSystem, UpperBracket};
+use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem, UpperBracket};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -33,7 +33,8 @@ fn main() {
             let mut last = None;
             for _ in 0..runs {
                 let t0 = Instant::now();
-                let m = max_certified_delay_in(&lkf, order, UpperBracket::Exact(exact), None, &settings).unwrap();
+                let m =
+                    BesselLegendre::new(&lkf, order, &settings).and_then(|bl| bl.max_delay_in(UpperBracket::Exact(exact), None)).unwrap();
                 times.push(t0.elapsed().as_secs_f64());
                 last = Some(m);
             }

@@ -10,7 +10,7 @@
 use std::time::Instant;
 
 use uuvlmi::delay::{tracking_delay_system, tracking_exact_margin};
-use uuvlmi::lkf::{check_bessel_legendre, hierarchy_with_margin, max_certified_delay_in, LkfSettings, LkfSystem, UpperBracket};
+use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem, UpperBracket};
 use uuvlmi::Graph;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -22,7 +22,7 @@ fn cost(label: &str, graph: &Graph, kp: f64, kv: f64, runs: usize, settings: &Lk
     let system = LkfSystem::tracking(graph, kp, kv).unwrap();
     let exact = tracking_exact_margin(graph, kp, kv).unwrap().max_tau().unwrap();
     let t1 = Instant::now();
-    let one = check_bessel_legendre(&system, 2, 0.5 * exact, settings).unwrap();
+    let one = BesselLegendre::new(&system, 2, settings).and_then(|bl| bl.check(0.5 * exact)).unwrap();
     let s = &one.solution;
     println!(
         "{label}: order-2 LMI side {}, {} unknowns; one solve at tau = exact/2: {:.3} s (certified {}; canon {:.3}, setup {:.3}, solve {:.3} s, {} iterations, verify {:.3} s)",
@@ -39,7 +39,7 @@ fn cost(label: &str, graph: &Graph, kp: f64, kv: f64, runs: usize, settings: &Lk
     let mut off = settings.clone();
     off.solver.chordal_decomposition = false;
     let t2 = Instant::now();
-    let one_off = check_bessel_legendre(&system, 2, 0.5 * exact, &off).unwrap();
+    let one_off = BesselLegendre::new(&system, 2, &off).and_then(|bl| bl.check(0.5 * exact)).unwrap();
     println!(
         "{label}: the same solve with Clarabel's chordal decomposition off: {:.3} s (certified {}, {} iterations)",
         t2.elapsed().as_secs_f64(),
@@ -50,7 +50,7 @@ fn cost(label: &str, graph: &Graph, kp: f64, kv: f64, runs: usize, settings: &Lk
     let mut last = None;
     for _ in 0..runs {
         let t0 = Instant::now();
-        last = Some(max_certified_delay_in(&system, 2, UpperBracket::Exact(exact), None, settings).unwrap());
+        last = Some(BesselLegendre::new(&system, 2, settings).and_then(|bl| bl.max_delay_in(UpperBracket::Exact(exact), None)).unwrap());
         times.push(t0.elapsed().as_secs_f64());
     }
     let m = last.unwrap();
@@ -84,7 +84,8 @@ fn main() {
             ("full", LkfSystem::full(&tracking_delay_system(&graph, kp, kv).unwrap())),
         ] {
             let t0 = Instant::now();
-            let levels = hierarchy_with_margin(&system, max_order, &report.margin, &settings).unwrap();
+            let levels =
+                BesselLegendre::new(&system, max_order, &settings).and_then(|bl| bl.hierarchy_with_margin(&report.margin)).unwrap();
             let ratios: Vec<String> = levels.iter().map(|m| format!("{:.5}", m.ratio_to_exact().unwrap_or(f64::NAN))).collect();
             println!(
                 "  {name:<22} {form:<8} exact {:.6}  ratios [{}]  ({:.2} s, {} solves)",

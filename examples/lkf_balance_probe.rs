@@ -5,7 +5,7 @@
 
 use uuvlmi::delay::DelaySystem;
 use uuvlmi::lkf::TimeScale;
-use uuvlmi::lkf::{check_bessel_legendre, LkfSettings, LkfSystem};
+use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -25,7 +25,7 @@ fn main() {
     for h in hs {
         for (balance, time_scale) in [(false, TimeScale::Delay), (true, TimeScale::Rate), (true, TimeScale::Delay)] {
             let settings = LkfSettings { margin, balance, time_scale, ..LkfSettings::default() };
-            let c = check_bessel_legendre(&lkf, order, h, &settings).expect("check");
+            let c = BesselLegendre::new(&lkf, order, &settings).and_then(|bl| bl.check(h)).expect("check");
             let inner = c.balanced.as_ref().map(|b| format!(" balanced verdict {}", b.verdict)).unwrap_or_default();
             println!(
                 "h = {h:.7} balance {balance:<5} {time_scale:?}: verdict {:<9} status {:<14} worst margin {:.3e} iters {}{inner}",

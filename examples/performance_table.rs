@@ -11,7 +11,7 @@ use uuvlmi::app::bounds::{self, Method};
 use uuvlmi::app::design::{design, DesignOptions, DesignRequest};
 use uuvlmi::app::performance::{performance, PerformanceOutcome, PerformanceRequest};
 use uuvlmi::delay::tracking_decay_rate;
-use uuvlmi::lkf::check_decay_rate;
+use uuvlmi::lkf::BesselLegendre;
 use uuvlmi::lkf::LkfSettings;
 use uuvlmi::sim::figures::{curves_figure, Curve};
 use uuvlmi::sim::{simulate, Scenario};
@@ -119,7 +119,10 @@ fn decay_against_delay(graph: &Graph, dir: &Path) -> anyhow::Result<()> {
         let mut certified = Vec::new();
         for &(t, alpha) in exact.iter().step_by(4).filter(|p| p.1 > 0.0) {
             for f in [0.999, 0.99, 0.95, 0.9] {
-                if check_decay_rate(graph, gains.kp, gains.kv, t, 1, f * alpha, &LkfSettings::default())?.certified {
+                if BesselLegendre::tracking(graph, gains.kp, gains.kv, 1, &LkfSettings::default())
+                    .and_then(|bl| bl.check_decay_rate(t, f * alpha))?
+                    .certified
+                {
                     certified.push((t, f * alpha));
                     break;
                 }

@@ -666,13 +666,13 @@ fn bessel_legendre_row(
 ) -> Result<BoundRow, AppError> {
     let exact = exact_report.and_then(DelayMarginReport::max_tau);
     let levels = match gains.integral() {
-        None => lkf::tracking_hierarchy(graph, gains.kp, gains.kv, order, &LkfSettings::default())?.1,
+        None => lkf::BesselLegendre::tracking(graph, gains.kp, gains.kv, order, &LkfSettings::default())?.hierarchy()?.1,
         Some(_) => {
             let margin = match exact_report {
                 Some(report) => report.margin,
                 None => nominal_exact_margin(graph, gains)?.margin,
             };
-            lkf::hierarchy_with_margin(&nominal_system(graph, gains)?, order, &margin, &LkfSettings::default())?
+            lkf::BesselLegendre::new(&nominal_system(graph, gains)?, order, &LkfSettings::default())?.hierarchy_with_margin(&margin)?
         }
     };
     let by_order: Vec<Option<f64>> = levels.iter().map(|m| m.certified).collect();

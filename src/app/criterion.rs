@@ -142,7 +142,7 @@ pub fn default_for(tau: f64) -> Box<dyn Criterion> {
     if tau == 0.0 {
         Box::new(super::criteria::theorem1::Theorem1)
     } else {
-        Box::new(super::criteria::bessel_legendre::BesselLegendre { order: DEFAULT_CRITERION_ORDER })
+        Box::new(super::criteria::bessel_legendre::BesselLegendreCriterion { order: DEFAULT_CRITERION_ORDER })
     }
 }
 

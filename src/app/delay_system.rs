@@ -13,8 +13,8 @@ use crate::app::AppError;
 use crate::delay::{exact_delay_margin, DelayMarginReport, DelaySystem, StabilityWindow};
 use crate::falsify::CertificateGap;
 use crate::lkf::{has_windows_beyond_first, window_hierarchy, WindowReport};
-use crate::lkf::{hierarchy_with_margin, LkfSettings, LkfSystem, MaxDelay, OrderReport};
 use crate::lkf::{Balancing, TimeScale};
+use crate::lkf::{BesselLegendre, LkfSettings, LkfSystem, MaxDelay, OrderReport};
 use crate::report::number;
 
 /// A validated request.
@@ -270,7 +270,7 @@ pub fn delay_system(request: &DelaySystemRequest) -> Result<DelaySystemOutcome, 
     };
     let search = request.order.filter(|_| at_tau.is_none());
     let levels = match search {
-        Some(order) => hierarchy_with_margin(&system, order, &exact.margin, &request.lkf)?,
+        Some(order) => BesselLegendre::new(&system, order, &request.lkf)?.hierarchy_with_margin(&exact.margin)?,
         None => Vec::new(),
     };
     let windows = match search.filter(|_| has_windows_beyond_first(&exact)) {

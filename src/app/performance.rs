@@ -15,7 +15,7 @@ use serde::Serialize;
 
 use crate::app::AppError;
 use crate::delay::{tracking_decay_rate, tracking_l2_gain, CharacteristicRoot, MAX_PERFORMANCE_VEHICLES};
-use crate::lkf::{certified_l2_gain, CertifiedL2};
+use crate::lkf::{BesselLegendre, CertifiedL2};
 use crate::lkf::{DelayRoute, LkfError, LkfSettings, LkfSystem};
 use crate::varying::{certified_decay_rate_at, l2_gain_at};
 use crate::{Gains, Graph};
@@ -254,7 +254,10 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
             Ok((decay, certificate, gain))
         },
         || {
-            let certify = |k: usize| certified_l2_gain(g, kp, kv, tau, beta, k, &settings);
+            let certify = |k: usize| -> Result<CertifiedL2, crate::lkf::LkfError> {
+                let gain = BesselLegendre::tracking(g, kp, kv, k, &settings)?.with_effort_weight(beta).certified_l2_gain(tau)?;
+                Ok(gain.unwrap_or_else(|| CertifiedL2::none(k)))
+            };
             (tau > 0.0).then(|| l2_gain_at(&LkfSystem::tracking(g, kp, kv)?, tau, request.order, certify)).transpose()
         },
         |(decay, _, _)| decay.exact > 0.0 && decay.resolved() && tau > 0.0,

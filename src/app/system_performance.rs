@@ -15,7 +15,7 @@ use serde::Serialize;
 use crate::app::performance::{DecayRateReport, Stability, DEFAULT_PERFORMANCE_ORDER};
 use crate::app::AppError;
 use crate::delay::{decay_rate, l2_gain, DelaySystem, FEEDTHROUGH_SLACK, MAX_PERFORMANCE_STATES, ROOT_RESIDUAL};
-use crate::lkf::{certified_l2_gain_of_system, CertifiedL2, L2_MARGIN};
+use crate::lkf::{BesselLegendre, CertifiedL2, L2_MARGIN};
 use crate::lkf::{LkfSettings, LkfSystem};
 use crate::varying::certified_decay_rate_at;
 
@@ -135,16 +135,8 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
     let decay_certificate = order.map(|k| certified_decay_rate_at(&LkfSystem::full(system), tau, k, decay.exact, &settings)).transpose()?;
     let l2_certificate = match order {
         Some(k) if gain.is_some() => {
-            let certify = |k: usize| certified_l2_gain_of_system(system, tau, k, &settings);
-            let none = |order: usize| CertifiedL2 {
-                order,
-                certified: None,
-                solver_gamma_squared: None,
-                backoff: None,
-                margin: L2_MARGIN,
-                solves: 0,
-            };
-            let certified = |k: usize| certify(k).map(|c| c.unwrap_or_else(|| none(k)));
+            let certify = |k: usize| BesselLegendre::of_system(system, k, &settings)?.certified_l2_gain(tau);
+            let certified = |k: usize| certify(k).map(|c| c.unwrap_or_else(|| CertifiedL2::none(k)));
             Some(crate::varying::l2_gain_at(&LkfSystem::full(system), tau, k, certified)?)
         }
         _ => None,

@@ -13,7 +13,6 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 use crate::lkf::{check_bessel_legendre, DelayRoute, LkfCheck, LkfError, LkfSettings, LkfSystem};
-use crate::Graph;
 
 /// The bisection on α stops when `hi − lo ≤ DECAY_REL_TOL · hi`.
 pub const DECAY_REL_TOL: f64 = 1e-3;
@@ -43,37 +42,21 @@ fn certifies(system: &LkfSystem, order: usize, alpha: f64, tau: f64, settings: &
     Ok(check_bessel_legendre(&shifted(system, alpha, tau)?, order, tau, settings)?.certified)
 }
 
-/// One solve: does the order-`order` functional certify decay rate `alpha` for the tracking loop
-/// at delay `tau`? (The check report carries the verified certificate.)
-pub fn check_decay_rate(
-    graph: &Graph,
-    kp: f64,
-    kv: f64,
-    tau: f64,
+/// One solve: does the order-`order` functional certify decay rate `alpha` for `system` at
+/// delay `tau`? (The check report carries the verified certificate.)
+pub(crate) fn check_decay_rate_of(
+    system: &LkfSystem,
     order: usize,
+    tau: f64,
     alpha: f64,
     settings: &LkfSettings,
 ) -> Result<LkfCheck, LkfError> {
-    check_bessel_legendre(&shifted(&LkfSystem::tracking(graph, kp, kv)?, alpha, tau)?, order, tau, settings)
-}
-
-/// The largest α certified at `order` for the tracking loop at delay `tau > 0`, searched below
-/// the exact decay rate `exact_alpha` (> 0).
-pub fn certified_decay_rate(
-    graph: &Graph,
-    kp: f64,
-    kv: f64,
-    tau: f64,
-    order: usize,
-    exact_alpha: f64,
-    settings: &LkfSettings,
-) -> Result<CertifiedDecay, LkfError> {
-    certified_decay_rate_of(&LkfSystem::tracking(graph, kp, kv)?, tau, order, exact_alpha, settings)
+    check_bessel_legendre(&shifted(system, alpha, tau)?, order, tau, settings)
 }
 
 /// The largest α certified at `order` for any factored system (e.g. [`LkfSystem::full`] of a
 /// generic delay system) at delay `tau > 0`, searched below the exact decay rate `exact_alpha`.
-pub fn certified_decay_rate_of(
+pub(crate) fn certified_decay_rate_of(
     system: &LkfSystem,
     tau: f64,
     order: usize,

@@ -77,7 +77,7 @@ use std::time::Instant;
 use lmi::{LmiError, Problem, Solution, SolverSettings, SparseMatrix, SymMatrixVar, Verdict};
 use nalgebra::DMatrix;
 
-use crate::delay::{exact_delay_margin, DelayError, DelayMargin, DelaySystem};
+use crate::delay::{DelayError, DelayMargin, DelaySystem};
 use crate::lkf::{Balancing, TimeScale};
 
 /// Why a Bessel–Legendre computation could not be carried out (a "not certified" outcome is
@@ -521,7 +521,7 @@ pub(super) const BALANCED_RETRY_MARGINS: [f64; 1] = [0.1];
 /// Solves the order-`N` LMI at `h` and reports whether it is certified: on the balanced system
 /// with the certificate mapped back and re-verified on the user's data (`crate::lkf::balance`),
 /// or directly with [`LkfSettings::balance`] off.
-pub fn check_bessel_legendre(system: &LkfSystem, order: usize, h: f64, settings: &LkfSettings) -> Result<LkfCheck, LkfError> {
+pub(crate) fn check_bessel_legendre(system: &LkfSystem, order: usize, h: f64, settings: &LkfSettings) -> Result<LkfCheck, LkfError> {
     settings.validate()?;
     if !settings.balance {
         return check_unbalanced(system, order, h, settings);
@@ -740,14 +740,13 @@ impl<'a> DelaySearch<'a> {
 /// margin is an upper bracket and high orders come within the tolerance of it, so the top of the
 /// bracket is tried next (one solve decides then); else midpoints are tested until
 /// `hi − lo ≤ rel_tol · hi`.
-pub fn max_certified_delay_in(
+pub(crate) fn max_certified_delay_in(
     system: &LkfSystem,
     order: usize,
     upper: UpperBracket,
     lo_hint: Option<f64>,
     settings: &LkfSettings,
 ) -> Result<MaxDelay, LkfError> {
-    settings.validate()?;
     let hi0 = upper.value();
     if !(hi0.is_finite() && hi0 > 0.0) {
         return Err(LkfError::InvalidBracket { lo: 0.0, hi: hi0 });
@@ -780,14 +779,13 @@ pub fn max_certified_delay_in(
 /// 1% of the exact margin, so this takes a few solves instead of a bisection from 0), then
 /// bisection until `hi − lo ≤ rel_tol · hi`. As in [`max_certified_delay_in`], the reported value
 /// is the last `h` that passed verification, and every tested `h` is kept.
-pub fn max_certified_delay_above(
+pub(crate) fn max_certified_delay_above(
     system: &LkfSystem,
     order: usize,
     upper: UpperBracket,
     floor: f64,
     settings: &LkfSettings,
 ) -> Result<MaxDelay, LkfError> {
-    settings.validate()?;
     let hi0 = upper.value();
     if !(hi0.is_finite() && hi0 > 0.0 && floor.is_finite() && floor >= 0.0) {
         return Err(LkfError::InvalidBracket { lo: floor, hi: hi0 });
@@ -821,14 +819,9 @@ pub fn max_certified_delay_above(
     Ok(search.finish())
 }
 
-/// The upper bracket for a system: its exact delay margin, the cap if it is stable for every
-/// delay, or `Err(message)` if it is unstable at `h = 0` (then nothing can be certified).
-pub(super) fn upper_bracket(system: &LkfSystem, settings: &LkfSettings) -> Result<Result<UpperBracket, String>, LkfError> {
-    let report = exact_delay_margin(&system.delay_system()?)?;
-    Ok(bracket_from_margin(&report.margin, settings))
-}
-
-fn bracket_from_margin(margin: &DelayMargin, settings: &LkfSettings) -> Result<UpperBracket, String> {
+/// The upper bracket from an exact margin: the margin, the cap when stable for every delay,
+/// `Err(note)` when unstable at `h = 0`.
+pub(crate) fn bracket_from_margin(margin: &DelayMargin, settings: &LkfSettings) -> Result<UpperBracket, String> {
     match *margin {
         DelayMargin::Finite { tau, .. } => Ok(UpperBracket::Exact(tau)),
         DelayMargin::StableForAllDelays => Ok(UpperBracket::Cap(settings.h_cap)),
@@ -841,13 +834,12 @@ fn bracket_from_margin(margin: &DelayMargin, settings: &LkfSettings) -> Result<U
 
 /// The maximum certified delay of every order `0..=max_order`, each bisection bracketed by
 /// `margin` (the exact delay margin of the system) and seeded with the previous order's value.
-pub fn hierarchy_with_margin(
+pub(crate) fn hierarchy_with_margin(
     system: &LkfSystem,
     max_order: usize,
     margin: &DelayMargin,
     settings: &LkfSettings,
 ) -> Result<Vec<MaxDelay>, LkfError> {
-    settings.validate()?;
     let upper = match bracket_from_margin(margin, settings) {
         Ok(u) => u,
         Err(note) => return Ok((0..=max_order).map(|order| not_certifiable(order, &note, settings)).collect()),
@@ -860,22 +852,7 @@ pub fn hierarchy_with_margin(
     Ok(out)
 }
 
-/// [`hierarchy_with_margin`] with the exact delay margin computed here.
-pub fn hierarchy(system: &LkfSystem, max_order: usize, settings: &LkfSettings) -> Result<Vec<MaxDelay>, LkfError> {
-    let report = exact_delay_margin(&system.delay_system()?)?;
-    hierarchy_with_margin(system, max_order, &report.margin, settings)
-}
-
-/// The order-`N` maximum certified delay alone, bracketed by the exact margin, bisected from 0.
-pub fn max_certified_delay(system: &LkfSystem, order: usize, settings: &LkfSettings) -> Result<MaxDelay, LkfError> {
-    settings.validate()?;
-    match upper_bracket(system, settings)? {
-        Ok(upper) => max_certified_delay_in(system, order, upper, None, settings),
-        Err(note) => Ok(not_certifiable(order, &note, settings)),
-    }
-}
-
-fn not_certifiable(order: usize, note: &str, settings: &LkfSettings) -> MaxDelay {
+pub(crate) fn not_certifiable(order: usize, note: &str, settings: &LkfSettings) -> MaxDelay {
     MaxDelay {
         order,
         certified: None,
@@ -935,77 +912,6 @@ impl From<&MaxDelay> for OrderReport {
             note: m.note.clone(),
         }
     }
-}
-
-/// The hierarchy applied to the nominal tracking loop `Ė = A0 E + A1 E(t − τ)` (paper (31)/(33)
-/// with `W̃ = 0`): the full `2n` state with the exact factorization of the delayed term
-/// ([`LkfSystem::tracking`]); no per-mode reduction, which would be exact only when `L` and `B`
-/// commute. The bracket is the loop's exact delay margin
-/// ([`crate::delay::tracking_exact_margin`]), returned alongside.
-pub fn tracking_hierarchy(
-    graph: &crate::Graph,
-    kp: f64,
-    kv: f64,
-    max_order: usize,
-    settings: &LkfSettings,
-) -> Result<(crate::delay::DelayMarginReport, Vec<MaxDelay>), LkfError> {
-    let system = LkfSystem::tracking(graph, kp, kv)?;
-    let report = crate::delay::tracking_exact_margin(graph, kp, kv)?;
-    let levels = hierarchy_with_margin(&system, max_order, &report.margin, settings)?;
-    Ok((report, levels))
-}
-
-/// The order-`N` maximum certified delay of the nominal tracking loop alone (factored
-/// functional, [`LkfSystem::tracking`]), bracketed by the loop's exact delay margin; what
-/// `design --criterion bessel-legendre:N` maximizes over the gains. Not certifiable (with a note)
-/// when the loop is unstable at τ = 0.
-pub fn tracking_max_delay(graph: &crate::Graph, kp: f64, kv: f64, order: usize, settings: &LkfSettings) -> Result<MaxDelay, LkfError> {
-    settings.validate()?;
-    let system = LkfSystem::tracking(graph, kp, kv)?;
-    let report = crate::delay::tracking_exact_margin(graph, kp, kv)?;
-    match bracket_from_margin(&report.margin, settings) {
-        Ok(upper) => max_certified_delay_in(&system, order, upper, None, settings),
-        Err(note) => Ok(not_certifiable(order, &note, settings)),
-    }
-}
-
-/// [`max_certified_delay_above`] for the nominal tracking loop (factored functional), bracketed
-/// by `upper` (the loop's exact margin, or the cap, e.g. from
-/// [`tracking_upper_bracket`]): the order-`N` certified delay if it exceeds `floor`.
-pub fn tracking_max_delay_above(
-    graph: &crate::Graph,
-    kp: f64,
-    kv: f64,
-    order: usize,
-    upper: UpperBracket,
-    floor: f64,
-    settings: &LkfSettings,
-) -> Result<MaxDelay, LkfError> {
-    max_certified_delay_above(&LkfSystem::tracking(graph, kp, kv)?, order, upper, floor, settings)
-}
-
-/// The upper bracket of the nominal tracking loop's LKF delay: its exact delay margin (no solver),
-/// the cap when it is stable for every delay, `Err(note)` when it is unstable at τ = 0.
-pub fn tracking_upper_bracket(
-    graph: &crate::Graph,
-    kp: f64,
-    kv: f64,
-    settings: &LkfSettings,
-) -> Result<Result<UpperBracket, String>, LkfError> {
-    let report = crate::delay::tracking_exact_margin(graph, kp, kv)?;
-    Ok(bracket_from_margin(&report.margin, settings))
-}
-
-/// The order-`N` LMI of the nominal tracking loop at delay `tau`, solved and verified.
-pub fn tracking_check(
-    graph: &crate::Graph,
-    kp: f64,
-    kv: f64,
-    order: usize,
-    tau: f64,
-    settings: &LkfSettings,
-) -> Result<LkfCheck, LkfError> {
-    check_bessel_legendre(&LkfSystem::tracking(graph, kp, kv)?, order, tau, settings)
 }
 
 /// A check as the common certificate report ([`crate::report::CheckReport`]): one condition per

@@ -16,9 +16,8 @@ use serde::Serialize;
 
 use lmi::{Problem, SparseMatrix};
 
-use crate::delay::DelaySystem;
+use crate::delay::Io;
 use crate::lkf::{LkfError, LkfSettings, LkfSystem, Selectors};
-use crate::Graph;
 
 /// The margin ε of every LMI of the L2 certificate. Unlike the delay LMIs these are not
 /// homogeneous (`zᵀz` is a constant term), so ε enters the bound: it is kept small, and reported.
@@ -44,6 +43,13 @@ pub struct CertifiedL2 {
     pub solves: usize,
 }
 
+impl CertifiedL2 {
+    /// Nothing certified at `order`, nothing solved (e.g. a system without a performance channel).
+    pub(crate) fn none(order: usize) -> Self {
+        CertifiedL2 { order, certified: None, solver_gamma_squared: None, backoff: None, margin: L2_MARGIN, solves: 0 }
+    }
+}
+
 /// A copy of `m` with `extra` zero columns on the right.
 pub(crate) fn widen(m: &SparseMatrix, extra: usize) -> SparseMatrix {
     SparseMatrix::from_triplets(m.nrows(), m.ncols() + extra, m.iter())
@@ -64,7 +70,7 @@ pub(crate) struct L2Channel<'a> {
 }
 
 /// The tracking loop's channel: `B_w = [0; I]`, `z = [E_p; β(S_v F_0 ζ_w − w)]`.
-fn tracking_channel_output(n: usize, beta: f64) -> impl Fn(&SparseMatrix, usize) -> DMatrix<f64> {
+pub(crate) fn tracking_channel_output(n: usize, beta: f64) -> impl Fn(&SparseMatrix, usize) -> DMatrix<f64> {
     move |f0: &SparseMatrix, cols: usize| {
         let mut cz: Vec<(usize, usize, f64)> = (0..n).map(|i| (i, i, 1.0)).collect();
         if beta > 0.0 {
@@ -135,51 +141,18 @@ fn l2_problem(system: &LkfSystem, channel: &L2Channel, order: usize, h: f64, gam
     Ok(pb)
 }
 
-/// The smallest certified L2 gain from `w` to `[E_p; β u]` at delay `tau > 0` and `order`.
-pub fn certified_l2_gain(
-    graph: &Graph,
-    kp: f64,
-    kv: f64,
-    tau: f64,
-    beta: f64,
-    order: usize,
-    settings: &LkfSettings,
-) -> Result<CertifiedL2, LkfError> {
-    if !(tau.is_finite() && tau > 0.0) {
-        return Err(LkfError::InvalidDelay(tau));
-    }
-    let system = LkfSystem::tracking(graph, kp, kv)?;
-    let output = tracking_channel_output(system.dim() / 2, beta);
-    let n = system.dim() / 2;
-    let b_w = DMatrix::from_fn(system.dim(), n, |r, i| if r == n + i { 1.0 } else { 0.0 });
-    certified_l2_gain_of(&system, &L2Channel { b_w: &b_w, output: &output }, tau, order, settings)
-}
-
-/// The smallest certified L2 gain of a generic delay system `ẋ = A x + A_d x(t − h) + B_w w`,
-/// `z = C x + D w` at delay `tau > 0` and `order` (on [`LkfSystem::full`]); `None` without `b_w`.
-pub fn certified_l2_gain_of_system(
-    system: &DelaySystem,
-    tau: f64,
-    order: usize,
-    settings: &LkfSettings,
-) -> Result<Option<CertifiedL2>, LkfError> {
-    let Some(io) = &system.io else { return Ok(None) };
-    if !(tau.is_finite() && tau > 0.0) {
-        return Err(LkfError::InvalidDelay(tau));
-    }
-    let n = system.dim();
-    // z = [C, 0, …, 0, D] ζ_w.
-    let output = |_: &SparseMatrix, cols: usize| {
+/// A generic system's channel: `z = [C, 0, …, 0, D] ζ_w` (`n` the state's dimension).
+pub(crate) fn system_channel_output(io: &Io, n: usize) -> impl Fn(&SparseMatrix, usize) -> DMatrix<f64> + '_ {
+    move |_: &SparseMatrix, cols: usize| {
         let mut cz = DMatrix::zeros(io.c.nrows(), cols + io.d.ncols());
         cz.view_mut((0, 0), (io.c.nrows(), n)).copy_from(&io.c);
         cz.view_mut((0, cols), (io.d.nrows(), io.d.ncols())).copy_from(&io.d);
         cz
-    };
-    certified_l2_gain_of(&LkfSystem::full(system), &L2Channel { b_w: &io.b_w, output: &output }, tau, order, settings).map(Some)
+    }
 }
 
 /// γ² minimized, then fixed just above the optimum until the independent check accepts it.
-fn certified_l2_gain_of(
+pub(crate) fn certified_l2_gain_of(
     system: &LkfSystem,
     channel: &L2Channel,
     tau: f64,

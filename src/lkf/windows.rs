@@ -276,7 +276,7 @@ pub(super) fn certify_window(
 
 /// Every order `0..=max_order` in every window of `report` ([`window_brackets`]): indexed
 /// `[order][window]`. `from_zero` holds the bisections from 0 of a system stable at `h = 0`
-/// ([`crate::lkf::hierarchy_with_margin`], one per order), which stand for its first window;
+/// ([`crate::lkf::BesselLegendre::hierarchy_with_margin`], one per order), which stand for its first window;
 /// the other windows are searched here, each order seeded with the previous one's interval.
 pub fn window_hierarchy(
     system: &LkfSystem,

@@ -26,7 +26,7 @@ pub const COVERS_INTEGRAL: &str =
 /// The order-N Bessel–Legendre LKF on the nominal loop (`bessel-legendre[:N]`): a delay τ > 0,
 /// with or without integral action.
 #[derive(Debug, Clone, Copy)]
-pub struct BesselLegendre {
+pub struct BesselLegendreCriterion {
     /// The order N, 0..=[`MAX_ORDER`].
     pub order: usize,
 }
@@ -44,12 +44,12 @@ pub fn parse(name: &str) -> Option<Result<Box<dyn Criterion>, String>> {
             .filter(|&n| n <= MAX_ORDER)
             .ok_or_else(|| format!("`{name}`: the Bessel-Legendre order must be 0, 1, 2 or 3")),
     };
-    Some(order.map(|order| Box::new(BesselLegendre { order }) as Box<dyn Criterion>))
+    Some(order.map(|order| Box::new(BesselLegendreCriterion { order }) as Box<dyn Criterion>))
 }
 
 const OBJECTIVE: &str = "largest delay certified by the Bessel-Legendre LKF (nominal loop, verified)";
 
-impl Criterion for BesselLegendre {
+impl Criterion for BesselLegendreCriterion {
     fn name(&self) -> String {
         format!("bessel-legendre:{}", self.order)
     }
@@ -72,7 +72,7 @@ impl Criterion for BesselLegendre {
         OBJECTIVE
     }
     fn objective(&self, graph: &Graph, kp: f64, kv: f64, _: &DesignRequest) -> Result<Option<f64>, AppError> {
-        Ok(lkf::tracking_max_delay(graph, kp, kv, self.order, &LkfSettings::default())?.certified)
+        Ok(lkf::BesselLegendre::tracking(graph, kp, kv, self.order, &LkfSettings::default())?.max_delay()?.certified)
     }
     fn supports_screened(&self) -> bool {
         true
@@ -82,10 +82,12 @@ impl Criterion for BesselLegendre {
         let settings = LkfSettings::default();
         let screen = ScreenSettings::default();
         let solves = AtomicUsize::new(0);
-        let bound = |kp: f64, kv: f64| lkf::tracking_upper_bracket(graph, kp, kv, &settings).map(|u| u.ok().map(|u| u.value()));
+        let functional = |kp: f64, kv: f64| lkf::BesselLegendre::tracking(graph, kp, kv, self.order, &settings);
+        let bound = |kp: f64, kv: f64| functional(kp, kv)?.upper_bracket().map(|u| u.ok().map(|u| u.value()));
         let objective = |kp: f64, kv: f64, floor: f64| -> Result<Option<f64>, lkf::LkfError> {
-            let Ok(upper) = lkf::tracking_upper_bracket(graph, kp, kv, &settings)? else { return Ok(None) };
-            let m = lkf::tracking_max_delay_above(graph, kp, kv, self.order, upper, floor, &settings)?;
+            let functional = functional(kp, kv)?;
+            let Ok(upper) = functional.upper_bracket()? else { return Ok(None) };
+            let m = functional.max_delay_above(upper, floor)?;
             solves.fetch_add(m.tested.len(), Ordering::Relaxed);
             Ok(m.certified.filter(|&c| c >= floor))
         };
@@ -100,15 +102,16 @@ impl Criterion for BesselLegendre {
         // Under a performance objective's constraint the gains were certified at the floor: the
         // bisection starts above it (the same check), so tau* agrees with the search.
         let floor = request.certified_floor();
+        let functional = lkf::BesselLegendre::tracking(graph, kp, kv, order, &settings)?;
         let mut above = None;
         if floor > 0.0 {
-            if let Ok(upper) = lkf::tracking_upper_bracket(graph, kp, kv, &settings)? {
-                above = Some(lkf::tracking_max_delay_above(graph, kp, kv, order, upper, floor, &settings)?);
+            if let Ok(upper) = functional.upper_bracket()? {
+                above = Some(functional.max_delay_above(upper, floor)?);
             }
         }
         let m = match above.filter(|m| m.certified.is_some()) {
             Some(m) => m,
-            None => lkf::tracking_max_delay(graph, kp, kv, order, &settings)?,
+            None => functional.max_delay()?,
         };
         let Some(tau_star) = m.certified else {
             return Err(AppError::Inconsistent(format!(

@@ -49,7 +49,7 @@ fn check_dispatches_to_the_theorem_it_names() {
 fn the_bessel_legendre_check_agrees_with_the_lkf_bisection() {
     // Below the LKF's largest certified delay the check passes; well above it, it fails.
     let g = Graph::from_path(example("graphs/path-end.json")).unwrap();
-    let m = lkf::tracking_max_delay(&g, 1.5, 3.0, 2, &LkfSettings::default()).unwrap();
+    let m = lkf::BesselLegendre::tracking(&g, 1.5, 3.0, 2, &LkfSettings::default()).and_then(|bl| bl.max_delay()).unwrap();
     let tau_star = m.certified.expect("the paper's gains are certified for some delay");
     let gains = Gains::pd(1.5, 3.0);
     let below = check(&CheckRequest::new(g.clone(), gains.clone(), "bessel-legendre:2", Some(0.9 * tau_star)).unwrap()).unwrap();
@@ -70,7 +70,7 @@ fn designed_gains_pass_the_check_of_their_criterion() {
     let gains = out.gains.clone().unwrap();
     let tau_star = out.tau_star.unwrap();
     // The reported tau* is the LKF's largest certified delay for the file's gains, below the exact margin.
-    let again = lkf::tracking_max_delay(&g, gains.kp, gains.kv, 2, &LkfSettings::default()).unwrap();
+    let again = lkf::BesselLegendre::tracking(&g, gains.kp, gains.kv, 2, &LkfSettings::default()).and_then(|bl| bl.max_delay()).unwrap();
     assert_eq!(again.certified, Some(tau_star));
     assert!(tau_star <= out.bounds.max_tau.exact.value().unwrap());
     let report = check(&CheckRequest::new(g, gains, "bessel-legendre:2", Some(0.1)).unwrap()).unwrap();

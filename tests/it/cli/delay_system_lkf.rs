@@ -3,7 +3,7 @@
 
 use serde_json::Value;
 use uuvlmi::delay::DelaySystem;
-use uuvlmi::lkf::{hierarchy, LkfSettings, LkfSystem};
+use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem};
 
 use crate::common::{self, example, uuvlmi};
 
@@ -22,7 +22,10 @@ fn textbook_json_order_3() {
     let ratios = v["ratio_to_exact"]["bessel_legendre"].as_array().unwrap();
     // The library computes the same numbers (same deterministic bisection).
     let system = DelaySystem::from_path(example("systems/textbook.json")).unwrap();
-    let lib = hierarchy(&LkfSystem::full(&system), 3, &LkfSettings::default()).unwrap();
+    let lib = BesselLegendre::new(&LkfSystem::full(&system), 3, &LkfSettings::default())
+        .and_then(|bl| bl.hierarchy())
+        .map(|(_, levels)| levels)
+        .unwrap();
     for (order, h) in bl.iter().enumerate() {
         assert!(*h <= exact, "order {order}");
         assert!((ratios[order].as_f64().unwrap() - h / exact).abs() < 1e-12);

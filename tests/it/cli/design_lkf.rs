@@ -5,7 +5,7 @@ use std::process::Command;
 
 use serde_json::Value;
 use uuvlmi::delay::tracking_exact_margin;
-use uuvlmi::lkf::{tracking_check, tracking_max_delay, LkfSettings};
+use uuvlmi::lkf::{BesselLegendre, LkfSettings};
 use uuvlmi::Graph;
 
 use crate::common::example;
@@ -31,12 +31,12 @@ fn designed_gains_are_lkf_certified_below_the_exact_margin() {
     let g = Graph::from_path(&graph).unwrap();
     // Second route: the library at the designed gains.
     let tau_star = v["tau_star"].as_f64().unwrap();
-    let lib = tracking_max_delay(&g, kp, kv, 1, &LkfSettings::default()).unwrap();
+    let lib = BesselLegendre::tracking(&g, kp, kv, 1, &LkfSettings::default()).and_then(|bl| bl.max_delay()).unwrap();
     assert_eq!(lib.certified, Some(tau_star));
     let exact = tracking_exact_margin(&g, kp, kv).unwrap().max_tau().unwrap();
     assert_eq!(v["max_tau"]["exact"].as_f64(), Some(exact));
     assert!(tau_star <= exact && tau_star >= 0.5);
-    let check = tracking_check(&g, kp, kv, 1, 0.5, &LkfSettings::default()).unwrap();
+    let check = BesselLegendre::tracking(&g, kp, kv, 1, &LkfSettings::default()).and_then(|bl| bl.check(0.5)).unwrap();
     assert!(check.certified);
     assert_eq!(v["certificate"]["certified"], true);
     assert!(v["certificate"]["conditions"].as_array().unwrap().iter().all(|l| l["max_eig"].as_f64().unwrap() < 0.0));
@@ -128,7 +128,10 @@ fn screened_search_certifies_at_least_the_full_search() {
         let (kp, kv) = (fast["gains"]["kp"].as_f64().unwrap(), fast["gains"]["kv"].as_f64().unwrap());
         let exact = tracking_exact_margin(&g, kp, kv).unwrap().max_tau().unwrap();
         assert!(t_fast <= exact, "{name}: {t_fast} above the exact margin {exact}");
-        assert!(tracking_check(&g, kp, kv, 2, t_fast, &LkfSettings::default()).unwrap().certified, "{name}");
+        assert!(
+            BesselLegendre::tracking(&g, kp, kv, 2, &LkfSettings::default()).and_then(|bl| bl.check(t_fast)).unwrap().certified,
+            "{name}"
+        );
         assert_eq!(fast["certificate"]["certified"], true);
     }
 }

@@ -4,7 +4,7 @@
 use std::process::Command;
 
 use serde_json::Value;
-use uuvlmi::lkf::{tracking_hierarchy, LkfSettings};
+use uuvlmi::lkf::{BesselLegendre, LkfSettings};
 use uuvlmi::Graph;
 
 use crate::common::example;
@@ -26,7 +26,7 @@ fn default_reports_orders_0_to_3_below_exact() {
         let ratios = v["ratio_to_exact"]["bessel_legendre"].as_array().unwrap();
         assert_eq!(bl.len(), 4);
         let g = Graph::from_path(example(graph)).unwrap();
-        let (_, lib) = tracking_hierarchy(&g, 1.5, 3.0, 3, &LkfSettings::default()).unwrap();
+        let (_, lib) = BesselLegendre::tracking(&g, 1.5, 3.0, 3, &LkfSettings::default()).and_then(|bl| bl.hierarchy()).unwrap();
         for (k, h) in bl.iter().enumerate() {
             let h = h.as_f64().unwrap();
             assert!(h <= exact, "{graph} order {k}");

@@ -263,17 +263,22 @@ fn the_performance_command_reports_json_exits_by_stability_and_names_bad_flags()
 /// makes "certified ≤ exact" more than the bisection's bracket).
 #[test]
 fn the_certified_decay_rate_reaches_the_exact_one_and_never_exceeds_it() {
-    use uuvlmi::lkf::{certified_decay_rate, check_decay_rate};
+    use uuvlmi::lkf::BesselLegendre;
     let settings = uuvlmi::lkf::LkfSettings::default();
     let (kp, kv, tau) = (1.5, 3.0, 0.1);
     for (name, g) in crate::common::shipped_topologies() {
         let exact = tracking_decay_rate(&g, kp, kv, tau).unwrap().exact;
         let reached = (0..=1).find_map(|order| {
-            certified_decay_rate(&g, kp, kv, tau, order, exact, &settings).unwrap().certified.filter(|c| *c >= 0.97 * exact)
+            BesselLegendre::tracking(&g, kp, kv, order, &settings)
+                .and_then(|bl| bl.certified_decay_rate(tau, exact))
+                .unwrap()
+                .certified
+                .filter(|c| *c >= 0.97 * exact)
         });
         assert!(reached.is_some(), "{name}: orders 0-1 certify less than 0.97 of {exact}");
         for order in 0..=2 {
-            let above = check_decay_rate(&g, kp, kv, tau, order, 1.01 * exact, &settings).unwrap();
+            let above =
+                BesselLegendre::tracking(&g, kp, kv, order, &settings).and_then(|bl| bl.check_decay_rate(tau, 1.01 * exact)).unwrap();
             assert!(!above.certified, "{name}: order {order} certified {} > exact {exact}", 1.01 * exact);
         }
     }
@@ -312,17 +317,17 @@ proptest::proptest! {
         kv in 0.2f64..6.0,
         fraction in 0.1f64..0.8,
     ) {
-        use uuvlmi::lkf::{certified_decay_rate, check_decay_rate};
+        use uuvlmi::lkf::BesselLegendre;
         let settings = uuvlmi::lkf::LkfSettings::default();
         let tau = delay_inside_margin(&g, kp, kv, fraction);
         let Ok(decay) = tracking_decay_rate(&g, kp, kv, tau) else { return Ok(()) };
         proptest::prop_assume!(decay.exact > 0.0);
-        let certified = certified_decay_rate(&g, kp, kv, tau, 1, decay.exact, &settings).unwrap();
+        let certified = BesselLegendre::tracking(&g, kp, kv, 1, &settings).and_then(|bl| bl.certified_decay_rate(tau, decay.exact)).unwrap();
         if let Some(alpha) = certified.certified {
             prop_assert!(alpha <= decay.exact);
-            prop_assert!(check_decay_rate(&g, kp, kv, tau, 1, alpha, &settings).unwrap().certified);
+            prop_assert!(BesselLegendre::tracking(&g, kp, kv, 1, &settings).and_then(|bl| bl.check_decay_rate(tau, alpha)).unwrap().certified);
         }
-        prop_assert!(!check_decay_rate(&g, kp, kv, tau, 1, 1.01 * decay.exact, &settings).unwrap().certified);
+        prop_assert!(!BesselLegendre::tracking(&g, kp, kv, 1, &settings).and_then(|bl| bl.check_decay_rate(tau, 1.01 * decay.exact)).unwrap().certified);
     }
 }
 
@@ -332,7 +337,7 @@ proptest::proptest! {
 /// 1.010–1.048 × exact, order 1 ≤ 1.00006, orders 2–3 ≤ 1.0000009.
 #[test]
 fn the_certified_l2_gain_bounds_the_exact_one_closely() {
-    use uuvlmi::lkf::certified_l2_gain;
+    use uuvlmi::lkf::BesselLegendre;
     let settings = uuvlmi::lkf::LkfSettings::default();
     let (kp, kv, tau) = (1.5, 3.0, 0.1);
     for (name, g) in crate::common::shipped_topologies() {
@@ -341,7 +346,10 @@ fn the_certified_l2_gain_bounds_the_exact_one_closely() {
             let exact = tracking_l2_gain(&g, kp, kv, tau, beta, &decay).unwrap().exact.unwrap();
             let mut best = f64::INFINITY;
             for order in 0..=3 {
-                let c = certified_l2_gain(&g, kp, kv, tau, beta, order, &settings).unwrap();
+                let c = BesselLegendre::tracking(&g, kp, kv, order, &settings)
+                    .and_then(|bl| bl.with_effort_weight(beta).certified_l2_gain(tau))
+                    .map(|g| g.expect("the tracking loop has an L2 channel"))
+                    .unwrap();
                 if let Some(v) = c.certified {
                     assert!(v >= exact * (1.0 - 1e-9), "{name} beta {beta} order {order}: certified {v} below exact {exact}");
                     best = best.min(v);
@@ -370,7 +378,7 @@ proptest::proptest! {
         proptest::prop_assume!(decay.exact > 0.0);
         let exact = tracking_l2_gain(&g, kp, kv, tau, beta, &decay).unwrap().exact.unwrap();
         let settings = uuvlmi::lkf::LkfSettings::default();
-        if let Some(v) = uuvlmi::lkf::certified_l2_gain(&g, kp, kv, tau, beta, 1, &settings).unwrap().certified {
+        if let Some(v) = uuvlmi::lkf::BesselLegendre::tracking(&g, kp, kv, 1, &settings).and_then(|bl| bl.with_effort_weight(beta).certified_l2_gain(tau)).map(|g| g.expect("the tracking loop has an L2 channel")).unwrap().certified {
             prop_assert!(v >= exact * (1.0 - 1e-9), "certified {} below exact {}", v, exact);
         }
     }

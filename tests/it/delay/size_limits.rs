@@ -83,7 +83,7 @@ fn library_refuses_beyond_the_limits() {
     let mut b = vec![0.0; TRACKING_MAX_N + 1];
     b[0] = 1.0;
     let graph = Graph::from_json_str(&path_json(&b)).unwrap();
-    let e = uuvlmi::lkf::tracking_max_delay(&graph, 1.5, 3.0, 2, &Default::default()).unwrap_err();
+    let e = uuvlmi::lkf::BesselLegendre::tracking(&graph, 1.5, 3.0, 2, &Default::default()).and_then(|bl| bl.max_delay()).unwrap_err();
     assert!(matches!(e, uuvlmi::lkf::LkfError::TooLarge { limit, .. } if limit == TRACKING_MAX_N), "{e}");
     let gains = Gains::from_path(example("gains/paper-example2.json")).unwrap();
     let request = BoundsRequest::new::<&str>(graph, gains, None, None).unwrap();

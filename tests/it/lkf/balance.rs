@@ -12,7 +12,7 @@ use crate::common::{example, lambda_max, lambda_min, uuvlmi};
 use crate::lkf_common::rebuild;
 use uuvlmi::delay::{exact_delay_margin, DelaySystem};
 use uuvlmi::lkf::{balance_pair, Balancing, TimeScale};
-use uuvlmi::lkf::{check_bessel_legendre, max_certified_delay, LkfCheck, LkfSettings, LkfSystem};
+use uuvlmi::lkf::{BesselLegendre, LkfCheck, LkfSettings, LkfSystem};
 
 /// The textbook system's exact delay margin (docs/lkf.md; `delay_exact` checks it).
 const TEXTBOOK_EXACT: f64 = 6.172581;
@@ -39,7 +39,11 @@ fn similar(system: &DelaySystem, d0: &[f64]) -> DelaySystem {
 }
 
 fn certified(system: &DelaySystem, order: usize, settings: &LkfSettings) -> f64 {
-    max_certified_delay(&LkfSystem::full(system), order, settings).unwrap().certified.expect("some delay certified")
+    BesselLegendre::new(&LkfSystem::full(system), order, settings)
+        .and_then(|bl| bl.max_delay())
+        .unwrap()
+        .certified
+        .expect("some delay certified")
 }
 
 /// `λ_max` of `M` after the symmetric diagonal scaling to a unit diagonal: the sign of the
@@ -94,7 +98,7 @@ fn similar_copies_certify_the_same_delay_with_a_user_certificate() {
         assert!((e - TEXTBOOK_EXACT).abs() < 1e-5, "{d0:?}: exact {e}");
         let h = certified(&sys, 2, &settings);
         assert!(h <= e && (h - plain).abs() <= PROMISE * plain, "{d0:?}: {h} vs plain {plain}");
-        let check = check_bessel_legendre(&LkfSystem::full(&sys), 2, h, &settings).unwrap();
+        let check = BesselLegendre::new(&LkfSystem::full(&sys), 2, &settings).and_then(|bl| bl.check(h)).unwrap();
         assert!(check.certified, "{d0:?}: {}", check.solution.summary());
         assert_certificate_of_user_data(&sys, &check);
     }
@@ -115,10 +119,10 @@ fn olgac_sipahi_order_2_within_the_promise() {
     assert!(tau <= e && tight <= e);
     assert!(tau >= tight * (1.0 - PROMISE), "default {tau}, tight reference {tight}");
     let lkf = LkfSystem::full(&sys);
-    let at = check_bessel_legendre(&lkf, 2, tau, &default).unwrap();
+    let at = BesselLegendre::new(&lkf, 2, &default).and_then(|bl| bl.check(tau)).unwrap();
     assert!(at.certified, "{}", at.solution.summary());
     assert_certificate_of_user_data(&sys, &at);
-    let above = check_bessel_legendre(&lkf, 2, tau * (1.0 + 2.0 * PROMISE), &default).unwrap();
+    let above = BesselLegendre::new(&lkf, 2, &default).and_then(|bl| bl.check(tau * (1.0 + 2.0 * PROMISE))).unwrap();
     assert!(!above.certified, "certified at {} = τ*(1 + 2e-4)", above.h);
     // What balancing changed (docs/lkf.md): the data as given certified 0.162013, 5e-4 short.
     let unbalanced = certified(&sys, 2, &LkfSettings { balance: false, ..LkfSettings::default() });
@@ -161,7 +165,9 @@ fn certificate_map_is_the_stated_congruence() {
 fn failure_paths_and_the_json_contract() {
     let unstable = DelaySystem::from_rows(&[vec![1.0, 0.0], vec![0.0, -1.0]], &[vec![0.5, 0.0], vec![0.0, 0.0]]).unwrap();
     for balance in [true, false] {
-        let check = check_bessel_legendre(&LkfSystem::full(&unstable), 1, 0.1, &LkfSettings { balance, ..LkfSettings::default() }).unwrap();
+        let check = BesselLegendre::new(&LkfSystem::full(&unstable), 1, &LkfSettings { balance, ..LkfSettings::default() })
+            .and_then(|bl| bl.check(0.1))
+            .unwrap();
         assert!(!check.certified, "balance {balance}: {}", check.solution.summary());
     }
     let path = example("systems/olgac-sipahi.json");

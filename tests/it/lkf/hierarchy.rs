@@ -8,10 +8,7 @@ use std::f64::consts::PI;
 use crate::common::{lambda_max, lambda_min};
 use crate::lkf_common::rebuild;
 use uuvlmi::delay::{exact_delay_margin, DelaySystem};
-use uuvlmi::lkf::{
-    check_bessel_legendre, hierarchy, max_certified_delay, max_certified_delay_above, max_certified_delay_in, LkfError, LkfSettings,
-    LkfSystem, UpperBracket,
-};
+use uuvlmi::lkf::{BesselLegendre, LkfError, LkfSettings, LkfSystem, UpperBracket};
 
 fn textbook() -> DelaySystem {
     DelaySystem::from_rows(&[vec![-2.0, 0.0], vec![0.0, -0.9]], &[vec![-1.0, 0.0], vec![-1.0, -1.0]]).unwrap()
@@ -31,7 +28,9 @@ fn independent_orders(system: &DelaySystem) -> (f64, Vec<f64>) {
     let settings = LkfSettings::default();
     let hs = (0..=3)
         .map(|order| {
-            let m = max_certified_delay_in(&LkfSystem::full(system), order, UpperBracket::Exact(e), None, &settings).unwrap();
+            let m = BesselLegendre::new(&LkfSystem::full(system), order, &settings)
+                .and_then(|bl| bl.max_delay_in(UpperBracket::Exact(e), None))
+                .unwrap();
             // The reported value was itself tested and passed.
             let h = m.certified.expect("some delay certified");
             assert!(m.tested.contains(&(h, true)), "order {order}: {h} not among the passed tests");
@@ -82,7 +81,10 @@ fn scalar_below_pi_over_2() {
 fn seeded_hierarchy_matches_independent_bisections() {
     let system = textbook();
     let (e, independent) = independent_orders(&system);
-    let seeded = hierarchy(&LkfSystem::full(&system), 3, &LkfSettings::default()).unwrap();
+    let seeded = BesselLegendre::new(&LkfSystem::full(&system), 3, &LkfSettings::default())
+        .and_then(|bl| bl.hierarchy())
+        .map(|(_, levels)| levels)
+        .unwrap();
     for (m, &h) in seeded.iter().zip(&independent) {
         let c = m.certified.unwrap();
         assert!(c <= e && (c - h).abs() <= 2e-4 * e, "order {}: seeded {c}, independent {h}", m.order);
@@ -97,7 +99,7 @@ fn seeded_hierarchy_matches_independent_bisections() {
 fn certificate_rechecked_by_independent_assembly() {
     let system = textbook();
     for (order, h) in [(0, 4.4), (1, 6.0), (2, 6.16), (3, 6.17)] {
-        let check = check_bessel_legendre(&LkfSystem::full(&system), order, h, &LkfSettings::default()).unwrap();
+        let check = BesselLegendre::new(&LkfSystem::full(&system), order, &LkfSettings::default()).and_then(|bl| bl.check(h)).unwrap();
         assert!(check.certified, "order {order}, h = {h}: {}", check.solution.summary());
         let p = check.solution.symmetric(&check.vars.p);
         let s = check.solution.symmetric(&check.vars.s);
@@ -118,7 +120,8 @@ fn above_the_exact_margin_is_never_certified() {
     let system = textbook();
     let e = exact(&system);
     for order in 0..=3 {
-        let check = check_bessel_legendre(&LkfSystem::full(&system), order, 1.01 * e, &LkfSettings::default()).unwrap();
+        let check =
+            BesselLegendre::new(&LkfSystem::full(&system), order, &LkfSettings::default()).and_then(|bl| bl.check(1.01 * e)).unwrap();
         assert!(!check.certified, "order {order} certified above the exact margin");
     }
 }
@@ -126,12 +129,12 @@ fn above_the_exact_margin_is_never_certified() {
 #[test]
 fn unstable_at_zero_is_not_certified_with_a_message() {
     let system = DelaySystem::from_rows(&[vec![1.0]], &[vec![0.5]]).unwrap();
-    let m = max_certified_delay(&LkfSystem::full(&system), 2, &LkfSettings::default()).unwrap();
+    let m = BesselLegendre::new(&LkfSystem::full(&system), 2, &LkfSettings::default()).and_then(|bl| bl.max_delay()).unwrap();
     assert_eq!(m.certified, None);
     assert_eq!(m.upper, None);
     assert!(m.note.as_deref().unwrap().contains("not asymptotically stable at h = 0"), "{:?}", m.note);
     // And the LMI itself fails at a positive delay.
-    let check = check_bessel_legendre(&LkfSystem::full(&system), 1, 0.1, &LkfSettings::default()).unwrap();
+    let check = BesselLegendre::new(&LkfSystem::full(&system), 1, &LkfSettings::default()).and_then(|bl| bl.check(0.1)).unwrap();
     assert!(!check.certified, "{}", check.solution.summary());
 }
 
@@ -139,12 +142,21 @@ fn unstable_at_zero_is_not_certified_with_a_message() {
 fn invalid_inputs_are_typed_errors() {
     let system = scalar();
     let s = LkfSettings::default();
-    assert!(matches!(check_bessel_legendre(&LkfSystem::full(&system), 1, 0.0, &s), Err(LkfError::InvalidDelay(_))));
-    assert!(matches!(check_bessel_legendre(&LkfSystem::full(&system), 1, f64::NAN, &s), Err(LkfError::InvalidDelay(_))));
+    assert!(matches!(BesselLegendre::new(&LkfSystem::full(&system), 1, &s).and_then(|bl| bl.check(0.0)), Err(LkfError::InvalidDelay(_))));
+    assert!(matches!(
+        BesselLegendre::new(&LkfSystem::full(&system), 1, &s).and_then(|bl| bl.check(f64::NAN)),
+        Err(LkfError::InvalidDelay(_))
+    ));
     let bad = LkfSettings { margin: 0.0, ..LkfSettings::default() };
-    assert!(matches!(check_bessel_legendre(&LkfSystem::full(&system), 1, 1.0, &bad), Err(LkfError::InvalidMargin(_))));
+    assert!(matches!(
+        BesselLegendre::new(&LkfSystem::full(&system), 1, &bad).and_then(|bl| bl.check(1.0)),
+        Err(LkfError::InvalidMargin(_))
+    ));
     let bad = LkfSettings { rel_tol: 0.0, ..LkfSettings::default() };
-    assert!(matches!(max_certified_delay(&LkfSystem::full(&system), 1, &bad), Err(LkfError::InvalidTolerance(_))));
+    assert!(matches!(
+        BesselLegendre::new(&LkfSystem::full(&system), 1, &bad).and_then(|bl| bl.max_delay()),
+        Err(LkfError::InvalidTolerance(_))
+    ));
 }
 
 /// `max_certified_delay_above` (narrowing from the top, floor test first) against the plain
@@ -157,9 +169,13 @@ fn above_a_floor_agrees_with_the_bisection_and_refuses_floors_above_it() {
     let settings = LkfSettings::default();
     let lkf = LkfSystem::full(&system);
     for order in 0..=2 {
-        let plain = max_certified_delay_in(&lkf, order, UpperBracket::Exact(e), None, &settings).unwrap().certified.unwrap();
+        let plain = BesselLegendre::new(&lkf, order, &settings)
+            .and_then(|bl| bl.max_delay_in(UpperBracket::Exact(e), None))
+            .unwrap()
+            .certified
+            .unwrap();
         for floor in [0.0, 0.5 * plain] {
-            let m = max_certified_delay_above(&lkf, order, UpperBracket::Exact(e), floor, &settings).unwrap();
+            let m = BesselLegendre::new(&lkf, order, &settings).and_then(|bl| bl.max_delay_above(UpperBracket::Exact(e), floor)).unwrap();
             let h = m.certified.expect("certified above the floor");
             assert!(h >= floor && h <= e, "order {order}: {h} outside [{floor}, {e}]");
             assert!((h - plain).abs() <= 2.0 * settings.rel_tol * e, "order {order}, floor {floor}: {h} vs bisection {plain}");
@@ -167,15 +183,15 @@ fn above_a_floor_agrees_with_the_bisection_and_refuses_floors_above_it() {
             if let Some(f) = m.failed_above {
                 assert!(f > h && f - h <= settings.rel_tol * e * 1.0001, "order {order}: bracket [{h}, {f}]");
             }
-            assert!(check_bessel_legendre(&lkf, order, h, &settings).unwrap().certified);
+            assert!(BesselLegendre::new(&lkf, order, &settings).and_then(|bl| bl.check(h)).unwrap().certified);
         }
         let floor = plain + 3.0 * settings.rel_tol * e;
-        let m = max_certified_delay_above(&lkf, order, UpperBracket::Exact(e), floor, &settings).unwrap();
+        let m = BesselLegendre::new(&lkf, order, &settings).and_then(|bl| bl.max_delay_above(UpperBracket::Exact(e), floor)).unwrap();
         assert_eq!(m.certified, None, "order {order}: certified above {floor}");
         assert_eq!(m.tested, vec![(floor, false)]);
         assert_eq!(m.failed_above, Some(floor));
         // A floor at or above the bracket: nothing solved.
-        let m = max_certified_delay_above(&lkf, order, UpperBracket::Exact(e), e, &settings).unwrap();
+        let m = BesselLegendre::new(&lkf, order, &settings).and_then(|bl| bl.max_delay_above(UpperBracket::Exact(e), e)).unwrap();
         assert!(m.certified.is_none() && m.tested.is_empty() && m.note.is_some());
     }
 }

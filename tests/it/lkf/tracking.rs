@@ -8,7 +8,7 @@ use crate::common::{self, lambda_max, lambda_min};
 use crate::lkf_common::rebuild;
 
 use uuvlmi::delay::{exact_delay_margin, tracking_delay_system, tracking_exact_margin};
-use uuvlmi::lkf::{check_bessel_legendre, hierarchy_with_margin, tracking_hierarchy, LkfSettings, LkfSystem};
+use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem};
 use uuvlmi::Graph;
 
 const KP: f64 = 1.5;
@@ -33,7 +33,7 @@ fn factorization_is_exact() {
 fn shipped_topologies_below_exact_and_close() {
     let settings = LkfSettings::default();
     for (name, graph) in graphs() {
-        let (report, levels) = tracking_hierarchy(&graph, KP, KV, 3, &settings).unwrap();
+        let (report, levels) = BesselLegendre::tracking(&graph, KP, KV, 3, &settings).and_then(|bl| bl.hierarchy()).unwrap();
         let exact = report.max_tau().unwrap();
         // The two exact routes of src/delay agree (2n generic sweep vs n×n reduction).
         let generic = exact_delay_margin(&tracking_delay_system(&graph, KP, KV).unwrap()).unwrap().max_tau().unwrap();
@@ -54,7 +54,7 @@ fn certificate_rechecked_by_independent_assembly() {
         let exact = tracking_exact_margin(&graph, KP, KV).unwrap().max_tau().unwrap();
         let system = LkfSystem::tracking(&graph, KP, KV).unwrap();
         let h = 0.99 * exact;
-        let check = check_bessel_legendre(&system, 3, h, &settings).unwrap();
+        let check = BesselLegendre::new(&system, 3, &settings).and_then(|bl| bl.check(h)).unwrap();
         assert!(check.certified, "{name}: {}", check.solution.summary());
         let (p, s, r) =
             (check.solution.symmetric(&check.vars.p), check.solution.symmetric(&check.vars.s), check.solution.symmetric(&check.vars.r));
@@ -64,7 +64,7 @@ fn certificate_rechecked_by_independent_assembly() {
         assert!(lambda_min(&pos) >= check.margin - tol, "{name}: {}", lambda_min(&pos));
         assert!(lambda_min(&s) >= check.margin - tol && lambda_min(&r) >= check.margin - tol);
         // And above the exact margin nothing is certified.
-        assert!(!check_bessel_legendre(&system, 3, 1.01 * exact, &settings).unwrap().certified, "{name}");
+        assert!(!BesselLegendre::new(&system, 3, &settings).and_then(|bl| bl.check(1.01 * exact)).unwrap().certified, "{name}");
     }
 }
 
@@ -75,7 +75,7 @@ fn full_functional_also_below_exact() {
     let report = tracking_exact_margin(&graph, KP, KV).unwrap();
     let exact = report.max_tau().unwrap();
     let full = LkfSystem::full(&tracking_delay_system(&graph, KP, KV).unwrap());
-    let levels = hierarchy_with_margin(&full, 2, &report.margin, &LkfSettings::default()).unwrap();
+    let levels = BesselLegendre::new(&full, 2, &LkfSettings::default()).and_then(|bl| bl.hierarchy_with_margin(&report.margin)).unwrap();
     let hs: Vec<f64> = levels.iter().map(|m| m.certified.unwrap()).collect();
     assert!(hs.iter().all(|&h| h <= exact) && hs.windows(2).all(|w| w[1] >= w[0]), "{hs:?} vs {exact}");
     assert!(hs[2] / exact >= 0.99, "{hs:?}");

@@ -10,8 +10,8 @@ use serde_json::Value;
 use uuvlmi::app::delay_system::{delay_system, DelaySystemRequest};
 use uuvlmi::app::AppError;
 use uuvlmi::delay::{exact_delay_margin, spectral_abscissa, DelayMarginReport, DelaySystem};
-use uuvlmi::lkf::{check_bessel_legendre, hierarchy_with_margin, LkfSettings, LkfSystem};
 use uuvlmi::lkf::{window_brackets, window_hierarchy, WindowCertificate};
+use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem};
 
 use crate::common::{example, uuvlmi, Draws};
 
@@ -34,7 +34,7 @@ fn windows_of(system: &DelaySystem, max_order: usize) -> (DelayMarginReport, Vec
     let settings = LkfSettings::default();
     let report = exact_delay_margin(system).unwrap();
     let lkf = LkfSystem::full(system);
-    let from_zero = hierarchy_with_margin(&lkf, max_order, &report.margin, &settings).unwrap();
+    let from_zero = BesselLegendre::new(&lkf, max_order, &settings).and_then(|bl| bl.hierarchy_with_margin(&report.margin)).unwrap();
     let windows = window_hierarchy(&lkf, max_order, &report, &from_zero, &settings).unwrap();
     (report, windows)
 }
@@ -83,7 +83,7 @@ fn gkc_orders_certify_inside_the_window() {
         assert!(lo < a && a < b && b < hi, "order {order}: [{a}, {b}] not strictly inside ({lo}, {hi})");
         for h in [a, b] {
             assert!(row[0].tested.contains(&(h, true)), "order {order}: {h} not among the passed tests");
-            assert!(check_bessel_legendre(&lkf, order, h, &settings).unwrap().certified, "order {order} at {h}");
+            assert!(BesselLegendre::new(&lkf, order, &settings).and_then(|bl| bl.check(h)).unwrap().certified, "order {order} at {h}");
         }
         // Nested up to the bisection's resolution (rel_tol at each end).
         if let Some((pa, pb)) = previous {
@@ -110,7 +110,7 @@ fn gkc_no_certificate_outside_the_window() {
         assert_eq!(report.is_stable_at(h), Some(false), "h = {h}");
         assert!(spectral_abscissa(&system, h, NODES).unwrap() > 0.0, "h = {h}: the spectral route finds it stable");
         for order in 0..=3 {
-            let c = check_bessel_legendre(&lkf, order, h, &LkfSettings::default()).unwrap();
+            let c = BesselLegendre::new(&lkf, order, &LkfSettings::default()).and_then(|bl| bl.check(h)).unwrap();
             assert!(!c.certified, "order {order} certified h = {h}, where the system is unstable");
         }
     }
@@ -126,8 +126,8 @@ fn factored_functional_certifies_a_system_unstable_at_zero() {
     let factored = LkfSystem::factored(system.a.clone(), nalgebra::dmatrix![0.0; 1.0], nalgebra::dmatrix![1.0, 0.0]).unwrap();
     assert_eq!(factored.delay_system().unwrap().ad, system.ad);
     let s = LkfSettings::default();
-    assert!(check_bessel_legendre(&factored, 2, 0.5, &s).unwrap().certified);
-    assert!(!check_bessel_legendre(&factored, 2, 2.0, &s).unwrap().certified);
+    assert!(BesselLegendre::new(&factored, 2, &s).and_then(|bl| bl.check(0.5)).unwrap().certified);
+    assert!(!BesselLegendre::new(&factored, 2, &s).and_then(|bl| bl.check(2.0)).unwrap().certified);
 }
 
 fn request(system: DelaySystem, order: usize, tau: Option<f64>) -> Result<DelaySystemRequest, AppError> {
@@ -276,7 +276,10 @@ fn every_certified_interval_lies_inside_an_exact_window() {
         unstable_points.extend(brackets.iter().filter(|w| !w.capped).map(|w| 1.01 * w.hi));
         for h in unstable_points.into_iter().filter(|&h| report.is_stable_at(h) == Some(false)) {
             for order in 0..=2 {
-                assert!(!check_bessel_legendre(&lkf, order, h, &settings).unwrap().certified, "case {case}: order {order} at {h}");
+                assert!(
+                    !BesselLegendre::new(&lkf, order, &settings).and_then(|bl| bl.check(h)).unwrap().certified,
+                    "case {case}: order {order} at {h}"
+                );
             }
         }
     }

@@ -609,13 +609,13 @@ fn tiny_delays_get_a_certified_decay_rate_from_the_range_with_both_ends_of_the_s
     // Second routes: the exact rate bounds it from above (and the constant route at 1e-5 agrees
     // to the bisection's tolerance), and the certified point satisfies the LMI of a gain strictly
     // between the two ends, which is what the convexity argument claims.
-    use uuvlmi::lkf::{certified_decay_rate_of, DelayRoute, LkfSettings, DECAY_REL_TOL};
+    use uuvlmi::lkf::{BesselLegendre, DelayRoute, LkfSettings, DECAY_REL_TOL};
     use uuvlmi::varying::{certified_decay_rate_at, check_common, tvd_problem_common};
     let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
     let system = LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
     let settings = LkfSettings::default();
     let rate_at = |tau: f64| uuvlmi::delay::tracking_decay_rate(&graph, 1.5, 3.0, tau).unwrap().exact;
-    let reference = certified_decay_rate_of(&system, 1e-5, 2, rate_at(1e-5), &settings).unwrap();
+    let reference = BesselLegendre::new(&system, 2, &settings).and_then(|bl| bl.certified_decay_rate(1e-5, rate_at(1e-5))).unwrap();
     assert_eq!(reference.route, DelayRoute::Constant);
     let reference = reference.certified.unwrap();
     for tau in [1e-9, 1e-12, 1e-300] {
