@@ -1,11 +1,9 @@
-//! The command line end to end, one file per subcommand (the `_lkf` files: its Bessel–Legendre options; `simulate_monte_carlo`: `simulate --monte-carlo`).
+//! The command line end to end, one folder or file per subcommand as in `src/cli/` (a folder's
+//! `bessel_legendre.rs`: the subcommand's Bessel–Legendre options).
 
 mod check;
 mod delay_system;
-mod delay_system_lkf;
 mod design;
-mod design_lkf;
 mod margin;
-mod margin_lkf;
 mod sdp;
-mod simulate_monte_carlo;
+mod simulate;

@@ -2,6 +2,9 @@
 //! second route), bounded below by the paper's gains and above by the exact margin, the
 //! not-certifiable path, bad inputs, determinism.
 
+/// Its Bessel–Legendre options.
+mod bessel_legendre;
+
 use serde_json::Value;
 use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
 use uuvlmi::Graph;

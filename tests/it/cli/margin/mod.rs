@@ -1,5 +1,8 @@
 //! `uuvlmi margin` end to end: JSON contract, human table, exit codes, input errors.
 
+/// Its Bessel–Legendre options.
+mod bessel_legendre;
+
 use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
 use uuvlmi::Graph;
 

@@ -1,5 +1,8 @@
 //! `uuvlmi delay-system` end to end: the shipped example systems, the JSON contract, exit codes.
 
+/// Its Bessel–Legendre options.
+mod bessel_legendre;
+
 use std::f64::consts::PI;
 
 use serde_json::Value;
