@@ -26,11 +26,24 @@ pub const DEFAULT_ADAPTIVE_ORDER: usize = 1;
 /// Highest order offered (the LMI grows by one delayed-output block per order).
 pub const MAX_ADAPTIVE_ORDER: usize = 2;
 
+/// A horizontal axis of the target's motion (its own certificate each: the loop decouples).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    /// The scenario's `x` axis.
+    X,
+    /// The scenario's `y` axis.
+    Y,
+}
+
+crate::report::named_kinds! {
+    Axis { X => "x", Y => "y" }
+}
+
 /// What the certificate assumes about the target on one axis.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AxisTarget {
-    /// "x" or "y".
-    pub axis: &'static str,
+    /// `x` or `y`.
+    pub axis: Axis,
     /// A box containing φ(t)'s range: each function's own range (sin, cos: [−1, 1]).
     pub basis_box: BasisBox,
     /// `sup |a0(t)|` [m/s²] and `sup |δ(t)|` that the bound uses.
@@ -90,14 +103,7 @@ fn term_ranges(kind: BasisKind, omega: f64) -> ((f64, f64), f64) {
 
 /// The target model of one axis: φ's box, and the bounds on `a0` and `v0` for the scenario's
 /// weights, or for every weight vector with `‖w‖ ≤ w_max`.
-fn axis_target(
-    axis: &'static str,
-    basis: &AxisBasis,
-    v0: f64,
-    w_max: Option<f64>,
-    tau: f64,
-    law: &UpdateLaw,
-) -> Result<AxisTarget, AppError> {
+fn axis_target(axis: Axis, basis: &AxisBasis, v0: f64, w_max: Option<f64>, tau: f64, law: &UpdateLaw) -> Result<AxisTarget, AppError> {
     if basis.is_empty() {
         return Err(AppError::invalid(
             "scenario",
@@ -233,8 +239,8 @@ impl AdaptiveRequest {
         let law = UpdateLaw { r, rho1, rho2, p12: p.p12, p22: p.p22 };
         let target = &scenario.target;
         let axes = vec![
-            (axis_target("x", &target.x, target.velocity[0], w_max, tau, &law)?, target.x.len()),
-            (axis_target("y", &target.y, target.velocity[1], w_max, tau, &law)?, target.y.len()),
+            (axis_target(Axis::X, &target.x, target.velocity[0], w_max, tau, &law)?, target.x.len()),
+            (axis_target(Axis::Y, &target.y, target.velocity[1], w_max, tau, &law)?, target.y.len()),
         ];
         let source = match w_max {
             Some(w) => {

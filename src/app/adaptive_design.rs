@@ -138,7 +138,7 @@ pub struct UltimateBoundDesignOutcome {
     /// Number of vehicles.
     pub n: usize,
     /// `ultimate-bound`.
-    pub objective: &'static str,
+    pub objective: crate::app::design::DesignObjective,
     /// The delay τ \[s\].
     pub tau: f64,
     /// The designed gains are certified (robust stability on both axes, re-checked in full).
@@ -314,7 +314,7 @@ pub fn design_ultimate_bound(
     Ok(UltimateBoundDesignOutcome {
         graph: None,
         n: request.graph.n(),
-        objective: "ultimate-bound",
+        objective: crate::app::design::DesignObjective::UltimateBound,
         tau: request.tau,
         certified: designed.certified,
         designed,

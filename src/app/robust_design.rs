@@ -119,7 +119,7 @@ pub struct RobustDesignOutcome {
     /// Number of vehicles.
     pub n: usize,
     /// `robust`.
-    pub objective: &'static str,
+    pub objective: crate::app::design::DesignObjective,
     /// The designed gains (the gains file), when certified.
     pub gains: Option<Gains>,
     /// The designed gains' envelope certificate (flattened: its keys are this object's).
@@ -236,7 +236,7 @@ pub fn design_robust(request: &RobustDesignRequest, progress: &(dyn Fn(Progress)
     Ok(RobustDesignOutcome {
         graph: None,
         n: request.graph.n(),
-        objective: "robust",
+        objective: DesignObjective::Robust,
         gains: certified.then_some(gains),
         certificate: designed.1,
         reference,

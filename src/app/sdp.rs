@@ -63,7 +63,8 @@ impl SdpRequest {
 #[derive(Debug, Clone, Serialize)]
 pub struct PointCheck {
     /// Which model the solver was given: `primal` (unknowns x) or `dual` (unknowns Y).
-    pub formulation: &'static str,
+    #[serde(serialize_with = "formulation_name")]
+    pub formulation: Formulation,
     /// The point is the facially reduced problem's (`facial_reduction`), lifted and checked on
     /// this problem's data.
     pub reduced: bool,
@@ -109,7 +110,7 @@ pub struct PointCheck {
 pub struct CertificateCheck {
     /// `farkas` (a `Y` proving no `x` exists; the radius bounds ‖x‖₂) or `ray` (a direction `d`
     /// proving no `Y` exists; the radius bounds tr Y).
-    pub kind: &'static str,
+    pub kind: CertificateKind,
     /// The proved radius; `None`: infinite (no feasible point at all).
     pub radius: Option<f64>,
     /// The radius a certificate must reach (`tolerances.infeasibility_radius`).
@@ -118,6 +119,29 @@ pub struct CertificateCheck {
     pub verified: bool,
     /// Proved without tolerances: no feasible point at all.
     pub proved: bool,
+}
+
+/// Which infeasibility certificate a [`CertificateCheck`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CertificateKind {
+    /// A `Y` proving no `x` exists.
+    Farkas,
+    /// A direction `d` proving no `Y` exists.
+    Ray,
+}
+
+crate::report::named_kinds! {
+    CertificateKind { Farkas => "farkas", Ray => "ray" }
+}
+
+/// `formulation` as in reports: `primal` or `dual`.
+fn formulation_name<S: serde::Serializer>(f: &Formulation, serializer: S) -> Result<S::Ok, S::Error> {
+    serializer.serialize_str(f.name())
+}
+
+/// `status` as in reports: the outcome's name ([`SdpaOutcome::name`]).
+fn outcome_name<S: serde::Serializer>(outcome: &SdpaOutcome, serializer: S) -> Result<S::Ok, S::Error> {
+    serializer.serialize_str(outcome.name())
 }
 
 /// The tolerances the check used.
@@ -139,7 +163,8 @@ pub struct SdpOutcome {
     pub source: Option<String>,
     /// `optimal`, `primal_infeasible`, `dual_infeasible`, `enclosed`, `no_x_within_radius`,
     /// `no_y_within_radius`, `epsilon_feasible` or `unverified` (module docs).
-    pub status: &'static str,
+    #[serde(serialize_with = "outcome_name")]
+    pub status: SdpaOutcome,
     /// `cᵀx` when `optimal`, else `null`.
     pub objective: Option<f64>,
     /// An optimum or an infeasibility proved by the independent check (not for `enclosed`: the
@@ -181,17 +206,14 @@ pub struct SdpOutcome {
 impl SdpOutcome {
     /// Exit 0: an optimum, verified.
     pub fn succeeded(&self) -> bool {
-        self.status == "optimal"
+        self.status == SdpaOutcome::Optimal
     }
 }
 
 fn point_check(r: &lmi::sdpa::RouteCheck) -> PointCheck {
     let c = r.check;
     PointCheck {
-        formulation: match r.formulation {
-            Formulation::Primal => "primal",
-            Formulation::Dual => "dual",
-        },
+        formulation: r.formulation,
         reduced: r.reduced,
         unreduced_x: r.unreduced_x,
         solver_status: r.status.to_string(),
@@ -216,9 +238,15 @@ fn certificate(s: &SdpaSolution) -> Option<CertificateCheck> {
     let finite = |r: f64| r.is_finite().then_some(r);
     let required_radius = s.tolerances.infeasibility_radius;
     s.farkas
-        .map(|f| CertificateCheck { kind: "farkas", radius: finite(f.radius), required_radius, verified: f.verified, proved: f.proved })
+        .map(|f| CertificateCheck {
+            kind: CertificateKind::Farkas,
+            radius: finite(f.radius),
+            required_radius,
+            verified: f.verified,
+            proved: f.proved,
+        })
         .or(s.ray.map(|r| CertificateCheck {
-            kind: "ray",
+            kind: CertificateKind::Ray,
             radius: finite(r.radius),
             required_radius,
             verified: r.verified,
@@ -343,7 +371,7 @@ pub fn sdp(request: &SdpRequest) -> Result<SdpOutcome, AppError> {
     let t = s.tolerances;
     Ok(SdpOutcome {
         source: request.source.clone(),
-        status: s.outcome.name(),
+        status: s.outcome,
         objective: if optimal { s.optimality().map(|o| o.primal_objective) } else { None },
         verified: s.outcome.proved(),
         proved_enclosure: ProvedEnclosure {

@@ -353,7 +353,7 @@ pub fn switching(request: &SwitchingRequest) -> Result<SwitchingOutcome, AppErro
             switching: SwitchingTau {
                 certified: TimeVaryingMaxTau {
                     mu: spec.rate.mu(),
-                    rate: if spec.rate.mu().is_some() { "bounded" } else { "unknown" },
+                    rate: crate::app::time_varying::RateKind::of(spec.rate),
                     tau_min: spec.tau_min,
                     by_order: orders.iter().map(|m| m.certified).collect(),
                 },

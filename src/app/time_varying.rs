@@ -108,13 +108,36 @@ impl SamplingSpec {
     }
 }
 
+/// Whether a delay range's rate is bounded (`rate` in JSON, beside `mu`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RateKind {
+    /// `|τ̇| ≤ mu`.
+    Bounded,
+    /// Any rate, jumps included (`mu` is `null`).
+    Unknown,
+}
+
+crate::report::named_kinds! {
+    RateKind { Bounded => "bounded", Unknown => "unknown" }
+}
+
+impl RateKind {
+    /// The kind of a rate bound.
+    pub fn of(rate: RateBound) -> Self {
+        match rate {
+            RateBound::Bounded(_) => RateKind::Bounded,
+            RateBound::Unknown => RateKind::Unknown,
+        }
+    }
+}
+
 /// `max_tau.time_varying`.
 #[derive(Debug, Clone, Serialize)]
 pub struct TimeVaryingMaxTau {
     /// The rate bound μ on `|τ̇|`; `None`: the rate is unknown (any rate, jumps included).
     pub mu: Option<f64>,
     /// `bounded` (`|τ̇| ≤ mu`) or `unknown`.
-    pub rate: &'static str,
+    pub rate: RateKind,
     /// The lower end τ1 of the delay interval \[s\].
     pub tau_min: f64,
     /// The largest certified upper end τ2 \[s\] per Bessel–Legendre order (index = order); `None`:
@@ -152,12 +175,7 @@ pub fn time_varying(
     report: &DelayMarginReport,
 ) -> Result<(TimeVaryingMaxTau, TimeVaryingDetails), AppError> {
     let r = time_varying_hierarchy(system, max_order, spec.tau_min, spec.rate, report, &TvdSettings::default())?;
-    let max_tau = TimeVaryingMaxTau {
-        mu: spec.rate.mu(),
-        rate: if spec.rate.mu().is_some() { "bounded" } else { "unknown" },
-        tau_min: spec.tau_min,
-        by_order: r.by_order(),
-    };
+    let max_tau = TimeVaryingMaxTau { mu: spec.rate.mu(), rate: RateKind::of(spec.rate), tau_min: spec.tau_min, by_order: r.by_order() };
     Ok((max_tau, TimeVaryingDetails { report: r, functional: FUNCTIONAL, covers: COVERS }))
 }
 

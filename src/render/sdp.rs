@@ -2,6 +2,7 @@ use std::fmt::Write;
 
 use super::Render;
 use crate::app::sdp::SdpOutcome;
+use lmi::sdpa::SdpaOutcome;
 
 fn bound(x: Option<f64>) -> String {
     x.map_or("none proved".into(), |v| format!("{v:.10e}"))
@@ -39,27 +40,29 @@ impl Render for SdpOutcome {
         let _ = writeln!(s, "SDP {source}: m = {}, blocks {}", self.m, block_summary(&self.blocks));
         let radius = self.certificate.as_ref().and_then(|c| c.radius).map_or("infinity".into(), |r| format!("{r:.3e}"));
         let _ = match (self.status, self.objective) {
-            ("optimal", Some(v)) => writeln!(s, "OPTIMAL (verified, upper bound proved): c'x = {v:.10e}"),
-            ("primal_infeasible", _) => {
+            (SdpaOutcome::Optimal, Some(v)) => writeln!(s, "OPTIMAL (verified, upper bound proved): c'x = {v:.10e}"),
+            (SdpaOutcome::PrimalInfeasible, _) => {
                 writeln!(s, "PRIMAL INFEASIBLE (proved without tolerances): no x makes sum x_i F_i - F_0 >= 0")
             }
-            ("dual_infeasible", _) => writeln!(s, "DUAL INFEASIBLE (proved without tolerances): no Y >= 0 has tr(F_i Y) = c_i"),
-            ("enclosed", _) => writeln!(s, "ENCLOSED (not verified to the tolerances): the optimum lies in the proved enclosure below"),
-            ("no_x_within_radius", _) => writeln!(
+            (SdpaOutcome::DualInfeasible, _) => writeln!(s, "DUAL INFEASIBLE (proved without tolerances): no Y >= 0 has tr(F_i Y) = c_i"),
+            (SdpaOutcome::Enclosed, _) => writeln!(s, "ENCLOSED (not verified to the tolerances): the optimum lies in the proved enclosure below"),
+            (SdpaOutcome::NoPrimalPointWithin, _) => writeln!(
                 s,
                 "NO FEASIBLE x OF NORM < {radius} (checked Farkas certificate); infeasibility NOT proved: a feasible x may lie farther out"
             ),
-            ("no_y_within_radius", _) => writeln!(
+            (SdpaOutcome::NoDualPointWithin, _) => writeln!(
                 s,
                 "NO DUAL-FEASIBLE Y OF TRACE < {radius} (checked ray); dual infeasibility NOT proved: a feasible Y may lie farther out"
             ),
-            ("epsilon_feasible", _) => writeln!(
+            (SdpaOutcome::EpsilonFeasible, _) => writeln!(
                 s,
                 "EPSILON-FEASIBLE, NOT PROVED: points pass the tolerance check (c'x = {}, tr(F0 Y) = {}), but no feasible x is proved at that value",
                 value(self.epsilon_upper_bound),
                 value(self.epsilon_lower_bound)
             ),
-            _ => writeln!(s, "NOT VERIFIED (solver status {}): only the bounds below are proved", self.solver_status),
+            (SdpaOutcome::Unverified | SdpaOutcome::Optimal, _) => {
+                writeln!(s, "NOT VERIFIED (solver status {}): only the bounds below are proved", self.solver_status)
+            }
         };
         let _ = writeln!(s, "  epsilon-feasible x: c'x = {}   (feasible to the tolerance; not a proof)", value(self.epsilon_upper_bound));
         let _ =
@@ -73,7 +76,7 @@ impl Render for SdpOutcome {
             let _ = writeln!(
                 s,
                 "  {} model, Clarabel {} in {} iterations{}:",
-                c.formulation,
+                c.formulation.name(),
                 c.solver_status,
                 c.iterations,
                 if c.verified { ", verified" } else { "" }

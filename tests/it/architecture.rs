@@ -185,3 +185,37 @@ fn every_cited_test_file_exists() {
     }
     assert!(missing.is_empty(), "cited test files that do not exist:\n{}", missing.join("\n"));
 }
+
+#[test]
+fn outcomes_name_their_kinds_by_type_not_by_string() {
+    // A field that says which of a few kinds something is (a method, an objective, a status, a
+    // source) is an enum whose name() is its JSON word (report::named_kinds), so a renderer or a
+    // caller cannot compare it with a misspelt string. Prose fields (`covers`, `functional`,
+    // `refinement`, sources described in words) stay strings.
+    let kind_fields = ["method", "methods", "objective", "kind", "upper_kind", "status", "rate", "axis", "formulation", "on", "spacing"];
+    let mut found = Vec::new();
+    for dir in ["src/app", "src/lkf", "src/varying", "src/delay", "src/robust", "src/sim", "src/paper", "src/adaptive"] {
+        for file in rust_files(dir) {
+            let text = std::fs::read_to_string(&file).unwrap();
+            for line in text.lines().map(str::trim) {
+                let Some(rest) = line.strip_prefix("pub ") else { continue };
+                let Some((name, ty)) = rest.split_once(": ") else { continue };
+                let stringly =
+                    ty.starts_with("&'static str") || ty.starts_with("Option<&'static str>") || ty.starts_with("Vec<&'static str>");
+                // Prose, not kinds: what a search maximized and how a value was measured, in
+                // words; the switching design's one objective; the human table's row label.
+                let prose = [
+                    ("src/app/design.rs", "objective"),
+                    ("src/app/measured.rs", "method"),
+                    ("src/app/switching_design.rs", "objective"),
+                    ("src/app/bounds.rs", "method"),
+                ];
+                let path = file.strip_prefix(root()).unwrap_or(&file).to_string_lossy().into_owned();
+                if stringly && kind_fields.contains(&name) && !prose.contains(&(path.as_str(), name)) {
+                    found.push(format!("{}: {line}", file.display()));
+                }
+            }
+        }
+    }
+    assert!(found.is_empty(), "kind fields as strings (make them enums with report::named_kinds):\n{}", found.join("\n"));
+}

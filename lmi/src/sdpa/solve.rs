@@ -71,6 +71,16 @@ pub enum Formulation {
     Dual,
 }
 
+impl Formulation {
+    /// The name used in reports: `primal` or `dual`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Formulation::Primal => "primal",
+            Formulation::Dual => "dual",
+        }
+    }
+}
+
 /// One solve of one formulation and the check of its point.
 #[derive(Clone, Debug)]
 pub struct RouteCheck {
