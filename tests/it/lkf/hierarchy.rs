@@ -1,4 +1,4 @@
-//! The Bessel–Legendre hierarchy (src/lkf/functional.rs) against independent routes: the exact delay margin
+//! The Bessel–Legendre hierarchy (src/lkf/functional/) against independent routes: the exact delay margin
 //! (an upper bound on any LKF certificate), the published Jensen and Wirtinger values on the
 //! textbook system, an independent dense re-assembly of the LMI at the certificate with
 //! nalgebra eigenvalues, and the hierarchy's nesting (certified delay non-decreasing in N).

@@ -3,7 +3,7 @@
 use nalgebra::DMatrix;
 
 /// `Φ_N(h)` and `P + diag(0_n, S, 3S, …)/h` for `ẋ = A x + B_d y(t−h)`, `y = C x`, rebuilt
-/// block by block from the derivation in src/lkf/functional.rs's docs with dense nalgebra code, independent
+/// block by block from the derivation in src/lkf/functional/'s docs with dense nalgebra code, independent
 /// of the module's selectors. `ζ = [x; y(t−h); Ω_0; …; Ω_{N−1}]`.
 #[allow(clippy::too_many_arguments)]
 pub fn rebuild(
