@@ -86,11 +86,6 @@ impl<'a> BesselLegendre<'a> {
         self
     }
 
-    /// The same functional at another order.
-    pub fn at_order(&self, order: usize) -> BesselLegendre<'a> {
-        BesselLegendre { order, ..self.clone() }
-    }
-
     /// The system the functional is built on.
     pub fn system(&self) -> &LkfSystem {
         &self.system
