@@ -312,6 +312,16 @@ impl SdpaSolution {
     pub fn optimality(&self) -> Option<OptimalityCheck> {
         self.route().map(|r| r.check)
     }
+    /// An upper bound on the optimum: the proved one of [`Self::enclosure`] if there is one,
+    /// else [`Self::epsilon_upper`] (a bound only to the feasibility tolerance).
+    pub fn upper_bound(&self) -> Option<f64> {
+        self.enclosure.as_ref().and_then(|e| e.upper).map(|u| u.value).or_else(|| self.epsilon_upper())
+    }
+    /// A lower bound on the optimum: the proved one of [`Self::enclosure`] if there is one,
+    /// else [`Self::epsilon_lower`] (a bound only to the feasibility tolerance).
+    pub fn lower_bound(&self) -> Option<f64> {
+        self.enclosure.as_ref().and_then(|e| e.lower).map(|l| l.value).or_else(|| self.epsilon_lower())
+    }
     /// The least `cᵀx` over the routes whose `x` passed the feasibility check and that the
     /// enclosure admits: the objective of an ε-feasible point, evidence about a problem
     /// perturbed by the tolerance, not a proved bound on this one.
