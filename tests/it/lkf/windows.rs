@@ -54,7 +54,7 @@ fn gkc_window_matches_the_closed_form_and_the_published_values() {
     let (lo, hi) = (delay((3.99 - disc.sqrt()) / 2.0), delay((3.99 + disc.sqrt()) / 2.0));
     assert_eq!(report.stability_windows.len(), 1, "{:?}", report.stability_windows);
     let w = report.stability_windows[0];
-    // The sweep refines crossings to ~1e-13 relative in ω (src/delay/exact.rs).
+    // The sweep refines crossings to ~1e-13 relative in ω (src/delay/exact/sweep.rs).
     assert!((w.start - lo).abs() < 1e-9 && (w.end.unwrap() - hi).abs() < 1e-9, "{w:?} vs ({lo}, {hi})");
     // Gu, Kharitonov & Chen, Stability of Time-Delay Systems (2003): stable exactly for
     // h ∈ (0.10017, 1.71785), printed to 5 decimals; the closed form gives 0.1001683 and
