@@ -1,4 +1,4 @@
-//! Largest certified upper delay bound `τ2` for time-varying delays (`src/varying/tvd.rs`) on the
+//! Largest certified upper delay bound `τ2` for time-varying delays (`src/varying/tvd/`) on the
 //! textbook system (per order and rate bound, and for interval delays), and on the shipped
 //! 3-vehicle topologies with the paper's Example 2 gains (order 1), with wall times
 //! (`cargo run --release --example bench_tvd`; the tables of docs/time-varying.md).

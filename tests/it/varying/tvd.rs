@@ -1,4 +1,4 @@
-//! Time-varying and interval delay certificates (src/varying/tvd.rs) against independent routes: the
+//! Time-varying and interval delay certificates (src/varying/tvd/) against independent routes: the
 //! moving-segment derivative formula against quadrature and finite differences, the fixed-delay
 //! hierarchy's coefficients, the published Jensen and Wirtinger values at μ = 0, the exact
 //! constant-delay margin (no certificate may exceed it), and simulations of the delay equation
