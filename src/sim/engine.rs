@@ -28,6 +28,7 @@
 
 use super::delay_profile::{DelayRealization, DelayRecorder, DelayReport, Side};
 use super::history::DelayLine;
+use super::rk4::Rk4;
 use super::scenario::{Estimator, Law, Scenario};
 use super::step_check::{self, StepCheck, MAX_CHECKED_STATES};
 use super::stiff::LinearFlow;
@@ -668,9 +669,7 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
     let mut data = Vec::with_capacity((steps / sample_every + 2) * columns.len());
     let mut metrics = Metrics::new(sys.n, scenario.duration);
 
-    let (mut k1, mut k2, mut k3, mut k4) = (vec![0.0; len], vec![0.0; len], vec![0.0; len], vec![0.0; len]);
-    let mut stage = vec![0.0; len];
-    let (mut y_half, mut y_full) = (vec![0.0; len], vec![0.0; len]);
+    let (mut k1, mut rk4) = (vec![0.0; len], Rk4::new(len));
     let w_start = sys.w_offset(0, 0);
     let flows = std::mem::take(&mut sys.flows);
     let mut rate = vec![0.0; 4 * sys.n + 4];
@@ -698,49 +697,11 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
         if step == steps {
             break;
         }
-        let h = dt;
-        // RK4, with the estimator block advanced by Cox–Matthews' ETDRK4 (stiff.rs) when the
-        // adaptive law runs: the same stages and weights wherever the linear part is absent.
-        // RK4 on the states before `explicit`; the estimator block after it (when the adaptive
-        // law runs) by ETDRK4, whose stages are RK4's with exact propagators (stiff.rs).
-        let explicit = if linear_flow.is_some() { w_start } else { len };
-        let w = explicit..len;
-        for q in 0..explicit {
-            stage[q] = y[q] + 0.5 * h * k1[q];
-        }
-        if let Some(f) = linear_flow {
-            f.half_stage(&y[w.clone()], &k1[w.clone()], &mut stage[w.clone()]);
-            y_half[w.clone()].copy_from_slice(&stage[w.clone()]);
-        }
-        // Stage times as (s + c) dt, so the full-step stage and the next step's first stage
-        // share the same t bit for bit (the basis is then evaluated once for both).
-        let t_half = (s + 0.5) * dt;
-        sys.deriv(t_half, s + 0.5, Side::Before, &stage, &mut k2);
-        for q in 0..explicit {
-            stage[q] = y[q] + 0.5 * h * k2[q];
-        }
-        if let Some(f) = linear_flow {
-            f.half_stage(&y[w.clone()], &k2[w.clone()], &mut stage[w.clone()]);
-        }
-        sys.deriv(t_half, s + 0.5, Side::Before, &stage, &mut k3);
-        for q in 0..explicit {
-            stage[q] = y[q] + h * k3[q];
-        }
-        if let Some(f) = linear_flow {
-            // c = e^{A h/2} a + (h/2) φ1(A h/2) (2 k3 − k1).
-            for q in w.clone() {
-                y_full[q] = 2.0 * k3[q] - k1[q];
-            }
-            f.half_stage(&y_half[w.clone()], &y_full[w.clone()], &mut stage[w.clone()]);
-        }
-        sys.deriv((s + 1.0) * dt, s + 1.0, Side::Before, &stage, &mut k4);
-        for q in 0..explicit {
-            y[q] += h / 6.0 * (k1[q] + 2.0 * (k2[q] + k3[q]) + k4[q]);
-        }
-        if let Some(f) = linear_flow {
-            f.full_step(&y[w.clone()], [&k1[w.clone()], &k2[w.clone()], &k3[w.clone()], &k4[w.clone()]], &mut y_full[w.clone()]);
-            y[w.clone()].copy_from_slice(&y_full[w.clone()]);
-        }
+        // The estimator block by ETDRK4 (stiff.rs) when the adaptive law runs. Stage times as
+        // (s + c) dt, so the full-step stage and the next step's first stage share the same t bit
+        // for bit (the basis is then evaluated once for both).
+        let stiff = linear_flow.map(|flow| (w_start, flow));
+        rk4.step(&mut y, &k1, dt, stiff, |c, stage, out| sys.deriv((s + c) * dt, s + c, Side::Before, stage, out));
         let healthy = y.iter().all(|v| v.is_finite() && v.abs() < BLOW_UP);
         if !healthy {
             metrics.nonfinite_at = Some((step + 1) as f64 * dt);

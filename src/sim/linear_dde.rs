@@ -2,11 +2,12 @@
 //! time-domain verdict for falsification searches (is there a delay pattern within the bounds a
 //! certificate covers under which the system grows?).
 //!
-//! Classical RK4 on a fixed grid; the delayed term comes from the same delay line as the vehicle
-//! simulator's (`history.rs`: the states and their derivatives at the grid points, cubic Hermite
-//! in between, fourth order like RK4). A delayed point inside the step being computed (τ < dt) is
-//! not in the line yet: it is interpolated linearly between the step's start and the stage's own
-//! state (first order, exact for τ = 0). The initial function is the constant `x0`.
+//! Classical RK4 on a fixed grid (`rk4.rs`, the vehicle simulator's step too); the delayed term
+//! comes from the same delay line as the vehicle simulator's (`history.rs`: the states and their
+//! derivatives at the grid points, cubic Hermite in between, fourth order like RK4). A delayed
+//! point inside the step being computed (τ < dt) is not in the line yet: it is interpolated
+//! linearly between the step's start and the stage's own state (first order, exact for τ = 0).
+//! The initial function is the constant `x0`.
 //!
 //! The growth rate is the least-squares slope of `ln ‖x_t‖` over the last half of the run, where
 //! `‖x_t‖ = max |x(s)|` over the trailing window `s ∈ [t − w, t]`, `w = max(τ_max, T/20)`: the
@@ -21,6 +22,7 @@ use serde::Serialize;
 use nalgebra::DMatrix;
 
 use super::history::DelayLine;
+use super::rk4::Rk4;
 use super::scenario::{MAX_DELAY_STEPS, MAX_STEPS};
 use super::SimError;
 
@@ -207,9 +209,11 @@ fn integrate(
     let mut envelope = WindowMax::new((window / dt).ceil() as usize);
 
     let mut x = x0.to_vec();
-    let mut previous = x0.to_vec();
-    let (mut k1, mut k2, mut k3, mut k4) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (mut stage, mut delayed) = (vec![0.0; n], vec![0.0; n]);
+    // x at the start of the latest step: the previous grid point's until this step's stages.
+    let mut start = x0.to_vec();
+    let mut k1 = vec![0.0; n];
+    let mut rk4 = Rk4::new(n);
+    let mut delayed = vec![0.0; n];
     let (mut times, mut norms, mut segment_norms) = (Vec::new(), Vec::new(), Vec::new());
     let mut blew_up_at = None;
     for step in 0..=steps {
@@ -234,7 +238,7 @@ fn integrate(
         if sd > step as f64 - 1.0 && step > 0 {
             let theta = sd - (step as f64 - 1.0);
             for j in 0..n {
-                delayed[j] = previous[j] + theta * (x[j] - previous[j]);
+                delayed[j] = start[j] + theta * (x[j] - start[j]);
             }
         } else {
             history.lookup(sd, dt, &mut delayed);
@@ -243,14 +247,9 @@ fn integrate(
         dde.rhs(m, &x, &delayed, &mut k1);
         observe(t, &x, &k1);
         history.push(step, &x, &k1);
-        let mut stages = Stages { dde: &dde, mode: m, history: &history, stage: &mut stage, delayed: &mut delayed, step, x: &x };
-        stages.rhs(0.5, &k1, &mut k2)?;
-        stages.rhs(0.5, &k2, &mut k3)?;
-        stages.rhs(1.0, &k3, &mut k4)?;
-        previous.copy_from_slice(&x);
-        for j in 0..n {
-            x[j] += dt / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
-        }
+        start.copy_from_slice(&x);
+        let mut stages = Stages { dde: &dde, mode: m, history: &history, delayed: &mut delayed, step, x: &start };
+        rk4.try_step(&mut x, &k1, dt, None, |c, stage, out| stages.rhs(c, stage, out))?;
     }
     let growth_rate = fit_growth_rate(&times, &segment_norms);
     Ok(LinearDdeRun { times, norms, segment_norms, window, growth_rate, blew_up_at })
@@ -261,30 +260,26 @@ struct Stages<'a, 'b> {
     dde: &'a Dde<'b>,
     mode: usize,
     history: &'a DelayLine,
-    stage: &'a mut [f64],
     delayed: &'a mut [f64],
     step: usize,
     x: &'a [f64],
 }
 
 impl Stages<'_, '_> {
-    /// out = f at the stage `x + c dt k`, at time (step + c) dt.
-    fn rhs(&mut self, c: f64, k: &[f64], out: &mut [f64]) -> Result<(), SimError> {
+    /// out = f at the stage state `stage`, at time (step + c) dt.
+    fn rhs(&mut self, c: f64, stage: &[f64], out: &mut [f64]) -> Result<(), SimError> {
         let (dt, base) = (self.dde.dt, self.step as f64);
-        for ((s, x), k) in self.stage.iter_mut().zip(self.x).zip(k) {
-            *s = x + c * dt * k;
-        }
         let sd = base + c - self.dde.delay((base + c) * dt)? / dt;
         if sd > base {
             // Inside this step (τ < c dt): linear from the step's start to the stage.
             let theta = (sd - base) / c;
-            for ((d, x), s) in self.delayed.iter_mut().zip(self.x).zip(self.stage.iter()) {
+            for ((d, x), s) in self.delayed.iter_mut().zip(self.x).zip(stage) {
                 *d = x + theta * (s - x);
             }
         } else {
             self.history.lookup(sd, dt, self.delayed);
         }
-        self.dde.rhs(self.mode, self.stage, self.delayed, out);
+        self.dde.rhs(self.mode, stage, self.delayed, out);
         Ok(())
     }
 }

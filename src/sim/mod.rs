@@ -21,6 +21,7 @@ mod engine;
 pub mod figures;
 mod history;
 mod linear_dde;
+mod rk4;
 pub mod rng;
 mod scenario;
 mod step_check;
