@@ -634,48 +634,86 @@ impl ClosedLoop {
     }
 }
 
-/// The scenario's `dt` against RK4's stability region for its explicitly integrated part
-/// (`step_check.rs`); [`simulate_with_progress`] refuses a run that fails it.
-pub fn check_step(scenario: &Scenario) -> Result<StepCheck, SimError> {
+/// The loop for a scenario and its initial state, with the delay line holding the t = 0 reading
+/// for t ≤ 0 (the first RK4 stage already reads it).
+fn start(scenario: &Scenario) -> Result<(ClosedLoop, Vec<f64>), SimError> {
     let mut sys = ClosedLoop::new(scenario)?;
     let y = sys.initial_state(scenario);
     sys.measure(&y);
     sys.history.set_initial(&sys.m_now);
+    Ok((sys, y))
+}
+
+/// The scenario's `dt` against RK4's stability region for its explicitly integrated part
+/// (`step_check.rs`); [`simulate_with_progress`] refuses a run that fails it.
+pub fn check_step(scenario: &Scenario) -> Result<StepCheck, SimError> {
+    let (mut sys, y) = start(scenario)?;
     sys.step_check(&y, scenario.duration)
 }
 
 /// Runs a scenario. `progress` is called with the fraction done, about 100 times per run.
 pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<Run, SimError> {
     scenario.validate()?;
-    let mut sys = ClosedLoop::new(scenario)?;
-    let mut y = sys.initial_state(scenario);
-    // The delay line holds the t = 0 reading for t ≤ 0; the first RK4 stage already reads it.
-    sys.measure(&y);
-    sys.history.set_initial(&sys.m_now);
+    let (mut sys, y) = start(scenario)?;
     // On the loop that will run (the check only writes scratch space that `deriv` rewrites).
     let step_check = sys.step_check(&y, scenario.duration)?;
     if !step_check.passes() {
         return Err(SimError::Input(step_check.refusal(scenario.dt)));
     }
-    let steps = scenario.steps();
-    let dt = scenario.dt;
-    let sample_every = scenario.sample_every();
-    let len = sys.state_len();
-    let channel = scenario.records_channel();
-    let columns = column_names(sys.n, sys.nbx, sys.nby, sys.ki > 0.0, channel);
-    let switches = scenario.topology.as_ref().map(|t| t.realize(scenario.channel_seeds().1, dt, scenario.duration)).unwrap_or_default();
-    let mut next_switch = 1;
-    let mut delay_recorder = DelayRecorder::new();
-    let mut data = Vec::with_capacity((steps / sample_every + 2) * columns.len());
-    let mut metrics = Metrics::new(sys.n, scenario.duration);
+    let switches =
+        scenario.topology.as_ref().map(|t| t.realize(scenario.channel_seeds().1, scenario.dt, scenario.duration)).unwrap_or_default();
+    let columns = column_names(sys.n, sys.nbx, sys.nby, sys.ki > 0.0, scenario.records_channel());
+    let mut recorded = run_steps(&mut sys, y, scenario, &switches, columns.len(), progress);
+    let data = std::mem::take(&mut recorded.data);
+    let summary = summarize(scenario, &sys, recorded, &switches, step_check);
+    Ok(Run { summary, trajectory: Trajectory { columns, data } })
+}
 
+/// What the stepping loop records at the grid points.
+struct Recorded {
+    /// The trajectory's rows, row-major.
+    data: Vec<f64>,
+    metrics: Metrics,
+    delays: DelayRecorder,
+    /// Steps taken: all of the run's, or up to the one whose result blew up.
+    completed: usize,
+}
+
+impl Recorded {
+    /// Records grid point t (after `deriv` there, whose measurements and thrusts it reads), with
+    /// a trajectory row when `sample`.
+    fn grid_point(&mut self, sys: &ClosedLoop, t: f64, y: &[f64], sample: bool, channel: bool) {
+        if let Some(delay) = &sys.delay {
+            self.delays.record(t, delay.delay(t, Side::After), delay.piece(t, Side::After));
+        }
+        sys.record_metrics(t, &mut self.metrics);
+        if sample {
+            sys.push_sample(t, y, channel, &mut self.data);
+        }
+    }
+}
+
+/// Steps the loop from `y` to the end of the run (or a blow-up), switching graphs at `switches`
+/// and recording every grid point; `width` is the trajectory's column count.
+fn run_steps(
+    sys: &mut ClosedLoop,
+    mut y: Vec<f64>,
+    scenario: &Scenario,
+    switches: &[(usize, usize)],
+    width: usize,
+    progress: &mut dyn FnMut(f64),
+) -> Recorded {
+    let (steps, dt, sample_every) = (scenario.steps(), scenario.dt, scenario.sample_every());
+    let channel = scenario.records_channel();
+    let data = Vec::with_capacity((steps / sample_every + 2) * width);
+    let mut recorded = Recorded { data, metrics: Metrics::new(sys.n, scenario.duration), delays: DelayRecorder::new(), completed: steps };
+    let len = sys.state_len();
     let (mut k1, mut rk4) = (vec![0.0; len], Rk4::new(len));
+    let mut rate = vec![0.0; 4 * sys.n + 4];
     let w_start = sys.w_offset(0, 0);
     let flows = std::mem::take(&mut sys.flows);
-    let mut rate = vec![0.0; 4 * sys.n + 4];
     let progress_every = (steps / 100).max(1);
-
-    let mut completed = steps;
+    let mut next_switch = 1;
     for step in 0..=steps {
         let s = step as f64;
         let t = s * dt;
@@ -683,29 +721,21 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
             sys.activate(entry);
             next_switch += 1;
         }
-        if let Some(delay) = &sys.delay {
-            delay_recorder.record(t, delay.delay(t, Side::After), delay.piece(t, Side::After));
-        }
-        let linear_flow = flows[sys.distinct[sys.active]].as_ref();
         sys.deriv(t, s, Side::After, &y, &mut k1);
         sys.measurement_rate(&y, &k1, &mut rate);
         sys.history.push(step, &sys.m_now, &rate);
-        sys.record_metrics(t, &mut metrics);
-        if step % sample_every == 0 || step == steps {
-            sys.push_sample(t, &y, channel, &mut data);
-        }
+        recorded.grid_point(sys, t, &y, step % sample_every == 0 || step == steps, channel);
         if step == steps {
             break;
         }
         // The estimator block by ETDRK4 (stiff.rs) when the adaptive law runs. Stage times as
         // (s + c) dt, so the full-step stage and the next step's first stage share the same t bit
         // for bit (the basis is then evaluated once for both).
-        let stiff = linear_flow.map(|flow| (w_start, flow));
+        let stiff = flows[sys.distinct[sys.active]].as_ref().map(|flow| (w_start, flow));
         rk4.step(&mut y, &k1, dt, stiff, |c, stage, out| sys.deriv((s + c) * dt, s + c, Side::Before, stage, out));
-        let healthy = y.iter().all(|v| v.is_finite() && v.abs() < BLOW_UP);
-        if !healthy {
-            metrics.nonfinite_at = Some((step + 1) as f64 * dt);
-            completed = step + 1;
+        if !y.iter().all(|v| v.is_finite() && v.abs() < BLOW_UP) {
+            recorded.metrics.nonfinite_at = Some((step + 1) as f64 * dt);
+            recorded.completed = step + 1;
             break;
         }
         if step % progress_every == 0 {
@@ -713,45 +743,37 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
         }
     }
     progress(1.0);
+    recorded
+}
 
+/// The run's summary (`summary.json`) from what the loop recorded.
+fn summarize(scenario: &Scenario, sys: &ClosedLoop, recorded: Recorded, switches: &[(usize, usize)], step_check: StepCheck) -> Summary {
+    let Recorded { metrics, delays, completed, .. } = recorded;
     let (verdict, reason, ubp, ubv) = metrics.verdict(&scenario.thresholds);
-    let end_time = if metrics.nonfinite_at.is_some() { completed as f64 * dt } else { metrics.end_time };
+    let end_time = if metrics.nonfinite_at.is_some() { completed as f64 * scenario.dt } else { metrics.end_time };
     let delay = scenario.delay.as_ref().map(|profile| DelayReport {
         profile: profile.clone(),
         seed: scenario.seed,
         realized: match &sys.delay {
-            Some(realization) => delay_recorder.finish(realization, end_time),
+            Some(realization) => delays.finish(realization, end_time),
             None => super::RealizedDelay::constant(scenario.tau),
         },
     });
-    let realized_switches: Vec<(usize, usize)> = switches.iter().copied().filter(|&(at, _)| at <= completed).collect();
-    let topology = scenario.topology.as_ref().map(|t| TopologyReport {
-        graphs: t.graphs.len(),
-        seed: scenario.seed,
-        switch_times: realized_switches.iter().skip(1).map(|&(at, _)| at as f64 * dt).collect(),
-        sequence: realized_switches.iter().map(|&(_, entry)| entry).collect(),
-    });
-    let summary = Summary {
+    Summary {
         verdict,
         reason,
         law: scenario.law,
         estimator: scenario.estimator,
         tau: scenario.tau,
         duration: scenario.duration,
-        dt,
+        dt: scenario.dt,
         steps: completed,
         end_time,
         ultimate_position_bound: ubp,
         ultimate_velocity_bound: ubv,
         thresholds: scenario.thresholds,
         p_prime: [scenario.p_prime.p12, scenario.p_prime.p22],
-        p_prime_source: if scenario.law != Law::Theorem2 || scenario.estimator != Estimator::Adaptive {
-            "not used (only the adaptive update law (37) of theorem2 uses P')"
-        } else if scenario.p_prime_given {
-            "scenario"
-        } else {
-            "default: P'A + A^T P' = -I with A = [[0, 1], [-Kp, -Kv]]"
-        },
+        p_prime_source: p_prime_source(scenario),
         mismatch: scenario.mismatch.clone(),
         current: scenario.current,
         thrust_limit: scenario.thrust_limit,
@@ -764,7 +786,28 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
         step_check,
         vehicles: metrics.per_vehicle,
         delay,
-        topology,
-    };
-    Ok(Run { summary, trajectory: Trajectory { columns, data } })
+        topology: topology_report(scenario, switches, completed),
+    }
+}
+
+/// Where the run's P' came from, as the summary states it.
+fn p_prime_source(scenario: &Scenario) -> &'static str {
+    if scenario.law != Law::Theorem2 || scenario.estimator != Estimator::Adaptive {
+        "not used (only the adaptive update law (37) of theorem2 uses P')"
+    } else if scenario.p_prime_given {
+        "scenario"
+    } else {
+        "default: P'A + A^T P' = -I with A = [[0, 1], [-Kp, -Kv]]"
+    }
+}
+
+/// The switches that happened in the `completed` steps, as the summary reports them.
+fn topology_report(scenario: &Scenario, switches: &[(usize, usize)], completed: usize) -> Option<TopologyReport> {
+    let realized: Vec<(usize, usize)> = switches.iter().copied().filter(|&(at, _)| at <= completed).collect();
+    scenario.topology.as_ref().map(|t| TopologyReport {
+        graphs: t.graphs.len(),
+        seed: scenario.seed,
+        switch_times: realized.iter().skip(1).map(|&(at, _)| at as f64 * scenario.dt).collect(),
+        sequence: realized.iter().map(|&(_, entry)| entry).collect(),
+    })
 }
