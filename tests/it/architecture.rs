@@ -205,7 +205,7 @@ fn outcomes_name_their_kinds_by_type_not_by_string() {
                 // Prose, not kinds: what a search maximized and how a value was measured, in
                 // words; the switching design's one objective; the human table's row label.
                 let prose = [
-                    ("src/app/design.rs", "objective"),
+                    ("src/app/design/report.rs", "objective"),
                     ("src/app/measured.rs", "method"),
                     ("src/app/switching_design.rs", "objective"),
                     ("src/app/bounds.rs", "method"),
