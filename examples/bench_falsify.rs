@@ -7,7 +7,7 @@ use std::time::Instant;
 use uuvlmi::delay::{exact_delay_margin, DelaySystem};
 use uuvlmi::falsify::{certificate_gap, falsify, FalsifySettings};
 use uuvlmi::lkf::LkfSystem;
-use uuvlmi::varying::{max_certified_tau_max, DelayRange, RateBound, TvdSettings};
+use uuvlmi::varying::{max_certified_range_end, DelayRange, RateBound, TvdSettings};
 
 fn main() {
     let textbook = DelaySystem::from_rows(&[vec![-2.0, 0.0], vec![0.0, -0.9]], &[vec![-1.0, 0.0], vec![-1.0, -1.0]]).unwrap();
@@ -15,7 +15,7 @@ fn main() {
     let settings = FalsifySettings::default();
     for rate in [RateBound::Bounded(0.0), RateBound::Bounded(0.5), RateBound::Bounded(0.9), RateBound::Unknown] {
         let certified =
-            max_certified_tau_max(&LkfSystem::full(&textbook), 1, 0.0, rate, exact, &TvdSettings::default()).unwrap().certified.unwrap();
+            max_certified_range_end(&LkfSystem::full(&textbook), 1, 0.0, rate, exact, &TvdSettings::default()).unwrap().certified.unwrap();
         let t0 = Instant::now();
         let below = falsify(&textbook, &DelayRange::new(0.0, 0.95 * certified, rate).unwrap(), &settings).unwrap();
         let t_below = t0.elapsed().as_secs_f64();

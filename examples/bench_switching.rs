@@ -4,14 +4,14 @@
 //! switching falsification on the three-graph set (`cargo run --release --example
 //! bench_switching`; docs/time-varying.md has the CLI's times). With `-- --plain`, also the plain route
 //! for comparison: every member's conditions in every solve, the warm bisection
-//! ([`uuvlmi::varying::max_common_tau_max_warm`]), as `margin --graphs` searched before
+//! ([`uuvlmi::varying::max_common_range_end_warm`]), as `margin --graphs` searched before
 //! [`uuvlmi::varying::set`].
 
 use std::path::Path;
 use std::time::Instant;
 
 use uuvlmi::app::switching::{read_graph_set, set_loops, set_settings, switching, SwitchingRequest};
-use uuvlmi::varying::{max_common_tau_max_warm, RateBound};
+use uuvlmi::varying::{max_common_range_end_warm, RateBound};
 
 /// CPU seconds of this process so far (user + system, all threads; Linux `/proc/self/stat`,
 /// `NaN` elsewhere).
@@ -68,7 +68,7 @@ fn main() {
                 for o in 0..=order {
                     let hint = by_order.last().copied().flatten();
                     let m =
-                        max_common_tau_max_warm(&loops.systems, o, 0.0, RateBound::Bounded(0.0), upper, hint, &settings).expect("search");
+                        max_common_range_end_warm(&loops.systems, o, 0.0, RateBound::Bounded(0.0), upper, hint, &settings).expect("search");
                     by_order.push(m.certified);
                 }
                 times.push(t0.elapsed().as_secs_f64());

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use uuvlmi::delay::{exact_delay_margin, tracking_exact_margin, DelaySystem};
 use uuvlmi::lkf::LkfSystem;
-use uuvlmi::varying::{check_time_varying, max_certified_tau_max, time_varying_hierarchy, DelayRange, RateBound, TvdSettings};
+use uuvlmi::varying::{check_time_varying, max_certified_range_end, time_varying_hierarchy, DelayRange, RateBound, TvdSettings};
 
 fn cell(v: Option<f64>) -> String {
     v.map_or("-".into(), |h| format!("{h:.4}"))
@@ -52,7 +52,7 @@ fn main() {
         let exact = rep.max_tau().unwrap();
         let values: Vec<Option<f64>> = [RateBound::Bounded(0.0), RateBound::Bounded(0.5), RateBound::Unknown]
             .into_iter()
-            .map(|rate| max_certified_tau_max(&loop_system, 1, 0.0, rate, exact, &settings).unwrap().certified)
+            .map(|rate| max_certified_range_end(&loop_system, 1, 0.0, rate, exact, &settings).unwrap().certified)
             .collect();
         let mut times: Vec<f64> = (0..3)
             .map(|_| {

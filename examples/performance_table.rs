@@ -7,8 +7,8 @@
 //! `cargo run --release --example performance_table [FIGURE_DIR]`.
 use std::path::Path;
 
-use uuvlmi::app::bounds::{self, Method};
 use uuvlmi::app::design::{design, DesignOptions, DesignRequest};
+use uuvlmi::app::margin::{self, Method};
 use uuvlmi::app::performance::{performance, PerformanceOutcome, PerformanceRequest};
 use uuvlmi::delay::tracking_decay_rate;
 use uuvlmi::lkf::BesselLegendre;
@@ -35,7 +35,7 @@ fn perf(graph: &Graph, gains: &Gains, beta: f64) -> anyhow::Result<PerformanceOu
 /// One row half: decay exact/certified, L2 exact/certified, max τ exact/BL/Theorem 2, simulated.
 fn row(graph: &Graph, gains: &Gains) -> anyhow::Result<String> {
     let p = perf(graph, gains, 1.0)?;
-    let b = bounds::compute(&[Method::Exact, Method::BesselLegendre, Method::Theorem2], graph, gains, 2)?;
+    let b = margin::compute(&[Method::Exact, Method::BesselLegendre, Method::Theorem2], graph, gains, 2)?;
     let mut s = Scenario::from_path("examples/paper-example2.json")?;
     s.graph = graph.clone();
     s.gains = gains.clone();

@@ -20,7 +20,7 @@ use std::io::Read;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use uuvlmi::app::bounds::{compute, Method};
+use uuvlmi::app::margin::{compute, Method};
 use uuvlmi::sim::rng::SplitMix64;
 use uuvlmi::{Gains, Graph};
 

@@ -20,7 +20,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use uuvlmi::app::bounds::{bounds, BoundsRequest};
+use uuvlmi::app::margin::{margin as delay_bounds, MarginRequest};
 use uuvlmi::app::check::{check as check_gains, CheckRequest};
 use uuvlmi::app::delay_system::{delay_system as delay_system_margin, DelaySystemRequest};
 use uuvlmi::app::design::{DesignObjective, DesignOptions, DesignRequest};
@@ -156,11 +156,11 @@ fn margin(
         let sampling = (sample_period.is_some() || max_drops.is_some())
             .then(|| SamplingSpec::new(sample_period, tau, max_drops.unwrap_or(0)))
             .transpose()?;
-        let request = BoundsRequest::new(graph(adjacency, informed)?, gains(&gains_json)?, methods.as_deref(), order)?
+        let request = MarginRequest::new(graph(adjacency, informed)?, gains(&gains_json)?, methods.as_deref(), order)?
             .with_time_varying(variation)
             .with_sampling(sampling)
             .with_scenario(scenario)?;
-        to_json(&bounds(&request)?)
+        to_json(&delay_bounds(&request)?)
     })
 }
 

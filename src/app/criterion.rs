@@ -5,8 +5,8 @@
 //! (check, the design objective, how designed gains are completed and re-checked), and one
 //! entry in `REGISTRY`. Nothing else matches on criteria.
 
-use crate::app::bounds::Method;
 use crate::app::design::{DesignRequest, Found};
+use crate::app::margin::Method;
 use crate::app::AppError;
 use crate::report::CheckReport;
 use crate::search::Progress;
@@ -150,5 +150,5 @@ pub fn default_for(tau: f64) -> Box<dyn Criterion> {
 /// It reaches ≥ 0.997 of the exact margin on the shipped graphs with the paper's gains
 /// (docs/lkf.md), and a design evaluates the criterion many times, so the cheaper order is the
 /// default. (`margin` reports the whole hierarchy up to
-/// [`crate::app::bounds::DEFAULT_HIERARCHY_ORDER`].)
+/// [`crate::app::margin::DEFAULT_HIERARCHY_ORDER`].)
 pub const DEFAULT_CRITERION_ORDER: usize = 2;

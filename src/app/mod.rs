@@ -6,7 +6,7 @@
 //! | job | request | function | outcome |
 //! |---|---|---|---|
 //! | certify gains | [`check::CheckRequest`] | [`check::check`] | [`crate::report::CheckReport`] |
-//! | delay bounds (`margin`) | [`bounds::BoundsRequest`] | [`bounds::bounds`] | [`bounds::BoundsOutcome`] |
+//! | delay bounds (`margin`) | [`margin::MarginRequest`] | [`margin::margin`] | [`margin::MarginOutcome`] |
 //! | gain design | [`design::DesignRequest`] | [`design::design`] | [`design::DesignOutcome`] |
 //! | adaptive-loop design (`design --objective ultimate-bound`) | [`adaptive_design::UltimateBoundDesignRequest`] | [`adaptive_design::design_ultimate_bound`] | [`adaptive_design::UltimateBoundDesignOutcome`] |
 //! | design for the real vehicle (`design --objective robust`) | [`robust_design::RobustDesignRequest`] | [`robust_design::design_robust`] | [`robust_design::RobustDesignOutcome`] |
@@ -22,7 +22,6 @@
 
 pub mod adaptive;
 pub mod adaptive_design;
-pub mod bounds;
 pub mod check;
 pub mod criteria;
 pub mod criterion;
@@ -33,6 +32,7 @@ pub mod envelope;
 mod error;
 mod export;
 pub mod gains_file;
+pub mod margin;
 pub mod measured;
 pub mod monte_carlo;
 pub mod performance;

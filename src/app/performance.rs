@@ -203,10 +203,10 @@ impl Stability {
 
 /// A verified certificate bounds the true value from one side: the decay rate from below
 /// (`certified ≤ α`), the L2 gain from above (`γ ≤ certified`). An exact value beyond its
-/// certificate by more than [`crate::app::bounds::CONTRADICTION_SLACK`] (relative) means one of
+/// certificate by more than [`crate::app::margin::CONTRADICTION_SLACK`] (relative) means one of
 /// the two routes is wrong: said, not printed as two facts.
 pub(crate) fn contradictions(decay: (f64, Option<f64>), gain: (Option<f64>, Option<f64>)) -> Vec<String> {
-    let slack = crate::app::bounds::CONTRADICTION_SLACK;
+    let slack = crate::app::margin::CONTRADICTION_SLACK;
     let number = crate::report::number;
     let mut out = Vec::new();
     if let (exact, Some(certified)) = decay {

@@ -161,7 +161,7 @@ pub fn design_robust(request: &RobustDesignRequest, progress: &(dyn Fn(Progress)
     let objective = |kp: f64, kv: f64| -> Result<Option<f64>, AppError> {
         use crate::delay::DelayMargin;
         let gains = request.gains(kp, kv);
-        let skip = match crate::app::bounds::nominal_exact_margin(&request.graph, &gains)?.margin {
+        let skip = match crate::app::margin::nominal_exact_margin(&request.graph, &gains)?.margin {
             DelayMargin::Finite { tau, .. } => tau <= request.tau,
             DelayMargin::StableForAllDelays => false,
             DelayMargin::UnstableAtZero => true,

@@ -17,8 +17,8 @@ use crate::falsify::{switching_gap, SwitchingGap, DEFAULT_MIN_DWELL};
 use crate::lkf::LkfError;
 use crate::model::GraphError;
 use crate::varying::DwellTime;
-use crate::varying::{max_set_tau_max, ActiveSet};
-use crate::varying::{tracking_all_outputs, upper_bracket, MaxTauMax, TvdSettings};
+use crate::varying::{max_set_range_end, ActiveSet};
+use crate::varying::{tracking_all_outputs, upper_bracket, MaxRangeEnd, TvdSettings};
 use crate::{Gains, Graph};
 
 /// The margin of every LMI of a set's certificates. The LMIs are homogeneous in the unknowns,
@@ -214,7 +214,7 @@ pub struct FalsificationReport {
 #[derive(Debug, Clone, Serialize)]
 pub struct SwitchingDetails {
     /// Each order's search.
-    pub orders: Vec<MaxTauMax>,
+    pub orders: Vec<MaxRangeEnd>,
     /// The search's bracket: the smallest window end among the members.
     pub upper: Option<f64>,
     /// Why nothing was searched (no bracket); `None` when the searches ran.
@@ -319,14 +319,14 @@ pub fn switching(request: &SwitchingRequest) -> Result<SwitchingOutcome, AppErro
     // One search at a time here: its bisection may use both cores.
     let settings = TvdSettings { parallel_probes: true, ..set_settings() };
     let SetLoops { systems, exact, upper, duplicates } = set_loops(&request.graphs, kp, kv, spec.tau_min, settings.h_cap)?;
-    let mut orders: Vec<MaxTauMax> = Vec::new();
+    let mut orders: Vec<MaxRangeEnd> = Vec::new();
     let mut solves = Vec::new();
     let mut active = ActiveSet::new();
     if let Ok(u) = upper {
         for order in 0..=request.order {
             let hint = orders.last().and_then(|m| m.certified);
             let before = active.solves;
-            orders.push(max_set_tau_max(&systems, order, spec.tau_min, spec.rate, u, hint, &mut active, &settings)?);
+            orders.push(max_set_range_end(&systems, order, spec.tau_min, spec.rate, u, hint, &mut active, &settings)?);
             solves.push(active.solves - before);
         }
     }

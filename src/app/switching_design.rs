@@ -30,7 +30,7 @@ use crate::app::time_varying::VariationSpec;
 use crate::app::AppError;
 use crate::search::{self, Progress, ScreenSettings, SearchBox, SearchSettings};
 use crate::varying::{check_common, DelayRange, TvdSettings};
-use crate::varying::{max_set_tau_max, max_set_tau_max_above, ActiveSet};
+use crate::varying::{max_set_range_end, max_set_range_end_above, ActiveSet};
 use crate::{Gains, Graph};
 
 const OBJECTIVE: &str = "largest delay certified for arbitrary switching among the graphs by one Bessel-Legendre functional \
@@ -164,9 +164,9 @@ pub fn switching_design(
         let before = active.solves;
         let (systems, tau_min, rate) = (&loops.systems, spec.tau_min, spec.rate);
         let found = if floor > tau_min {
-            max_set_tau_max_above(systems, order, tau_min, rate, upper, floor, &mut active, &settings)?
+            max_set_range_end_above(systems, order, tau_min, rate, upper, floor, &mut active, &settings)?
         } else {
-            Some(max_set_tau_max(systems, order, tau_min, rate, upper, None, &mut active, &settings)?)
+            Some(max_set_range_end(systems, order, tau_min, rate, upper, None, &mut active, &settings)?)
         };
         solves.fetch_add(active.solves - before, Ordering::Relaxed);
         if let Ok(mut s) = seed.lock() {

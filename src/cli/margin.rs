@@ -1,14 +1,14 @@
 //! `uuvlmi margin --graph G.json --gains F.json [--methods exact,theorem2,bessel-legendre]
 //! [--order N] [--mu M|unknown [--tau-min T1]] [--scenario S.json] [--sample-period TS --max-drops D | --tau T
 //! --max-drops D] [--json]`: the largest tolerable delay for the gains' Kp, Kv, by every requested
-//! bound side by side, and for time-varying delays and sampled measurements when asked ([`uuvlmi::app::bounds`] documents the JSON keys).
+//! bound side by side, and for time-varying delays and sampled measurements when asked ([`uuvlmi::app::margin`] documents the JSON keys).
 //!
 //! Exit 0 when every requested bound was computed, 1 when a bound certifies no τ > 0 (Theorem 2
 //! infeasible for every τ, or the nominal loop unstable at τ = 0), 2 on errors.
 
 use std::path::PathBuf;
 
-use uuvlmi::app::bounds::{bounds, BoundsRequest};
+use uuvlmi::app::margin::{margin, MarginRequest};
 use uuvlmi::app::switching::{read_graph_set, switching, SwitchingRequest, DEFAULT_SET_ORDER};
 use uuvlmi::app::time_varying::SamplingSpec;
 use uuvlmi::{Gains, Graph};
@@ -95,7 +95,7 @@ pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
         .then(|| SamplingSpec::new(args.sample_period, args.tau, args.max_drops.unwrap_or(0)))
         .transpose()
         .map_err(super::flag_error)?;
-    let mut request = BoundsRequest::new(graph, gains, args.methods.as_deref(), args.order.map(usize::from))
+    let mut request = MarginRequest::new(graph, gains, args.methods.as_deref(), args.order.map(usize::from))
         .map_err(super::flag_error)?
         .with_scenario(args.scenario.as_deref().map(uuvlmi::app::adaptive_design::read_scenario).transpose()?)
         .map_err(super::flag_error)?
@@ -103,7 +103,7 @@ pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
         .with_sampling(sampling);
     request.falsify = args.variation.falsify;
     request.export_sdpa = args.export_sdpa.clone();
-    let mut outcome = bounds(&request)?;
+    let mut outcome = margin(&request)?;
     outcome.graph = Some(graph_path.display().to_string());
     super::emit(&outcome, args.json)?;
     Ok(Outcome::from_bool(outcome.bounds.all_certify()))

@@ -3,11 +3,11 @@
 
 mod adaptive;
 mod adaptive_design;
-mod bounds;
 mod check;
 mod delay_system;
 mod design;
 mod envelope;
+mod margin;
 mod monte_carlo;
 mod performance;
 mod robust_design;
@@ -72,7 +72,7 @@ fn opt6(x: Option<f64>) -> String {
     x.map_or("none".into(), |x| format!("{x:.6}"))
 }
 
-pub use bounds::bounds_table;
+pub use margin::bounds_table;
 
 /// The counterexample search beside the certificate.
 pub(crate) fn falsification_lines(f: &crate::falsify::CertificateGap) -> String {

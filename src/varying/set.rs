@@ -33,7 +33,7 @@ use std::time::Instant;
 use lmi::Solution;
 
 use crate::lkf::{LkfError, LkfSystem};
-use crate::varying::{tvd_problem_common, tvd_problem_subset, DelayRange, MaxTauMax, RateBound, TvdError, TvdSettings};
+use crate::varying::{tvd_problem_common, tvd_problem_subset, DelayRange, MaxRangeEnd, RateBound, TvdError, TvdSettings};
 
 /// Conditions added per round when a subset's point violates some: the most violated ones.
 pub(super) const ADDED_PER_ROUND: usize = 1;
@@ -42,7 +42,7 @@ pub(super) const ADDED_PER_ROUND: usize = 1;
 /// matrix is at least this fraction of the largest one's.
 pub(super) const SUPPORT_FRACTION: f64 = 1e-3;
 
-/// Relative steps above a known value (the previous order's) at which [`max_set_tau_max`]
+/// Relative steps above a known value (the previous order's) at which [`max_set_range_end`]
 /// looks for the first failure before bisecting.
 pub(super) const SET_EXPANSION: [f64; 3] = [0.03, 0.1, 0.3];
 
@@ -262,7 +262,7 @@ pub(super) fn check_support(
 /// `hi − lo ≤ rel_tol · hi`. The certified value is the largest tested `τ2` that passed; the
 /// search assumes the certified `τ2` form an interval.
 #[allow(clippy::too_many_arguments)]
-pub fn max_set_tau_max(
+pub fn max_set_range_end(
     systems: &[LkfSystem],
     order: usize,
     tau_min: f64,
@@ -271,7 +271,7 @@ pub fn max_set_tau_max(
     known: Option<f64>,
     active: &mut ActiveSet,
     settings: &TvdSettings,
-) -> Result<MaxTauMax, TvdError> {
+) -> Result<MaxRangeEnd, TvdError> {
     let mut run = Run::new(systems, order, tau_min, rate, upper, active, settings)?;
     let known = known.filter(|&k| k > tau_min && k < upper);
     search(&mut run, known, active)?;
@@ -286,11 +286,11 @@ pub fn max_set_tau_max(
     Ok(run.finish())
 }
 
-/// [`max_set_tau_max`] asked only whether something above `floor` (`> tau_min`) is certified,
+/// [`max_set_range_end`] asked only whether something above `floor` (`> tau_min`) is certified,
 /// for a search that must beat an incumbent: `None` when `[τ1, floor]` itself fails (one test
 /// with the active set), otherwise the search above it with `floor` as its tested lower end.
 #[allow(clippy::too_many_arguments)]
-pub fn max_set_tau_max_above(
+pub fn max_set_range_end_above(
     systems: &[LkfSystem],
     order: usize,
     tau_min: f64,
@@ -299,7 +299,7 @@ pub fn max_set_tau_max_above(
     floor: f64,
     active: &mut ActiveSet,
     settings: &TvdSettings,
-) -> Result<Option<MaxTauMax>, TvdError> {
+) -> Result<Option<MaxRangeEnd>, TvdError> {
     if !(floor > tau_min && floor < upper) {
         return Ok(None);
     }
@@ -410,8 +410,8 @@ impl<'a> Run<'a> {
         move |p, f| f - p <= rel_tol * f.abs() || f <= smallest
     }
 
-    fn finish(self) -> MaxTauMax {
-        MaxTauMax::from_tests(self.order, self.tau_min, self.rate, self.upper, self.settings, self.tested, self.started)
+    fn finish(self) -> MaxRangeEnd {
+        MaxRangeEnd::from_tests(self.order, self.tau_min, self.rate, self.upper, self.settings, self.tested, self.started)
     }
 
     /// Whether the next round tests two `τ2` at once: asked for, on the support, the support

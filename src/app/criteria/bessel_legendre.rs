@@ -65,7 +65,7 @@ impl Criterion for BesselLegendreCriterion {
     }
     fn check(&self, graph: &Graph, gains: &Gains, tau: f64) -> Result<CheckReport, AppError> {
         let covers = if gains.integral().is_some() { COVERS_INTEGRAL } else { COVERS };
-        let system = crate::app::bounds::nominal_system(graph, gains)?;
+        let system = crate::app::margin::nominal_system(graph, gains)?;
         Ok(crate::varying::check_constant_delay(&system, self.order, tau, &LkfSettings::default())?.report(covers))
     }
     fn objective_name(&self) -> &'static str {
@@ -149,8 +149,8 @@ impl Criterion for BesselLegendreCriterion {
         let certified = request.tau <= tau_star && certificate.certified;
         Ok(Designed { gains, value: tau_star, certificate, certified })
     }
-    fn default_methods(&self) -> Vec<crate::app::bounds::Method> {
-        use crate::app::bounds::Method;
+    fn default_methods(&self) -> Vec<crate::app::margin::Method> {
+        use crate::app::margin::Method;
         vec![Method::Exact, Method::Theorem2, Method::BesselLegendre]
     }
     fn bessel_legendre_order(&self) -> Option<usize> {
@@ -160,8 +160,8 @@ impl Criterion for BesselLegendreCriterion {
     fn certifies_integral_action(&self) -> bool {
         true
     }
-    fn bound_method(&self) -> Option<crate::app::bounds::Method> {
-        Some(crate::app::bounds::Method::BesselLegendre)
+    fn bound_method(&self) -> Option<crate::app::margin::Method> {
+        Some(crate::app::margin::Method::BesselLegendre)
     }
     fn set_order(&self) -> Option<usize> {
         Some(self.order)

@@ -70,8 +70,8 @@ impl Criterion for Theorem2 {
         let certified = request.tau <= tau_star && certificate.certified;
         Ok(Designed { gains, value: tau_star, certificate, certified })
     }
-    fn bound_method(&self) -> Option<crate::app::bounds::Method> {
-        Some(crate::app::bounds::Method::Theorem2)
+    fn bound_method(&self) -> Option<crate::app::margin::Method> {
+        Some(crate::app::margin::Method::Theorem2)
     }
     fn simulated_loop(&self) -> (Law, Estimator) {
         (Law::Theorem2, Estimator::Adaptive)

@@ -16,9 +16,9 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::app::bounds::{self, Bounds, Method};
 use crate::app::criterion::{self, Criterion, Designed};
 use crate::app::error::require;
+use crate::app::margin::{self, Bounds, Method};
 use crate::app::measured::{self, MeasuredPerformance};
 use crate::app::performance::{performance, PerformanceOutcome, PerformanceRequest};
 use crate::app::AppError;

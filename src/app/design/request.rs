@@ -334,7 +334,7 @@ impl DesignRequest {
             delay_factor,
             graph,
             tau,
-            bounds_order: criterion.bessel_legendre_order().unwrap_or(bounds::DEFAULT_HIERARCHY_ORDER),
+            bounds_order: criterion.bessel_legendre_order().unwrap_or(margin::DEFAULT_HIERARCHY_ORDER),
             criterion,
             search,
             mode,

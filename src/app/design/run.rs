@@ -43,7 +43,7 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
         ));
     }
     let bounds = match &designed {
-        Some(d) => bounds::compute(&request.methods, &request.graph, &d.gains, request.bounds_order)?,
+        Some(d) => margin::compute(&request.methods, &request.graph, &d.gains, request.bounds_order)?,
         None => Bounds::default(),
     };
     let performance = match (&designed, request.objective) {

@@ -62,7 +62,9 @@ pub use check::{check_common, check_time_varying};
 pub use polynomial::{integral_rates, segment_coefficients, shifted_legendre, IntegralRates};
 pub use problem::{tracking_all_outputs, tvd_problem_common, tvd_problem_subset};
 pub use sampled::{max_certified_sample_period, max_certified_sampled_delay, SampledSearch};
-pub use search::{max_certified_tau_max, max_common_tau_max_warm, time_varying_hierarchy, upper_bracket, MaxTauMax, TimeVaryingReport};
+pub use search::{
+    max_certified_range_end, max_common_range_end_warm, time_varying_hierarchy, upper_bracket, MaxRangeEnd, TimeVaryingReport,
+};
 
 /// How fast the delay may vary.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -195,7 +197,7 @@ pub struct TvdSettings {
     pub h_cap: f64,
     /// The interior-point solver's settings and the tolerances of the independent check.
     pub solver: SolverSettings,
-    /// Searches on sets ([`crate::varying::max_set_tau_max`]) test two `τ2` at once on two
+    /// Searches on sets ([`crate::varying::max_set_range_end`]) test two `τ2` at once on two
     /// threads where they bisect on the support (off by default; never while exporting).
     pub parallel_probes: bool,
 }

@@ -6,7 +6,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::check::check_time_varying;
-use super::search::{bisect_largest, max_certified_tau_max, BisectionTests};
+use super::search::{bisect_largest, max_certified_range_end, BisectionTests};
 use super::{DelayRange, RateBound, TvdError, TvdSettings};
 use crate::lkf::LkfSystem;
 
@@ -93,7 +93,7 @@ pub fn max_certified_sample_period(
     upper: f64,
     settings: &TvdSettings,
 ) -> Result<SampledSearch, TvdError> {
-    let m = max_certified_tau_max(system, order, tau, RateBound::Unknown, upper, settings)?;
+    let m = max_certified_range_end(system, order, tau, RateBound::Unknown, upper, settings)?;
     let per_period = f64::from(max_drops) + 1.0;
     let to_period = |tau_max: f64| (tau_max - tau) / per_period;
     Ok(SampledSearch {

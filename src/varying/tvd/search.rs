@@ -12,7 +12,7 @@ use crate::lkf::{BracketKind, LkfSystem};
 
 /// The largest certified `τ2` of one order for a given `τ1` and rate bound.
 #[derive(Clone, Debug, Serialize)]
-pub struct MaxTauMax {
+pub struct MaxRangeEnd {
     /// The Bessel–Legendre order `N`.
     pub order: usize,
     /// The given `τ1`.
@@ -36,7 +36,7 @@ pub struct MaxTauMax {
     pub seconds: f64,
 }
 
-impl MaxTauMax {
+impl MaxRangeEnd {
     /// The report of a search from its tests: `certified` is the largest `τ2` that passed,
     /// `failed_above` the smallest failure above it.
     #[allow(clippy::too_many_arguments)]
@@ -51,7 +51,7 @@ impl MaxTauMax {
     ) -> Self {
         let certified = tested.iter().filter(|t| t.1).map(|t| t.0).reduce(f64::max);
         let failed_above = tested.iter().filter(|&&(v, ok)| !ok && certified.is_none_or(|p| v > p)).map(|t| t.0).reduce(f64::min);
-        MaxTauMax {
+        MaxRangeEnd {
             order,
             tau_min,
             rate,
@@ -71,20 +71,20 @@ impl MaxTauMax {
 /// of `τ2` is an interval above `τ1` (the ranges are nested, so a certificate for `[τ1, τ2]`
 /// certifies every smaller range only if the functional carries over, which it need not);
 /// only verified points are ever reported.
-pub fn max_certified_tau_max(
+pub fn max_certified_range_end(
     system: &LkfSystem,
     order: usize,
     tau_min: f64,
     rate: RateBound,
     upper: f64,
     settings: &TvdSettings,
-) -> Result<MaxTauMax, TvdError> {
-    max_certified_tau_max_from(system, order, tau_min, rate, upper, None, settings)
+) -> Result<MaxRangeEnd, TvdError> {
+    max_certified_range_end_from(system, order, tau_min, rate, upper, None, settings)
 }
 
-/// [`max_certified_tau_max`] with a hint tried first (e.g. the previous order's value, which the
+/// [`max_certified_range_end`] with a hint tried first (e.g. the previous order's value, which the
 /// nesting of the orders makes likely to pass): it becomes the lower bracket if it passes.
-pub(super) fn max_certified_tau_max_from(
+pub(super) fn max_certified_range_end_from(
     system: &LkfSystem,
     order: usize,
     tau_min: f64,
@@ -92,13 +92,13 @@ pub(super) fn max_certified_tau_max_from(
     upper: f64,
     hint: Option<f64>,
     settings: &TvdSettings,
-) -> Result<MaxTauMax, TvdError> {
-    max_common_tau_max(std::slice::from_ref(system), order, tau_min, rate, upper, hint, settings)
+) -> Result<MaxRangeEnd, TvdError> {
+    max_common_range_end(std::slice::from_ref(system), order, tau_min, rate, upper, hint, settings)
 }
 
-/// [`max_certified_tau_max_from`] for one functional common to all of `systems` (arbitrary
+/// [`max_certified_range_end_from`] for one functional common to all of `systems` (arbitrary
 /// switching among them).
-pub(super) fn max_common_tau_max(
+pub(super) fn max_common_range_end(
     systems: &[LkfSystem],
     order: usize,
     tau_min: f64,
@@ -106,7 +106,7 @@ pub(super) fn max_common_tau_max(
     upper: f64,
     hint: Option<f64>,
     settings: &TvdSettings,
-) -> Result<MaxTauMax, TvdError> {
+) -> Result<MaxRangeEnd, TvdError> {
     DelayRange::new(tau_min, upper, rate)?;
     let started = Instant::now();
     let mut passes = |tau_max: f64| Ok(check_common(systems, order, &DelayRange::new(tau_min, tau_max, rate)?, settings)?.certified);
@@ -129,7 +129,7 @@ pub(super) fn max_common_tau_max(
             search.failed_above = Some(search.failed_above.map_or(h, |f| f.min(h)));
         }
     }
-    Ok(MaxTauMax {
+    Ok(MaxRangeEnd {
         order,
         tau_min,
         rate,
@@ -143,20 +143,20 @@ pub(super) fn max_common_tau_max(
     })
 }
 
-/// Relative steps above a known passing `τ2` at which [`max_common_tau_max_warm`] looks for the
+/// Relative steps above a known passing `τ2` at which [`max_common_range_end_warm`] looks for the
 /// first failure: the next order's value is usually within a few percent of the previous one's.
 pub(super) const WARM_EXPANSION: [f64; 4] = [0.005, 0.02, 0.08, 0.32];
 
-/// `max_common_tau_max` with a warm bracket, for sets of systems whose every solve is
+/// `max_common_range_end` with a warm bracket, for sets of systems whose every solve is
 /// expensive. `known` (e.g. the previous order's certified value) is solved at this order first;
 /// when it passes, the first failure above it is looked for at `known·(1 + d)`, `d` in
 /// `WARM_EXPANSION` (below `upper`), and the bracket so found is bisected until
 /// `hi − lo ≤ rel_tol · hi`. Without `known`, or when it fails, `(tau_min, upper)` (or
 /// `(tau_min, known)`) is bisected directly: no first test at the top, which a set almost never
-/// reaches. The same report and guarantee as `max_common_tau_max`: the certified value is the
+/// reaches. The same report and guarantee as `max_common_range_end`: the certified value is the
 /// largest tested `τ2` that passed verification, nothing untested is claimed, and the search
 /// assumes the certified `τ2` form an interval.
-pub fn max_common_tau_max_warm(
+pub fn max_common_range_end_warm(
     systems: &[LkfSystem],
     order: usize,
     tau_min: f64,
@@ -164,7 +164,7 @@ pub fn max_common_tau_max_warm(
     upper: f64,
     known: Option<f64>,
     settings: &TvdSettings,
-) -> Result<MaxTauMax, TvdError> {
+) -> Result<MaxRangeEnd, TvdError> {
     DelayRange::new(tau_min, upper, rate)?;
     let started = Instant::now();
     let mut tested: Vec<(f64, bool)> = Vec::new();
@@ -195,7 +195,7 @@ pub fn max_common_tau_max_warm(
     }
     let smallest = tau_min + crate::lkf::MIN_RELATIVE_DELAY * (upper - tau_min);
     crate::search::bisect_between(pass, fail, |p, f| f - p <= settings.rel_tol * f.abs() || f <= smallest, &mut test)?;
-    Ok(MaxTauMax::from_tests(order, tau_min, rate, upper, settings, tested, started))
+    Ok(MaxRangeEnd::from_tests(order, tau_min, rate, upper, settings, tested, started))
 }
 
 /// What [`bisect_largest`] found: the largest value that passed, the smallest failure above it,
@@ -276,7 +276,7 @@ pub struct TimeVaryingReport {
     /// The kind of `upper`: `exact` or `cap`; `None` with it.
     pub upper_kind: Option<BracketKind>,
     /// One search per order, `0..=max_order` (empty when nothing was searched).
-    pub orders: Vec<MaxTauMax>,
+    pub orders: Vec<MaxRangeEnd>,
     /// Why nothing was searched, when that is known before solving.
     pub note: Option<String>,
 }
@@ -288,7 +288,7 @@ impl TimeVaryingReport {
     }
 }
 
-/// [`max_certified_tau_max`] for every order up to `max_order`, bracketed by the exact analysis
+/// [`max_certified_range_end`] for every order up to `max_order`, bracketed by the exact analysis
 /// `report` of the constant-delay system ([`upper_bracket`]).
 pub fn time_varying_hierarchy(
     system: &LkfSystem,
@@ -308,8 +308,8 @@ pub fn time_varying_hierarchy(
             out.upper = Some(upper);
             out.upper_kind = Some(kind);
             for order in 0..=max_order {
-                let hint = out.orders.last().and_then(|m: &MaxTauMax| m.certified);
-                out.orders.push(max_certified_tau_max_from(system, order, tau_min, rate, upper, hint, settings)?);
+                let hint = out.orders.last().and_then(|m: &MaxRangeEnd| m.certified);
+                out.orders.push(max_certified_range_end_from(system, order, tau_min, rate, upper, hint, settings)?);
             }
         }
     }

@@ -1,7 +1,7 @@
 //! A certificate on the wrong side of the exact value is said, not printed as two facts: the
 //! pure checks on planted numbers, and real runs that must show none.
 
-use uuvlmi::app::bounds::{bounds, contradictions, BoundsRequest, MaxTau, MethodValue, CONTRADICTION_SLACK};
+use uuvlmi::app::margin::{contradictions, margin, MarginRequest, MaxTau, MethodValue, CONTRADICTION_SLACK};
 
 #[test]
 fn a_certificate_above_the_exact_margin_is_a_contradiction() {
@@ -26,8 +26,8 @@ fn the_shipped_gains_show_no_contradiction() {
     for (graph, gains) in [("path-ends", "paper-example2"), ("path-end", "paper-example2"), ("path-ends", "designed-path-ends-tau0.1")] {
         let g = uuvlmi::Graph::from_path(crate::common::example(&format!("graphs/{graph}.json"))).unwrap();
         let k = uuvlmi::Gains::from_path(crate::common::example(&format!("gains/{gains}.json"))).unwrap();
-        let request = BoundsRequest::new(g, k, Some(&["exact", "theorem2", "bessel-legendre"]), Some(1)).unwrap();
-        let out = bounds(&request).unwrap();
+        let request = MarginRequest::new(g, k, Some(&["exact", "theorem2", "bessel-legendre"]), Some(1)).unwrap();
+        let out = margin(&request).unwrap();
         assert!(out.bounds.max_tau.exact.value().is_some(), "{graph}");
         assert!(out.bounds.contradictions.is_empty(), "{graph}, {gains}: {:?}", out.bounds.contradictions);
     }

@@ -5,11 +5,11 @@
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
-use uuvlmi::app::bounds::{bounds, BoundsRequest};
 use uuvlmi::app::check::{check, CheckRequest};
 use uuvlmi::app::delay_system::DelaySystemRequest;
 use uuvlmi::app::design::{design, DesignObjective, DesignOptions, DesignRequest};
 use uuvlmi::app::design_job::DesignJob;
+use uuvlmi::app::margin::{margin, MarginRequest};
 use uuvlmi::app::AppError;
 use uuvlmi::delay::DelaySystem;
 use uuvlmi::lkf::{self, LkfSettings};
@@ -111,7 +111,7 @@ fn requests_name_the_field_they_reject() {
     assert_eq!(field_of(CheckRequest::new(g.clone(), gains.clone(), "theorem2", None).unwrap_err()), "tau");
     assert_eq!(field_of(CheckRequest::new(g.clone(), gains.clone(), "theorem1", Some(0.1)).unwrap_err()), "tau");
     assert_eq!(field_of(CheckRequest::new(g.clone(), gains.clone(), "bessel-legendre:7", Some(0.1)).unwrap_err()), "criterion");
-    assert_eq!(field_of(BoundsRequest::new(g.clone(), gains.clone(), Some(&["exact", "psychic"]), None).unwrap_err()), "methods");
+    assert_eq!(field_of(MarginRequest::new(g.clone(), gains.clone(), Some(&["exact", "psychic"]), None).unwrap_err()), "methods");
     let design_field = |options: DesignOptions, tau: f64| field_of(DesignRequest::new(g.clone(), tau, &options).unwrap_err());
     assert_eq!(design_field(DesignOptions::default(), -1.0), "tau");
     assert_eq!(design_field(DesignOptions { grid: 99_999_999_999, ..Default::default() }, 0.1), "grid");
@@ -128,7 +128,7 @@ fn requests_name_the_field_they_reject() {
 fn the_binary_prints_what_the_library_serializes() {
     let g = Graph::from_path(example("graphs/path-end.json")).unwrap();
     let gains = Gains::from_path(example("gains/paper-example2.json")).unwrap();
-    let lib = bounds(&BoundsRequest::new(g, gains, Some(&["exact", "theorem2"]), None).unwrap()).unwrap();
+    let lib = margin(&MarginRequest::new(g, gains, Some(&["exact", "theorem2"]), None).unwrap()).unwrap();
     let out = bin()
         .args(["margin", "--graph"])
         .arg(example("graphs/path-end.json"))

@@ -2,7 +2,7 @@
 //! route), and the size limits refused up front (exit 2 naming the limit; `margin`'s defaults skip
 //! the method with the reason instead).
 
-use uuvlmi::app::bounds::BoundsRequest;
+use uuvlmi::app::margin::MarginRequest;
 use uuvlmi::delay::{
     tracking_exact_margin, tracking_exact_margin_checked, CrossingCheck, DelayError, DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED,
 };
@@ -86,7 +86,7 @@ fn library_refuses_beyond_the_limits() {
     let e = uuvlmi::lkf::BesselLegendre::tracking(&graph, 1.5, 3.0, 2, &Default::default()).and_then(|bl| bl.max_delay()).unwrap_err();
     assert!(matches!(e, uuvlmi::lkf::LkfError::TooLarge { limit, .. } if limit == TRACKING_MAX_N), "{e}");
     let gains = Gains::from_path(example("gains/paper-example2.json")).unwrap();
-    let request = BoundsRequest::new::<&str>(graph, gains, None, None).unwrap();
+    let request = MarginRequest::new::<&str>(graph, gains, None, None).unwrap();
     assert_eq!(request.skipped.len(), 1);
     assert_eq!(request.skipped[0].method.name(), "bessel-legendre");
 }

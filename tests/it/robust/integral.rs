@@ -6,8 +6,8 @@
 use std::path::PathBuf;
 
 use nalgebra::{Complex, DMatrix, SymmetricEigen};
-use uuvlmi::app::bounds::{bounds, BoundsRequest};
 use uuvlmi::app::check::CheckRequest;
+use uuvlmi::app::margin::{margin, MarginRequest};
 use uuvlmi::app::performance::PerformanceRequest;
 use uuvlmi::delay::{exact_delay_margin, rightmost_roots};
 use uuvlmi::lkf::LkfSystem;
@@ -63,8 +63,8 @@ fn the_exact_margin_of_the_integral_loop_is_where_the_spectrum_crosses() {
 
 #[test]
 fn margin_certifies_the_integral_loop_below_its_exact_margin() {
-    let request = BoundsRequest::new(ring(), fleet_gains(0.2), Some(&["exact", "bessel-legendre"]), Some(1)).unwrap();
-    let out = bounds(&request).unwrap();
+    let request = MarginRequest::new(ring(), fleet_gains(0.2), Some(&["exact", "bessel-legendre"]), Some(1)).unwrap();
+    let out = margin(&request).unwrap();
     assert_eq!(out.ki, Some(0.2));
     let exact = out.bounds.max_tau.exact.value().unwrap();
     let by_order = out.bounds.max_tau.bessel_legendre.clone().unwrap();
@@ -81,12 +81,12 @@ fn jobs_whose_certificate_is_of_the_law_without_integral_action_refuse_it_by_nam
     let field = |e: uuvlmi::app::AppError| e.to_string();
     let e = field(CheckRequest::new(ring(), gains.clone(), "theorem2", Some(0.5)).unwrap_err());
     assert!(e.starts_with("ki:"), "{e}");
-    let e = field(BoundsRequest::new(ring(), gains.clone(), Some(&["exact", "theorem2"]), None).unwrap_err());
+    let e = field(MarginRequest::new(ring(), gains.clone(), Some(&["exact", "theorem2"]), None).unwrap_err());
     assert!(e.starts_with("ki:"), "{e}");
     let e = field(PerformanceRequest::new(ring(), gains.clone(), 0.5, 1.0, None).unwrap_err());
     assert!(e.starts_with("ki:"), "{e}");
     // Among the defaults, the methods without it are skipped and say why.
-    let defaults = BoundsRequest::new(ring(), gains.clone(), None::<&[&str]>, None).unwrap();
+    let defaults = MarginRequest::new(ring(), gains.clone(), None::<&[&str]>, None).unwrap();
     let skipped: Vec<&str> = defaults.skipped.iter().map(|s| s.method.name()).collect();
     assert_eq!(skipped, ["theorem2"]);
     assert!(!defaults.methods.iter().any(|m| m.name() == "theorem2"));
@@ -137,9 +137,9 @@ fn the_shipped_robust_fleet_stays_within_half_a_metre_and_keeps_its_certificate(
     let worst = out.ultimate_position_error.as_ref().unwrap().worst_m;
     assert!(worst <= 0.5, "worst ultimate error {worst} m");
     let fleet = Scenario::from_path(&path).unwrap();
-    let mut margin = BoundsRequest::new(fleet.graph.clone(), fleet.gains.clone(), Some(&["exact"]), None).unwrap();
-    margin.sampling = Some(SamplingSpec::new(Some(0.25), None, 1).unwrap());
-    let b = bounds(&margin).unwrap().bounds;
+    let mut request = MarginRequest::new(fleet.graph.clone(), fleet.gains.clone(), Some(&["exact"]), None).unwrap();
+    request.sampling = Some(SamplingSpec::new(Some(0.25), None, 1).unwrap());
+    let b = margin(&request).unwrap().bounds;
     let sampled = b.max_tau.sampled.value().expect("a sampled certificate");
     assert!(sampled >= 1.0, "certified transport delay {sampled} s below the scenario's 1 s");
     assert!(sampled < b.max_tau.exact.value().unwrap());

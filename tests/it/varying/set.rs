@@ -1,12 +1,12 @@
-//! The constraint-generation search on a set ([`uuvlmi::varying::max_set_tau_max`]) against the plain route that
+//! The constraint-generation search on a set ([`uuvlmi::varying::max_set_range_end`]) against the plain route that
 //! solves every member's conditions in every test, and against direct solves of every condition at
 //! the ends of its bracket.
 
 use std::path::Path;
 
 use uuvlmi::app::switching::{read_graph_set, set_loops, set_settings, switching, SwitchingRequest, SET_REL_TOL};
-use uuvlmi::varying::{check_common, max_common_tau_max_warm, DelayRange, RateBound, TvdSettings};
-use uuvlmi::varying::{check_set, max_set_tau_max, ActiveSet, SetOutcome};
+use uuvlmi::varying::{check_common, max_common_range_end_warm, DelayRange, RateBound, TvdSettings};
+use uuvlmi::varying::{check_set, max_set_range_end, ActiveSet, SetOutcome};
 
 fn set(name: &str) -> Vec<(String, uuvlmi::Graph)> {
     read_graph_set(Path::new(&crate::common::example(&format!("graph-sets/{name}.json")))).unwrap()
@@ -42,9 +42,9 @@ fn active_set_search_matches_the_plain_search_on_path_three() {
         let (mut plain_known, mut set_known) = (None, None);
         for order in 0..=1 {
             let plain =
-                max_common_tau_max_warm(&loops.systems, order, 0.0, RateBound::Bounded(0.0), upper, plain_known, &settings).unwrap();
+                max_common_range_end_warm(&loops.systems, order, 0.0, RateBound::Bounded(0.0), upper, plain_known, &settings).unwrap();
             let fast =
-                max_set_tau_max(&loops.systems, order, 0.0, RateBound::Bounded(0.0), upper, set_known, &mut active, &search).unwrap();
+                max_set_range_end(&loops.systems, order, 0.0, RateBound::Bounded(0.0), upper, set_known, &mut active, &search).unwrap();
             let (p, f) = (plain.certified.unwrap(), fast.certified.unwrap());
             assert!((p - f).abs() <= SET_REL_TOL * p.max(f), "order {order}, pairs {parallel_probes}: plain {p} vs active set {f}");
             bracket_holds_with_every_condition(&loops.systems, order, f, fast.failed_above.unwrap());
@@ -67,7 +67,7 @@ fn active_set_search_on_all_3_vehicle_graphs_is_confirmed_by_the_plain_solve() {
     for m in &out.details.orders {
         bracket_holds_with_every_condition(&loops.systems, m.order, m.certified.unwrap(), m.failed_above.unwrap());
     }
-    let plain = max_common_tau_max_warm(&loops.systems, 0, 0.0, RateBound::Bounded(0.0), loops.upper.unwrap(), None, &settings).unwrap();
+    let plain = max_common_range_end_warm(&loops.systems, 0, 0.0, RateBound::Bounded(0.0), loops.upper.unwrap(), None, &settings).unwrap();
     let (p, f) = (plain.certified.unwrap(), out.details.orders[0].certified.unwrap());
     assert!((p - f).abs() <= SET_REL_TOL * p.max(f), "order 0: plain {p} vs active set {f}");
     assert!(out.details.conditions_kept <= 16 && out.details.solves.len() == 2);

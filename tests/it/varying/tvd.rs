@@ -11,8 +11,8 @@ use crate::common::proptest_config;
 use uuvlmi::delay::{exact_delay_margin, DelaySystem};
 use uuvlmi::lkf::{legendre_derivative_coefficients, LkfSystem};
 use uuvlmi::varying::{
-    check_time_varying, integral_rates, max_certified_tau_max, segment_coefficients, shifted_legendre, time_varying_hierarchy, DelayRange,
-    RateBound, TvdSettings,
+    check_time_varying, integral_rates, max_certified_range_end, segment_coefficients, shifted_legendre, time_varying_hierarchy,
+    DelayRange, RateBound, TvdSettings,
 };
 
 fn textbook() -> DelaySystem {
@@ -115,7 +115,7 @@ fn constant_rate_reproduces_the_published_jensen_and_wirtinger_bounds() {
     let system = LkfSystem::full(&textbook());
     let e = exact(&textbook());
     for (order, published) in [(0, 4.472), (1, 6.059)] {
-        let m = max_certified_tau_max(&system, order, 0.0, RateBound::Bounded(0.0), e, &TvdSettings::default()).unwrap();
+        let m = max_certified_range_end(&system, order, 0.0, RateBound::Bounded(0.0), e, &TvdSettings::default()).unwrap();
         let h = m.certified.expect("certified");
         assert!((h - published).abs() < 1e-3, "order {order}: {h} vs {published}");
         assert!(m.tested.contains(&(h, true)));
@@ -211,12 +211,12 @@ fn simulations_inside_certified_ranges_decay() {
     let system = LkfSystem::full(&delay_system);
     let settings = TvdSettings::default();
     let e = exact(&delay_system);
-    let unknown = max_certified_tau_max(&system, 1, 0.0, RateBound::Unknown, e, &settings).unwrap().certified.unwrap();
+    let unknown = max_certified_range_end(&system, 1, 0.0, RateBound::Unknown, e, &settings).unwrap().certified.unwrap();
     let h = 0.95 * unknown;
     let switching = move |t: f64| if (t / 0.37).floor() as i64 % 2 == 0 { h } else { 0.0 };
     assert!(decay_ratio(&delay_system, &switching, h, 60.0) < 1e-3);
     let mu = 0.5;
-    let bounded = max_certified_tau_max(&system, 1, 0.0, RateBound::Bounded(mu), e, &settings).unwrap().certified.unwrap();
+    let bounded = max_certified_range_end(&system, 1, 0.0, RateBound::Bounded(mu), e, &settings).unwrap().certified.unwrap();
     let h = 0.95 * bounded;
     // τ(t) = h/2 (1 + sin(ωt)) has |τ̇| ≤ hω/2 = μ.
     let omega = 2.0 * mu / h;
@@ -230,7 +230,7 @@ proptest! {
     /// Random stable 2×2 systems: any certified τ2 (τ1 = 0, any rate bound) is below the exact
     /// constant-delay margin.
     #[test]
-    fn certified_tau_max_never_exceeds_the_exact_margin(
+    fn certified_range_end_never_exceeds_the_exact_margin(
         a in proptest::collection::vec(-2.0f64..1.0, 4),
         ad in proptest::collection::vec(-1.5f64..1.5, 4),
         mu in prop_oneof![Just(None), (0.0f64..1.5).prop_map(Some)],
@@ -264,11 +264,17 @@ fn delay_system_cli_time_varying() {
     assert_eq!(tv["rate"], "bounded");
     assert_eq!(tv["tau_min"], 0.0);
     let by_order: Vec<f64> = tv["by_order"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-    let lib =
-        max_certified_tau_max(&LkfSystem::full(&textbook()), 1, 0.0, RateBound::Bounded(0.5), exact(&textbook()), &TvdSettings::default())
-            .unwrap()
-            .certified
-            .unwrap();
+    let lib = max_certified_range_end(
+        &LkfSystem::full(&textbook()),
+        1,
+        0.0,
+        RateBound::Bounded(0.5),
+        exact(&textbook()),
+        &TvdSettings::default(),
+    )
+    .unwrap()
+    .certified
+    .unwrap();
     // The CLI seeds order 1 with order 0's value, so the two bisections differ within the tolerance.
     assert!((by_order[1] - lib).abs() <= 2e-4 * lib, "{} vs {lib}", by_order[1]);
     assert!(by_order[1] < v["max_tau"]["exact"].as_f64().unwrap());
@@ -423,12 +429,12 @@ fn falsification_finds_nothing_inside_certified_ranges() {
     let e = exact(&delay_system);
     let settings = FalsifySettings::default();
     for rate in [RateBound::Bounded(0.5), RateBound::Unknown] {
-        let certified = max_certified_tau_max(&system, 1, 0.0, rate, e, &TvdSettings::default()).unwrap().certified.unwrap();
+        let certified = max_certified_range_end(&system, 1, 0.0, rate, e, &TvdSettings::default()).unwrap().certified.unwrap();
         let inside = falsify(&delay_system, &DelayRange::new(0.0, 0.95 * certified, rate).unwrap(), &settings).unwrap();
         assert!(!inside.diverged && inside.max_growth < 0.0, "{rate:?}: growth {} with {:?}", inside.max_growth, inside.worst);
         assert!(inside.simulations >= 100);
     }
-    let certified = max_certified_tau_max(&system, 1, 0.0, RateBound::Unknown, e, &TvdSettings::default()).unwrap().certified.unwrap();
+    let certified = max_certified_range_end(&system, 1, 0.0, RateBound::Unknown, e, &TvdSettings::default()).unwrap().certified.unwrap();
     let gap = certificate_gap(&delay_system, 0.0, RateBound::Unknown, certified, 0.95, e, 12, &settings).unwrap();
     let t = gap.smallest_counterexample.expect("a destabilizing fast-varying delay below the exact margin");
     assert!(t > certified && t < e, "{t} vs certified {certified}, exact {e}");

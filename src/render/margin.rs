@@ -1,7 +1,7 @@
 use std::fmt::Write;
 
 use super::Render;
-use crate::app::bounds::{Bounds, BoundsOutcome, Method};
+use crate::app::margin::{Bounds, MarginOutcome, Method};
 
 /// The table of delay bounds: one row per method (max τ, ratio to the exact margin, status),
 /// then the notes (also part of `design`'s report).
@@ -35,7 +35,7 @@ pub fn bounds_table(bounds: &Bounds) -> String {
     s
 }
 
-impl Render for BoundsOutcome {
+impl Render for MarginOutcome {
     fn human(&self) -> String {
         let ki = self.ki.map_or(String::new(), |ki| format!(", Ki = {ki} (integral action)"));
         let mut s =

@@ -86,7 +86,7 @@ impl Method {
 
 /// A validated `margin` request.
 #[derive(Debug, Clone)]
-pub struct BoundsRequest {
+pub struct MarginRequest {
     /// The graph.
     pub graph: Graph,
     /// The gains; `ki` > 0 restricts the methods to those of the loop with integral action.
@@ -170,7 +170,7 @@ fn within_size_limits(methods: Vec<Method>, graph: &Graph) -> (Vec<Method>, Vec<
     (kept, skipped)
 }
 
-impl BoundsRequest {
+impl MarginRequest {
     /// Validates the request: `methods` by name (`None`: the defaults [`Method::ALL`], minus those
     /// beyond their size limit or not covering integral action), `order` defaults to
     /// [`DEFAULT_HIERARCHY_ORDER`].
@@ -193,7 +193,7 @@ impl BoundsRequest {
             return Err(AppError::invalid("graph", format!("every method is beyond its size limit; {}", reasons.join("; "))));
         }
         let envelope_order = order_given.map(|o| o.min(crate::app::adaptive::MAX_ADAPTIVE_ORDER));
-        Ok(BoundsRequest {
+        Ok(MarginRequest {
             graph,
             gains,
             methods,
@@ -514,7 +514,7 @@ impl Bounds {
 
 /// The answer of `margin`.
 #[derive(Debug, Clone, Serialize)]
-pub struct BoundsOutcome {
+pub struct MarginOutcome {
     /// Where the graph came from (a path), when the caller says.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub graph: Option<String>,
@@ -533,7 +533,7 @@ pub struct BoundsOutcome {
 }
 
 /// Computes every requested bound.
-pub fn bounds(request: &BoundsRequest) -> Result<BoundsOutcome, AppError> {
+pub fn margin(request: &MarginRequest) -> Result<MarginOutcome, AppError> {
     let _export = crate::app::export::export_scope(request.export_sdpa.as_deref(), "margin")?;
     let mut bounds = compute(&request.methods, &request.graph, &request.gains, request.order)?;
     if request.methods.contains(&Method::Envelope) {
@@ -550,7 +550,7 @@ pub fn bounds(request: &BoundsRequest) -> Result<BoundsOutcome, AppError> {
     }
     bounds.contradictions = contradictions(&bounds.max_tau);
     let ki = request.gains.integral();
-    Ok(BoundsOutcome { graph: None, n: request.graph.n(), kp: request.gains.kp, kv: request.gains.kv, ki, bounds })
+    Ok(MarginOutcome { graph: None, n: request.graph.n(), kp: request.gains.kp, kv: request.gains.kv, ki, bounds })
 }
 
 fn ratio(tau: Option<f64>, exact: Option<f64>) -> Option<f64> {
@@ -570,7 +570,7 @@ pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -
             (Method::Theorem2, _) => theorem2_row(graph, gains, exact_tau, &mut out)?,
             (Method::BesselLegendre, _) => bessel_legendre_row(graph, gains, order, exact.as_ref(), &mut out)?,
             (Method::Adaptive, _) => adaptive_row(graph, gains, order, exact_tau, &mut out)?,
-            // Needs the request's scenario: added by [`bounds`] after the others.
+            // Needs the request's scenario: added by [`margin`] after the others.
             (Method::Envelope, _) => continue,
         };
         out.rows.push(row);
@@ -750,7 +750,7 @@ fn nominal_upper(graph: &Graph, gains: &Gains, exact: Option<f64>) -> Result<(f6
 }
 
 /// The envelope row (`--methods ...,envelope --scenario S`): [`crate::app::envelope::max_envelope_tau`].
-fn envelope_row(request: &BoundsRequest, out: &mut Bounds) -> Result<(), AppError> {
+fn envelope_row(request: &MarginRequest, out: &mut Bounds) -> Result<(), AppError> {
     let scenario = request.scenario.as_ref().ok_or_else(|| AppError::invalid("scenario", "the envelope method needs a scenario"))?;
     let exact = out.max_tau.exact.value();
     let upper = nominal_upper(&request.graph, &request.gains, exact)?;
@@ -801,7 +801,7 @@ const ADAPTIVE_REL_TOL: f64 = 1e-3;
 
 /// The time-varying and sampled rows (`--mu`, `--sample-period`/`--max-drops`): the nominal loop's
 /// factored functional, bracketed by its exact stability windows.
-fn varying_rows(request: &BoundsRequest, out: &mut Bounds) -> Result<(), AppError> {
+fn varying_rows(request: &MarginRequest, out: &mut Bounds) -> Result<(), AppError> {
     let (graph, gains, order) = (&request.graph, &request.gains, request.order);
     let system = nominal_system(graph, gains)?;
     // The exact analysis when `margin` already ran it, else now (every bracket comes from it).
