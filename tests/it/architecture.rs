@@ -208,7 +208,7 @@ fn outcomes_name_their_kinds_by_type_not_by_string() {
                     ("src/app/design/report.rs", "objective"),
                     ("src/app/measured.rs", "method"),
                     ("src/app/switching_design.rs", "objective"),
-                    ("src/app/bounds.rs", "method"),
+                    ("src/app/margin.rs", "method"),
                 ];
                 let path = file.strip_prefix(root()).unwrap_or(&file).to_string_lossy().into_owned();
                 if stringly && kind_fields.contains(&name) && !prose.contains(&(path.as_str(), name)) {
