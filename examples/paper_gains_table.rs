@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 use uuvlmi::delay::tracking_exact_margin;
-use uuvlmi::paper::theorem1::{self, Formulation, WeightSearchSettings};
+use uuvlmi::paper::theorem1::{self, WeightFormulation, WeightSearchSettings};
 use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
 use uuvlmi::{Gains, Graph};
 
@@ -54,8 +54,12 @@ fn main() -> anyhow::Result<()> {
     for name in TOPOLOGIES {
         let g = Graph::from_path(root.join(format!("graphs/{name}.json")))?;
         let r = theorem1::check(&g, &pd)?;
-        let full =
-            theorem1::search_weights(&g, pd.kp, pd.kv, &WeightSearchSettings { formulation: Formulation::Full, ..Default::default() })?;
+        let full = theorem1::search_weights(
+            &g,
+            pd.kp,
+            pd.kv,
+            &WeightSearchSettings { formulation: WeightFormulation::Full, ..Default::default() },
+        )?;
         let c = &r.certificate;
         println!(
             "| {name} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {:.6} | {} |",

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::adaptive::{AdaptiveRequest, AxisTarget};
 use super::AppError;
-use crate::robust::{CoefficientBox, EnvelopeAxis, EnvelopeCertificate, EnvelopeProblem, Failure, HeadingLoop, UltimateBound};
+use crate::robust::{CoefficientBox, EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, Failure, HeadingLoop};
 use crate::sim::{Estimator, Law, Scenario, ThrustLimit};
 use crate::{Gains, Graph};
 
@@ -241,7 +241,7 @@ pub struct EnvelopeMaxTau {
     /// The largest τ whose envelope certificate passed (`None` if none did).
     pub certified: Option<f64>,
     /// The certified ultimate bound at that τ.
-    pub ultimate_bound: Option<UltimateBound>,
+    pub ultimate_bound: Option<EnvelopeBound>,
     /// The smallest τ tested above the certified one that failed, with the constraint and its
     /// numbers (`None` when nothing is certified: then `tested` lists each failure).
     pub failed_above: Option<FailedAt>,

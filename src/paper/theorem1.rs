@@ -32,8 +32,8 @@
 //! **Search.** With k1, k2, k3 absent, they are searched as the symmetric 2×2 variable P0,
 //! normalized by `P0 ⪯ I` (the conditions are homogeneous, so some normalization is needed for a
 //! bounded margin), maximizing the common margin t of `P0 ⪰ t I` and `P E + Eᵀ P ⪯ −t I`. Two
-//! formulations: the full 2n×2n LMI ([`Formulation::Full`]) and the exact reduction
-//! ([`Formulation::Reduced`], two 2×2 LMIs at `λ_min(H)`, `λ_max(H)`). They have the same optimum
+//! formulations: the full 2n×2n LMI ([`WeightFormulation::Full`]) and the exact reduction
+//! ([`WeightFormulation::Reduced`], two 2×2 LMIs at `λ_min(H)`, `λ_max(H)`). They have the same optimum
 //! by the reduction above. `Kp, Kv > 0` and `H ≻ 0` make `E` Hurwitz (each `E_λ` has
 //! characteristic polynomial `s² + Kv λ s + Kp λ`), but that does not make the search feasible:
 //! it needs one `P0` common to `E_λmin` and `E_λmax`, which small `Kv` or a wide spectrum of H
@@ -258,19 +258,19 @@ pub fn negative_interval(kp: f64, kv: f64, k1: f64, k2: f64, k3: f64) -> Option<
 
 /// Which LMI the search solves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Formulation {
+pub enum WeightFormulation {
     /// `P0 ⊗ I_n ⪰ t I`, `(P0 ⊗ I_n) E + Eᵀ (P0 ⊗ I_n) ⪯ −t I` (2n×2n).
     Full,
     /// `P0 ⪰ t I`, `S(λ) ⪯ −t I` at `λ_min(H)` and `λ_max(H)` (2×2 each).
     Reduced,
 }
 
-impl Formulation {
+impl WeightFormulation {
     /// A short description for reports.
     pub fn name(self) -> &'static str {
         match self {
-            Formulation::Full => "full 2n x 2n LMI",
-            Formulation::Reduced => "exact reduction (2x2 LMIs at lambda_min(H), lambda_max(H))",
+            WeightFormulation::Full => "full 2n x 2n LMI",
+            WeightFormulation::Reduced => "exact reduction (2x2 LMIs at lambda_min(H), lambda_max(H))",
         }
     }
 }
@@ -279,7 +279,7 @@ impl Formulation {
 #[derive(Debug, Clone)]
 pub struct WeightSearchSettings {
     /// Which LMI to solve (default: the exact reduction).
-    pub formulation: Formulation,
+    pub formulation: WeightFormulation,
     /// Margin to prove, relative to `P0 ⪯ I` (see [`DEFAULT_MIN_MARGIN`]).
     pub min_margin: f64,
     /// Settings of the solver and of the `lmi` crate's independent check.
@@ -288,7 +288,7 @@ pub struct WeightSearchSettings {
 
 impl Default for WeightSearchSettings {
     fn default() -> Self {
-        Self { formulation: Formulation::Reduced, min_margin: DEFAULT_MIN_MARGIN, solver: SolverSettings::default() }
+        Self { formulation: WeightFormulation::Reduced, min_margin: DEFAULT_MIN_MARGIN, solver: SolverSettings::default() }
     }
 }
 
@@ -296,7 +296,7 @@ impl Default for WeightSearchSettings {
 #[derive(Debug, Clone)]
 pub struct WeightSearch {
     /// The LMI that was solved.
-    pub formulation: Formulation,
+    pub formulation: WeightFormulation,
     /// The returned `P0 = [[k3, k2], [k2, k1]]` (normalized, `P0 ⪯ I`).
     pub p0: DMatrix<f64>,
     /// The solver's common margin t (None without a point).
@@ -334,14 +334,14 @@ pub fn search_weights(graph: &Graph, kp: f64, kv: f64, settings: &WeightSearchSe
     let identity2 = DMatrix::<f64>::identity(2, 2);
     pb.lmi("P0 <= I", Expr::constant(&identity2).sub(&p0.expr())?, Definiteness::Positive, Margin::Fixed(0.0))?;
     match settings.formulation {
-        Formulation::Full => {
+        WeightFormulation::Full => {
             let n = graph.n();
             let p = p0.expr().kron_right(SparseMatrix::identity(n));
             let lyapunov = p.right_mul(error_matrix_sparse(graph, kp, kv))?.he()?;
             pb.lmi("P > 0", p, Definiteness::Positive, Margin::Common)?;
             pb.lmi("PE + E'P < 0", lyapunov, Definiteness::Negative, Margin::Common)?;
         }
-        Formulation::Reduced => {
+        WeightFormulation::Reduced => {
             pb.lmi("P0 > 0", p0.expr(), Definiteness::Positive, Margin::Common)?;
             let (lo, hi) = graph.h_eigen_range();
             let mut lambdas = vec![lo];

@@ -140,7 +140,7 @@ pub struct EnvelopeReport {
 
 /// `lim sup` of the errors.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct UltimateBound {
+pub struct EnvelopeBound {
     /// `lim sup ‖p_i(t) − p0(t)‖` \[m\], over every vehicle.
     pub position_m: f64,
     /// `lim sup ‖v_i(t) − v0(t)‖` [m/s], over every vehicle.
@@ -174,7 +174,7 @@ pub struct EnvelopeCertificate {
     /// thrust check fails).
     pub envelope: Option<EnvelopeReport>,
     /// The ultimate bound of the errors, present with `envelope`.
-    pub ultimate_bound: Option<UltimateBound>,
+    pub ultimate_bound: Option<EnvelopeBound>,
     /// The residual bound at the final envelope.
     pub residual: Option<ResidualBound>,
     /// The envelope the state converges into and its residual, behind `ultimate_bound`.
@@ -465,7 +465,7 @@ impl EnvelopeProblem {
             velocity_error_max_m_s: worst(peaks, d, |p| &p.velocity),
         };
         let du = ultimate_envelope.residual.translational;
-        let ultimate = UltimateBound {
+        let ultimate = EnvelopeBound {
             position_m: worst(peaks, du, |p| &p.ultimate_position),
             velocity_m_s: worst(peaks, du, |p| &p.ultimate_velocity),
         };

@@ -8,7 +8,7 @@ mod residual;
 mod yaw;
 
 pub use envelope::{
-    EnvelopeAxis, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, Thrust, UltimateBound, UltimateEnvelope, ENVELOPE_SLACK,
+    EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, Thrust, UltimateEnvelope, ENVELOPE_SLACK,
     MAX_ITERATIONS, MAX_ULTIMATE_ITERATIONS, SPEED_CAP, ULTIMATE_REL_TOL,
 };
 pub use residual::{commanded_thrust, exact_residual, CoefficientBox, Envelope, ResidualBound};

@@ -219,3 +219,22 @@ fn outcomes_name_their_kinds_by_type_not_by_string() {
     }
     assert!(found.is_empty(), "kind fields as strings (make them enums with report::named_kinds):\n{}", found.join("\n"));
 }
+
+#[test]
+fn no_two_public_types_share_a_name() {
+    // A name means one thing across the crates (`MaxDelay` was both the LKF's and Theorem 2's).
+    let mut seen: std::collections::BTreeMap<String, Vec<String>> = std::collections::BTreeMap::new();
+    for dir in ["src", "lmi/src", "lapack-faer/src"] {
+        for file in rust_files(dir) {
+            let text = std::fs::read_to_string(&file).unwrap();
+            for line in text.lines().map(str::trim) {
+                let rest = ["pub struct ", "pub enum ", "pub trait ", "pub type "].iter().find_map(|p| line.strip_prefix(p));
+                if let Some(name) = rest.and_then(|r| r.split(|c: char| !c.is_alphanumeric() && c != '_').next()) {
+                    seen.entry(name.to_string()).or_default().push(file.display().to_string());
+                }
+            }
+        }
+    }
+    let twice: Vec<String> = seen.iter().filter(|(_, f)| f.len() > 1).map(|(n, f)| format!("{n}: {}", f.join(", "))).collect();
+    assert!(twice.is_empty(), "public types with the same name:\n{}", twice.join("\n"));
+}

@@ -18,7 +18,7 @@ use crate::common;
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use uuvlmi::delay::tracking_exact_margin;
-use uuvlmi::paper::theorem1::{self, Formulation, WeightSearchSettings};
+use uuvlmi::paper::theorem1::{self, WeightFormulation, WeightSearchSettings};
 use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
 use uuvlmi::render::Render;
 use uuvlmi::{Gains, Graph};
@@ -95,9 +95,13 @@ fn theorem1_searched_weights_certify_and_rebuild() {
         // E is Hurwitz with Kp, Kv > 0 and H ≻ 0; on these small graphs a common P0 exists.
         assert!(report.certified, "{name}: {}", report.human());
         assert!(p_min > 0.0 && lyap_max < 0.0, "{name}: rebuilt lambda_min(P) {p_min}, lambda_max {lyap_max}");
-        let full =
-            theorem1::search_weights(&g, pd.kp, pd.kv, &WeightSearchSettings { formulation: Formulation::Full, ..Default::default() })
-                .unwrap();
+        let full = theorem1::search_weights(
+            &g,
+            pd.kp,
+            pd.kv,
+            &WeightSearchSettings { formulation: WeightFormulation::Full, ..Default::default() },
+        )
+        .unwrap();
         let reduced = c.scalar("margin").unwrap();
         assert!(
             (full.margin.unwrap() - reduced).abs() <= SOLVER_TOL * reduced.abs().max(1e-3),

@@ -5,7 +5,7 @@ use crate::common::{self, lambda_max, lambda_min, EnsureInformed, GraphLaw, Pinn
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
-use uuvlmi::paper::theorem1::{self, Formulation, WeightSearchSettings};
+use uuvlmi::paper::theorem1::{self, WeightFormulation, WeightSearchSettings};
 use uuvlmi::render::Render;
 use uuvlmi::{Gains, Graph};
 
@@ -79,7 +79,7 @@ proptest! {
     #[test]
     fn search_formulations_agree_and_certificates_check(g in graph_strategy(), kp in 0.2f64..4.0, kv in 0.2f64..4.0) {
         let settings = WeightSearchSettings::default();
-        let full = theorem1::search_weights(&g, kp, kv, &WeightSearchSettings { formulation: Formulation::Full, ..Default::default() }).unwrap();
+        let full = theorem1::search_weights(&g, kp, kv, &WeightSearchSettings { formulation: WeightFormulation::Full, ..Default::default() }).unwrap();
         let reduced = theorem1::search_weights(&g, kp, kv, &settings).unwrap();
         let (tf, tr) = (full.margin.unwrap(), reduced.margin.unwrap());
         // Absolute 5e-8: each solve's optimum is accurate to Clarabel's gap and feasibility
