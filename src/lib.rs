@@ -7,12 +7,13 @@
 //! [`adaptive`] (the adaptive loop's own certificate), [`delay`] (the exact analysis, no
 //! solver), [`falsify`] and [`sim`] (simulation, no solver), [`robust`] (the real vehicle:
 //! model error, current, thrust limits), [`search`] (the generic gain
-//! search), [`app`] (one function per job), [`render`] (human and JSON output).
+//! search), [`campaign`] (sweeps over many cases), [`app`] (one function per job), [`render`] (human and JSON output).
 
 #![warn(unreachable_pub, missing_docs)]
 
 pub mod adaptive;
 pub mod app;
+pub mod campaign;
 pub mod delay;
 pub mod falsify;
 pub mod lkf;
