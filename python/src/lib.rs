@@ -191,6 +191,10 @@ fn design(py: Python<'_>, adjacency: Vec<Vec<f64>>, informed: Vec<f64>, tau: f64
     py.detach(|| {
         let options: DesignOptions = from_json_object("options", &options_json)?;
         let request = DesignRequest::new(graph(adjacency, informed)?, tau, &options)?;
+        if request.objective == DesignObjective::Robust {
+            // The robust design needs a scenario (the plant), which this function does not take.
+            return Err(AppError::invalid("objective", "robust needs a scenario: call uuvlmi.robust_design(scenario, tau, ...)").into());
+        }
         to_json(&DesignJob::new(request, None, None)?.run(&|_| {})?)
     })
 }

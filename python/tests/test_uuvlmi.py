@@ -341,6 +341,13 @@ def test_design_ultimate_bound_objective():
     assert {"r", "rho1", "rho2", "kp", "kv"} <= set(py["designed"]["gains"])
 
 
+def test_design_robust_objective_points_to_robust_design():
+    # design() takes no scenario: the robust objective is refused by name, with where to go.
+    adjacency, informed = graph_args(EXAMPLES / "graphs" / "path-end.json")
+    with pytest.raises(ValueError, match="^objective.*robust_design"):
+        uuvlmi.design(adjacency, informed, 0.3, objective="robust")
+
+
 def test_design_options_match_cli_flags():
     graph = EXAMPLES / "graphs" / "path-end.json"
     ref = cli(

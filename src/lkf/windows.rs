@@ -22,14 +22,14 @@
 //!    (high orders come that close), then midpoints until `|pass − fail| ≤ rel_tol · max`, or
 //!    [`crate::lkf::MAX_BISECTIONS`] steps.
 //!
-//! As in [`crate::lkf::max_certified_delay_in`], the reported ends are always points that passed
+//! As in [`crate::lkf::BesselLegendre::max_delay_in`], the reported ends are always points that passed
 //! verification, never an untested bracket end; that every `h` between them is certified too is
 //! the bisection's assumption (the certified set of an LKF criterion need not be an interval), and
 //! every tested `h` is kept in the result.
 //!
 //! # The first window of a system stable at `h = 0`
 //! It is not searched again: the certified interval is `[0, h_N]` from the existing
-//! [`crate::lkf::hierarchy_with_margin`], where `0` stands for "every `h` in `(0, h_N]`" by that
+//! [`crate::lkf::BesselLegendre::hierarchy_with_margin`], where `0` stands for "every `h` in `(0, h_N]`" by that
 //! bisection's assumption (`h = 0` itself is not an LMI of this functional).
 
 use std::time::Instant;
