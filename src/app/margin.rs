@@ -433,6 +433,14 @@ pub struct BoundRow {
     pub negative: bool,
 }
 
+impl BoundRow {
+    /// The row of a certificate of all delays up to `max_tau` (`None`: none certified), with its
+    /// ratio to the exact margin `exact`.
+    fn certificate(method: &'static str, max_tau: Option<f64>, exact: Option<f64>, status: String, notes: Vec<String>) -> Self {
+        BoundRow { method, max_tau, stable_for_all_delays: false, ratio: ratio(max_tau, exact), status, notes, negative: max_tau.is_none() }
+    }
+}
+
 /// Every requested bound, in the order requested.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Bounds {
@@ -644,15 +652,7 @@ fn theorem2_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Boun
         covers: theorem2::COVERS,
         notes: notes.clone(),
     });
-    Ok(BoundRow {
-        method: Method::Theorem2.name(),
-        max_tau: m.tau,
-        stable_for_all_delays: false,
-        ratio: ratio(m.tau, exact),
-        status,
-        notes,
-        negative: m.tau.is_none(),
-    })
+    Ok(BoundRow::certificate(Method::Theorem2.name(), m.tau, exact, status, notes))
 }
 
 /// `exact`: the nominal loop's exact analysis when `compute` ran it (the integral loop's search
@@ -693,15 +693,7 @@ fn bessel_legendre_row(
         Some(_) => format!("order {order}: verified LKF certificate (nominal loop, W~ = 0)"),
         None => format!("order {order}: no delay certified"),
     };
-    Ok(BoundRow {
-        method: Method::BesselLegendre.name(),
-        max_tau: top,
-        stable_for_all_delays: false,
-        ratio: ratio(top, exact),
-        status,
-        notes,
-        negative: top.is_none(),
-    })
+    Ok(BoundRow::certificate(Method::BesselLegendre.name(), top, exact, status, notes))
 }
 
 /// The adaptive loop's row: the largest τ its robust functional certifies (order `min(order, 2)`,
@@ -723,18 +715,16 @@ fn adaptive_row(graph: &Graph, gains: &Gains, order: usize, exact: Option<f64>, 
         2 * search.tested.len()
     )];
     out.details.adaptive = Some(search);
-    Ok(BoundRow {
-        method: Method::Adaptive.name(),
-        max_tau: top,
-        stable_for_all_delays: false,
-        ratio: ratio(top, exact),
-        status: match top {
+    Ok(BoundRow::certificate(
+        Method::Adaptive.name(),
+        top,
+        exact,
+        match top {
             Some(_) => format!("order {order}: verified robust certificate of the adaptive loop (53)"),
             None => format!("order {order}: no delay certified for the adaptive loop"),
         },
         notes,
-        negative: top.is_none(),
-    })
+    ))
 }
 
 /// The upper bracket of a certificate containing the nominal loop: its exact margin (the one
@@ -776,18 +766,16 @@ fn envelope_row(request: &MarginRequest, out: &mut Bounds) -> Result<(), AppErro
         let what = f.failed.map_or("not certified", |k| k.name());
         notes.push(format!("at tau = {:.6} it fails ({what}): {}", f.tau, f.reason.clone().unwrap_or_default()));
     }
-    let row = BoundRow {
-        method: Method::Envelope.name(),
-        max_tau: top,
-        stable_for_all_delays: false,
-        ratio: ratio(top, exact),
-        status: match top {
+    let row = BoundRow::certificate(
+        Method::Envelope.name(),
+        top,
+        exact,
+        match top {
             Some(_) => format!("order {}: certified operating envelope on the real vehicle (module robust)", search.order),
             None => format!("order {}: no tested delay has a certified envelope from the scenario's initial state", search.order),
         },
         notes,
-        negative: top.is_none(),
-    };
+    );
     let position = request.methods.iter().position(|m| *m == Method::Envelope).unwrap_or(out.rows.len()).min(out.rows.len());
     out.rows.insert(position, row);
     out.max_tau.envelope = top.into();
@@ -817,18 +805,16 @@ fn varying_rows(request: &MarginRequest, out: &mut Bounds) -> Result<(), AppErro
         let rate = spec.rate.mu().map_or("any rate".to_string(), |mu| format!("|tau'| <= {mu}"));
         let mut notes = vec![format!("tau(t) in [{}, tau_max], {rate}; orders 0..{order}: {}", spec.tau_min, values.join(", "))];
         notes.extend(details.report.note.clone());
-        out.rows.push(BoundRow {
-            method: "time-varying",
-            max_tau: top,
-            stable_for_all_delays: false,
-            ratio: ratio(top, exact),
-            status: match top {
+        out.rows.push(BoundRow::certificate(
+            "time-varying",
+            top,
+            exact,
+            match top {
                 Some(_) => format!("order {order}: verified certificate for every delay profile in the range"),
                 None => format!("order {order}: no range certified"),
             },
             notes,
-            negative: top.is_none(),
-        });
+        ));
         if request.falsify {
             let nominal = system.delay_system()?;
             out.details.falsification = falsification_of(&nominal, spec, &max_tau, exact)?;
