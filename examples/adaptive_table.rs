@@ -2,10 +2,11 @@
 //! shipped topology, Theorem 2's verdict, the adaptive certificate's verdict, its largest delay,
 //! its certified ultimate bound and the simulated ultimate error.
 //! `cargo run --release --example adaptive_table [figure.svg]`.
-use uuvlmi::app::adaptive::{check_adaptive, max_certified_tau, AdaptiveRequest};
-use uuvlmi::app::check::{check, CheckRequest};
-use uuvlmi::sim::{simulate, Scenario};
-use uuvlmi::Graph;
+use uuvlmi::{
+    app::adaptive::{check_adaptive, max_certified_tau, AdaptiveRequest},
+    app::check::{check, CheckRequest},
+    simulate, Graph, Scenario,
+};
 
 fn main() -> anyhow::Result<()> {
     let figure = std::env::args().nth(1);
@@ -20,7 +21,7 @@ fn main() -> anyhow::Result<()> {
         let t2 = check(&CheckRequest::new(s.graph.clone(), s.gains.clone(), "theorem2", Some(0.1))?)?;
         let request = AdaptiveRequest::new(s.graph.clone(), &s.gains, 0.1, Some(1), Some((&s, "Example 2".into())), None)?;
         let report = check_adaptive(&request)?;
-        let exact = uuvlmi::delay::tracking_exact_margin(&s.graph, s.gains.kp, s.gains.kv)?.max_tau().unwrap_or(f64::INFINITY);
+        let exact = uuvlmi::tracking_exact_margin(&s.graph, s.gains.kp, s.gains.kv)?.max_tau().unwrap_or(f64::INFINITY);
         let tau = max_certified_tau(&request, exact, "exact", 1e-3)?.certified;
         let run = simulate(&s)?;
         let simulated = run.summary.ultimate_position_bound.unwrap_or(f64::NAN);
@@ -36,7 +37,7 @@ fn main() -> anyhow::Result<()> {
         );
         if let (Some(file), "path-end", Some(b)) = (&figure, name.as_str(), &report.ultimate_bound) {
             let title = "Example 2 on path-end: simulated |e_p,i| and the certified ultimate bounds (dashed)";
-            uuvlmi::sim::figures::bound_figure(&run, &b.per_vehicle_position_m, std::path::Path::new(file), title)?;
+            uuvlmi::bound_figure(&run, &b.per_vehicle_position_m, std::path::Path::new(file), title)?;
         }
     }
     Ok(())

@@ -3,7 +3,7 @@
 //! order, the verified bound against the decay rate α, and the whole search per order.
 use std::time::Instant;
 
-use uuvlmi::adaptive::{best_bound, bound_at_alpha, check_stability, AugmentedAxis, BasisBox, InputBounds, UpdateLaw};
+use uuvlmi::{best_bound, bound_at_alpha, check_stability, AugmentedAxis, BasisBox, InputBounds, UpdateLaw};
 
 fn main() {
     let path = std::env::args().nth(1).unwrap_or_else(|| "examples/graphs/path-end.json".into());

@@ -5,8 +5,7 @@
 
 use std::time::Instant;
 
-use uuvlmi::delay::{exact_delay_margin, tracking_delay_system, tracking_exact_margin};
-use uuvlmi::Graph;
+use uuvlmi::{exact_delay_margin, tracking_delay_system, tracking_exact_margin, Graph};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

@@ -13,8 +13,10 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use uuvlmi::app::design::{design, DesignOptions, DesignRequest, SearchMode};
-use uuvlmi::Graph;
+use uuvlmi::{
+    app::design::{design, DesignOptions, DesignRequest, SearchMode},
+    Graph,
+};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

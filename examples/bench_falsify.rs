@@ -4,10 +4,10 @@
 
 use std::time::Instant;
 
-use uuvlmi::delay::{exact_delay_margin, DelaySystem};
-use uuvlmi::falsify::{certificate_gap, falsify, FalsifySettings};
-use uuvlmi::lkf::LkfSystem;
-use uuvlmi::varying::{max_certified_range_end, DelayRange, RateBound, TvdSettings};
+use uuvlmi::{
+    certificate_gap, exact_delay_margin, falsify, max_certified_range_end, DelayRange, DelaySystem, FalsifySettings, LkfSystem, RateBound,
+    TvdSettings,
+};
 
 fn main() {
     let textbook = DelaySystem::from_rows(&[vec![-2.0, 0.0], vec![0.0, -0.9]], &[vec![-1.0, 0.0], vec![-1.0, -1.0]]).unwrap();

@@ -7,8 +7,7 @@
 
 use std::time::Instant;
 
-use uuvlmi::delay::{exact_delay_margin, DelaySystem};
-use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem, UpperBracket};
+use uuvlmi::{exact_delay_margin, BesselLegendre, DelaySystem, LkfSettings, LkfSystem, UpperBracket};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());

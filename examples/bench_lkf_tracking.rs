@@ -9,9 +9,7 @@
 
 use std::time::Instant;
 
-use uuvlmi::delay::{tracking_delay_system, tracking_exact_margin};
-use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem, UpperBracket};
-use uuvlmi::Graph;
+use uuvlmi::{tracking_delay_system, tracking_exact_margin, BesselLegendre, Graph, LkfSettings, LkfSystem, UpperBracket};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());

@@ -8,9 +8,10 @@
 use std::time::Instant;
 
 use nalgebra::DMatrix;
-use uuvlmi::app::system_performance::{system_performance, SystemPerformanceRequest};
-use uuvlmi::delay::{decay_rate, l2_gain, tracking_decay_rate, tracking_l2_gain, DelaySystem};
-use uuvlmi::Graph;
+use uuvlmi::{
+    app::system_performance::{system_performance, SystemPerformanceRequest},
+    decay_rate, l2_gain, tracking_decay_rate, tracking_l2_gain, DelaySystem, Graph,
+};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

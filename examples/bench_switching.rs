@@ -4,14 +4,16 @@
 //! switching falsification on the three-graph set (`cargo run --release --example
 //! bench_switching`; docs/time-varying.md has the CLI's times). With `-- --plain`, also the plain route
 //! for comparison: every member's conditions in every solve, the warm bisection
-//! ([`uuvlmi::varying::max_common_range_end_warm`]), as `margin --graphs` searched before
-//! [`uuvlmi::varying::set`].
+//! ([`uuvlmi::max_common_range_end_warm`]), as `margin --graphs` searched before
+//! [`uuvlmi::set`].
 
 use std::path::Path;
 use std::time::Instant;
 
-use uuvlmi::app::switching::{read_graph_set, set_loops, set_settings, switching, SwitchingRequest};
-use uuvlmi::varying::{max_common_range_end_warm, RateBound};
+use uuvlmi::{
+    app::switching::{read_graph_set, set_loops, set_settings, switching, SwitchingRequest},
+    max_common_range_end_warm, RateBound,
+};
 
 /// CPU seconds of this process so far (user + system, all threads; Linux `/proc/self/stat`,
 /// `NaN` elsewhere).

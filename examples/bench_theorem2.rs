@@ -12,8 +12,10 @@
 //! building + canonicalization, Clarabel setup, Clarabel iterations and verification.
 
 use std::time::Instant;
-use uuvlmi::paper::theorem2::{self, MaxDelayOptions, QForm};
-use uuvlmi::Graph;
+use uuvlmi::{
+    theorem2::{self, MaxDelayOptions, QForm},
+    Graph,
+};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());

@@ -5,9 +5,10 @@
 
 use std::time::Instant;
 
-use uuvlmi::delay::{exact_delay_margin, tracking_exact_margin, DelaySystem};
-use uuvlmi::lkf::LkfSystem;
-use uuvlmi::varying::{check_time_varying, max_certified_range_end, time_varying_hierarchy, DelayRange, RateBound, TvdSettings};
+use uuvlmi::{
+    check_time_varying, exact_delay_margin, max_certified_range_end, time_varying_hierarchy, tracking_exact_margin, DelayRange,
+    DelaySystem, LkfSystem, RateBound, TvdSettings,
+};
 
 fn cell(v: Option<f64>) -> String {
     v.map_or("-".into(), |h| format!("{h:.4}"))

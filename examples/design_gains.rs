@@ -6,10 +6,11 @@
 //! cargo run --release --example design_gains
 //! ```
 
-use uuvlmi::app::check::{check, CheckRequest};
-use uuvlmi::app::design::{design, DesignOptions, DesignRequest};
-use uuvlmi::render::Render;
-use uuvlmi::Graph;
+use uuvlmi::{
+    app::check::{check, CheckRequest},
+    app::design::{design, DesignOptions, DesignRequest},
+    Graph, Render,
+};
 
 fn main() -> anyhow::Result<()> {
     // Three vehicles on a path; the two end vehicles see the target (b = 1).

@@ -3,9 +3,7 @@
 //!
 //! Run: `cargo run --release --example lkf_balance_probe -- system.json order h1 h2 ... [--margin eps]`.
 
-use uuvlmi::delay::DelaySystem;
-use uuvlmi::lkf::TimeScale;
-use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem};
+use uuvlmi::{BesselLegendre, DelaySystem, LkfSettings, LkfSystem, TimeScale};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

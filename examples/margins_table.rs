@@ -9,12 +9,11 @@
 
 use std::path::PathBuf;
 
-use uuvlmi::app::design::{search, DesignOptions, DesignRequest};
-use uuvlmi::delay::{tracking_exact_margin, windows_text};
-use uuvlmi::model::DEFAULT_PHI_SQ_MAX;
-use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
-use uuvlmi::search::SearchSettings;
-use uuvlmi::Graph;
+use uuvlmi::{
+    app::design::{search, DesignOptions, DesignRequest},
+    theorem2::{self, MaxDelayOptions},
+    tracking_exact_margin, windows_text, Graph, SearchSettings, DEFAULT_PHI_SQ_MAX,
+};
 
 /// The shipped topologies, in the order of `docs/topologies.md`.
 const TOPOLOGIES: [&str; 8] =

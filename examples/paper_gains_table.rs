@@ -7,10 +7,11 @@
 
 use std::path::PathBuf;
 
-use uuvlmi::delay::tracking_exact_margin;
-use uuvlmi::paper::theorem1::{self, WeightFormulation, WeightSearchSettings};
-use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    theorem1::{self, WeightFormulation, WeightSearchSettings},
+    theorem2::{self, MaxDelayOptions},
+    tracking_exact_margin, Gains, Graph,
+};
 
 /// The shipped topologies, in the order of `docs/topologies.md`.
 const TOPOLOGIES: [&str; 8] =

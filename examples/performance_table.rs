@@ -7,15 +7,12 @@
 //! `cargo run --release --example performance_table [FIGURE_DIR]`.
 use std::path::Path;
 
-use uuvlmi::app::design::{design, DesignOptions, DesignRequest};
-use uuvlmi::app::margin::{self, Method};
-use uuvlmi::app::performance::{performance, PerformanceOutcome, PerformanceRequest};
-use uuvlmi::delay::tracking_decay_rate;
-use uuvlmi::lkf::BesselLegendre;
-use uuvlmi::lkf::LkfSettings;
-use uuvlmi::sim::figures::{curves_figure, Curve};
-use uuvlmi::sim::{simulate, Scenario};
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    app::design::{design, DesignOptions, DesignRequest},
+    app::margin::{self, Method},
+    app::performance::{performance, PerformanceOutcome, PerformanceRequest},
+    curves_figure, simulate, tracking_decay_rate, BesselLegendre, Curve, Gains, Graph, LkfSettings, Scenario,
+};
 
 const TAU: f64 = 0.1;
 /// The effort gain is bounded by ε·γ(β = 1/ε): ‖[εE_p; u]‖ ≥ ‖u‖, and it exceeds the effort gain
@@ -39,7 +36,7 @@ fn row(graph: &Graph, gains: &Gains) -> anyhow::Result<String> {
     let mut s = Scenario::from_path("examples/paper-example2.json")?;
     s.graph = graph.clone();
     s.gains = gains.clone();
-    s.p_prime = uuvlmi::sim::PPrime::lyapunov_default(gains.kp, gains.kv);
+    s.p_prime = uuvlmi::PPrime::lyapunov_default(gains.kp, gains.kv);
     let simulated = simulate(&s)?.summary.ultimate_position_bound;
     let f = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.3}"));
     let bl = b.max_tau.bessel_legendre.as_ref().and_then(|v| v.last().copied().flatten());
@@ -110,7 +107,7 @@ fn decay_against_delay(graph: &Graph, dir: &Path) -> anyhow::Result<()> {
     let ours = designed(graph, 1.0)?;
     let mut curves = Vec::new();
     for (label, gains) in [("designed (l2 at tau = 0.1 s)", &ours), ("paper's Kp = 1.5, Kv = 3", &paper)] {
-        let margin = uuvlmi::delay::tracking_exact_margin(graph, gains.kp, gains.kv)?.max_tau().unwrap_or(2.0);
+        let margin = uuvlmi::tracking_exact_margin(graph, gains.kp, gains.kv)?.max_tau().unwrap_or(2.0);
         let taus: Vec<f64> = (1..=40).map(|k| margin * k as f64 / 40.0).collect();
         let exact: Vec<(f64, f64)> =
             taus.iter().map(|&t| tracking_decay_rate(graph, gains.kp, gains.kv, t).map(|d| (t, d.exact))).collect::<Result<_, _>>()?;

@@ -20,9 +20,10 @@ use std::io::Read;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use uuvlmi::app::margin::{compute, Method};
-use uuvlmi::sim::rng::SplitMix64;
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    app::margin::{compute, Method},
+    Gains, Graph, SplitMix64,
+};
 
 const SEED: u64 = 2026;
 const METHODS: [&str; 5] = ["exact", "theorem2", "bessel-legendre:1", "bessel-legendre:2", "performance"];

@@ -9,8 +9,10 @@
 use std::path::Path;
 use std::time::Instant;
 
-use uuvlmi::app::simulate::{simulate, write_outputs, SimulateRequest};
-use uuvlmi::sim::{self, figures, Scenario};
+use uuvlmi::{
+    app::simulate::{simulate, write_outputs, SimulateRequest},
+    Scenario,
+};
 
 fn median(mut xs: Vec<f64>) -> f64 {
     xs.sort_by(|a, b| a.partial_cmp(b).expect("finite timings"));
@@ -38,14 +40,14 @@ fn main() {
     let (mut sim_t, mut csv_t, mut fig_t) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..runs {
         let t0 = Instant::now();
-        let run = sim::simulate(&scenario).expect("runs");
+        let run = uuvlmi::simulate(&scenario).expect("runs");
         sim_t.push(t0.elapsed().as_secs_f64());
         let t1 = Instant::now();
         let file = std::fs::File::create(out.join("trajectory.csv")).expect("create");
         run.trajectory.write_csv(std::io::BufWriter::new(file)).expect("write");
         csv_t.push(t1.elapsed().as_secs_f64());
         let t2 = Instant::now();
-        figures::write_figures(&run, &out).expect("figures");
+        uuvlmi::write_figures(&run, &out).expect("figures");
         fig_t.push(t2.elapsed().as_secs_f64());
     }
     println!("Example 2: {} steps, {} vehicles", scenario.steps(), scenario.graph.n());
@@ -56,13 +58,13 @@ fn main() {
     // The acoustic channel's cost: the same run with a sampled delay profile (10 ms packets,
     // 0.1 s latency, up to 2 lost in a row with probability 0.2) instead of the constant 0.1 s.
     let mut sampled = scenario.clone();
-    sampled.delay = Some(sim::DelayProfile::Sampled { period: 0.01, tau: 0.1, max_drops: 2, drop_probability: 0.2 });
+    sampled.delay = Some(uuvlmi::DelayProfile::Sampled { period: 0.01, tau: 0.1, max_drops: 2, drop_probability: 0.2 });
     sampled.tau = 0.13;
     let (mut constant_t, mut sampled_t) = (Vec::new(), Vec::new());
     for _ in 0..runs {
         for (s, times) in [(&scenario, &mut constant_t), (&sampled, &mut sampled_t)] {
             let t0 = Instant::now();
-            sim::simulate(s).expect("runs");
+            uuvlmi::simulate(s).expect("runs");
             times.push(t0.elapsed().as_secs_f64());
         }
     }

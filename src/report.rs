@@ -170,7 +170,7 @@ impl Certificate {
 }
 
 /// Rows of a matrix, the JSON form of matrices everywhere in this crate.
-pub fn matrix_rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+pub(crate) fn matrix_rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 
@@ -226,7 +226,7 @@ pub struct CheckReport {
 }
 
 /// A number as a person writes it in a message: `0.1`, `-1`, `1e308`, `1e-17`.
-pub fn number(x: f64) -> String {
+pub(crate) fn number(x: f64) -> String {
     if x != 0.0 && x.is_finite() && (x.abs() >= 1e6 || x.abs() < 1e-4) {
         format!("{x:e}")
     } else {

@@ -20,22 +20,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use uuvlmi::app::margin::{margin as delay_bounds, MarginRequest};
-use uuvlmi::app::check::{check as check_gains, CheckRequest};
-use uuvlmi::app::delay_system::{delay_system as delay_system_margin, DelaySystemRequest};
-use uuvlmi::app::design::{DesignObjective, DesignOptions, DesignRequest};
-use uuvlmi::app::design_job::DesignJob;
-use uuvlmi::app::monte_carlo::{self, MonteCarloRequest, MAX_RUNS};
-use uuvlmi::app::performance::{performance as tracking_performance, PerformanceRequest};
-use uuvlmi::app::sdp::{sdp as solve_sdp, SdpRequest};
-use uuvlmi::app::simulate::{simulate as simulate_scenario, write_outputs, SimulateRequest};
-use uuvlmi::app::switching::{switching, SwitchingRequest, DEFAULT_SET_ORDER};
-use uuvlmi::app::switching_design::{switching_design as design_set, SwitchingDesignRequest};
-use uuvlmi::app::system_performance::{system_performance as generic_performance, SystemPerformanceRequest};
-use uuvlmi::app::time_varying::{parse_mu, SamplingSpec, VariationSpec};
-use uuvlmi::app::AppError;
-use uuvlmi::delay::DelaySystem;
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{app::margin::{margin as delay_bounds, MarginRequest}, app::check::{check as check_gains, CheckRequest}, app::delay_system::{delay_system as delay_system_margin, DelaySystemRequest}, app::design::{DesignObjective, DesignOptions, DesignRequest}, app::design_job::DesignJob, app::monte_carlo::{self, MonteCarloRequest, MAX_RUNS}, app::performance::{performance as tracking_performance, PerformanceRequest}, app::sdp::{sdp as solve_sdp, SdpRequest}, app::simulate::{simulate as simulate_scenario, write_outputs, SimulateRequest}, app::switching::{switching, SwitchingRequest, DEFAULT_SET_ORDER}, app::switching_design::{switching_design as design_set, SwitchingDesignRequest}, app::system_performance::{system_performance as generic_performance, SystemPerformanceRequest}, app::time_varying::{parse_mu, SamplingSpec, VariationSpec}, app::AppError, DelaySystem, Gains, Graph};
 
 // `import uuvlmi._uuvlmi` runs the init function that `#[pymodule]` generates; the doc comment
 // is the module's `__doc__`, the functions' doc comments are theirs.
@@ -86,7 +71,7 @@ impl From<Error> for PyErr {
 /// The `--json` form of an outcome, from the one renderer (so the dictionaries carry the same
 /// keys as the CLI's JSON, `version` among them).
 fn to_json<T: Serialize>(outcome: &T) -> Result<String, Error> {
-    uuvlmi::render::json(outcome).map_err(|e| Error(PyRuntimeError::new_err(format!("cannot serialize the result: {e}"))))
+    uuvlmi::json(outcome).map_err(|e| Error(PyRuntimeError::new_err(format!("cannot serialize the result: {e}"))))
 }
 
 /// Deserializes a JSON object made by the wrapper (or by a caller of this module) into `T`;
@@ -97,7 +82,7 @@ fn from_json_object<T: DeserializeOwned>(what: &str, text: &str) -> Result<T, Er
     if !value.is_object() {
         return Err(Error::input(format!("{what}: expected an object (a dict), got {value}")));
     }
-    uuvlmi::model::json::from_str(text).map_err(|e| Error::input(format!("{what}: {e}")))
+    uuvlmi::from_json_str(text).map_err(|e| Error::input(format!("{what}: {e}")))
 }
 
 fn graph(adjacency: Vec<Vec<f64>>, informed: Vec<f64>) -> Result<Graph, Error> {
@@ -276,7 +261,7 @@ fn monte_carlo_json(
     figures: bool,
 ) -> Result<String, Error> {
     py.detach(|| {
-        let scenario = uuvlmi::sim::Scenario::from_json_str(&scenario_json, &base_dir).map_err(AppError::from)?;
+        let scenario = uuvlmi::Scenario::from_json_str(&scenario_json, &base_dir).map_err(AppError::from)?;
         let request = MonteCarloRequest::new(scenario, run_count(runs)?, seed)?;
         run_monte_carlo(&request, out.as_deref(), figures)
     })
@@ -454,7 +439,7 @@ fn adaptive_check(
 ) -> Result<String, Error> {
     py.detach(|| {
         let loaded = match &scenario {
-            Some(path) => Some((uuvlmi::sim::Scenario::from_path(path).map_err(AppError::from)?, format!("scenario {}", path.display()))),
+            Some(path) => Some((uuvlmi::Scenario::from_path(path).map_err(AppError::from)?, format!("scenario {}", path.display()))),
             None => None,
         };
         let target = loaded.as_ref().map(|(s, d)| (s, d.clone()));

@@ -8,11 +8,12 @@
 //! exponential weights and the S-procedure an invariant set that bounds the errors under the
 //! leakage input `ρ1 w` and the delayed-target term `δ` ([`certificate`]).
 
-pub mod certificate;
-pub mod system;
+pub(crate) mod certificate;
+pub(crate) mod system;
 
 pub use certificate::{
-    best_bound, bound_at_alpha, bound_at_alpha_in, bound_at_alpha_like, check_stability, check_stability_in, transfer_bound, AxisBound,
-    BoundOptions, Form, InputBounds, StabilityCheck, TransientBound, Verification,
+    best_bound, bound_at_alpha, bound_at_alpha_in, check_stability, check_stability_in, transfer_bound, AxisBound, BoundOptions, Form,
+    InputBounds, StabilityCheck, Verification,
 };
+pub(crate) use certificate::{bound_at_alpha_like, TransientBound};
 pub use system::{Affine, AugmentedAxis, BasisBox, UpdateLaw};

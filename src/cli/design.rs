@@ -64,7 +64,7 @@ pub(crate) struct Args {
     #[arg(long, value_enum)]
     pub search: Option<SearchArg>,
     /// sup_t |phi(t)|^2 of the target basis (what C3 needs of rho1 scales with it).
-    #[arg(long, default_value_t = uuvlmi::model::DEFAULT_PHI_SQ_MAX, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = uuvlmi::DEFAULT_PHI_SQ_MAX, allow_negative_numbers = true)]
     pub phi_sq_max: f64,
     /// rho1 = this factor x the smallest rho1 C3 admits at tau* (1 to 1000).
     #[arg(long, default_value_t = 1.1, allow_negative_numbers = true)]

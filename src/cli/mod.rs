@@ -14,7 +14,7 @@ pub(crate) mod variation;
 
 use std::io::Write;
 
-use uuvlmi::render::{self, Render};
+use uuvlmi::Render;
 
 /// What a successful run concluded; mapped to the process exit code by `main`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,7 +42,7 @@ pub(crate) struct OutputError(std::io::Error);
 
 /// Prints an outcome (human report, or JSON with `as_json`) on stdout.
 pub(crate) fn emit<T: Render>(outcome: &T, as_json: bool) -> anyhow::Result<()> {
-    let text = render::render(outcome, as_json)?;
+    let text = uuvlmi::render(outcome, as_json)?;
     write_stdout(&text)?;
     Ok(())
 }

@@ -27,15 +27,18 @@ mod tracking;
 pub use exact::{
     exact_delay_margin, windows_text, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, MarginKind, StabilityWindow, SweepStats,
 };
+
 pub use performance::{
     decay_rate, l2_gain, tracking_decay_rate, tracking_l2_gain, tracking_l2_gain_of_stable_loop, tracking_response, tracking_sensitivity,
-    CharacteristicRoot, DecayRate, L2Gain, FEEDTHROUGH_SLACK, MAX_PERFORMANCE_STATES, MAX_PERFORMANCE_VEHICLES, ROOT_RESIDUAL,
+    CharacteristicRoot, DecayRate, L2Gain, ROOT_RESIDUAL,
 };
+pub(crate) use performance::{FEEDTHROUGH_SLACK, MAX_PERFORMANCE_STATES, MAX_PERFORMANCE_VEHICLES};
 pub use spectral::{rightmost_roots, spectral_abscissa};
 pub use system::{DelaySystem, Io};
+
+pub(crate) use tracking::exact_margin_size_check;
 pub use tracking::{
-    exact_margin_size_check, tracking_delay_system, tracking_exact_margin, tracking_exact_margin_checked, CrossingCheck, DENSE_CHECK_MAX_N,
-    MAX_UNEQUAL_INFORMED,
+    tracking_delay_system, tracking_exact_margin, tracking_exact_margin_checked, CrossingCheck, DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED,
 };
 
 /// Why a delay system or a margin computation was rejected.

@@ -47,7 +47,7 @@ pub const ROOT_RESIDUAL: f64 = 1e-8;
 
 /// Most vehicles the exact performance analysis takes: the discretized generator is
 /// `2n(N + 1)` square and dense, and the L2 sweep inverts `T(jω)` at ~10³ frequencies.
-pub const MAX_PERFORMANCE_VEHICLES: usize = 40;
+pub(crate) const MAX_PERFORMANCE_VEHICLES: usize = 40;
 
 /// How many of the rightmost roots are refined and reported.
 const REPORTED_ROOTS: usize = 6;
@@ -554,11 +554,11 @@ fn sweep(
 
 /// Relative slack above `‖D‖` of the level the bandwidth bound must reach when `D ≠ 0` (the
 /// bound `‖D‖ + ‖C‖‖B_w‖/(ω − r)` never falls to `‖D‖` itself).
-pub const FEEDTHROUGH_SLACK: f64 = 1e-6;
+pub(crate) const FEEDTHROUGH_SLACK: f64 = 1e-6;
 
 /// Most states of a generic system the exact performance analysis takes (its discretized
 /// generator is `n(N + 1)` square and dense).
-pub const MAX_PERFORMANCE_STATES: usize = 40;
+pub(crate) const MAX_PERFORMANCE_STATES: usize = 40;
 
 /// Largest discretized generator (`n + 1.5 N m` square, dense) the generic analysis builds.
 pub(super) const MAX_GENERATOR_SIZE: usize = 3000;

@@ -110,7 +110,7 @@ pub const DENSE_CHECK_MAX_N: usize = 400;
 
 /// Refuses, before any decomposition, a graph beyond [`MAX_UNEQUAL_INFORMED`]; returns whether
 /// every vehicle is informed with one weight (the closed form per mode, no limit).
-pub fn exact_margin_size_check(graph: &Graph) -> Result<bool, DelayError> {
+pub(crate) fn exact_margin_size_check(graph: &Graph) -> Result<bool, DelayError> {
     let b = graph.informed();
     let informed = b.iter().filter(|&&v| v > 0.0).count();
     let uniform = informed == graph.n() && b.max() == b.min();

@@ -26,7 +26,7 @@ use crate::varying::{DelayRange, RateBound};
 
 /// Most RK4 steps one simulation of the search may take (a range of delays of hundreds of
 /// seconds, or a very fast system, is refused with the numbers instead of running for hours).
-pub const MAX_STEPS_PER_RUN: f64 = 1e5;
+pub(crate) const MAX_STEPS_PER_RUN: f64 = 1e5;
 
 /// How hard to search.
 #[derive(Clone, Debug)]

@@ -5,6 +5,8 @@
 mod delay_range;
 mod switching;
 
-pub use delay_range::{certificate_gap, falsify, CertificateGap, Falsification, FalsifySettings, Profile, MAX_STEPS_PER_RUN};
+pub use delay_range::{certificate_gap, falsify, CertificateGap, Falsification, FalsifySettings, Profile};
+
 pub(crate) use delay_range::{first_divergence, growth_of, refine_best, run_grid};
-pub use switching::{falsify_switching, switching_gap, SwitchingGap, DEFAULT_MIN_DWELL};
+pub(crate) use switching::switching_gap;
+pub use switching::{falsify_switching, ScheduleSummary, SwitchingFalsification, SwitchingGap, DEFAULT_MIN_DWELL};

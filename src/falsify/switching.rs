@@ -80,6 +80,7 @@ impl Schedule {
 /// A switching signal as reported (JSON).
 #[derive(Clone, Debug, Serialize)]
 pub struct ScheduleSummary {
+    /// How many switches the signal makes.
     pub switches: usize,
     /// The shortest dwell between two switches [s] (`None` without switches).
     pub shortest_dwell: Option<f64>,
@@ -92,16 +93,23 @@ pub struct ScheduleSummary {
 /// What the search found at one delay.
 #[derive(Clone, Debug, Serialize)]
 pub struct SwitchingFalsification {
+    /// The delay [s].
     pub tau: f64,
+    /// The shortest dwell between switches allowed in the draws [s].
     pub min_dwell: f64,
     /// The largest fitted growth rate [1/s] and the signal that gave it.
     pub max_growth: f64,
+    /// The signal with the largest growth rate.
     pub worst: ScheduleSummary,
     /// A signal with growth above the threshold was found.
     pub diverged: bool,
+    /// How many signals were simulated.
     pub simulations: usize,
+    /// The growth rate [1/s] above which a run counts as diverging.
     pub growth_threshold: f64,
+    /// Length of each simulation [s].
     pub duration: f64,
+    /// Step of each simulation [s].
     pub dt: f64,
 }
 
@@ -223,7 +231,7 @@ pub struct SwitchingGap {
 }
 
 /// Runs the search below the certificate and up the grid (see [`SwitchingGap`]).
-pub fn switching_gap(
+pub(crate) fn switching_gap(
     systems: &[DelaySystem],
     certified: f64,
     below: f64,

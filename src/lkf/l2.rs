@@ -21,7 +21,7 @@ use crate::lkf::{LkfError, LkfSettings, LkfSystem, Selectors};
 
 /// The margin ε of every LMI of the L2 certificate. Unlike the delay LMIs these are not
 /// homogeneous (`zᵀz` is a constant term), so ε enters the bound: it is kept small, and reported.
-pub const L2_MARGIN: f64 = 1e-7;
+pub(crate) const L2_MARGIN: f64 = 1e-7;
 
 /// Relative increases of γ² tried, in order, until the fixed-γ² LMI verifies.
 const BACKOFFS: [f64; 5] = [1e-6, 1e-5, 1e-4, 1e-3, 1e-2];

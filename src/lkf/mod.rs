@@ -11,16 +11,22 @@ mod l2;
 mod windows;
 
 /// The cap on one search's bisection steps (shared by every search: [`crate::search`]).
-pub use crate::search::MAX_BISECTIONS;
+pub(crate) use crate::search::MAX_BISECTIONS;
 pub use balance::{balance_pair, Balancing, TimeScale};
 pub use bessel_legendre::BesselLegendre;
 pub(crate) use decay::{certified_decay_rate_of, decay_search, shifted};
 pub use decay::{CertifiedDecay, DECAY_REL_TOL};
-pub use functional::{
-    add_bessel_legendre, check_report, legendre_derivative_coefficients, BracketKind, DelayRoute, LkfCheck, LkfError, LkfSettings,
-    LkfSystem, MaxDelay, OrderReport, Selectors, UpperBracket, MIN_RELATIVE_DELAY, TRACKING_MAX_N,
+
+#[cfg(test)]
+pub(crate) use functional::legendre_derivative_coefficients;
+pub(crate) use functional::{
+    add_bessel_legendre, append_integrator, check_bessel_legendre, check_report, grow, Selectors, MIN_RELATIVE_DELAY,
 };
-pub(crate) use functional::{append_integrator, check_bessel_legendre, grow};
-pub(crate) use l2::{widen, widen_with};
-pub use l2::{CertifiedL2, L2_MARGIN};
-pub use windows::{has_windows_beyond_first, window_brackets, window_hierarchy, WindowCertificate, WindowReport};
+pub use functional::{
+    BalancedSolve, BesselLegendreVars, BracketKind, DelayRoute, LkfCheck, LkfError, LkfSettings, LkfSystem, MaxDelay, OrderReport,
+    UpperBracket, TRACKING_MAX_N,
+};
+pub use l2::CertifiedL2;
+pub(crate) use l2::{widen, widen_with, L2_MARGIN};
+pub(crate) use windows::has_windows_beyond_first;
+pub use windows::{window_brackets, window_hierarchy, WindowBracket, WindowCertificate, WindowReport};

@@ -45,8 +45,11 @@ pub(super) const WINDOW_SCAN_POINTS: usize = 7;
 /// which the windows are established.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct WindowBracket {
+    /// The window's lower end [s].
     pub lo: f64,
+    /// The window's upper end [s].
     pub hi: f64,
+    /// `hi` is a cap, not a crossing delay.
     pub capped: bool,
 }
 
@@ -68,7 +71,7 @@ pub fn window_brackets(report: &DelayMarginReport, settings: &LkfSettings) -> Ve
 
 /// Whether windows other than "the first one from 0" exist or matter: the system is not stable at
 /// `h = 0`, or it has more than one stability window.
-pub fn has_windows_beyond_first(report: &DelayMarginReport) -> bool {
+pub(crate) fn has_windows_beyond_first(report: &DelayMarginReport) -> bool {
     !report.stable_at_zero || report.stability_windows.len() > 1
 }
 

@@ -16,12 +16,12 @@ pub(super) fn pd_feedback(kp: f64, kv: f64) -> DMatrix<f64> {
 }
 
 /// `(N K) ⊗ G` (2n×2n) for an n×n graph matrix `G` (L, B or H).
-pub fn feedback(kp: f64, kv: f64, g: &DMatrix<f64>) -> DMatrix<f64> {
+pub(crate) fn feedback(kp: f64, kv: f64, g: &DMatrix<f64>) -> DMatrix<f64> {
     pd_feedback(kp, kv).kronecker(g)
 }
 
 /// `M ⊗ I_n − (N K) ⊗ G` (2n×2n): the loop closed through `G`.
-pub fn closed_loop(kp: f64, kv: f64, g: &DMatrix<f64>) -> DMatrix<f64> {
+pub(crate) fn closed_loop(kp: f64, kv: f64, g: &DMatrix<f64>) -> DMatrix<f64> {
     let n = g.nrows();
     double_integrator().kronecker(&DMatrix::identity(n, n)) - feedback(kp, kv, g)
 }

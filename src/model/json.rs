@@ -21,12 +21,12 @@ pub fn from_str<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, JsonErr
 
 /// Largest input file read, in bytes: 100 MB, far above any graph, gains, scenario, vehicle or
 /// delay-system file (the largest shipped is under 100 kB) and below what exhausts memory.
-pub const MAX_INPUT_BYTES: u64 = 100_000_000;
+pub(crate) const MAX_INPUT_BYTES: u64 = 100_000_000;
 
 /// Reads a text input of at most `limit` bytes. The bound is applied while reading, not from
 /// the file's metadata, so a device (`/dev/zero`), a FIFO or a link to one cannot make it read
 /// until memory runs out.
-pub fn read_bounded(path: &std::path::Path, limit: u64) -> std::io::Result<String> {
+pub(crate) fn read_bounded(path: &std::path::Path, limit: u64) -> std::io::Result<String> {
     use std::io::Read;
     let mut text = String::new();
     std::fs::File::open(path)?.take(limit.saturating_add(1)).read_to_string(&mut text)?;

@@ -5,8 +5,8 @@
 mod closed_loop;
 mod gains;
 mod graph;
-pub mod json;
+pub(crate) mod json;
 
-pub use closed_loop::{closed_loop, feedback};
+pub(crate) use closed_loop::{closed_loop, feedback};
 pub use gains::{Gains, GainsError, DEFAULT_PHI_SQ_MAX};
 pub use graph::{Graph, GraphError};

@@ -5,7 +5,7 @@ use crate::app::margin::{Bounds, MarginOutcome, Method};
 
 /// The table of delay bounds: one row per method (max τ, ratio to the exact margin, status),
 /// then the notes (also part of `design`'s report).
-pub fn bounds_table(bounds: &Bounds) -> String {
+pub(crate) fn bounds_table(bounds: &Bounds) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "  {:<16} {:>14} {:>10}  status", "method", "max tau [s]", "/ exact");
     for r in &bounds.rows {

@@ -32,7 +32,7 @@ pub fn json<T: Serialize + ?Sized>(outcome: &T) -> Result<String, serde_json::Er
 }
 
 /// The version of uuvlmi that wrote a JSON outcome (its `version` key): the crate's.
-pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+pub(crate) const VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// An outcome with the `version` key in front (every outcome is a JSON object, so its keys
 /// flatten beside it).
@@ -72,7 +72,7 @@ fn opt6(x: Option<f64>) -> String {
     x.map_or("none".into(), |x| format!("{x:.6}"))
 }
 
-pub use margin::bounds_table;
+pub(crate) use margin::bounds_table;
 
 /// The counterexample search beside the certificate.
 pub(crate) fn falsification_lines(f: &crate::falsify::CertificateGap) -> String {

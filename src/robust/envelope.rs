@@ -34,15 +34,15 @@ use crate::sim::ThrustLimit;
 
 /// The envelope is the implied bounds times `1 +` this (the strict inclusion the first-exit
 /// argument needs, with room for the iteration to settle).
-pub const ENVELOPE_SLACK: f64 = 0.02;
+pub(crate) const ENVELOPE_SLACK: f64 = 0.02;
 /// Fixed-point iterations at most.
-pub const MAX_ITERATIONS: usize = 60;
+pub(crate) const MAX_ITERATIONS: usize = 60;
 /// A ground speed above this [m/s] is no envelope of a UUV: the iteration stops there.
-pub const SPEED_CAP: f64 = 20.0;
+pub(crate) const SPEED_CAP: f64 = 20.0;
 /// Iterations of the ultimate envelope at most ([`UltimateEnvelope`]).
-pub const MAX_ULTIMATE_ITERATIONS: usize = 40;
+pub(crate) const MAX_ULTIMATE_ITERATIONS: usize = 40;
 /// The ultimate envelope stops shrinking when no bound falls by more than this fraction.
-pub const ULTIMATE_REL_TOL: f64 = 1e-4;
+pub(crate) const ULTIMATE_REL_TOL: f64 = 1e-4;
 
 /// One axis of the loop: its augmented system, φ's box, the target's inputs, the initial
 /// state `[E_p; E_v; Ŵ]`.

@@ -7,9 +7,7 @@ mod envelope;
 mod residual;
 mod yaw;
 
-pub use envelope::{
-    EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, Thrust, UltimateEnvelope, ENVELOPE_SLACK,
-    MAX_ITERATIONS, MAX_ULTIMATE_ITERATIONS, SPEED_CAP, ULTIMATE_REL_TOL,
-};
-pub use residual::{commanded_thrust, exact_residual, CoefficientBox, Envelope, ResidualBound};
-pub use yaw::{HeadingLoop, YawBound, YAW_MARGIN};
+pub use envelope::{EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, Thrust, UltimateEnvelope};
+
+pub use residual::{exact_residual, CoefficientBox, Envelope, ResidualBound};
+pub use yaw::{HeadingLoop, YawBound};

@@ -165,7 +165,7 @@ fn modelled_forces(model: &Model, env: &Envelope) -> [f64; 3] {
 
 /// Bounds on the thrust the controller commands inside an envelope (its nominal model's
 /// `τ = M̂ ν̇_d + κ n̂(ν)`): surge \[N\], sway \[N\], yaw [N m].
-pub fn commanded_thrust(model: &Model, env: &Envelope, cancellation: f64) -> [f64; 3] {
+pub(crate) fn commanded_thrust(model: &Model, env: &Envelope, cancellation: f64) -> [f64; 3] {
     let body_accel = env.accel + env.yaw_rate * env.speed;
     let n = modelled_forces(model, env);
     [

@@ -14,7 +14,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 /// Margin of the heading-loop LMIs (reported).
-pub const YAW_MARGIN: f64 = 1e-9;
+pub(crate) const YAW_MARGIN: f64 = 1e-9;
 
 /// A verified invariant ellipsoid of the heading loop.
 #[derive(Clone, Debug, Serialize)]

@@ -5,7 +5,7 @@
 //! failure are known) is each caller's own, as it depends on what is searched.
 
 /// Bisection steps at most in one search (the tolerance stops it long before: 2⁻¹⁰⁰ relative).
-pub const MAX_BISECTIONS: usize = 100;
+pub(crate) const MAX_BISECTIONS: usize = 100;
 
 /// The ends of a finished bisection: the last value that passed (or the pass end as given,
 /// untested) and the last that failed (or the fail end as given).

@@ -186,7 +186,7 @@ impl SearchSettings {
 
 /// Maximizes `objective(Kp, Kv)` over the box (module docs). The objective's errors abort the
 /// search.
-pub fn search<E, F, P>(objective: F, settings: &SearchSettings, progress: P) -> Result<Result<SearchResult, E>, DesignError>
+pub(crate) fn search<E, F, P>(objective: F, settings: &SearchSettings, progress: P) -> Result<Result<SearchResult, E>, DesignError>
 where
     E: Send,
     F: Fn(f64, f64) -> Result<Option<f64>, E> + Sync,
@@ -304,7 +304,7 @@ pub struct ScreenedResult {
 /// objective value returned at the returned gains (never a bound, never interpolated). Unlike
 /// [`search`], points the bound rules out are never evaluated, so it can miss an optimum of the
 /// objective far from the bound's optima where the bound is loose.
-pub fn screened_search<E, B, F, P>(
+pub(crate) fn screened_search<E, B, F, P>(
     bound: B,
     objective: F,
     settings: &SearchSettings,

@@ -5,10 +5,7 @@
 mod bisect;
 mod gains;
 
-pub(crate) use bisect::bisect_between;
-pub use bisect::MAX_BISECTIONS;
+pub(crate) use bisect::{bisect_between, MAX_BISECTIONS};
 
-pub use gains::{
-    screened_search, search, DesignError, Point, Progress, Refinement, ScreenSettings, ScreenedResult, SearchBox, SearchResult,
-    SearchSettings,
-};
+pub(crate) use gains::{screened_search, search};
+pub use gains::{DesignError, Point, Progress, Refinement, ScreenSettings, ScreenedResult, SearchBox, SearchResult, SearchSettings};

@@ -15,7 +15,7 @@ use super::rng::SplitMix64;
 use super::SimError;
 
 /// Most segments a random profile may have (16 bytes each).
-pub const MAX_PROFILE_KNOTS: usize = 2_000_000;
+pub(crate) const MAX_PROFILE_KNOTS: usize = 2_000_000;
 
 /// Largest `delays.csv` read (bytes), checked before reading it.
 const MAX_CSV_BYTES: u64 = 100_000_000;

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use super::{Run, SimError};
 
 /// File names written by [`write_figures`], in order.
-pub const FIGURE_FILES: [&str; 5] =
+pub(crate) const FIGURE_FILES: [&str; 5] =
     ["position-error-north.svg", "position-error-east.svg", "velocity-error-north.svg", "velocity-error-east.svg", "trajectories.svg"];
 
 const COLORS: [RGBColor; 6] = [

@@ -165,11 +165,11 @@ pub fn simulate_switched_dde(
 }
 
 /// One grid point of an observed run: time, state and its derivative there.
-pub type Observer<'a> = dyn FnMut(f64, &[f64], &[f64]) + 'a;
+pub(crate) type Observer<'a> = dyn FnMut(f64, &[f64], &[f64]) + 'a;
 
 /// [`simulate_linear_dde`] for a constant delay `tau`, calling `observe(t, x, ẋ)` at every grid
 /// point but the last (an output of the loop, e.g. its acceleration, is read from `ẋ`).
-pub fn simulate_observed_dde(
+pub(crate) fn simulate_observed_dde(
     a: &DMatrix<f64>,
     ad: &DMatrix<f64>,
     tau: f64,

@@ -16,31 +16,33 @@
 //! Entry points: [`Scenario::from_path`] + [`simulate`], or [`validate`] for a default scenario
 //! built from a graph, gains and τ. `docs/simulator.md` documents every choice.
 
-pub mod delay_profile;
+pub(crate) mod delay_profile;
 mod engine;
-pub mod figures;
+pub(crate) mod figures;
 mod history;
 mod linear_dde;
 mod rk4;
-pub mod rng;
+pub(crate) mod rng;
 mod scenario;
 mod step_check;
 mod stiff;
 mod summary;
-pub mod target;
-pub mod topology;
-pub mod vehicle;
+pub(crate) mod target;
+pub(crate) mod topology;
+pub(crate) mod vehicle;
 
-pub use delay_profile::{DelayProfile, DelayRealization, DelayReport, RealizedDelay, Side};
+pub use delay_profile::{DelayProfile, DelayRealization, DelayReport, PacketCounts, RealizedDelay, Side};
+
 pub use engine::{check_step, simulate_with_progress, Run, Trajectory};
-pub use linear_dde::{simulate_linear_dde, simulate_observed_dde, simulate_switched_dde, LinearDdeRun, Observer};
-pub use scenario::{
-    Estimator, HeadingControl, Law, PPrime, Scenario, TargetSetup, Thresholds, ThrustLimit, VehicleInitial, DEFAULT_SAMPLE_DT,
-    MAX_UNCERTAINTY,
-};
-pub use step_check::{rk4_amplification, StepCheck, MAX_CHECKED_STATES};
+pub(crate) use linear_dde::simulate_observed_dde;
+pub use linear_dde::{simulate_linear_dde, simulate_switched_dde, LinearDdeRun};
+pub(crate) use scenario::DEFAULT_SAMPLE_DT;
+pub use scenario::{Estimator, HeadingControl, Law, PPrime, Scenario, TargetSetup, Thresholds, ThrustLimit, VehicleInitial};
+pub(crate) use step_check::rk4_amplification;
 pub use summary::{RunVerdict, Summary, VehicleSummary};
 pub use target::{AxisBasis, BasisKind, BasisTerm};
+
+pub use step_check::StepCheck;
 pub use topology::{Switching, Topology, TopologyReport};
 pub use vehicle::VehicleParams;
 
@@ -138,7 +140,7 @@ pub fn validate(graph: &Graph, gains: &Gains, law: Law, tau: f64) -> Result<Summ
 /// [`validate`] with a chosen estimator: [`Estimator::Known`] simulates the nominal loop
 /// (W̃ = 0) that the exact margin and the LKF certificates cover. Gains too fast for the
 /// default 1 ms step run at half the largest step RK4 is stable at ([`check_step`]).
-pub fn validate_with(graph: &Graph, gains: &Gains, law: Law, tau: f64, estimator: Estimator) -> Result<Summary, SimError> {
+pub(crate) fn validate_with(graph: &Graph, gains: &Gains, law: Law, tau: f64, estimator: Estimator) -> Result<Summary, SimError> {
     let mut scenario = default_scenario_with(graph, gains, law, tau, estimator)?;
     let step = check_step(&scenario)?;
     if let (false, Some(max_dt)) = (step.passes(), step.max_stable_dt) {

@@ -265,7 +265,7 @@ pub struct TargetSetup {
 }
 
 /// Default CSV/figure sampling interval \[s\].
-pub const DEFAULT_SAMPLE_DT: f64 = 0.1;
+pub(crate) const DEFAULT_SAMPLE_DT: f64 = 0.1;
 
 /// Most integration steps one run takes (200 s at dt = 1 ms is 2e5).
 pub(super) const MAX_STEPS: usize = 50_000_000;
@@ -336,7 +336,7 @@ pub struct Scenario {
 
 /// Largest relative coefficient error accepted: beyond it a coefficient may change sign or a
 /// mass vanish, and no feedback-linearizing certificate can hold.
-pub const MAX_UNCERTAINTY: f64 = 0.9;
+pub(crate) const MAX_UNCERTAINTY: f64 = 0.9;
 
 /// The largest current speed [m/s] a scenario states (`current`, `current_max`): an input bound,
 /// far above the few m/s of the strongest tidal streams; beyond it the dynamics are meaningless

@@ -16,7 +16,7 @@ use faer::c64;
 use serde::Serialize;
 
 /// Above this many states the dense eigenvalue problem is skipped (and the report says so).
-pub const MAX_CHECKED_STATES: usize = 800;
+pub(crate) const MAX_CHECKED_STATES: usize = 800;
 
 /// Modes with `Re λ` above `−SLOW_MODE_TOLERANCE · |λ|` are treated as non-decaying: the loop
 /// itself grows (or is neutral) there, so RK4 amplifying them is not an artefact.
@@ -48,7 +48,7 @@ pub struct StepCheck {
 }
 
 /// RK4's amplification factor of one step of `ẏ = λ y` with `z = λ dt`.
-pub fn rk4_amplification(z: c64) -> f64 {
+pub(crate) fn rk4_amplification(z: c64) -> f64 {
     let one = c64::new(1.0, 0.0);
     (one + z * (one + z * (c64::new(0.5, 0.0) + z * (c64::new(1.0 / 6.0, 0.0) + z / 24.0)))).norm()
 }

@@ -23,7 +23,7 @@ pub enum BasisKind {
 /// (multiples of π rad/s), not both; `const` takes neither.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct BasisTermSpec {
+pub(crate) struct BasisTermSpec {
     /// The function.
     pub kind: BasisKind,
     /// The angular frequency [rad/s].
@@ -50,7 +50,7 @@ pub struct BasisTerm {
 impl BasisTermSpec {
     /// Checks the term (a finite weight; exactly one of `omega`, `omega_pi` for `sin`/`cos`,
     /// neither for `const`) and converts it; `axis` and `index` name it in the error.
-    pub fn resolve(&self, axis: &str, index: usize) -> Result<BasisTerm, SimError> {
+    pub(crate) fn resolve(&self, axis: &str, index: usize) -> Result<BasisTerm, SimError> {
         let at = || format!("target.acceleration.{axis}[{index}]");
         if !self.weight.is_finite() {
             return Err(SimError::Input(format!("{}: weight {} is not finite", at(), self.weight)));

@@ -12,10 +12,10 @@ use super::SimError;
 use crate::Graph;
 
 /// Most switches one run may make (a random topology with a tiny dwell is refused before it is drawn).
-pub const MAX_SWITCHES: usize = 1_000_000;
+pub(crate) const MAX_SWITCHES: usize = 1_000_000;
 
 /// Most distinct graphs in a topology (each costs a step-size check and an update-law flow).
-pub const MAX_TOPOLOGY_GRAPHS: usize = 64;
+pub(crate) const MAX_TOPOLOGY_GRAPHS: usize = 64;
 
 /// When the graph changes.
 #[derive(Debug, Clone, PartialEq)]

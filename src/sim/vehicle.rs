@@ -17,10 +17,10 @@ use serde::Deserialize;
 use super::SimError;
 
 /// The default parameter set (BlueROV2, Wu 2018), shipped as `examples/vehicles/bluerov2.json`.
-pub const BLUEROV2_JSON: &str = include_str!("../../examples/vehicles/bluerov2.json");
+pub(crate) const BLUEROV2_JSON: &str = include_str!("../../examples/vehicles/bluerov2.json");
 
 /// Names of the coefficients, in file order; `mismatch` keys must be among them.
-pub const COEFFICIENTS: [&str; 11] = ["mass", "iz", "x_udot", "y_vdot", "n_rdot", "x_u", "y_v", "n_r", "x_uu", "y_vv", "n_rr"];
+pub(crate) const COEFFICIENTS: [&str; 11] = ["mass", "iz", "x_udot", "y_vdot", "n_rdot", "x_u", "y_v", "n_r", "x_uu", "y_vv", "n_rr"];
 
 /// A vehicle parameter file: Fossen-signed coefficients plus documentation fields.
 #[derive(Debug, Clone, PartialEq, Deserialize)]

@@ -290,7 +290,7 @@ pub fn max_set_range_end(
 /// for a search that must beat an incumbent: `None` when `[τ1, floor]` itself fails (one test
 /// with the active set), otherwise the search above it with `floor` as its tested lower end.
 #[allow(clippy::too_many_arguments)]
-pub fn max_set_range_end_above(
+pub(crate) fn max_set_range_end_above(
     systems: &[LkfSystem],
     order: usize,
     tau_min: f64,

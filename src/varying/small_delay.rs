@@ -21,7 +21,7 @@ use crate::report::{Certificate, CheckReport, Condition, SolverInfo};
 /// failed constant-delay LMI is retried as a delay range: 10⁻⁵ (the constant LMI still
 /// certifies at 2·10⁻⁸ on path-ends, so the range is tried only where needed, two decades
 /// before the constant LMI stops resolving the loop).
-pub const SMALL_DELAY: f64 = 1e-5;
+pub(crate) const SMALL_DELAY: f64 = 1e-5;
 
 /// How a constant delay was certified (one per check, so the variants' sizes do not matter).
 #[derive(Clone, Debug)]
@@ -40,12 +40,12 @@ pub enum ConstantDelayCheck {
 }
 
 /// The loop's rate scale: `max(‖A‖_F, ‖B_d C‖_F)`.
-pub fn rate_scale(system: &LkfSystem) -> f64 {
+pub(crate) fn rate_scale(system: &LkfSystem) -> f64 {
     system.a.norm().max((&system.bd * &system.c).norm())
 }
 
 /// Whether `h` is small enough for the range fallback ([`SMALL_DELAY`]).
-pub fn is_small_delay(system: &LkfSystem, h: f64) -> bool {
+pub(crate) fn is_small_delay(system: &LkfSystem, h: f64) -> bool {
     h > 0.0 && h * rate_scale(system) < SMALL_DELAY
 }
 
@@ -106,7 +106,7 @@ pub fn certified_decay_rate_at(
 /// `S/τ` in `V > 0` that the solver cannot resolve near 10⁻³⁰⁰ (path-ends: none certified at
 /// order 2), while order 0 (Jensen) has none: its certificate at `τ` is the same statement, and
 /// the returned `order` says which order proved it.
-pub fn l2_gain_at<E>(
+pub(crate) fn l2_gain_at<E>(
     system: &LkfSystem,
     tau: f64,
     order: usize,

@@ -94,7 +94,16 @@ fn library_outcomes_hold_no_untyped_json() {
 fn the_command_line_only_parses_and_renders() {
     // The command line reaches the library through the application layer, the renderer and the
     // model types a request is built from; it names no module that computes.
-    let allowed = ["uuvlmi::app", "uuvlmi::render", "uuvlmi::model", "uuvlmi::Graph", "uuvlmi::Gains", "uuvlmi::{Gains, Graph}"];
+    let allowed = [
+        "uuvlmi::app",
+        "uuvlmi::Render",
+        "uuvlmi::render",
+        "uuvlmi::json",
+        "uuvlmi::DEFAULT_PHI_SQ_MAX",
+        "uuvlmi::Graph",
+        "uuvlmi::Gains",
+        "uuvlmi::{Gains, Graph}",
+    ];
     let mut found = Vec::new();
     for file in rust_files("src/cli").into_iter().chain([root().join("src/main.rs")]) {
         for line in code_lines_with(&file, "uuvlmi::") {
@@ -117,16 +126,21 @@ fn the_command_line_only_parses_and_renders() {
 
 #[test]
 fn the_library_root_is_a_facade_over_folders() {
-    // lib.rs declares one module per concern, each a folder (report.rs, the one certificate
-    // type, is the exception), and re-exports what users call; no code lives there.
+    // lib.rs declares one private module per concern, each a folder (report.rs, the one
+    // certificate type, is the exception), and re-exports what users call; no code lives there.
+    // `app`, the jobs, is the one public module.
     let lib = std::fs::read_to_string(root().join("src/lib.rs")).unwrap();
+    let code: String = lib.lines().filter(|l| !l.trim_start().starts_with("//") && !l.starts_with("#![")).collect::<Vec<_>>().join(" ");
     let mut modules = Vec::new();
-    for line in lib.lines().map(str::trim).filter(|l| !l.starts_with("//")) {
-        if let Some(name) = line.strip_prefix("pub mod ").or_else(|| line.strip_prefix("mod ")) {
-            modules.push(name.trim_end_matches(';').to_string());
+    for statement in code.split(';').map(str::trim).filter(|s| !s.is_empty()) {
+        if let Some(name) = statement.strip_prefix("pub mod ") {
+            assert_eq!(name, "app", "src/lib.rs exposes a module instead of re-exporting from it: {statement}");
+            modules.push(name.to_string());
+        } else if let Some(name) = statement.strip_prefix("mod ") {
+            modules.push(name.to_string());
         } else {
-            let declarative = line.is_empty() || line.starts_with("pub use ") || line.starts_with("#![");
-            assert!(declarative, "src/lib.rs holds only module declarations and re-exports, found: {line}");
+            let re_export = statement.starts_with("pub use ") && !statement.contains("::*");
+            assert!(re_export, "src/lib.rs holds only module declarations and named re-exports, found: {statement}");
         }
     }
     for m in &modules {

@@ -44,17 +44,18 @@ use super::system::{AugmentedAxis, BasisBox};
 use crate::lkf::LkfError;
 
 pub use bound::{AxisBound, Verification};
-pub use search::{best_bound, ALPHA_START};
-pub use solve::{
-    bound_at_alpha, bound_at_alpha_in, bound_at_alpha_like, transfer_bound, BoundOptions, SEARCH_FEAS, SEARCH_GAP_REL, T_WINDOW,
-};
+
+pub use search::best_bound;
+pub(crate) use solve::bound_at_alpha_like;
+pub use solve::{bound_at_alpha, bound_at_alpha_in, transfer_bound, BoundOptions};
 pub use stability::{check_stability, check_stability_in, StabilityCheck};
-pub use transient::{TransientBound, TRANSIENT_CAP};
+
+pub(crate) use transient::TransientBound;
 
 /// Margin ε of the robust stability LMIs (homogeneous, so ε only fixes the scale).
-pub const STABILITY_MARGIN: f64 = 1e-3;
+pub(crate) const STABILITY_MARGIN: f64 = 1e-3;
 /// Margin ε of the bound LMIs (not homogeneous: kept small, and reported).
-pub const BOUND_MARGIN: f64 = 1e-8;
+pub(crate) const BOUND_MARGIN: f64 = 1e-8;
 /// Relative increases of the bound `t` tried, in order, until the fixed-`t` LMI verifies (when the
 /// search's own point does not).
 const BACKOFFS: [f64; 3] = [1e-3, 1e-2, 1e-1];

@@ -10,7 +10,7 @@ use crate::adaptive::system::{AugmentedAxis, BasisBox};
 use crate::lkf::LkfError;
 
 /// Starting decay rates of the search for the best bound (on `ln α`) without a scale.
-pub const ALPHA_START: [f64; 3] = [0.02, 0.2, 2.0];
+pub(crate) const ALPHA_START: [f64; 3] = [0.02, 0.2, 2.0];
 /// Parabola steps after bracketing from [`ALPHA_START`].
 const ALPHA_STEPS: usize = 3;
 /// Starting points relative to the loop's decay-rate scale `σ` (`best_bound`'s `scale`): the

@@ -36,9 +36,9 @@ fn attempt(setting: &Setting, basis: &BasisBox, fixed_t: Option<f64>, solver: &S
 /// second solve. Measured on Example 2 (path-end, order 1): 20 instead of 26 iterations, and 8
 /// of 10 search points verified instead of 3. These tolerances are relative only for `t` of
 /// order 1 (see [`T_WINDOW`]).
-pub const SEARCH_GAP_REL: f64 = 1e-4;
+pub(crate) const SEARCH_GAP_REL: f64 = 1e-4;
 /// See [`SEARCH_GAP_REL`].
-pub const SEARCH_FEAS: f64 = 1e-6;
+pub(crate) const SEARCH_FEAS: f64 = 1e-6;
 
 pub(super) fn search_solver(solver: &SolverSettings) -> SolverSettings {
     SolverSettings { tol_gap_rel: solver.tol_gap_rel.max(SEARCH_GAP_REL), tol_feas: solver.tol_feas.max(SEARCH_FEAS), ..solver.clone() }
@@ -56,7 +56,7 @@ pub(super) fn search_solver(solver: &SolverSettings) -> SolverSettings {
 /// residual was still within the loose [`SEARCH_FEAS`] and its dual objective no lower bound;
 /// above about 30 the solves stall. `u` starts from a first guess (`unit_norm_estimate`) and is corrected
 /// after every solve to `u/√t`.
-pub const T_WINDOW: (f64, f64) = (0.3, 3.0);
+pub(crate) const T_WINDOW: (f64, f64) = (0.3, 3.0);
 /// The range `u` is kept in.
 const UNIT_RANGE: (f64, f64) = (1e-4, 1e4);
 
@@ -176,7 +176,7 @@ pub fn bound_at_alpha_in(
 
 /// The bound of another axis's loop `like` carried to `axis` at its order and decay rate, with
 /// its input scaling as the first guess (for a twin axis: the same loop, other inputs).
-pub fn bound_at_alpha_like(
+pub(crate) fn bound_at_alpha_like(
     like: &AxisBound,
     axis: &AugmentedAxis,
     basis: &BasisBox,

@@ -11,18 +11,14 @@ use crate::adaptive::system::{AugmentedAxis, BasisBox};
 use crate::lkf::LkfError;
 
 /// The cap on `P̃` (for the initial state normalized to norm 1) of [`TransientBound::new`].
-pub const TRANSIENT_CAP: f64 = 1e3;
+pub(crate) const TRANSIENT_CAP: f64 = 1e3;
 
 /// A verified invariant set of the unforced loop through one initial state (the state held
 /// constant before `t = 0`): `V̇ ≤ 0` at every vertex of the box and `V(0) ≤ 1`, with `V`
 /// chosen to make the largest of the given outputs' peaks smallest. The free response of the
 /// loop from that state stays in `{V ≤ 1}` (docs/robustness.md#superposition).
 #[derive(Clone, Debug)]
-pub struct TransientBound {
-    /// The Bessel–Legendre order `N`.
-    pub order: usize,
-    /// The LMI margin ε ([`BOUND_MARGIN`]).
-    pub margin: f64,
+pub(crate) struct TransientBound {
     /// The initial state was divided by this for the solve (the loop is linear).
     multiplier: f64,
     values: FunctionalValues,
@@ -31,7 +27,7 @@ pub struct TransientBound {
 impl TransientBound {
     /// The set for `x0` (`[E_p; E_v; Ŵ]`), minimizing `max_k sup |g_kᵀx|`; `None` when no point
     /// passes the independent check.
-    pub fn new(
+    pub(crate) fn new(
         axis: &AugmentedAxis,
         basis: &BasisBox,
         order: usize,
@@ -116,17 +112,11 @@ impl TransientBound {
                 }
             }
         }
-        Ok(found.map(|values| TransientBound { order, margin: BOUND_MARGIN, multiplier: scale, values }))
+        Ok(found.map(|values| TransientBound { multiplier: scale, values }))
     }
 
     /// `sup gᵀx` [real units] of the free response.
-    pub fn peak(&self, g: &[f64]) -> Option<f64> {
+    pub(crate) fn peak(&self, g: &[f64]) -> Option<f64> {
         self.values.peak(g, 1.0, self.multiplier)
-    }
-
-    /// `V(0)` of `x0` (real units) in this set's units (at most 1 for its own state, up to the
-    /// solver's feasibility tolerance; the independent check held the bound).
-    pub fn initial_level(&self, x0: &[f64]) -> f64 {
-        self.values.initial_level(x0, self.multiplier)
     }
 }

@@ -44,6 +44,7 @@ pub struct LkfCheck {
 /// The balanced solve behind an [`LkfCheck`] ([`crate::lkf::balance`]).
 #[derive(Clone, Debug)]
 pub struct BalancedSolve {
+    /// The time and state scaling applied before the solve.
     pub balancing: Balancing,
     /// The delay of the balanced LMI, `h/s`.
     pub h: f64,

@@ -5,14 +5,14 @@ use super::*;
 
 /// The coefficients `c_j` of `Ê_k ζ = y(t) − (−1)^k y(t−h) + Σ_j c_j Ω_j`:
 /// `c_j = −2(2j+1)` for `j < k` with `k − j` odd (module docs).
-pub fn legendre_derivative_coefficients(k: usize) -> Vec<(usize, f64)> {
+pub(crate) fn legendre_derivative_coefficients(k: usize) -> Vec<(usize, f64)> {
     (0..k).filter(|j| (k - j) % 2 == 1).map(|j| (j, -2.0 * (2 * j + 1) as f64)).collect()
 }
 
 /// The selector matrices of the order-`N` LMI at delay `h` (module docs), on
 /// `ζ = [x; y(t−h); Ω_0; …; Ω_{N−1}]` (`n + (N+1)m` entries; `y = x`, `m = n` for
 /// [`LkfSystem::full`]).
-pub struct Selectors {
+pub(crate) struct Selectors {
     /// `G`: `(n+Nm) × dim ζ`, `Gζ = z`.
     pub g: SparseMatrix,
     /// `F`: `(n+Nm) × dim ζ`, `Fζ = ż`.
@@ -31,7 +31,7 @@ pub struct Selectors {
 
 impl Selectors {
     /// The selectors of `system` at order `order` (`N`) and delay `h`.
-    pub fn new(system: &LkfSystem, order: usize, h: f64) -> Selectors {
+    pub(crate) fn new(system: &LkfSystem, order: usize, h: f64) -> Selectors {
         let (n, m) = (system.dim(), system.delayed_dim());
         let cols = n + (order + 1) * m;
         let omega = |j: usize| n + m + j * m;
@@ -84,7 +84,7 @@ pub(super) fn bessel_legendre_problem(
 /// Adds the order-`N` LMI at delay `h` to `pb` with new unknowns `P`, `S`, `R` (names and
 /// constraint names suffixed by `tag`, so several functionals can share one problem, e.g. one per
 /// mode of a switched system).
-pub fn add_bessel_legendre(
+pub(crate) fn add_bessel_legendre(
     pb: &mut Problem,
     system: &LkfSystem,
     order: usize,

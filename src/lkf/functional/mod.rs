@@ -86,11 +86,21 @@ use nalgebra::DMatrix;
 use crate::delay::{DelayError, DelayMargin, DelaySystem};
 use crate::lkf::{Balancing, TimeScale};
 
-pub use check::*;
-pub use conditions::*;
-pub use report::*;
-pub use search::*;
-pub use system::*;
+pub(crate) use check::check_bessel_legendre;
+pub use check::{BalancedSolve, DelayRoute, LkfCheck};
+use conditions::bessel_legendre_problem;
+#[cfg(test)]
+pub(crate) use conditions::legendre_derivative_coefficients;
+pub(crate) use conditions::{add_bessel_legendre, Selectors};
+pub(crate) use report::check_report;
+pub use report::OrderReport;
+pub(crate) use search::{
+    bracket_from_margin, hierarchy_with_margin, max_certified_delay_above, max_certified_delay_in, not_certifiable, MIN_RELATIVE_DELAY,
+};
+pub use search::{BracketKind, MaxDelay, UpperBracket};
+use system::place;
+pub use system::LkfSystem;
+pub(crate) use system::{append_integrator, grow};
 
 /// Why a Bessel–Legendre computation could not be carried out (a "not certified" outcome is
 /// not an error).
@@ -202,6 +212,8 @@ impl LkfSettings {
 pub struct BesselLegendreVars {
     /// `(n+Nm) × (n+Nm)`.
     pub p: SymMatrixVar,
+    /// `S`, the weight of `∫ yᵀS y` over the delay interval (m × m, `y = C x`).
     pub s: SymMatrixVar,
+    /// `R`, the weight of `h ∫ ẏᵀR ẏ` over the delay interval (m × m).
     pub r: SymMatrixVar,
 }

@@ -53,7 +53,7 @@ impl From<&MaxDelay> for OrderReport {
 /// A check as the common certificate report ([`crate::report::CheckReport`]): one condition per
 /// LMI (`max_eig` in the "≺ 0" sign convention, negative means satisfied; `description` says
 /// which verification route proved it), the certificate `order`, `h`, `margin`, `P`, `S`, `R`.
-pub fn check_report(c: &LkfCheck, covers: &str) -> crate::report::CheckReport {
+pub(crate) fn check_report(c: &LkfCheck, covers: &str) -> crate::report::CheckReport {
     use crate::report::{Certificate, CheckReport, Condition, SolverInfo};
     let sol = &c.solution;
     let conditions = sol.lmis.iter().map(Condition::from_lmi).collect();

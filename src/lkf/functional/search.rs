@@ -82,7 +82,7 @@ impl MaxDelay {
 
 /// A search whose every test failed stops once `h` is below this fraction of the upper bracket:
 /// nothing that small is worth certifying (the LMI's margin, not the system, is then at fault).
-pub const MIN_RELATIVE_DELAY: f64 = 1e-6;
+pub(crate) const MIN_RELATIVE_DELAY: f64 = 1e-6;
 
 /// One order's search for the largest certified `h`: every solve is recorded, the last `h` that
 /// passed verification is the certified value, nothing untested is ever claimed.

@@ -11,13 +11,19 @@ use crate::lkf::{LkfError, LkfSystem};
 /// One solve for one delay range.
 #[derive(Clone, Debug)]
 pub struct TvdCheck {
+    /// The Bessel–Legendre order `N`.
     pub order: usize,
+    /// The delay range certified.
     pub range: DelayRange,
+    /// The LMI margin ε (every strict inequality is `⪯ −εI`).
     pub margin: f64,
     /// The `lmi` crate's independent check passed at the returned point.
     pub certified: bool,
+    /// The `lmi` crate's verdict on the returned point.
     pub verdict: Verdict,
+    /// Wall time of the solve and the check [s].
     pub seconds: f64,
+    /// The solver's point.
     pub solution: Solution,
 }
 

@@ -57,14 +57,13 @@ use serde::Serialize;
 
 use crate::lkf::LkfError;
 
-pub(super) use check::TvdCheck;
-pub use check::{check_common, check_time_varying};
-pub use polynomial::{integral_rates, segment_coefficients, shifted_legendre, IntegralRates};
-pub use problem::{tracking_all_outputs, tvd_problem_common, tvd_problem_subset};
-pub use sampled::{max_certified_sample_period, max_certified_sampled_delay, SampledSearch};
-pub use search::{
-    max_certified_range_end, max_common_range_end_warm, time_varying_hierarchy, upper_bracket, MaxRangeEnd, TimeVaryingReport,
-};
+pub use check::{check_common, check_time_varying, TvdCheck};
+pub(crate) use problem::tvd_problem_subset;
+pub use problem::{tracking_all_outputs, tvd_problem_common};
+pub(crate) use sampled::{max_certified_sample_period, max_certified_sampled_delay};
+pub use sampled::{SampledQuantity, SampledSearch};
+pub(crate) use search::upper_bracket;
+pub use search::{max_certified_range_end, max_common_range_end_warm, time_varying_hierarchy, MaxRangeEnd, TimeVaryingReport};
 
 /// How fast the delay may vary.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -140,7 +139,7 @@ pub enum TvdError {
 }
 
 /// Highest Bessel–Legendre order offered.
-pub const MAX_ORDER: usize = 3;
+pub(crate) const MAX_ORDER: usize = 3;
 
 impl DelayRange {
     /// Checks `0 ≤ tau_min < tau_max < ∞` and, for a bounded rate, `μ` finite and `≥ 0`.

@@ -207,7 +207,7 @@ pub fn tvd_problem_common(systems: &[LkfSystem], order: usize, range: &DelayRang
 /// (the shared conditions are always there). The unknowns are laid out as in
 /// [`tvd_problem_common`] whatever is kept, so a point of one is a point of the other. Fewer
 /// derivative conditions relax the problem: infeasible here means infeasible with all of them.
-pub fn tvd_problem_subset(
+pub(crate) fn tvd_problem_subset(
     systems: &[LkfSystem],
     order: usize,
     range: &DelayRange,

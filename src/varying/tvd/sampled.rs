@@ -48,7 +48,7 @@ pub struct SampledSearch {
 /// The largest `τ ∈ [0, upper − (d+1)T_s)` with `[τ, τ + (d+1)T_s]` certified (rate unknown), where
 /// `upper` bounds every certifiable range (the end of the first exact stability window). `None`
 /// when even `τ = 0` fails.
-pub fn max_certified_sampled_delay(
+pub(crate) fn max_certified_sampled_delay(
     system: &LkfSystem,
     order: usize,
     period: f64,
@@ -85,7 +85,7 @@ pub fn max_certified_sampled_delay(
 
 /// The largest period `T_s` with `[τ, τ + (d+1)T_s]` certified (rate unknown); `upper` is the end
 /// of the exact stability window containing `τ`.
-pub fn max_certified_sample_period(
+pub(crate) fn max_certified_sample_period(
     system: &LkfSystem,
     order: usize,
     tau: f64,

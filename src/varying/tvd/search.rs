@@ -247,7 +247,7 @@ pub(super) fn bisect_largest(
 /// constant delay in `[τ1, τ2]` is one of the delay profiles a certificate covers, so no
 /// certified `τ2` can exceed it. `h_cap` when the window is unbounded; `Err(note)` when `τ1` is in
 /// no window (then nothing can be certified).
-pub fn upper_bracket(report: &DelayMarginReport, tau_min: f64, h_cap: f64) -> Result<(f64, BracketKind), String> {
+pub(crate) fn upper_bracket(report: &DelayMarginReport, tau_min: f64, h_cap: f64) -> Result<(f64, BracketKind), String> {
     let inside = |w: &&StabilityWindow| (w.start < tau_min || (w.start == 0.0 && tau_min == 0.0)) && w.end.is_none_or(|e| tau_min < e);
     match report.stability_windows.iter().find(inside) {
         Some(StabilityWindow { end: Some(e), .. }) => Ok((*e, BracketKind::Exact)),

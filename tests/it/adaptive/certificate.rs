@@ -2,10 +2,10 @@
 //! against the simulator, the certified bound against simulated errors, the certified delay
 //! against the nominal loop's exact margin, and the request's failure paths.
 
-use uuvlmi::adaptive::{AugmentedAxis, UpdateLaw};
-use uuvlmi::app::adaptive::{check_adaptive, max_certified_tau, AdaptiveRequest};
-use uuvlmi::sim::{simulate, PPrime, Scenario};
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    app::adaptive::{check_adaptive, max_certified_tau, AdaptiveRequest},
+    simulate, AugmentedAxis, Gains, Graph, PPrime, Scenario, UpdateLaw,
+};
 
 const EXAMPLE2: &str = "examples/paper-example2.json";
 
@@ -21,8 +21,8 @@ fn law_of(s: &Scenario) -> UpdateLaw {
 }
 
 /// The target's velocity on one axis in closed form (`v0(0) + Σ w ∫φ`).
-fn target_velocity(basis: &uuvlmi::sim::AxisBasis, v0: f64, t: f64) -> f64 {
-    use uuvlmi::sim::BasisKind;
+fn target_velocity(basis: &uuvlmi::AxisBasis, v0: f64, t: f64) -> f64 {
+    use uuvlmi::BasisKind;
     v0 + basis
         .terms
         .iter()
@@ -214,7 +214,7 @@ fn an_axis_without_input_has_the_bound_zero() {
     for (i, p) in bound.per_vehicle_position_m.iter().enumerate() {
         assert!((p - x.position[i]).abs() <= 1e-12 * p.max(1.0), "vehicle {i}: {p} vs x axis {}", x.position[i]);
     }
-    assert!(!uuvlmi::render::Render::human(&zero).contains("ultimate bound: none"));
+    assert!(!uuvlmi::Render::human(&zero).contains("ultimate bound: none"));
     let ball = at(0.05).ultimate_bound.expect("bound");
     assert!(ball.position_m >= 0.99 * zero.ultimate_bound.unwrap().position_m);
 }
@@ -225,7 +225,7 @@ fn an_axis_without_input_has_the_bound_zero() {
 #[test]
 fn certified_delay_is_below_the_exact_margin() {
     let s = example2("path-end");
-    let exact = uuvlmi::delay::tracking_exact_margin(&s.graph, s.gains.kp, s.gains.kv).expect("exact").max_tau().expect("finite");
+    let exact = uuvlmi::tracking_exact_margin(&s.graph, s.gains.kp, s.gains.kv).expect("exact").max_tau().expect("finite");
     let search = max_certified_tau(&request("path-end", 0.1, 1), exact, "exact", 1e-2).expect("search");
     let tau = search.certified.expect("certified");
     assert!(tau < exact, "certified {tau} >= exact {exact}");
@@ -245,7 +245,7 @@ fn adaptive_request_failure_paths_name_the_field() {
     assert!(err(&s.gains, -1.0, None, None).starts_with("tau:"));
     assert!(err(&s.gains, 0.1, None, Some(-2.0)).starts_with("w_max:"));
     let mut constant = s.clone();
-    constant.target.x.terms[0].kind = uuvlmi::sim::BasisKind::Const;
+    constant.target.x.terms[0].kind = uuvlmi::BasisKind::Const;
     let e = AdaptiveRequest::new(s.graph.clone(), &s.gains, 0.1, None, Some((&constant, "c".into())), None).unwrap_err().to_string();
     assert!(e.starts_with("scenario:") && e.contains("unbounded"), "{e}");
 }

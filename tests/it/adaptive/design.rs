@@ -2,7 +2,7 @@
 //! (`adaptive::transfer_bound`): the designed bound against the paper's parameters, the written
 //! gains file re-checked by `check --criterion adaptive`, and the simulated error below the bound.
 
-use uuvlmi::adaptive::{best_bound, bound_at_alpha, transfer_bound, AugmentedAxis, BasisBox, InputBounds, UpdateLaw, Verification};
+use uuvlmi::{best_bound, bound_at_alpha, transfer_bound, AugmentedAxis, BasisBox, InputBounds, UpdateLaw, Verification};
 
 use crate::common::cli;
 

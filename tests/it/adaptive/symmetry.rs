@@ -3,12 +3,11 @@
 //! search's accuracy against reference solves at the solver's tight default tolerances
 //! (docs/adaptive.md#symmetry, #solver-tolerances-and-scaling).
 
-use uuvlmi::adaptive::{
-    bound_at_alpha, bound_at_alpha_in, check_stability_in, AugmentedAxis, BasisBox, BoundOptions, Form, InputBounds, UpdateLaw,
+use uuvlmi::{
+    app::adaptive::{check_adaptive, AdaptiveRequest},
+    bound_at_alpha, bound_at_alpha_in, check_stability_in, AugmentedAxis, BasisBox, BoundOptions, Form, Graph, InputBounds, Scenario,
+    UpdateLaw,
 };
-use uuvlmi::app::adaptive::{check_adaptive, AdaptiveRequest};
-use uuvlmi::sim::Scenario;
-use uuvlmi::Graph;
 
 fn example2_axis(graph: &str) -> (AugmentedAxis, BasisBox, InputBounds) {
     let graph = Graph::from_path(format!("examples/graphs/{graph}.json")).expect("graph");
@@ -68,7 +67,7 @@ fn symmetric_form_matches_the_full_form() {
             assert_eq!(reduced.conditions.len(), full.conditions.len(), "{graph}: the full form's conditions");
             assert!(reduced.conditions.iter().all(|c| c.satisfied), "{graph}");
         }
-        let sigma = uuvlmi::delay::tracking_decay_rate(&axis_graph(graph), 1.5, 3.0, 0.1).expect("decay").exact;
+        let sigma = uuvlmi::tracking_decay_rate(&axis_graph(graph), 1.5, 3.0, 0.1).expect("decay").exact;
         for k in [0.6, 1.0, 1.2] {
             let alpha = k * sigma;
             let direct = bound_at_alpha_in(&axis, &basis, inputs, 1, alpha, reference, &solver).expect("solve").expect("full bound");

@@ -5,16 +5,15 @@
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
 
-use uuvlmi::app::check::{check, CheckRequest};
-use uuvlmi::app::delay_system::DelaySystemRequest;
-use uuvlmi::app::design::{design, DesignObjective, DesignOptions, DesignRequest};
-use uuvlmi::app::design_job::DesignJob;
-use uuvlmi::app::margin::{margin, MarginRequest};
-use uuvlmi::app::AppError;
-use uuvlmi::delay::DelaySystem;
-use uuvlmi::lkf::{self, LkfSettings};
-use uuvlmi::paper::theorem2;
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    app::check::{check, CheckRequest},
+    app::delay_system::DelaySystemRequest,
+    app::design::{design, DesignObjective, DesignOptions, DesignRequest},
+    app::design_job::DesignJob,
+    app::margin::{margin, MarginRequest},
+    app::AppError,
+    theorem2, DelaySystem, Gains, Graph, LkfSettings,
+};
 
 fn example(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples").join(rel)
@@ -49,7 +48,7 @@ fn check_dispatches_to_the_theorem_it_names() {
 fn the_bessel_legendre_check_agrees_with_the_lkf_bisection() {
     // Below the LKF's largest certified delay the check passes; well above it, it fails.
     let g = Graph::from_path(example("graphs/path-end.json")).unwrap();
-    let m = lkf::BesselLegendre::tracking(&g, 1.5, 3.0, 2, &LkfSettings::default()).and_then(|bl| bl.max_delay()).unwrap();
+    let m = uuvlmi::BesselLegendre::tracking(&g, 1.5, 3.0, 2, &LkfSettings::default()).and_then(|bl| bl.max_delay()).unwrap();
     let tau_star = m.certified.expect("the paper's gains are certified for some delay");
     let gains = Gains::pd(1.5, 3.0);
     let below = check(&CheckRequest::new(g.clone(), gains.clone(), "bessel-legendre:2", Some(0.9 * tau_star)).unwrap()).unwrap();
@@ -70,7 +69,7 @@ fn designed_gains_pass_the_check_of_their_criterion() {
     let gains = out.gains.clone().unwrap();
     let tau_star = out.tau_star.unwrap();
     // The reported tau* is the LKF's largest certified delay for the file's gains, below the exact margin.
-    let again = lkf::BesselLegendre::tracking(&g, gains.kp, gains.kv, 2, &LkfSettings::default()).and_then(|bl| bl.max_delay()).unwrap();
+    let again = uuvlmi::BesselLegendre::tracking(&g, gains.kp, gains.kv, 2, &LkfSettings::default()).and_then(|bl| bl.max_delay()).unwrap();
     assert_eq!(again.certified, Some(tau_star));
     assert!(tau_star <= out.bounds.max_tau.exact.value().unwrap());
     let report = check(&CheckRequest::new(g, gains, "bessel-legendre:2", Some(0.1)).unwrap()).unwrap();
@@ -140,7 +139,7 @@ fn the_binary_prints_what_the_library_serializes() {
     let mut cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     cli.as_object_mut().unwrap().remove("graph");
     // The library's outcome through the one renderer (which puts the software's version first).
-    let mut lib: serde_json::Value = serde_json::from_str(&uuvlmi::render::json(&lib).unwrap()).unwrap();
+    let mut lib: serde_json::Value = serde_json::from_str(&uuvlmi::json(&lib).unwrap()).unwrap();
     assert_eq!(lib["version"], env!("CARGO_PKG_VERSION"));
     // Timings differ from run to run; everything else is deterministic.
     for v in [&mut cli, &mut lib] {

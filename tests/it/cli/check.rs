@@ -148,7 +148,7 @@ fn envelope_exit_codes_json_and_the_failing_constraint() {
     assert_eq!(code(&o), 0, "{}{}", stdout(&o), stderr(&o));
     let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(json["certified"], true);
-    let s = uuvlmi::sim::Scenario::from_path(&scenario).unwrap();
+    let s = uuvlmi::Scenario::from_path(&scenario).unwrap();
     let request = uuvlmi::app::envelope::EnvelopeRequest::new((s, "lib".into()), None, None, None, None).unwrap();
     let lib = uuvlmi::app::envelope::check_envelope(&request).unwrap();
     let bound = json["ultimate_bound"]["position_m"].as_f64().unwrap();

@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 
 use nalgebra::{dmatrix, DMatrix};
 use proptest::prelude::*;
-use uuvlmi::delay::{exact_delay_margin, rightmost_roots, spectral_abscissa, CrossingDirection, DelayError, DelayMargin, DelaySystem};
+use uuvlmi::{exact_delay_margin, rightmost_roots, spectral_abscissa, CrossingDirection, DelayError, DelayMargin, DelaySystem};
 
 fn system(a: DMatrix<f64>, ad: DMatrix<f64>) -> DelaySystem {
     DelaySystem::new(a, ad).expect("valid system")

@@ -1,4 +1,4 @@
-//! The exact decay rate and L2 gain of the nominal tracking loop (`uuvlmi::delay::performance`)
+//! The exact decay rate and L2 gain of the nominal tracking loop (`uuvlmi::performance`)
 //! against second routes: closed forms at τ = 0, the exact delay margin (α = 0 there), and a
 //! time-domain integration of the delay equation (the envelope's slope; the mean-square ratio
 //! of a sinusoid at the peak frequency along the worst input direction).
@@ -6,8 +6,7 @@
 use nalgebra::DMatrix;
 use num_complex::Complex64 as C;
 use proptest::prop_assert;
-use uuvlmi::delay::{tracking_decay_rate, tracking_exact_margin, tracking_l2_gain, tracking_sensitivity, DelayMargin};
-use uuvlmi::Graph;
+use uuvlmi::{tracking_decay_rate, tracking_exact_margin, tracking_l2_gain, tracking_sensitivity, DelayMargin, Graph};
 
 use crate::common::example;
 
@@ -263,8 +262,8 @@ fn the_performance_command_reports_json_exits_by_stability_and_names_bad_flags()
 /// makes "certified ≤ exact" more than the bisection's bracket).
 #[test]
 fn the_certified_decay_rate_reaches_the_exact_one_and_never_exceeds_it() {
-    use uuvlmi::lkf::BesselLegendre;
-    let settings = uuvlmi::lkf::LkfSettings::default();
+    use uuvlmi::BesselLegendre;
+    let settings = uuvlmi::LkfSettings::default();
     let (kp, kv, tau) = (1.5, 3.0, 0.1);
     for (name, g) in crate::common::shipped_topologies() {
         let exact = tracking_decay_rate(&g, kp, kv, tau).unwrap().exact;
@@ -317,8 +316,8 @@ proptest::proptest! {
         kv in 0.2f64..6.0,
         fraction in 0.1f64..0.8,
     ) {
-        use uuvlmi::lkf::BesselLegendre;
-        let settings = uuvlmi::lkf::LkfSettings::default();
+        use uuvlmi::BesselLegendre;
+        let settings = uuvlmi::LkfSettings::default();
         let tau = delay_inside_margin(&g, kp, kv, fraction);
         let Ok(decay) = tracking_decay_rate(&g, kp, kv, tau) else { return Ok(()) };
         proptest::prop_assume!(decay.exact > 0.0);
@@ -337,8 +336,8 @@ proptest::proptest! {
 /// 1.010–1.048 × exact, order 1 ≤ 1.00006, orders 2–3 ≤ 1.0000009.
 #[test]
 fn the_certified_l2_gain_bounds_the_exact_one_closely() {
-    use uuvlmi::lkf::BesselLegendre;
-    let settings = uuvlmi::lkf::LkfSettings::default();
+    use uuvlmi::BesselLegendre;
+    let settings = uuvlmi::LkfSettings::default();
     let (kp, kv, tau) = (1.5, 3.0, 0.1);
     for (name, g) in crate::common::shipped_topologies() {
         for beta in [0.0, 1.0] {
@@ -377,8 +376,8 @@ proptest::proptest! {
         let Ok(decay) = tracking_decay_rate(&g, kp, kv, tau) else { return Ok(()) };
         proptest::prop_assume!(decay.exact > 0.0);
         let exact = tracking_l2_gain(&g, kp, kv, tau, beta, &decay).unwrap().exact.unwrap();
-        let settings = uuvlmi::lkf::LkfSettings::default();
-        if let Some(v) = uuvlmi::lkf::BesselLegendre::tracking(&g, kp, kv, 1, &settings).and_then(|bl| bl.with_effort_weight(beta).certified_l2_gain(tau)).map(|g| g.expect("the tracking loop has an L2 channel")).unwrap().certified {
+        let settings = uuvlmi::LkfSettings::default();
+        if let Some(v) = uuvlmi::BesselLegendre::tracking(&g, kp, kv, 1, &settings).and_then(|bl| bl.with_effort_weight(beta).certified_l2_gain(tau)).map(|g| g.expect("the tracking loop has an L2 channel")).unwrap().certified {
             prop_assert!(v >= exact * (1.0 - 1e-9), "certified {} below exact {}", v, exact);
         }
     }
@@ -390,7 +389,7 @@ proptest::proptest! {
 /// (and is certified by `check`).
 #[test]
 fn performance_designs_reach_the_best_of_a_fine_grid_and_round_trip() {
-    use uuvlmi::delay::tracking_l2_gain_of_stable_loop;
+    use uuvlmi::tracking_l2_gain_of_stable_loop;
     let (name, tau) = ("path-ends", 0.1);
     let g = graph(name);
     let keeps_margin = |kp: f64, kv: f64| match tracking_exact_margin(&g, kp, kv).unwrap().margin {
@@ -566,7 +565,7 @@ fn a_constant_mismatch_is_amplified_by_the_dc_gain() {
     let g = graph("path-ends");
     let gains = uuvlmi::Gains::from_path(example("gains/paper-example2.json")).unwrap();
     let mut outcome = performance(&PerformanceRequest::new(g.clone(), gains.clone(), 0.1, 1.0, Some(0)).unwrap()).unwrap();
-    let dc = uuvlmi::delay::tracking_response(&g, gains.kp, gains.kv, 0.1, 1.0, 0.0).unwrap().singular_values().max();
+    let dc = uuvlmi::tracking_response(&g, gains.kp, gains.kv, 0.1, 1.0, 0.0).unwrap().singular_values().max();
     outcome.l2_gain.peak_omega = Some(0.0);
     outcome.l2_gain.exact = Some(dc);
     let m = measure(&g, &outcome).unwrap();
@@ -594,7 +593,7 @@ fn a_tiny_kp_keeps_its_slow_roots_in_the_exact_decay_rate() {
             // the relative 1e-6.
             assert!((d.exact - closed).abs() <= 1e-6 * closed + 1e-14, "kp {kp}, tau {tau}: {} vs {closed}", d.exact);
             let slowest = d.rightmost_roots[0];
-            assert!(slowest.residual <= uuvlmi::delay::ROOT_RESIDUAL, "{slowest:?}");
+            assert!(slowest.residual <= uuvlmi::ROOT_RESIDUAL, "{slowest:?}");
         }
     }
 }
@@ -624,6 +623,6 @@ fn a_decay_rate_below_its_resolution_claims_no_sign() {
     assert!(out.stable && !out.decay_rate.resolved);
     assert!(out.l2_gain.exact.is_none() && out.decay_rate.certified.is_none());
     assert!(out.notes.iter().any(|n| n.contains("not resolved") && n.contains("windows find the loop stable")), "{:?}", out.notes);
-    let human = uuvlmi::render::Render::human(&out);
+    let human = uuvlmi::Render::human(&out);
     assert!(!human.contains("UNSTABLE") && human.contains("not resolved"), "{human}");
 }

@@ -2,12 +2,10 @@
 //! route), and the size limits refused up front (exit 2 naming the limit; `margin`'s defaults skip
 //! the method with the reason instead).
 
-use uuvlmi::app::margin::MarginRequest;
-use uuvlmi::delay::{
-    tracking_exact_margin, tracking_exact_margin_checked, CrossingCheck, DelayError, DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED,
+use uuvlmi::{
+    app::margin::MarginRequest, tracking_exact_margin, tracking_exact_margin_checked, CrossingCheck, DelayError, Gains, Graph,
+    DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED, TRACKING_MAX_N,
 };
-use uuvlmi::lkf::TRACKING_MAX_N;
-use uuvlmi::{Gains, Graph};
 
 use crate::common::{self, example, temp_file, uuvlmi, Draws, EnsureInformed, GraphLaw, Pinning};
 
@@ -83,8 +81,8 @@ fn library_refuses_beyond_the_limits() {
     let mut b = vec![0.0; TRACKING_MAX_N + 1];
     b[0] = 1.0;
     let graph = Graph::from_json_str(&path_json(&b)).unwrap();
-    let e = uuvlmi::lkf::BesselLegendre::tracking(&graph, 1.5, 3.0, 2, &Default::default()).and_then(|bl| bl.max_delay()).unwrap_err();
-    assert!(matches!(e, uuvlmi::lkf::LkfError::TooLarge { limit, .. } if limit == TRACKING_MAX_N), "{e}");
+    let e = uuvlmi::BesselLegendre::tracking(&graph, 1.5, 3.0, 2, &Default::default()).and_then(|bl| bl.max_delay()).unwrap_err();
+    assert!(matches!(e, uuvlmi::LkfError::TooLarge { limit, .. } if limit == TRACKING_MAX_N), "{e}");
     let gains = Gains::from_path(example("gains/paper-example2.json")).unwrap();
     let request = MarginRequest::new::<&str>(graph, gains, None, None).unwrap();
     assert_eq!(request.skipped.len(), 1);
@@ -138,7 +136,7 @@ fn binary_refuses_or_skips_beyond_the_limits() {
 /// method of `margin` is beyond its limit, `margin` is refused with every reason.
 #[test]
 fn theorem2_limits_depend_on_the_bandwidth() {
-    use uuvlmi::paper::theorem2::{size_check, Theorem2Error, MAX_N_ANY_STRUCTURE};
+    use uuvlmi::theorem2::{size_check, Theorem2Error, MAX_N_ANY_STRUCTURE};
     let mut b = vec![0.0; MAX_N_ANY_STRUCTURE + 1];
     b[0] = 1.0;
     let ring = Graph::from_json_str(&graph_json(&b, true)).unwrap();

@@ -1,4 +1,4 @@
-//! The exact and certified performance of a generic delay system (`uuvlmi::delay::{decay_rate,
+//! The exact and certified performance of a generic delay system (`uuvlmi::{decay_rate,
 //! l2_gain}`, `delay-system --performance`) against second routes: the tracking routine on the
 //! same loop written as a generic 2n-state system; the Lambert-W closed form of the rightmost
 //! root of a scalar equation; at h = 0 the eigenvalues of A + A_d and the H∞ norm of the
@@ -7,9 +7,10 @@
 
 use nalgebra::DMatrix;
 use num_complex::Complex64 as C;
-use uuvlmi::app::system_performance::{system_performance, SystemPerformanceRequest};
-use uuvlmi::delay::{decay_rate, l2_gain, tracking_decay_rate, tracking_delay_system, tracking_l2_gain, DelaySystem};
-use uuvlmi::Graph;
+use uuvlmi::{
+    app::system_performance::{system_performance, SystemPerformanceRequest},
+    decay_rate, l2_gain, tracking_decay_rate, tracking_delay_system, tracking_l2_gain, DelaySystem, Graph,
+};
 
 use crate::common::example;
 
@@ -300,6 +301,6 @@ fn an_unresolved_rate_of_a_generic_system_claims_nothing() {
     assert!(!out.decay_rate.resolved && !out.stable, "{:?}", out.decay_rate);
     assert!(out.l2_gain.as_ref().unwrap().exact.is_none() && out.decay_rate.certified.is_none());
     assert!(out.notes.iter().any(|n| n.contains("not decided either")), "{:?}", out.notes);
-    let human = uuvlmi::render::Render::human(&out);
+    let human = uuvlmi::Render::human(&out);
     assert!(!human.to_lowercase().contains("unstable") && human.contains("not proved stable"), "{human}");
 }

@@ -8,11 +8,10 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 use proptest::prelude::*;
-use uuvlmi::delay::{
+use uuvlmi::{
     exact_delay_margin, rightmost_roots, spectral_abscissa, tracking_delay_system, tracking_exact_margin, CrossingDirection, DelayError,
-    DelayMargin, DelayMarginReport,
+    DelayMargin, DelayMarginReport, Graph,
 };
-use uuvlmi::Graph;
 
 const PATH: [[f64; 3]; 3] = [[0.0, 1.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]];
 const TRIANGLE: [[f64; 3]; 3] = [[0.0, 1.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 0.0]];

@@ -61,7 +61,7 @@ fn the_shipped_fleet_graphs_validate_and_their_exact_margin_is_confirmed_by_the_
     // examples/graphs/fleets/: seeded random geometric graphs of 50 and 200 vehicles (docs/scale.md),
     // every tenth informed with unequal weights. Second route: the crossings confirmed by a dense
     // SVD of the n×n characteristic matrix give the same margin as the witness route.
-    use uuvlmi::delay::{tracking_exact_margin_checked, CrossingCheck};
+    use uuvlmi::{tracking_exact_margin_checked, CrossingCheck};
     for (name, n) in [("fleet-50", 50), ("fleet-200", 200)] {
         let g = Graph::from_path(Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("examples/graphs/fleets/{name}.json"))).unwrap();
         assert_eq!(g.n(), n);

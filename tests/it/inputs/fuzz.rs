@@ -86,7 +86,7 @@ proptest! {
     #[test]
     fn delay_system_files_parse_or_say_why(a in matrix(3), ad in matrix(3)) {
         let doc = json!({"a": a, "ad": ad});
-        if let Ok(s) = uuvlmi::delay::DelaySystem::from_json_str(&doc.to_string()) {
+        if let Ok(s) = uuvlmi::DelaySystem::from_json_str(&doc.to_string()) {
             prop_assert!(s.undelayed().iter().all(|x| x.is_finite()));
         }
     }
@@ -110,8 +110,8 @@ proptest! {
         m.insert("gains".into(), json!("gains/paper-example2.json"));
         m.entry("law").or_insert(json!(law));
         let base = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples"));
-        let _ = uuvlmi::sim::Scenario::from_json_str(&doc.to_string(), base);
-        let _ = uuvlmi::sim::VehicleParams::from_json_str(&vehicle.to_string());
+        let _ = uuvlmi::Scenario::from_json_str(&doc.to_string(), base);
+        let _ = uuvlmi::VehicleParams::from_json_str(&vehicle.to_string());
     }
 }
 
@@ -290,7 +290,7 @@ fn channel_case(delay: Value, seed: u64) -> Result<bool, TestCaseError> {
     m.insert("dt".into(), json!(0.01));
     m.insert("delay".into(), delay);
     let base = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples"));
-    let s = match uuvlmi::sim::Scenario::from_json_str(&doc.to_string(), base) {
+    let s = match uuvlmi::Scenario::from_json_str(&doc.to_string(), base) {
         Ok(s) => s,
         Err(e) => {
             prop_assert!(!e.to_string().is_empty());
@@ -308,7 +308,7 @@ fn channel_case(delay: Value, seed: u64) -> Result<bool, TestCaseError> {
     };
     for k in 0..=20 {
         let t = s.duration * k as f64 / 20.0;
-        for side in [uuvlmi::sim::Side::After, uuvlmi::sim::Side::Before] {
+        for side in [uuvlmi::Side::After, uuvlmi::Side::Before] {
             let tau = r.delay(t, side);
             prop_assert!(tau.is_finite() && tau >= lo - 1e-9 && tau <= hi + 1e-9, "{doc}: tau({t}) = {tau} outside [{lo}, {hi}]");
         }

@@ -367,7 +367,7 @@ fn the_default_search_box_shrinks_to_a_heavy_graphs_limit_and_a_written_one_is_r
     let note = request.box_note.as_deref().expect("the shrunk box is said");
     assert!(note.contains("--kp-range 0.05:20 shrunk to") && note.contains("admits gains up to"), "{note}");
     // Gains at the box's top are admitted by the loop's own check (the second route).
-    assert!(uuvlmi::lkf::LkfSystem::tracking(&graph, kp.1, kv.1).is_ok());
+    assert!(uuvlmi::LkfSystem::tracking(&graph, kp.1, kv.1).is_ok());
     let written = DesignOptions { kp_range: (0.05, 30.0), ..DesignOptions::default() };
     let Err(err) = DesignRequest::new(graph, 0.1, &written).map(|_| ()) else { panic!("a written range past the limit is refused") };
     let err = err.to_string();

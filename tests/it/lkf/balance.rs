@@ -10,9 +10,7 @@ use serde_json::Value;
 
 use crate::common::{example, lambda_max, lambda_min, uuvlmi};
 use crate::lkf_common::rebuild;
-use uuvlmi::delay::{exact_delay_margin, DelaySystem};
-use uuvlmi::lkf::{balance_pair, Balancing, TimeScale};
-use uuvlmi::lkf::{BesselLegendre, LkfCheck, LkfSettings, LkfSystem};
+use uuvlmi::{balance_pair, exact_delay_margin, Balancing, BesselLegendre, DelaySystem, LkfCheck, LkfSettings, LkfSystem, TimeScale};
 
 /// The textbook system's exact delay margin (docs/lkf.md; `delay_exact` checks it).
 const TEXTBOOK_EXACT: f64 = 6.172581;

@@ -7,8 +7,7 @@ use std::f64::consts::PI;
 
 use crate::common::{lambda_max, lambda_min};
 use crate::lkf_common::rebuild;
-use uuvlmi::delay::{exact_delay_margin, DelaySystem};
-use uuvlmi::lkf::{BesselLegendre, LkfError, LkfSettings, LkfSystem, UpperBracket};
+use uuvlmi::{exact_delay_margin, BesselLegendre, DelaySystem, LkfError, LkfSettings, LkfSystem, UpperBracket};
 
 fn textbook() -> DelaySystem {
     DelaySystem::from_rows(&[vec![-2.0, 0.0], vec![0.0, -0.9]], &[vec![-1.0, 0.0], vec![-1.0, -1.0]]).unwrap()

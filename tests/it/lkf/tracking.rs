@@ -7,9 +7,7 @@
 use crate::common::{self, lambda_max, lambda_min};
 use crate::lkf_common::rebuild;
 
-use uuvlmi::delay::{exact_delay_margin, tracking_delay_system, tracking_exact_margin};
-use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem};
-use uuvlmi::Graph;
+use uuvlmi::{exact_delay_margin, tracking_delay_system, tracking_exact_margin, BesselLegendre, Graph, LkfSettings, LkfSystem};
 
 const KP: f64 = 1.5;
 const KV: f64 = 3.0;

@@ -7,11 +7,12 @@
 use std::f64::consts::PI;
 
 use serde_json::Value;
-use uuvlmi::app::delay_system::{delay_system, DelaySystemRequest};
-use uuvlmi::app::AppError;
-use uuvlmi::delay::{exact_delay_margin, spectral_abscissa, DelayMarginReport, DelaySystem};
-use uuvlmi::lkf::{window_brackets, window_hierarchy, WindowCertificate};
-use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem};
+use uuvlmi::{
+    app::delay_system::{delay_system, DelaySystemRequest},
+    app::AppError,
+    exact_delay_margin, spectral_abscissa, window_brackets, window_hierarchy, BesselLegendre, DelayMarginReport, DelaySystem, LkfSettings,
+    LkfSystem, WindowCertificate,
+};
 
 use crate::common::{example, uuvlmi, Draws};
 

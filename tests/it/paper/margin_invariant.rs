@@ -5,9 +5,10 @@
 use crate::common::{self, EnsureInformed, GraphLaw, Pinning};
 
 use proptest::prelude::*;
-use uuvlmi::delay::{tracking_exact_margin, DelayMargin};
-use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
-use uuvlmi::Graph;
+use uuvlmi::{
+    theorem2::{self, MaxDelayOptions},
+    tracking_exact_margin, DelayMargin, Graph,
+};
 
 /// A random connected weighted graph on 2 to 6 vehicles: a random spanning tree, extra edges,
 /// weights in [0.5, 1.5], each vehicle pinned with probability 0.4 (weight in [0.5, 1.5]), and

@@ -17,11 +17,11 @@
 use crate::common;
 
 use nalgebra::{DMatrix, SymmetricEigen};
-use uuvlmi::delay::tracking_exact_margin;
-use uuvlmi::paper::theorem1::{self, WeightFormulation, WeightSearchSettings};
-use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
-use uuvlmi::render::Render;
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    theorem1::{self, WeightFormulation, WeightSearchSettings},
+    theorem2::{self, MaxDelayOptions},
+    tracking_exact_margin, Gains, Graph, Render,
+};
 
 fn topologies() -> Vec<(String, Graph)> {
     let out = common::shipped_topologies();

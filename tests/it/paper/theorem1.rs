@@ -5,9 +5,10 @@ use crate::common::{self, lambda_max, lambda_min, EnsureInformed, GraphLaw, Pinn
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use proptest::prelude::*;
-use uuvlmi::paper::theorem1::{self, WeightFormulation, WeightSearchSettings};
-use uuvlmi::render::Render;
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    theorem1::{self, WeightFormulation, WeightSearchSettings},
+    Gains, Graph, Render,
+};
 
 /// A random connected weighted graph: a random spanning tree plus random extra edges, weights
 /// in [0.2, 2], and a random nonempty informed set with b_i in [0.3, 1.5].

@@ -5,9 +5,10 @@
 use crate::common;
 
 use nalgebra::DMatrix;
-use uuvlmi::paper::theorem2::{self, EigRoute, Theorem2Data, Theorem2Error};
-use uuvlmi::render::Render;
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    theorem2::{self, EigRoute, Theorem2Data, Theorem2Error},
+    Gains, Graph, Render,
+};
 
 fn graphs() -> Vec<(String, Graph)> {
     let out = common::shipped_topologies();

@@ -6,9 +6,10 @@
 use crate::common::{self, Draws, EnsureInformed, GraphLaw, Pinning};
 
 use proptest::strategy::Strategy;
-use uuvlmi::paper::theorem2::{self, EigRoute, MaxDelayOptions};
-use uuvlmi::render::Render;
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    theorem2::{self, EigRoute, MaxDelayOptions},
+    Gains, Graph, Render,
+};
 
 /// Bisection tolerance (relative 1e-4), as in docs/performance.md.
 const BISECT_TOL: f64 = 1e-4;
@@ -83,7 +84,7 @@ fn one_sdp_agrees_with_bisection_on_random_connected_graphs() {
 fn certified_delay_is_below_the_exact_delay_margin() {
     for (name, g) in graphs() {
         let m = theorem2::max_delay(&g, 1.5, 3.0, 2.0, &MaxDelayOptions::default()).unwrap();
-        let exact = uuvlmi::delay::tracking_exact_margin(&g, 1.5, 3.0).unwrap();
+        let exact = uuvlmi::tracking_exact_margin(&g, 1.5, 3.0).unwrap();
         if let (Some(t), Some(e)) = (m.tau, exact.max_tau()) {
             assert!(t < e, "{name}: Theorem 2 certifies {t} above the exact margin {e}");
         }
@@ -139,7 +140,7 @@ fn bad_inputs_are_errors() {
 /// with a free Q (up to the bisection tolerance): the elimination loses nothing.
 #[test]
 fn eliminating_q_in_the_bisection_loses_nothing() {
-    use uuvlmi::paper::theorem2::QForm;
+    use uuvlmi::theorem2::QForm;
     let free = MaxDelayOptions::default();
     let elim = MaxDelayOptions { q_form: QForm::Eliminated, ..Default::default() };
     let mut draws = Draws::new(0x2545_f491_4f6c_dd1d);

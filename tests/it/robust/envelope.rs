@@ -5,16 +5,17 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use uuvlmi::app::envelope::{check_envelope, EnvelopeRequest};
-use uuvlmi::robust::Failure;
-use uuvlmi::sim::{simulate_with_progress, RunVerdict, Scenario};
+use uuvlmi::{
+    app::envelope::{check_envelope, EnvelopeRequest},
+    simulate_with_progress, Failure, RunVerdict, Scenario,
+};
 
 fn scenario(name: &str) -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/scenarios/real-vehicle").join(name);
     Scenario::from_path(&path).unwrap()
 }
 
-fn certify(s: &Scenario) -> uuvlmi::robust::EnvelopeCertificate {
+fn certify(s: &Scenario) -> uuvlmi::EnvelopeCertificate {
     let request = EnvelopeRequest::new((s.clone(), "test".into()), None, None, None, None).unwrap();
     check_envelope(&request).unwrap().certificate
 }
@@ -127,7 +128,7 @@ fn partial_cancellation_keeps_the_over_cancelled_plant_bounded() {
 fn the_envelope_margin_is_certified_where_it_says_and_simulates_inside_its_envelope() {
     use uuvlmi::app::envelope::max_envelope_tau;
     let base = scenario("near-formation.json");
-    let exact = uuvlmi::delay::tracking_exact_margin(&base.graph, base.gains.kp, base.gains.kv).unwrap().max_tau().unwrap();
+    let exact = uuvlmi::tracking_exact_margin(&base.graph, base.gains.kp, base.gains.kv).unwrap().max_tau().unwrap();
     let out = max_envelope_tau(&(base.clone(), "test".into()), &base.graph, &base.gains, None, (exact, "exact")).unwrap();
     let tau = out.certified.expect("the scenario's own delay is certified, so some delay is");
     // Measured: 0.459 s against the scenario's 0.3 s and the nominal exact margin 0.958 s.

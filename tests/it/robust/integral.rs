@@ -6,13 +6,12 @@
 use std::path::PathBuf;
 
 use nalgebra::{Complex, DMatrix, SymmetricEigen};
-use uuvlmi::app::check::CheckRequest;
-use uuvlmi::app::margin::{margin, MarginRequest};
-use uuvlmi::app::performance::PerformanceRequest;
-use uuvlmi::delay::{exact_delay_margin, rightmost_roots};
-use uuvlmi::lkf::LkfSystem;
-use uuvlmi::sim::{simulate, RunVerdict, Scenario};
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{
+    app::check::CheckRequest,
+    app::margin::{margin, MarginRequest},
+    app::performance::PerformanceRequest,
+    exact_delay_margin, rightmost_roots, simulate, Gains, Graph, LkfSystem, RunVerdict, Scenario,
+};
 
 fn ring() -> Graph {
     // The BlueROV2 fleet's ring of four, vehicles 1 and 3 informed.
@@ -57,7 +56,7 @@ fn the_exact_margin_of_the_integral_loop_is_where_the_spectrum_crosses() {
     assert!(abscissa(0.97 * margin) < 0.0, "unstable below the margin {margin}");
     assert!(abscissa(1.03 * margin) > 0.0, "stable above the margin {margin}");
     // Without integral action the margin is the PD loop's, which the integrator lowers here.
-    let pd = uuvlmi::delay::tracking_exact_margin(&ring(), gains.kp, gains.kv).unwrap().max_tau().unwrap();
+    let pd = uuvlmi::tracking_exact_margin(&ring(), gains.kp, gains.kv).unwrap().max_tau().unwrap();
     assert!(margin < pd, "integral action lowered no margin: {margin} vs {pd}");
 }
 

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
-use uuvlmi::sim::{self, DelayProfile, Run, Scenario, Side};
+use uuvlmi::{DelayProfile, Run, Scenario, Side};
 
 fn examples() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")
@@ -24,7 +24,7 @@ fn example2(duration: f64) -> Value {
     value
 }
 
-fn parse(value: &Value) -> Result<Scenario, sim::SimError> {
+fn parse(value: &Value) -> Result<Scenario, uuvlmi::SimError> {
     Scenario::from_json_str(&value.to_string(), &examples())
 }
 
@@ -44,7 +44,7 @@ fn column(run: &Run, name: &str) -> Vec<f64> {
 }
 
 fn error_of(value: &Value) -> String {
-    match parse(value).and_then(|s| sim::simulate(&s).map(|_| ())) {
+    match parse(value).and_then(|s| uuvlmi::simulate(&s).map(|_| ())) {
         Ok(()) => panic!("accepted: {value}"),
         Err(e) => e.to_string(),
     }
@@ -54,8 +54,8 @@ fn error_of(value: &Value) -> String {
 fn a_constant_profile_is_the_legacy_tau_bit_for_bit() {
     // The paper's Example 2 in full (200 s): `"delay": {"kind": "constant", "tau": 0.1}` must
     // run the legacy `"tau": 0.1` code path exactly; it only adds the channel columns and report.
-    let legacy = sim::simulate(&parse(&example2(200.0)).unwrap()).unwrap();
-    let profiled = sim::simulate(&parse(&with_delay(200.0, json!({"kind": "constant", "tau": 0.1}))).unwrap()).unwrap();
+    let legacy = uuvlmi::simulate(&parse(&example2(200.0)).unwrap()).unwrap();
+    let profiled = uuvlmi::simulate(&parse(&with_delay(200.0, json!({"kind": "constant", "tau": 0.1}))).unwrap()).unwrap();
     let width = legacy.trajectory.width();
     assert_eq!(profiled.trajectory.columns[..width], legacy.trajectory.columns[..]);
     assert_eq!(profiled.trajectory.columns[width..], ["tau", "graph"]);
@@ -142,7 +142,7 @@ fn realized_profiles_in_a_run_keep_their_promises_and_the_seed_reproduces_the_ru
         v["seed"] = 5.into();
         let scenario = parse(&v).unwrap();
         assert_eq!(scenario.tau, hi, "the update law's tau is the profile's upper bound");
-        let run = sim::simulate(&scenario).unwrap();
+        let run = uuvlmi::simulate(&scenario).unwrap();
         let report = run.summary.delay.as_ref().expect("reported");
         let realized = &report.realized;
         assert!(realized.min >= lo - 1e-12 && realized.max <= hi + 1e-12, "{delay}: {realized:?}");
@@ -164,10 +164,10 @@ fn realized_profiles_in_a_run_keep_their_promises_and_the_seed_reproduces_the_ru
                 assert!(taus.iter().all(|&t| t == 0.02 || t == 0.3) && realized.max_rate == 0.0);
             }
         }
-        let again = sim::simulate(&parse(&v).unwrap()).unwrap();
+        let again = uuvlmi::simulate(&parse(&v).unwrap()).unwrap();
         assert_eq!(again.trajectory, run.trajectory, "{delay}: the same seed gives the same run");
         v["seed"] = 6.into();
-        let other = sim::simulate(&parse(&v).unwrap()).unwrap();
+        let other = uuvlmi::simulate(&parse(&v).unwrap()).unwrap();
         if delay["kind"] != "switching" {
             assert_ne!(other.trajectory, run.trajectory, "{delay}: another seed draws another channel");
         }
@@ -181,7 +181,7 @@ fn a_csv_profile_is_read_relative_to_the_scenario_file_and_interpolated_linearly
     std::fs::write(dir.join("delays.csv"), "t,tau\n0,0.1\n4,0.3\n10,0.2\n").unwrap();
     let path = dir.join("scenario.json");
     std::fs::write(&path, with_delay(12.0, json!({"kind": "csv", "file": "delays.csv"})).to_string()).unwrap();
-    let run = sim::simulate(&Scenario::from_path(&path).unwrap()).unwrap();
+    let run = uuvlmi::simulate(&Scenario::from_path(&path).unwrap()).unwrap();
     let (t, tau) = (column(&run, "t"), column(&run, "tau"));
     for (t, tau) in t.iter().zip(&tau) {
         let expected = if *t <= 4.0 {
@@ -223,16 +223,16 @@ fn with_topology(duration: f64, topology: Value) -> Value {
 
 #[test]
 fn a_schedule_switches_at_its_times_and_is_causal() {
-    let legacy = sim::simulate(&parse(&example2(20.0)).unwrap()).unwrap();
+    let legacy = uuvlmi::simulate(&parse(&example2(20.0)).unwrap()).unwrap();
     // One entry: the legacy graph, bit for bit.
-    let single = sim::simulate(&parse(&with_topology(20.0, schedule(&[(0.0, "path-end.json")]))).unwrap()).unwrap();
+    let single = uuvlmi::simulate(&parse(&with_topology(20.0, schedule(&[(0.0, "path-end.json")]))).unwrap()).unwrap();
     let width = legacy.trajectory.width();
     for k in 0..legacy.trajectory.rows() {
         assert_eq!(legacy.trajectory.row(k), &single.trajectory.row(k)[..width]);
     }
     // path-end until 5 s, path-all until 12.3 s, path-end again: switches at 5 and 12.3.
     let entries = [(0.0, "path-end.json"), (5.0, "path-all.json"), (12.3, "path-end.json")];
-    let run = sim::simulate(&parse(&with_topology(20.0, schedule(&entries))).unwrap()).unwrap();
+    let run = uuvlmi::simulate(&parse(&with_topology(20.0, schedule(&entries))).unwrap()).unwrap();
     let report = run.summary.topology.as_ref().unwrap();
     assert_eq!((report.graphs, report.sequence.clone()), (3, vec![0, 1, 2]));
     assert!(report.switch_times.iter().zip([5.0, 12.3]).all(|(a, b)| (a - b).abs() < 1e-9), "{:?}", report.switch_times);
@@ -265,7 +265,7 @@ fn a_random_topology_respects_its_dwell_and_its_seed() {
     let graphs: Vec<String> = ["path-end.json", "path-all.json", "triangle-one.json"].iter().map(|g| graph_path(g)).collect();
     let mut v = with_topology(30.0, json!({"random": {"graphs": graphs, "min_dwell": 2.0}}));
     v["seed"] = 3.into();
-    let run = sim::simulate(&parse(&v).unwrap()).unwrap();
+    let run = uuvlmi::simulate(&parse(&v).unwrap()).unwrap();
     let report = run.summary.topology.clone().unwrap();
     // Dwells in [2, 4] s over 30 s: between 7 and 15 switches.
     assert!((7..=15).contains(&report.switch_times.len()), "{report:?}");
@@ -276,21 +276,21 @@ fn a_random_topology_respects_its_dwell_and_its_seed() {
         last = at;
     }
     assert!(run.summary.step_check.note.contains("3 distinct graphs"), "{}", run.summary.step_check.note);
-    assert_eq!(sim::simulate(&parse(&v).unwrap()).unwrap().summary.topology.unwrap(), report);
+    assert_eq!(uuvlmi::simulate(&parse(&v).unwrap()).unwrap().summary.topology.unwrap(), report);
     v["seed"] = 4.into();
-    assert_ne!(sim::simulate(&parse(&v).unwrap()).unwrap().summary.topology.unwrap().switch_times, report.switch_times);
+    assert_ne!(uuvlmi::simulate(&parse(&v).unwrap()).unwrap().summary.topology.unwrap().switch_times, report.switch_times);
 }
 
 #[test]
 fn the_error_figures_mark_the_switches() {
     let entries = [(0.0, "path-end.json"), (5.0, "path-all.json"), (12.3, "path-end.json")];
-    let run = sim::simulate(&parse(&with_topology(20.0, schedule(&entries))).unwrap()).unwrap();
-    let plain = sim::simulate(&parse(&example2(20.0)).unwrap()).unwrap();
+    let run = uuvlmi::simulate(&parse(&with_topology(20.0, schedule(&entries))).unwrap()).unwrap();
+    let plain = uuvlmi::simulate(&parse(&example2(20.0)).unwrap()).unwrap();
     let dir = std::env::temp_dir().join(format!("uuvlmi-sim-channel-fig-{}", std::process::id()));
     let lines = |r: &Run, sub: &str| {
         let d = dir.join(sub);
         std::fs::create_dir_all(&d).unwrap();
-        sim::figures::write_figures(r, &d).unwrap();
+        uuvlmi::write_figures(r, &d).unwrap();
         let svg = std::fs::read_to_string(d.join("position-error-north.svg")).unwrap();
         (svg.matches("<polyline").count(), svg)
     };

@@ -13,8 +13,7 @@ use std::path::Path;
 
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
-use uuvlmi::sim::{self, Estimator, RunVerdict, Scenario};
-use uuvlmi::{Gains, Graph};
+use uuvlmi::{Estimator, Gains, Graph, RunVerdict, Scenario};
 
 /// A scenario with three vehicles at nontrivial headings and yaw rates (so R(ψ) is exercised).
 fn scenario_json(graph: &str, gains: &str, tau: f64, duration: f64, estimator: &str, accelerated: bool) -> String {
@@ -102,7 +101,7 @@ fn compare_with_linear(text: &str, kp: f64, kv: f64) -> (f64, f64) {
 /// As [`compare_with_linear`], with the reference integrated at step dt / `refine`.
 fn compare_with_linear_at(text: &str, kp: f64, kv: f64, refine: usize) -> (f64, f64) {
     let s = Scenario::from_json_str(text, Path::new(".")).unwrap();
-    let run = sim::simulate(&s).unwrap();
+    let run = uuvlmi::simulate(&s).unwrap();
     let n = s.graph.n();
     let (a0, a1) = loop_matrices(&s.graph, kp, kv);
     let h = s.dt / refine as f64;
@@ -173,7 +172,7 @@ fn a_wrong_delay_is_detected_by_the_comparison() {
     // must fail the tolerance by orders of magnitude.
     let text = scenario_json(PATH3_LEADER1, EX2_GAINS, 0.2, 30.0, "known", true);
     let s = Scenario::from_json_str(&text, Path::new(".")).unwrap();
-    let run = sim::simulate(&s).unwrap();
+    let run = uuvlmi::simulate(&s).unwrap();
     let (a0, a1) = loop_matrices(&s.graph, 1.5, 3.0);
     let lin = linear_delay_solution(&a0, &a1, &initial_errors(&s, 0), s.dt, 100, s.steps());
     let sim_p = run.trajectory.column("uuv1_ex").unwrap();
@@ -239,12 +238,12 @@ fn root_find_reproduces_the_hand_formula_and_solves_the_characteristic_equation(
     }
 }
 
-fn margin_run(tau: f64, duration: f64) -> (sim::Summary, Vec<f64>, Vec<f64>) {
+fn margin_run(tau: f64, duration: f64) -> (uuvlmi::Summary, Vec<f64>, Vec<f64>) {
     let graph = r#"{"adjacency": [[0,1,0],[1,0,1],[0,1,0]], "informed": [1,1,1]}"#;
     let text = scenario_json(graph, EX2_GAINS, tau, duration, "known", true).replace("\"dt\": 0.001", "\"dt\": 0.002");
     let s = Scenario::from_json_str(&text, Path::new(".")).unwrap();
     assert_eq!(s.estimator, Estimator::Known);
-    let run = sim::simulate(&s).unwrap();
+    let run = uuvlmi::simulate(&s).unwrap();
     let t = run.trajectory.column("t").unwrap();
     let e = run.trajectory.column("uuv2_ex").unwrap();
     (run.summary, t, e)
@@ -280,10 +279,10 @@ fn errors_converge_just_below_the_exact_delay_margin_and_grow_just_above() {
 fn validate_runs_the_default_scenario() {
     let graph = Graph::path(3, &[0]).unwrap();
     let gains = Gains::from_json_str(EX2_GAINS).unwrap();
-    let summary = sim::validate(&graph, &gains, sim::Law::Theorem2, 0.1).unwrap();
+    let summary = uuvlmi::validate(&graph, &gains, uuvlmi::Law::Theorem2, 0.1).unwrap();
     assert_eq!(summary.vehicles.len(), 3);
     assert!(summary.verdict.is_success(), "{}", summary.reason);
     // Far beyond the margin of this loop the same call reports divergence.
-    let summary = sim::validate(&graph, &gains, sim::Law::Theorem2, 2.0).unwrap();
+    let summary = uuvlmi::validate(&graph, &gains, uuvlmi::Law::Theorem2, 2.0).unwrap();
     assert_eq!(summary.verdict, RunVerdict::Diverged, "{}", summary.reason);
 }

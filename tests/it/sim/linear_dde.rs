@@ -5,8 +5,7 @@
 
 use nalgebra::{dmatrix, DMatrix};
 use num_complex::Complex64;
-use uuvlmi::delay::{spectral_abscissa, DelaySystem};
-use uuvlmi::sim::simulate_linear_dde;
+use uuvlmi::{simulate_linear_dde, spectral_abscissa, DelaySystem};
 
 /// The principal branch W0(z) of the Lambert W function, w e^w = z, by Newton's method from the
 /// branch-point series `w ≈ −1 + p − p²/3`, `p = √(2(e z + 1))` (upper half-plane for z < −1/e).

@@ -3,9 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
-use uuvlmi::app::monte_carlo::{monte_carlo, DrawKind, MonteCarloOutcome, MonteCarloRequest};
-use uuvlmi::app::AppError;
-use uuvlmi::sim::{RunVerdict, Scenario};
+use uuvlmi::{
+    app::monte_carlo::{monte_carlo, DrawKind, MonteCarloOutcome, MonteCarloRequest},
+    app::AppError,
+    RunVerdict, Scenario,
+};
 
 fn real_vehicle(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenarios/real-vehicle").join(name)

@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use proptest::prelude::*;
-use uuvlmi::sim::vehicle::Model;
-use uuvlmi::sim::{self, Estimator, RunVerdict, Scenario, VehicleParams};
+use uuvlmi::{Estimator, RunVerdict, Scenario, VehicleModel, VehicleParams};
 
 fn examples() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")
@@ -17,7 +16,7 @@ fn example(n: u32) -> Scenario {
     Scenario::from_path(examples().join(format!("paper-example{n}.json"))).unwrap()
 }
 
-fn ultimate(summary: &sim::Summary) -> f64 {
+fn ultimate(summary: &uuvlmi::Summary) -> f64 {
     summary.ultimate_position_bound.expect("the run reached 0.8 T")
 }
 
@@ -28,19 +27,19 @@ fn paper_example1_is_bounded_and_the_estimator_helps() {
     // converge to zero within 200 s: the estimates ŵ wander (the paper's gains violate Theorem 1's
     // condition, docs/paper-gains.md), so the verdict is "bounded", not the paper's "converges to zero".
     let s = example(1);
-    let adaptive = sim::simulate(&s).unwrap().summary;
+    let adaptive = uuvlmi::simulate(&s).unwrap().summary;
     assert_eq!(adaptive.verdict, RunVerdict::Bounded, "{}", adaptive.reason);
     let peak = adaptive.vehicles.iter().map(|v| v.peak_position_error).fold(0.0, f64::max);
     assert!(peak > 50.0 && ultimate(&adaptive) < 0.5, "peak {peak}, ultimate {:?}", adaptive.ultimate_position_bound);
 
     let mut off = s.clone();
     off.estimator = Estimator::Off;
-    let off = sim::simulate(&off).unwrap().summary;
+    let off = uuvlmi::simulate(&off).unwrap().summary;
     assert!(ultimate(&adaptive) < 0.5 * ultimate(&off), "adaptive {} vs off {}", ultimate(&adaptive), ultimate(&off));
 
     let mut known = s;
     known.estimator = Estimator::Known;
-    let known = sim::simulate(&known).unwrap().summary;
+    let known = uuvlmi::simulate(&known).unwrap().summary;
     assert_eq!(known.verdict, RunVerdict::Converged, "{}", known.reason);
 }
 
@@ -50,20 +49,20 @@ fn paper_example2_is_bounded_with_the_leaky_update_law() {
     // without feedforward (a few metres at the uninformed end of the path): "bounded" (Theorem 2
     // claims uniform ultimate boundedness); the nominal loop (ŵ = w) converges.
     let s = example(2);
-    let adaptive = sim::simulate(&s).unwrap().summary;
+    let adaptive = uuvlmi::simulate(&s).unwrap().summary;
     assert_eq!(adaptive.verdict, RunVerdict::Bounded, "{}", adaptive.reason);
     assert!(ultimate(&adaptive) < 6.0, "{:?}", adaptive.ultimate_position_bound);
     let mut off = s.clone();
     off.estimator = Estimator::Off;
-    let off = sim::simulate(&off).unwrap().summary;
+    let off = uuvlmi::simulate(&off).unwrap().summary;
     assert!(ultimate(&adaptive) <= ultimate(&off), "adaptive {} vs off {}", ultimate(&adaptive), ultimate(&off));
     let mut known = s;
     known.estimator = Estimator::Known;
-    let known = sim::simulate(&known).unwrap().summary;
+    let known = uuvlmi::simulate(&known).unwrap().summary;
     assert_eq!(known.verdict, RunVerdict::Converged, "{}", known.reason);
 }
 
-fn rk4_unforced(model: &Model, nu: [f64; 3], h: f64) -> [f64; 3] {
+fn rk4_unforced(model: &VehicleModel, nu: [f64; 3], h: f64) -> [f64; 3] {
     let f = |x: [f64; 3]| model.acceleration(x, [0.0; 3]);
     let add = |x: [f64; 3], k: [f64; 3], c: f64| [x[0] + c * k[0], x[1] + c * k[1], x[2] + c * k[2]];
     let k1 = f(nu);
@@ -117,12 +116,12 @@ fn the_simulated_plant_with_zero_thrust_dissipates() {
     // have a kinetic energy that never increases.
     let mut s = example(2);
     s.duration = 20.0;
-    s.thrust_limit = Some(sim::ThrustLimit { surge: 1e-300, sway: 1e-300, yaw: 1e-300 });
+    s.thrust_limit = Some(uuvlmi::ThrustLimit { surge: 1e-300, sway: 1e-300, yaw: 1e-300 });
     for (i, v) in s.initial.iter_mut().enumerate() {
         v.sway = 0.3 * i as f64 - 0.2;
         v.yaw_rate = 0.5 - 0.4 * i as f64;
     }
-    let run = sim::simulate(&s).unwrap();
+    let run = uuvlmi::simulate(&s).unwrap();
     let model = s.plant.model();
     for i in 1..=3 {
         let [u, v, r] = ["u", "v", "r"].map(|q| run.trajectory.column(&format!("uuv{i}_{q}")).unwrap());
@@ -248,10 +247,10 @@ fn with_little_leakage_update_law_37_learns_the_target_weights() {
     let mut s = example(2);
     s.gains.rho1 = Some(0.01);
     s.gains.rho2 = Some(0.0);
-    let run = sim::simulate(&s).unwrap();
+    let run = uuvlmi::simulate(&s).unwrap();
     let mut off = example(2);
     off.estimator = Estimator::Off;
-    let off = sim::simulate(&off).unwrap().summary;
+    let off = uuvlmi::simulate(&off).unwrap().summary;
     assert!(
         ultimate(&run.summary) < 0.25 * ultimate(&off),
         "{:?} vs {:?}",
@@ -274,9 +273,9 @@ fn with_little_leakage_update_law_37_learns_the_target_weights() {
 #[test]
 fn validate_names_missing_update_law_gains() {
     let graph = uuvlmi::Graph::path(3, &[0]).unwrap();
-    let e = sim::validate(&graph, &uuvlmi::Gains::pd(1.5, 4.0), sim::Law::Theorem1, 0.0).unwrap_err().to_string();
+    let e = uuvlmi::validate(&graph, &uuvlmi::Gains::pd(1.5, 4.0), uuvlmi::Law::Theorem1, 0.0).unwrap_err().to_string();
     assert!(e.contains("`k1`"), "{e}");
-    let e = sim::validate(&graph, &uuvlmi::Gains::pd(1.5, 4.0), sim::Law::Theorem1, 0.1).unwrap_err().to_string();
+    let e = uuvlmi::validate(&graph, &uuvlmi::Gains::pd(1.5, 4.0), uuvlmi::Law::Theorem1, 0.1).unwrap_err().to_string();
     assert!(e.contains("needs `tau` = 0"), "{e}");
 }
 
@@ -285,14 +284,14 @@ fn mismatch_current_and_thrust_limits_change_the_outcome() {
     // Not a tautology: the validation plant differs from the controller's model. On Example 2's
     // operating point (targets reaching several m/s, initial errors of 30-60 m) a 0.2 m/s current
     // costs metres of tracking error, and a BlueROV2-sized thrust limit loses the target.
-    let base = ultimate(&sim::simulate(&example(2)).unwrap().summary);
+    let base = ultimate(&uuvlmi::simulate(&example(2)).unwrap().summary);
     let mut current = example(2);
     current.current = [0.2, 0.1];
-    let with_current = ultimate(&sim::simulate(&current).unwrap().summary);
+    let with_current = ultimate(&uuvlmi::simulate(&current).unwrap().summary);
     assert!(with_current > base + 1.0, "{with_current} vs {base}");
     let mut limited = example(2);
-    limited.thrust_limit = Some(sim::ThrustLimit { surge: 80.0, sway: 80.0, yaw: 20.0 });
-    let limited = sim::simulate(&limited).unwrap().summary;
+    limited.thrust_limit = Some(uuvlmi::ThrustLimit { surge: 80.0, sway: 80.0, yaw: 20.0 });
+    let limited = uuvlmi::simulate(&limited).unwrap().summary;
     assert_eq!(limited.verdict, RunVerdict::Diverged, "{}", limited.reason);
     assert!(limited.vehicles.iter().all(|v| v.peak_thrust[0] <= 80.0 && v.peak_thrust[1] <= 80.0));
 }

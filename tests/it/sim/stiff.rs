@@ -8,7 +8,7 @@ use uuvlmi::app::simulate::{simulate, SimulateRequest};
 use crate::common::example;
 
 /// Summary of the scenario at `path` with `dt` (and `edit` applied to its JSON).
-fn run(path: &str, dt: f64, edit: impl Fn(&mut serde_json::Value)) -> uuvlmi::sim::Summary {
+fn run(path: &str, dt: f64, edit: impl Fn(&mut serde_json::Value)) -> uuvlmi::Summary {
     let mut s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     s["dt"] = serde_json::json!(dt);
     edit(&mut s);
@@ -17,7 +17,7 @@ fn run(path: &str, dt: f64, edit: impl Fn(&mut serde_json::Value)) -> uuvlmi::si
     simulate(&request, &mut |_| {}).unwrap().summary
 }
 
-fn assert_same(a: &uuvlmi::sim::Summary, b: &uuvlmi::sim::Summary, rel: f64, what: &str) {
+fn assert_same(a: &uuvlmi::Summary, b: &uuvlmi::Summary, rel: f64, what: &str) {
     assert_eq!(a.verdict, b.verdict, "{what}: {} vs {}", a.reason, b.reason);
     for (x, y) in [(a.ultimate_position_bound, b.ultimate_position_bound), (a.ultimate_velocity_bound, b.ultimate_velocity_bound)] {
         let (x, y) = (x.unwrap(), y.unwrap());
@@ -34,7 +34,7 @@ fn the_designed_stiff_law_does_not_depend_on_the_step() {
     };
     let coarse = run(&scenario, 1e-3, designed);
     let fine = run(&scenario, 1e-4, designed);
-    assert_ne!(coarse.verdict, uuvlmi::sim::RunVerdict::Diverged, "{}", coarse.reason);
+    assert_ne!(coarse.verdict, uuvlmi::RunVerdict::Diverged, "{}", coarse.reason);
     // ETDRK4 is exact on the stiff part; what remains is RK4's O(dt^4) on the rest.
     assert_same(&coarse, &fine, 1e-5, "designed gains, path-ends");
 }

@@ -1,12 +1,13 @@
-//! The constraint-generation search on a set ([`uuvlmi::varying::max_set_range_end`]) against the plain route that
+//! The constraint-generation search on a set ([`uuvlmi::max_set_range_end`]) against the plain route that
 //! solves every member's conditions in every test, and against direct solves of every condition at
 //! the ends of its bracket.
 
 use std::path::Path;
 
-use uuvlmi::app::switching::{read_graph_set, set_loops, set_settings, switching, SwitchingRequest, SET_REL_TOL};
-use uuvlmi::varying::{check_common, max_common_range_end_warm, DelayRange, RateBound, TvdSettings};
-use uuvlmi::varying::{check_set, max_set_range_end, ActiveSet, SetOutcome};
+use uuvlmi::{
+    app::switching::{read_graph_set, set_loops, set_settings, switching, SwitchingRequest, SET_REL_TOL},
+    check_common, check_set, max_common_range_end_warm, max_set_range_end, ActiveSet, DelayRange, RateBound, SetOutcome, TvdSettings,
+};
 
 fn set(name: &str) -> Vec<(String, uuvlmi::Graph)> {
     read_graph_set(Path::new(&crate::common::example(&format!("graph-sets/{name}.json")))).unwrap()
@@ -19,7 +20,7 @@ fn paper_gains() -> uuvlmi::Gains {
 /// Both ends of a search's bracket re-solved with every condition of every member (the plain
 /// solve, not the active set): the certified `τ2` passes, the failure above it does not, and
 /// they are within the search's tolerance.
-fn bracket_holds_with_every_condition(systems: &[uuvlmi::lkf::LkfSystem], order: usize, certified: f64, failed: f64) {
+fn bracket_holds_with_every_condition(systems: &[uuvlmi::LkfSystem], order: usize, certified: f64, failed: f64) {
     let settings = set_settings();
     let at = |t: f64| check_common(systems, order, &DelayRange::new(0.0, t, RateBound::Bounded(0.0)).unwrap(), &settings).unwrap();
     assert!(at(certified).certified, "order {order}: {certified} not certified by the plain solve");

@@ -3,11 +3,13 @@
 
 use std::path::Path;
 
-use uuvlmi::app::design::{DesignObjective, DesignOptions};
-use uuvlmi::app::switching::{read_graph_set, set_settings, switching, SwitchingRequest, SET_REL_TOL};
-use uuvlmi::app::switching_design::{switching_design, SwitchingDesignRequest};
-use uuvlmi::app::AppError;
-use uuvlmi::varying::{check_common, tracking_all_outputs, DelayRange, RateBound, TvdSettings};
+use uuvlmi::{
+    app::design::{DesignObjective, DesignOptions},
+    app::switching::{read_graph_set, set_settings, switching, SwitchingRequest, SET_REL_TOL},
+    app::switching_design::{switching_design, SwitchingDesignRequest},
+    app::AppError,
+    check_common, tracking_all_outputs, DelayRange, RateBound, TvdSettings,
+};
 
 fn path_three() -> Vec<(String, uuvlmi::Graph)> {
     read_graph_set(Path::new(&crate::common::example("graph-sets/path-three.json"))).unwrap()
@@ -43,7 +45,7 @@ fn designed_set_gains_reach_their_delay_below_every_member() {
     // Never above the smallest exact member margin (computed here, not taken from the outcome).
     let exact_min = graphs
         .iter()
-        .map(|g| uuvlmi::delay::tracking_exact_margin(&g.1, gains.kp, gains.kv).unwrap().max_tau().unwrap())
+        .map(|g| uuvlmi::tracking_exact_margin(&g.1, gains.kp, gains.kv).unwrap().max_tau().unwrap())
         .fold(f64::INFINITY, f64::min);
     assert!(tau_star < exact_min, "{tau_star} vs {exact_min}");
     assert_eq!(out.max_tau.as_ref().unwrap().exact_min, Some(exact_min));
@@ -140,7 +142,7 @@ fn design_graphs_bad_input_names_the_field() {
 #[test]
 fn switched_dde_matches_the_unswitched_run_and_averages_rates() {
     use nalgebra::DMatrix;
-    use uuvlmi::sim::{simulate_linear_dde, simulate_switched_dde};
+    use uuvlmi::{simulate_linear_dde, simulate_switched_dde};
     let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -2.0, -0.5]);
     let ad = DMatrix::from_row_slice(2, 2, &[0.0, 0.0, -0.3, 0.0]);
     let one = simulate_linear_dde(&a, &ad, &|_| 0.4, 0.4, &[1.0, 0.0], 20.0, 0.01).unwrap();
@@ -162,8 +164,8 @@ fn switched_dde_matches_the_unswitched_run_and_averages_rates() {
 /// same search under max_tau.switching.falsification.
 #[test]
 fn switching_falsification_finds_nothing_below_the_certificate() {
-    use uuvlmi::falsify::FalsifySettings;
-    use uuvlmi::falsify::{falsify_switching, DEFAULT_MIN_DWELL};
+    use uuvlmi::FalsifySettings;
+    use uuvlmi::{falsify_switching, DEFAULT_MIN_DWELL};
     let graphs = path_three();
     let gains = uuvlmi::Gains::from_path(crate::common::example("gains/paper-example2.json")).unwrap();
     let mut request = SwitchingRequest::new(graphs.clone(), gains.clone(), 0, None).unwrap();
@@ -179,7 +181,7 @@ fn switching_falsification_finds_nothing_below_the_certificate() {
     let t = gap.smallest_counterexample.expect("a counterexample below 1.2 x the smallest exact margin");
     let exact_min = out.max_tau.exact_min.unwrap();
     assert!(t > certified && t <= 1.2 * exact_min * (1.0 + 1e-12), "{t} vs certified {certified}, exact {exact_min}");
-    let loops: Vec<_> = graphs.iter().map(|g| uuvlmi::delay::tracking_delay_system(&g.1, gains.kp, gains.kv).unwrap()).collect();
+    let loops: Vec<_> = graphs.iter().map(|g| uuvlmi::tracking_delay_system(&g.1, gains.kp, gains.kv).unwrap()).collect();
     let above = falsify_switching(&loops, 1.05 * exact_min, DEFAULT_MIN_DWELL, &FalsifySettings::default()).unwrap();
     assert!(above.diverged && above.max_growth > above.growth_threshold, "{above:?}");
     let set = crate::common::example("graph-sets/path-three.json");

@@ -1,18 +1,15 @@
-//! Time-varying and interval delay certificates (src/varying/tvd/) against independent routes: the
-//! moving-segment derivative formula against quadrature and finite differences, the fixed-delay
-//! hierarchy's coefficients, the published Jensen and Wirtinger values at μ = 0, the exact
-//! constant-delay margin (no certificate may exceed it), and simulations of the delay equation
+//! Time-varying and interval delay certificates (src/varying/tvd/) against independent routes (the
+//! polynomial algebra behind them is unit-tested in src/varying/tvd/polynomial.rs): the published
+//! Jensen and Wirtinger values at μ = 0, the exact constant-delay margin (no certificate may exceed it), and simulations of the delay equation
 //! with delay profiles inside the certified range.
 
 use nalgebra::DMatrix;
 use proptest::prelude::*;
 
 use crate::common::proptest_config;
-use uuvlmi::delay::{exact_delay_margin, DelaySystem};
-use uuvlmi::lkf::{legendre_derivative_coefficients, LkfSystem};
-use uuvlmi::varying::{
-    check_time_varying, integral_rates, max_certified_range_end, segment_coefficients, shifted_legendre, time_varying_hierarchy,
-    DelayRange, RateBound, TvdSettings,
+use uuvlmi::{
+    check_time_varying, exact_delay_margin, max_certified_range_end, time_varying_hierarchy, DelayRange, DelaySystem, LkfSystem, RateBound,
+    TvdSettings,
 };
 
 fn textbook() -> DelaySystem {
@@ -27,84 +24,6 @@ fn gu_kharitonov_chen() -> DelaySystem {
 
 fn exact(system: &DelaySystem) -> f64 {
     exact_delay_margin(system).unwrap().max_tau().expect("finite exact margin")
-}
-
-fn poly_eval(p: &[f64], u: f64) -> f64 {
-    p.iter().rev().fold(0.0, |acc, c| acc * u + c)
-}
-
-#[test]
-fn segment_coefficients_reduce_to_the_fixed_delay_hierarchy() {
-    for order in 1..=4 {
-        let [c0, c1, c2] = segment_coefficients(order);
-        for k in 0..order {
-            let mut expected = vec![0.0; order];
-            for (j, c) in legendre_derivative_coefficients(k) {
-                expected[j] = c;
-            }
-            for j in 0..order {
-                assert!((c0[(k, j)] - expected[j]).abs() < 1e-12, "c0[{k},{j}] = {} vs {}", c0[(k, j)], expected[j]);
-                // ℓ_k'·(1 − u) + ℓ_k'·u = ℓ_k': c¹ + c² = −c⁰.
-                assert!((c1[(k, j)] + c2[(k, j)] + c0[(k, j)]).abs() < 1e-12);
-            }
-        }
-    }
-    // ℓ_k(1) = 1, ℓ_k(0) = (−1)^k, and orthogonality ∫ℓ_jℓ_k = δ_jk/(2k+1) by Simpson's rule.
-    for k in 0..6 {
-        let l = shifted_legendre(k);
-        assert_eq!(poly_eval(&l, 1.0), 1.0);
-        assert_eq!(poly_eval(&l, 0.0), if k % 2 == 0 { 1.0 } else { -1.0 });
-        for j in 0..6 {
-            let lj = shifted_legendre(j);
-            let v = simpson(|u| poly_eval(&l, u) * poly_eval(&lj, u), 0.0, 1.0, 2000);
-            let expected = if j == k { 1.0 / (2 * k + 1) as f64 } else { 0.0 };
-            assert!((v - expected).abs() < 1e-10, "<l{j}, l{k}> = {v}");
-        }
-    }
-}
-
-fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, intervals: usize) -> f64 {
-    let n = intervals + intervals % 2;
-    let h = (b - a) / n as f64;
-    let mut s = f(a) + f(b);
-    for i in 1..n {
-        s += f(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
-    }
-    s * h / 3.0
-}
-
-/// `d/dt ∫_{t−b(t)}^{t−a(t)} ℓ_k(u) y(s) ds` by central differences of Simpson quadratures,
-/// against [`integral_rates`] for the near and far segments of a moving delay.
-#[test]
-fn moving_segment_rates_match_quadrature_and_finite_differences() {
-    let y = |s: f64| (1.3 * s).sin() + 0.5 * (0.4 * s).cos() + 0.1 * s * s;
-    let tau = |t: f64| 1.0 + 0.3 * (2.0 * t).sin();
-    let tau_dot = |t: f64| 0.6 * (2.0 * t).cos();
-    let (tau1, tau2) = (0.4, 1.6);
-    let order = 4;
-    let integral = |t: f64, a: f64, b: f64, k: usize| {
-        let l = shifted_legendre(k);
-        simpson(|s| poly_eval(&l, (s - t + b) / (b - a)) * y(s), t - b, t - a, 4000)
-    };
-    for &t in &[0.3, 1.7, 4.2] {
-        // near: a = τ1, b = τ(t); far: a = τ(t), b = τ2.
-        type Ends<'a> = &'a dyn Fn(f64) -> (f64, f64);
-        let segments: [(Ends, f64, f64); 2] = [(&|t| (tau1, tau(t)), 0.0, tau_dot(t)), (&|t| (tau(t), tau2), tau_dot(t), 0.0)];
-        for (ends, a_dot, b_dot) in segments {
-            let rates = integral_rates(order, a_dot, b_dot);
-            let (a, b) = ends(t);
-            let omega: Vec<f64> = (0..order).map(|j| integral(t, a, b, j) / (b - a)).collect();
-            for k in 0..order {
-                let dt = 1e-4;
-                let (ap, bp) = ends(t + dt);
-                let (am, bm) = ends(t - dt);
-                let numeric = (integral(t + dt, ap, bp, k) - integral(t - dt, am, bm, k)) / (2.0 * dt);
-                let formula =
-                    rates.top[k] * y(t - a) + rates.bottom[k] * y(t - b) + (0..order).map(|j| rates.omega[(k, j)] * omega[j]).sum::<f64>();
-                assert!((numeric - formula).abs() < 1e-6 * (1.0 + numeric.abs()), "t {t} k {k}: {numeric} vs {formula}");
-            }
-        }
-    }
 }
 
 /// At μ = 0 the range `[0, h]` holds constant delays only, and with the reciprocally convex
@@ -348,8 +267,8 @@ fn margin_cli_time_varying_and_sampled() {
 fn all_outputs_factorization_is_exact() {
     let gains = uuvlmi::Gains::from_path(crate::common::example("gains/paper-example2.json")).unwrap();
     for (name, graph) in crate::common::shipped_topologies() {
-        let s = uuvlmi::varying::tracking_all_outputs(&graph, gains.kp, gains.kv).unwrap();
-        let full = uuvlmi::delay::tracking_delay_system(&graph, gains.kp, gains.kv).unwrap();
+        let s = uuvlmi::tracking_all_outputs(&graph, gains.kp, gains.kv).unwrap();
+        let full = uuvlmi::tracking_delay_system(&graph, gains.kp, gains.kv).unwrap();
         assert_eq!(&s.bd * &s.c, full.ad, "{name}");
         assert_eq!(s.a, full.a, "{name}");
     }
@@ -381,7 +300,7 @@ fn switching_set_below_smallest_member_and_simulated() {
         .iter()
         .map(|n| {
             let graph = uuvlmi::Graph::from_path(crate::common::example(&format!("graphs/{n}.json"))).unwrap();
-            uuvlmi::delay::tracking_delay_system(&graph, g.kp, g.kv).unwrap()
+            uuvlmi::tracking_delay_system(&graph, g.kp, g.kv).unwrap()
         })
         .collect();
     assert!(switched_decay_ratio(&loops, 0.3, 0.95 * h, 80.0) < 1e-2);
@@ -423,7 +342,7 @@ fn switched_decay_ratio(systems: &[DelaySystem], dwell: f64, h: f64, duration: f
 /// finds.
 #[test]
 fn falsification_finds_nothing_inside_certified_ranges() {
-    use uuvlmi::falsify::{certificate_gap, falsify, FalsifySettings};
+    use uuvlmi::{certificate_gap, falsify, FalsifySettings};
     let delay_system = textbook();
     let system = LkfSystem::full(&delay_system);
     let e = exact(&delay_system);
@@ -502,16 +421,15 @@ fn margin_falsify_on_the_tracking_loop() {
 /// 1.2 × that dwell time decays.
 #[test]
 fn dwell_time_certificate_and_simulation() {
-    use uuvlmi::varying::{dwell_problem, min_dwell_time, DwellSettings};
+    use uuvlmi::{dwell_problem, min_dwell_time, DwellSettings};
     let g = uuvlmi::Gains::from_path(crate::common::example("gains/paper-example2.json")).unwrap();
     let graphs: Vec<uuvlmi::Graph> = ["path-end", "path-ends", "path-middle"]
         .iter()
         .map(|n| uuvlmi::Graph::from_path(crate::common::example(&format!("graphs/{n}.json"))).unwrap())
         .collect();
     let tau = 0.6;
-    let systems: Vec<LkfSystem> = graphs.iter().map(|gr| uuvlmi::varying::tracking_all_outputs(gr, g.kp, g.kv).unwrap()).collect();
-    let alpha_max =
-        graphs.iter().map(|gr| uuvlmi::delay::tracking_decay_rate(gr, g.kp, g.kv, tau).unwrap().exact).fold(f64::INFINITY, f64::min);
+    let systems: Vec<LkfSystem> = graphs.iter().map(|gr| uuvlmi::tracking_all_outputs(gr, g.kp, g.kv).unwrap()).collect();
+    let alpha_max = graphs.iter().map(|gr| uuvlmi::tracking_decay_rate(gr, g.kp, g.kv, tau).unwrap().exact).fold(f64::INFINITY, f64::min);
     assert!(alpha_max > 0.0);
     let settings = DwellSettings { alphas: 2, bisections: 6, ..DwellSettings::default() };
     let d = min_dwell_time(&systems, 1, tau, alpha_max, &settings).unwrap();
@@ -520,7 +438,7 @@ fn dwell_time_certificate_and_simulation() {
     assert!(mu > 1.0 && dwell > 0.0 && alpha < alpha_max, "{best:?}");
     let again = dwell_problem(&systems, 1, tau, alpha, mu, settings.lkf.margin).unwrap().solve(&settings.lkf.solver).unwrap();
     assert!(again.certified());
-    let loops: Vec<DelaySystem> = graphs.iter().map(|gr| uuvlmi::delay::tracking_delay_system(gr, g.kp, g.kv).unwrap()).collect();
+    let loops: Vec<DelaySystem> = graphs.iter().map(|gr| uuvlmi::tracking_delay_system(gr, g.kp, g.kv).unwrap()).collect();
     assert!(switched_decay_ratio(&loops, 1.2 * dwell, tau, 120.0) < 1e-2);
 }
 
@@ -529,7 +447,7 @@ fn dwell_time_certificate_and_simulation() {
 /// fast system gets a step that resolves it (no integrator blow-up posing as a counterexample).
 #[test]
 fn falsification_bounds_its_work_and_resolves_fast_systems() {
-    use uuvlmi::falsify::{falsify, FalsifySettings};
+    use uuvlmi::{falsify, FalsifySettings};
     let settings = FalsifySettings { samples: 5, refinements: 1, ..FalsifySettings::default() };
     let long = DelayRange::new(0.0, 900.0, RateBound::Unknown).unwrap();
     let err = falsify(&textbook(), &long, &settings).unwrap_err().to_string();
@@ -548,10 +466,10 @@ fn tiny_constant_delays_are_certified_through_the_delay_range_and_say_so() {
     // 1e-300, and its certificate covers the constant tau. Second route: the exact analysis
     // finds the loop stable at every one of these delays.
     use uuvlmi::app::check::{check, CheckRequest};
-    use uuvlmi::varying::{check_constant_delay, DelayRoute};
+    use uuvlmi::{check_constant_delay, DelayRoute};
     let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
-    let system = uuvlmi::lkf::LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
-    let exact = uuvlmi::delay::tracking_exact_margin(&graph, 1.5, 3.0).unwrap();
+    let system = uuvlmi::LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
+    let exact = uuvlmi::tracking_exact_margin(&graph, 1.5, 3.0).unwrap();
     for tau in [1e-9, 1e-12, 1e-300] {
         assert_eq!(exact.is_stable_at(tau), Some(true));
         for order in 0..=2 {
@@ -578,10 +496,10 @@ fn the_exact_decay_rate_at_a_tiny_delay_is_the_delay_free_one() {
     // At tau = 1e-300 the roots are those of A + A_d to double precision (second route: the
     // delay-free eigenvalues, computed here by nalgebra).
     let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
-    let system = uuvlmi::delay::tracking_delay_system(&graph, 1.5, 3.0).unwrap();
+    let system = uuvlmi::tracking_delay_system(&graph, 1.5, 3.0).unwrap();
     let abscissa = (&system.a + &system.ad).complex_eigenvalues().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
     for tau in [1e-15, 1e-300] {
-        let rate = uuvlmi::delay::tracking_decay_rate(&graph, 1.5, 3.0, tau).unwrap();
+        let rate = uuvlmi::tracking_decay_rate(&graph, 1.5, 3.0, tau).unwrap();
         assert!((rate.exact + abscissa).abs() < 1e-9, "tau {tau:e}: {} against {}", rate.exact, -abscissa);
     }
 }
@@ -591,9 +509,9 @@ fn a_tiny_lower_end_or_a_tiny_range_is_certified_as_the_range_containing_it() {
     // [1e-9, 0.5] with |tau'| <= 0.5 on path-ends: the segment [0, 1e-9] of the functional is
     // beyond the solver (order 1 reached tau_max = 0.162 from 1e-9 against 0.617 from 0); the
     // range [0, 0.5] contains it and is what the check certifies and reports.
-    use uuvlmi::varying::{check_time_varying, DelayRange, RateBound, TvdSettings};
+    use uuvlmi::{check_time_varying, DelayRange, RateBound, TvdSettings};
     let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
-    let system = uuvlmi::lkf::LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
+    let system = uuvlmi::LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
     let asked = DelayRange::new(1e-9, 0.5, RateBound::Bounded(0.5)).unwrap();
     let c = check_time_varying(&system, 1, &asked, &TvdSettings::default()).unwrap();
     assert!(c.certified);
@@ -615,12 +533,12 @@ fn tiny_delays_get_a_certified_decay_rate_from_the_range_with_both_ends_of_the_s
     // Second routes: the exact rate bounds it from above (and the constant route at 1e-5 agrees
     // to the bisection's tolerance), and the certified point satisfies the LMI of a gain strictly
     // between the two ends, which is what the convexity argument claims.
-    use uuvlmi::lkf::{BesselLegendre, DelayRoute, LkfSettings, DECAY_REL_TOL};
-    use uuvlmi::varying::{certified_decay_rate_at, check_common, tvd_problem_common};
+    use uuvlmi::{certified_decay_rate_at, check_common, tvd_problem_common};
+    use uuvlmi::{BesselLegendre, DelayRoute, LkfSettings, DECAY_REL_TOL};
     let graph = uuvlmi::Graph::from_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json")).unwrap();
     let system = LkfSystem::tracking(&graph, 1.5, 3.0).unwrap();
     let settings = LkfSettings::default();
-    let rate_at = |tau: f64| uuvlmi::delay::tracking_decay_rate(&graph, 1.5, 3.0, tau).unwrap().exact;
+    let rate_at = |tau: f64| uuvlmi::tracking_decay_rate(&graph, 1.5, 3.0, tau).unwrap().exact;
     let reference = BesselLegendre::new(&system, 2, &settings).and_then(|bl| bl.certified_decay_rate(1e-5, rate_at(1e-5))).unwrap();
     assert_eq!(reference.route, DelayRoute::Constant);
     let reference = reference.certified.unwrap();

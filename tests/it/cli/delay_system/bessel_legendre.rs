@@ -2,8 +2,7 @@
 //! the human table, exit codes, and the library route as the second computation.
 
 use serde_json::Value;
-use uuvlmi::delay::DelaySystem;
-use uuvlmi::lkf::{BesselLegendre, LkfSettings, LkfSystem};
+use uuvlmi::{BesselLegendre, DelaySystem, LkfSettings, LkfSystem};
 
 use crate::common::{self, example, uuvlmi};
 

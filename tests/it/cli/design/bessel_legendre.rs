@@ -4,9 +4,7 @@
 use std::process::Command;
 
 use serde_json::Value;
-use uuvlmi::delay::tracking_exact_margin;
-use uuvlmi::lkf::{BesselLegendre, LkfSettings};
-use uuvlmi::Graph;
+use uuvlmi::{tracking_exact_margin, BesselLegendre, Graph, LkfSettings};
 
 use crate::common::example;
 

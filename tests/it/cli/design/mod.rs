@@ -6,8 +6,10 @@
 mod bessel_legendre;
 
 use serde_json::Value;
-use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
-use uuvlmi::Graph;
+use uuvlmi::{
+    theorem2::{self, MaxDelayOptions},
+    Graph,
+};
 
 use crate::common::{bin, example};
 
@@ -81,7 +83,7 @@ fn designed_gains_are_certified_by_check_and_sit_between_the_paper_and_the_exact
     let paper = theorem2::max_delay(&g, 1.5, 3.0, 2.0, &opts).unwrap().tau.unwrap();
     assert!(tau_star >= paper, "design {tau_star} < paper {paper}");
     // Below the exact margin of the designed gains, computed by the library.
-    let lib_exact = uuvlmi::delay::tracking_exact_margin(&g, kp, kv).unwrap().max_tau().unwrap();
+    let lib_exact = uuvlmi::tracking_exact_margin(&g, kp, kv).unwrap().max_tau().unwrap();
     assert_eq!(lib_exact, exact);
     assert_eq!(v["certificate"]["certified"], true);
     assert_eq!(v["certificate"]["tau"].as_f64(), Some(0.1));

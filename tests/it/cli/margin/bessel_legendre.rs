@@ -4,8 +4,7 @@
 use std::process::Command;
 
 use serde_json::Value;
-use uuvlmi::lkf::{BesselLegendre, LkfSettings};
-use uuvlmi::Graph;
+use uuvlmi::{BesselLegendre, Graph, LkfSettings};
 
 use crate::common::example;
 

@@ -3,8 +3,10 @@
 /// Its Bessel–Legendre options.
 mod bessel_legendre;
 
-use uuvlmi::paper::theorem2::{self, MaxDelayOptions};
-use uuvlmi::Graph;
+use uuvlmi::{
+    theorem2::{self, MaxDelayOptions},
+    Graph,
+};
 
 use crate::common::{self, bin, example};
 
@@ -45,15 +47,15 @@ fn json_reports_exact_margin_windows_and_ratio() {
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let g = Graph::from_path(example("graphs/path-end.json")).unwrap();
-    let lib = uuvlmi::delay::tracking_exact_margin(&g, 1.5, 3.0).unwrap();
+    let lib = uuvlmi::tracking_exact_margin(&g, 1.5, 3.0).unwrap();
     let exact = v["max_tau"]["exact"].as_f64().expect("a finite exact margin");
     assert_eq!(Some(exact), lib.max_tau());
     assert_eq!(v["crossing_omega"].as_f64(), lib.crossing_omega());
     // Second route for the exact margin: the rightmost root by spectral discretization of the
     // generator is in the left half-plane just below it and in the right half-plane just above.
-    let sys = uuvlmi::delay::tracking_delay_system(&g, 1.5, 3.0).unwrap();
-    assert!(uuvlmi::delay::spectral_abscissa(&sys, 0.98 * exact, 24).unwrap() < 0.0);
-    assert!(uuvlmi::delay::spectral_abscissa(&sys, 1.02 * exact, 24).unwrap() > 0.0);
+    let sys = uuvlmi::tracking_delay_system(&g, 1.5, 3.0).unwrap();
+    assert!(uuvlmi::spectral_abscissa(&sys, 0.98 * exact, 24).unwrap() < 0.0);
+    assert!(uuvlmi::spectral_abscissa(&sys, 1.02 * exact, 24).unwrap() > 0.0);
     // Windows: the first starts at 0 and ends at the margin.
     let w = v["stability_windows"].as_array().expect("windows");
     assert_eq!(w[0][0].as_f64(), Some(0.0));
@@ -174,7 +176,7 @@ fn envelope_method_reports_each_tested_delay_with_its_failing_constraint() {
     // The shipped nominal BlueROV2 scenario: at its own delay (1 s) the envelope certificate is
     // refused by the thrust limit (the library says the same at that delay).
     let scenario = example("scenarios/real-vehicle/nominal.json");
-    let s = uuvlmi::sim::Scenario::from_path(&scenario).unwrap();
+    let s = uuvlmi::Scenario::from_path(&scenario).unwrap();
     let gains = tmp_file("nominal-gains.json", &serde_json::to_string(&s.gains).unwrap());
     let args = ["margin", "--graph", &example("graphs/path-ends.json"), "--gains", gains.to_str().unwrap(), "--json"];
     let out = bin().args(args).args(["--methods", "exact,envelope", "--scenario", &scenario]).output().unwrap();
@@ -186,7 +188,7 @@ fn envelope_method_reports_each_tested_delay_with_its_failing_constraint() {
     assert_eq!(own["failed"], "thrust");
     let request = uuvlmi::app::envelope::EnvelopeRequest::new((s.clone(), "lib".into()), None, None, None, None).unwrap();
     let lib = uuvlmi::app::envelope::check_envelope(&request).unwrap().certificate;
-    assert_eq!(lib.failed, Some(uuvlmi::robust::Failure::Thrust));
+    assert_eq!(lib.failed, Some(uuvlmi::Failure::Thrust));
     // The method needs the scenario, and the scenario needs the method (exit 2, named).
     for extra in [&["--methods", "envelope"][..], &["--scenario", &scenario][..]] {
         let out = bin().args(args).args(extra).output().unwrap();

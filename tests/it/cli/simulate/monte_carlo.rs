@@ -43,7 +43,7 @@ fn monte_carlo_json_is_the_librarys_outcome_and_writes_its_files() {
     let request = MonteCarloRequest::from_path(Path::new(&scenario), 4, 7).unwrap();
     let outcome = monte_carlo(&request, &|_| {}).unwrap();
     assert!(outcome.succeeded());
-    let lib: Value = serde_json::from_str(&uuvlmi::render::json(&outcome).unwrap()).unwrap();
+    let lib: Value = serde_json::from_str(&uuvlmi::json(&outcome).unwrap()).unwrap();
     assert_eq!(cli["rows"], lib["rows"]);
     assert_eq!(cli["rows"].as_array().unwrap().len(), 4);
     assert_eq!(without_timing(cli.clone()), without_timing(lib));
