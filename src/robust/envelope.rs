@@ -183,6 +183,15 @@ pub struct EnvelopeCertificate {
     pub heading: Option<YawBound>,
     /// Fixed-point iterations run (up to the failure, when not certified).
     pub iterations: usize,
+    /// When the fixed point fails (`envelope`): the residual bound, with its terms, at the last
+    /// envelope tried (`residual` is reserved for a closed envelope).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub residual_at_failure: Option<ResidualBound>,
+    /// The loop's `sup ‖e_v,i‖` from rest per unit residual bound [(m/s)/(m/s²)], the largest over
+    /// vehicles: what multiplies the residual in the speed envelope (present once the invariant
+    /// sets are verified).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_per_unit_residual: Option<f64>,
     /// Per axis: the target part's and the unit residual's certificates.
     #[serde(skip)]
     pub axes: Vec<[AxisBound; 2]>,
@@ -200,6 +209,8 @@ impl EnvelopeCertificate {
             ultimate: None,
             heading: None,
             iterations,
+            residual_at_failure: None,
+            velocity_per_unit_residual: None,
             axes,
         }
     }
@@ -278,6 +289,12 @@ fn worst(peaks: &[AxisPeaks; 2], residual: f64, pick: impl Fn(&AxisPeaks) -> &Ve
     let (x, y) = (pick(&peaks[0]), pick(&peaks[1]));
     let total = |p: &[f64; 3]| p[0] + p[1] + residual * p[2];
     x.iter().zip(y).map(|(px, py)| total(px).hypot(total(py))).fold(0.0, max_or_nan)
+}
+
+/// `sup ‖e_v,i‖` from rest per unit residual, the largest over vehicles (the residual's share of
+/// [`worst`] for the velocity).
+fn velocity_gain(peaks: &[AxisPeaks; 2]) -> f64 {
+    peaks[0].velocity.iter().zip(&peaks[1].velocity).map(|(px, py)| px[2].hypot(py[2])).fold(0.0, max_or_nan)
 }
 
 fn norm_of(x: &[f64], n: usize, offset: usize, y: &[f64]) -> f64 {
@@ -376,11 +393,15 @@ impl EnvelopeProblem {
                 return Ok(self.finish(env, residual, ultimate, heading, &peaks, iteration, axes, initial));
             }
             if implied.speed.is_nan() || implied.speed > SPEED_CAP {
+                let (t, gain) = (residual.terms, velocity_gain(&peaks));
                 let reason = format!(
-                    "the velocity envelope grows past {SPEED_CAP} m/s (iteration {iteration}: residual {d:.3} m/s² implies speeds up to {:.3} m/s): the residual of the stated model error and current outgrows the loop",
-                    implied.speed
+                    "the velocity envelope grows past {SPEED_CAP} m/s (iteration {iteration}: residual {d:.3} m/s² at speeds up to {:.3} m/s implies speeds up to {:.3} m/s): the residual of the stated model error and current outgrows the loop (residual terms alone: inertia {:.3}, model error {:.3}, current {:.3}, uncancelled {:.3} m/s²; the loop's velocity peak per unit residual {gain:.3} (m/s)/(m/s²))",
+                    env.speed, implied.speed, t.inertia, t.model_error, t.current, t.uncancelled
                 );
-                return Ok(EnvelopeCertificate::failed(Failure::Envelope, reason, iteration, axes));
+                let mut out = EnvelopeCertificate::failed(Failure::Envelope, reason, iteration, axes);
+                out.residual_at_failure = Some(residual);
+                out.velocity_per_unit_residual = Some(gain);
+                return Ok(out);
             }
             let grow = |x: f64| x * (1.0 + ENVELOPE_SLACK);
             env = Envelope {
@@ -391,7 +412,10 @@ impl EnvelopeProblem {
             };
         }
         let reason = format!("the envelope did not settle in {MAX_ITERATIONS} iterations (last speed {:.3} m/s)", env.speed);
-        Ok(EnvelopeCertificate::failed(Failure::Envelope, reason, MAX_ITERATIONS, axes))
+        let mut out = EnvelopeCertificate::failed(Failure::Envelope, reason, MAX_ITERATIONS, axes);
+        out.residual_at_failure = ResidualBound::new(&self.model, self.current_max, &env, self.cancellation);
+        out.velocity_per_unit_residual = Some(velocity_gain(&peaks));
+        Ok(out)
     }
 
     /// The envelope the state converges into (module docs, the ultimate bound). If
@@ -496,6 +520,8 @@ impl EnvelopeProblem {
             ultimate: Some(ultimate_envelope),
             heading: Some(heading),
             iterations,
+            residual_at_failure: None,
+            velocity_per_unit_residual: Some(velocity_gain(peaks)),
             axes,
         }
     }

@@ -11,5 +11,5 @@ pub use envelope::{
     EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, Thrust, UltimateEnvelope, ENVELOPE_SLACK,
     MAX_ITERATIONS, MAX_ULTIMATE_ITERATIONS, SPEED_CAP, ULTIMATE_REL_TOL,
 };
-pub use residual::{commanded_thrust, exact_residual, CoefficientBox, Envelope, ResidualBound};
+pub use residual::{commanded_thrust, exact_residual, CoefficientBox, Envelope, ResidualBound, ResidualTerms};
 pub use yaw::{HeadingLoop, YawBound, YAW_MARGIN};

@@ -93,6 +93,24 @@ pub struct ResidualBound {
     pub translational: f64,
     /// `sup |Δ_r|` [rad/s²].
     pub yaw: f64,
+    /// What `translational` is made of, so that a refusal says which physics to tighten.
+    pub terms: ResidualTerms,
+}
+
+/// The terms of the translational residual bound, each alone at its own worst velocity
+/// direction [m/s²] (divided by the smallest true inertias like the total). The total is the
+/// largest over directions of their sum, so it is at most the sum of these and at least the
+/// largest of them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ResidualTerms {
+    /// The inertia error on the commanded body acceleration, `Δm_kk (ā + r̄ v̄)`.
+    pub inertia: f64,
+    /// The damping and Coriolis coefficient error at the measured velocity, `n̂(ν) − n(ν)`.
+    pub model_error: f64,
+    /// The current: `n(ν) − n(ν_r)` at the true coefficients, plus the turning term `r̄ c̄`.
+    pub current: f64,
+    /// The part of the modelled forces the controller does not cancel, `(1 − κ) n̂(ν)`.
+    pub uncancelled: f64,
 }
 
 impl ResidualBound {
@@ -108,35 +126,45 @@ impl ResidualBound {
         // |ν̇_d,k| ≤ ‖a‖ + |r| ‖(u, v)‖ (ν̇_d = R(ψ)ᵀ a − S(r) ν).
         let body_accel = a + r * v;
         let uncancelled = (1.0 - cancellation).max(0.0);
-        // Surge and sway at |u| ≤ ua, |v| ≤ va: the model error at ν, then the current at the
-        // true coefficients (| |u|u − |u_r|u_r | ≤ (|u| + |u_r|) |u − u_r| ≤ (2|u| + c) c), then
-        // the uncancelled modelled forces. Each grows with ua and va.
+        // Surge and sway at |u| ≤ ua, |v| ≤ va, term by term: the inertia error, the model error
+        // at ν, then the current at the true coefficients (| |u|u − |u_r|u_r | ≤ (|u| + |u_r|)
+        // |u − u_r| ≤ (2|u| + c) c), then the uncancelled modelled forces. Each grows with ua
+        // and va.
         let surge = |ua: f64, va: f64| {
-            d.m11 * body_accel
-                + planar_forces(&d, ua, va, r)[0]
-                + (hi(n.m22, d.m22) * c * r + hi(n.xu, d.xu) * c + hi(n.xuu, d.xuu) * (2.0 * ua + c) * c)
-                + uncancelled * planar_forces(&n, ua, va, r)[0]
+            [
+                d.m11 * body_accel,
+                planar_forces(&d, ua, va, r)[0],
+                hi(n.m22, d.m22) * c * r + hi(n.xu, d.xu) * c + hi(n.xuu, d.xuu) * (2.0 * ua + c) * c,
+                uncancelled * planar_forces(&n, ua, va, r)[0],
+            ]
         };
         let sway = |ua: f64, va: f64| {
-            d.m22 * body_accel
-                + planar_forces(&d, ua, va, r)[1]
-                + (hi(n.m11, d.m11) * c * r + hi(n.yv, d.yv) * c + hi(n.yvv, d.yvv) * (2.0 * va + c) * c)
-                + uncancelled * planar_forces(&n, ua, va, r)[1]
+            [
+                d.m22 * body_accel,
+                planar_forces(&d, ua, va, r)[1],
+                hi(n.m11, d.m11) * c * r + hi(n.yv, d.yv) * c + hi(n.yvv, d.yvv) * (2.0 * va + c) * c,
+                uncancelled * planar_forces(&n, ua, va, r)[1],
+            ]
         };
         // (u, v) = v̄ (cos θ, sin θ) up to sign and a smaller radius (both grow with the radius),
         // θ ∈ [0, π/2]. On each grid interval [θ_k, θ_k+1] |u| ≤ v̄ cos θ_k and |v| ≤ v̄ sin θ_k+1:
         // the largest corner value bounds the maximum (the speed is shared, not spent twice).
-        let corner = |k: usize| {
+        // `pick` selects the terms summed: all of them for the bound, one for its breakdown.
+        let corner = |k: usize, pick: &dyn Fn(usize) -> bool| {
             let theta = |k: usize| std::f64::consts::FRAC_PI_2 * k as f64 / DIRECTIONS as f64;
             let (ua, va) = (v * theta(k).cos(), v * theta(k + 1).sin().min(1.0));
-            (surge(ua, va) / m11_min).hypot(sway(ua, va) / m22_min)
+            let sum = |t: [f64; 4]| t.iter().enumerate().filter(|(j, _)| pick(*j)).map(|(_, x)| x).sum::<f64>();
+            (sum(surge(ua, va)) / m11_min).hypot(sum(sway(ua, va)) / m22_min)
         };
-        let translational = (0..DIRECTIONS).map(corner).fold(0.0, max_or_nan) + r * c;
+        let sup = |pick: &dyn Fn(usize) -> bool| (0..DIRECTIONS).map(|k| corner(k, pick)).fold(0.0, max_or_nan);
+        let translational = sup(&|_| true) + r * c;
+        let term = |j: usize| sup(&|i| i == j);
+        let terms = ResidualTerms { inertia: term(0), model_error: term(1), current: term(2) + r * c, uncancelled: term(3) };
         // Yaw: |uv| ≤ v²/2, and |uv − u_r v_r| ≤ |u| |v − v_r| + |v_r| |u − u_r| ≤ (2v + c) c.
         let munk = (n.m22 - n.m11).abs() + d.m22 + d.m11;
         let yaw_moment =
             d.m33 * ar + ((d.m22 + d.m11) * v * v / 2.0 + d.nr * r + d.nrr * r * r) + munk * (2.0 * v + c) * c + uncancelled * n3;
-        Some(ResidualBound { translational, yaw: yaw_moment / m33_min })
+        Some(ResidualBound { translational, yaw: yaw_moment / m33_min, terms })
     }
 }
 
@@ -262,6 +290,23 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(worst <= bound * (1.0 + 1e-12), "{worst} > {bound}");
         assert!(bound <= 1.01 * worst, "{bound} vs {worst}");
+    }
+
+    #[test]
+    fn the_breakdown_brackets_the_bound_and_names_each_source() {
+        // The total is the largest over directions of the terms' sum: at most their sum, at least
+        // the largest of them; a source that is absent contributes nothing.
+        let b = bluerov2_box(0.2);
+        let env = Envelope { speed: 0.9, yaw_rate: 0.05, accel: 0.3, yaw_accel: 0.1 };
+        let r = ResidualBound::new(&b, 0.2, &env, 0.7).unwrap();
+        let t = r.terms;
+        let parts = [t.inertia, t.model_error, t.current, t.uncancelled];
+        assert!(parts.iter().all(|p| *p > 0.0), "{t:?}");
+        assert!(r.translational <= parts.iter().sum::<f64>() * (1.0 + 1e-12), "{} vs {t:?}", r.translational);
+        assert!(parts.iter().all(|p| *p <= r.translational * (1.0 + 1e-12)), "{} vs {t:?}", r.translational);
+        let exact = ResidualBound::new(&bluerov2_box(0.0), 0.2, &env, 1.0).unwrap().terms;
+        assert_eq!((exact.inertia, exact.model_error, exact.uncancelled), (0.0, 0.0, 0.0));
+        assert!(exact.current > 0.0);
     }
 
     proptest! {

@@ -238,3 +238,50 @@ fn the_residual_along_simulated_runs_stays_within_the_transient_and_ultimate_bou
     // Not vacuous: the corners of the box reach a fair part of the ultimate bound (measured 0.52).
     assert!(tail_max >= 0.2 * ultimate.residual.translational, "{tail_max} vs {}", ultimate.residual.translational);
 }
+
+#[test]
+fn the_robust_fleet_is_refused_with_its_residual_breakdown_and_saturates_in_simulation() {
+    // examples/bluerov2-fleet-robust.json with its sampled delay replaced by the constant 1 s
+    // transport delay. The refusal names the fixed point (`envelope`) and carries what it is made
+    // of: the residual's terms (measured 0.44 model error, 0.92 current, 0.66 uncancelled m/s² at
+    // 1.18 m/s, total 2.00) and the loop's velocity peak per unit residual (measured 10.5).
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/bluerov2-fleet-robust.json");
+    let mut fleet = Scenario::from_path(&path).unwrap();
+    // The scenario's `tau` of a sampled delay is its largest delay (1 + 2 x 0.25 s); the
+    // transport delay alone is 1 s.
+    assert_eq!(fleet.tau, 1.5);
+    fleet.delay = None;
+    fleet.tau = 1.0;
+    let out = certify(&fleet);
+    assert!(!out.certified);
+    assert_eq!(out.failed, Some(Failure::Envelope), "{:?}", out.reason);
+    let r = out.residual_at_failure.expect("the failing envelope's residual");
+    let t = r.terms;
+    let parts = [t.inertia, t.model_error, t.current, t.uncancelled];
+    assert!(r.translational <= parts.iter().sum::<f64>() * (1.0 + 1e-12), "{r:?}");
+    assert!(t.current > t.model_error && t.uncancelled > t.model_error, "{t:?}");
+    let gain = out.velocity_per_unit_residual.expect("the invariant sets were verified");
+    assert!(gain > 5.0 && gain * r.translational > 10.0, "{gain} x {}", r.translational);
+    assert!(out.reason.unwrap().contains("per unit residual"));
+    // Second route: from the scenario's own initial state the simulated commanded sway thrust
+    // reaches the thruster box (48.8 N) in the first seconds, on the nominal plant already. A
+    // certificate whose residual assumes the feedback linearization unsaturated cannot hold from
+    // this initial state, however tight its residual bound: the refusal is not only conservatism.
+    let mut short = fleet.clone();
+    short.duration = 30.0;
+    let run = simulate_with_progress(&short, &mut |_| {}).unwrap();
+    let limit = short.thrust_limit.unwrap().sway;
+    let sway = run.summary.vehicles.iter().map(|v| v.peak_thrust[1].abs()).fold(0.0, f64::max);
+    assert!(sway >= limit * (1.0 - 1e-9), "peak sway {sway} N below the {limit} N limit");
+}
+
+#[test]
+fn near_formations_certificate_is_not_worse_than_measured() {
+    // The diagnostics added to refusals change nothing that is certified: near-formation keeps
+    // its ultimate bound (0.0426 m, docs/robustness.md) and reports its loop's velocity gain.
+    let out = certify(&scenario("near-formation.json"));
+    assert!(out.certified, "{:?}", out.reason);
+    let bound = out.ultimate_bound.unwrap().position_m;
+    assert!(bound <= 0.0427, "lim sup bound {bound} m");
+    assert!(out.residual_at_failure.is_none() && out.velocity_per_unit_residual.is_some_and(|g| g > 0.0));
+}
