@@ -338,6 +338,45 @@ mod tests {
             prop_assert!(dr.abs() <= bound.yaw + 1e-9 * (1.0 + bound.yaw), "{} > {}", dr.abs(), bound.yaw);
         }
 
+        /// Each term of the breakdown bounds its own source alone: a plant whose only departure
+        /// from the double integrator is that source (inertia error without turning, damping
+        /// error, current, uncancelled forces) has a residual, recomputed from the simulator's
+        /// plant, within that term. So the breakdown a refusal reports understates no source.
+        #[test]
+        fn each_term_bounds_its_own_source_against_the_simulated_plant(
+            source in 0usize..4,
+            rel in 0.0..0.5f64,
+            eps in proptest::collection::vec(-1.0..1.0f64, 4),
+            speed in 0.0..2.0f64, yaw_rate in 0.0..1.0f64, accel in 0.0..3.0f64,
+            current_max in 0.0..0.5f64,
+            cancellation in 0.0..1.0f64,
+            fr in (0.0..1.0f64, -3.2..3.2f64, -1.0..1.0f64, 0.0..1.0f64, -3.2..3.2f64, 0.0..1.0f64, -3.2..3.2f64, -3.2..3.2f64),
+        ) {
+            let names: &[&str] = match source {
+                0 => &["mass", "x_udot", "y_vdot"],
+                1 => &["x_u", "y_v", "x_uu", "y_vv"],
+                _ => &[],
+            };
+            let b = CoefficientBox { model: VehicleParams::bluerov2(), bound: names.iter().map(|k| (k.to_string(), rel)).collect() };
+            // Without turning the inertia error enters only through the commanded acceleration.
+            let yaw_rate = if source == 0 { 0.0 } else { yaw_rate };
+            let current_max = if source == 2 { current_max } else { 0.0 };
+            let cancellation = if source == 3 { cancellation } else { 1.0 };
+            let env = Envelope { speed, yaw_rate, accel, yaw_accel: 0.0 };
+            let bound = ResidualBound::new(&b, current_max, &env, cancellation).unwrap();
+            let t = bound.terms;
+            let term = [t.inertia, t.model_error, t.current, t.uncancelled][source];
+            let mismatch = names.iter().zip(&eps).map(|(k, e)| (k.to_string(), rel * e)).collect();
+            let plant = b.model.perturbed(&mismatch).unwrap().model();
+            let (s_frac, s_dir, r_frac, a_frac, a_dir, c_frac, c_dir, psi) = fr;
+            let nu = [speed * s_frac * s_dir.cos(), speed * s_frac * s_dir.sin(), yaw_rate * r_frac];
+            let a = [accel * a_frac * a_dir.cos(), accel * a_frac * a_dir.sin()];
+            let current = [current_max * c_frac * c_dir.cos(), current_max * c_frac * c_dir.sin()];
+            let (d, _) = exact_residual(&b.model.model(), &plant, cancellation, psi, nu, current, a, 0.0);
+            let tol = 1e-9 * (1.0 + term);
+            prop_assert!(d[0].hypot(d[1]) <= term + tol, "source {source}: {} > {term} ({t:?})", d[0].hypot(d[1]));
+        }
+
         /// The commanded thrust stays within its bound everywhere in the envelope.
         #[test]
         fn the_commanded_thrust_bound_holds(
