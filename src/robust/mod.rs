@@ -8,6 +8,5 @@ mod residual;
 mod yaw;
 
 pub use envelope::{EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, Thrust, UltimateEnvelope};
-
-pub use residual::{exact_residual, CoefficientBox, Envelope, ResidualBound};
+pub use residual::{exact_residual, CoefficientBox, Envelope, ResidualBound, ResidualTerms};
 pub use yaw::{HeadingLoop, YawBound};
