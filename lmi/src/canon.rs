@@ -21,7 +21,7 @@ use nalgebra::DMatrix;
 use std::ops::Range;
 
 /// Clarabel's problem data `(P, q, A, b, cones)`, as [`CanonicalForm::to_clarabel`] returns it.
-pub type ClarabelData =
+pub(crate) type ClarabelData =
     (clarabel::algebra::CscMatrix<f64>, Vec<f64>, clarabel::algebra::CscMatrix<f64>, Vec<f64>, Vec<clarabel::solver::SupportedConeT<f64>>);
 
 /// A cone of the standard form (mirrors the Clarabel cones used).

@@ -26,14 +26,14 @@
 //!
 //! ## Canonicalization
 //! [`Problem::canonicalize`] produces Clarabel's standard form ([`CanonicalForm`]: `P = 0`,
-//! `q`, `A`, `b`, cones) with the row layout and the maps back documented in [`canon`].
-//! Only [`svec`] knows the PSD-triangle vectorization (upper triangle, column by column,
+//! `q`, `A`, `b`, cones) with the row layout and the maps back documented in `canon.rs`.
+//! Only `svec.rs` knows the PSD-triangle vectorization (upper triangle, column by column,
 //! √2 on off-diagonals).
 //!
 //! ## Solve and certify
 //! [`Problem::solve`] runs Clarabel ([`SolverSettings`]: tolerances, iterations, time
 //! limit, verbosity, chordal decomposition) and then checks the point independently of the
-//! solver ([`verify`]): every `F(x*)` is rebuilt from the user's expression and its
+//! solver (`verify.rs`): every `F(x*)` is rebuilt from the user's expression and its
 //! definiteness with the requested margin is proved by dense eigenvalues (faer) or, above
 //! [`VerifySettings::dense_threshold`], by shifted sparse Cholesky with an explicit roundoff
 //! bound. The [`Solution`] carries the mapped [`Status`] (how far to trust optimality), the
@@ -57,21 +57,21 @@
 //! # let _ = (pm, Expr::identity(1));
 //! ```
 
-#![warn(missing_docs, unreachable_pub)]
+#![warn(missing_docs, unreachable_pub, unnameable_types)]
 
 // Clarabel's PSD cone needs BLAS/LAPACK symbols; name the pure-Rust provider here so every
 // binary and test that links this crate links it too (GNU ld and lld alike).
 use lapack_faer as _;
 
-pub mod canon;
-pub mod error;
-pub mod expr;
-pub mod problem;
+mod canon;
+mod error;
+mod expr;
+mod problem;
 pub mod sdpa;
-pub mod solve;
-pub mod sparse;
-pub mod svec;
-pub mod verify;
+mod solve;
+mod sparse;
+mod svec;
+mod verify;
 
 pub use canon::{CanonicalForm, Cone};
 pub use error::{LmiError, Result, Shape};
@@ -80,4 +80,4 @@ pub use problem::{Definiteness, LmiConstraint, Margin, Objective, Problem, Relat
 pub use sdpa::{SdpaExport, SdpaProblem};
 pub use solve::{solves_started, Solution, SolverSettings, Status, Timings, Verdict};
 pub use sparse::{ConstantMatrix, SparseMatrix};
-pub use verify::{BoundReport, CheckMethod, InfeasibilityCertificate, LmiReport, VerifySettings};
+pub use verify::{verify_point, BoundReport, CheckMethod, InfeasibilityCertificate, LmiReport, VerifySettings};

@@ -16,18 +16,18 @@ use nalgebra::DMatrix;
 use std::f64::consts::SQRT_2;
 
 /// Length of the vectorized upper triangle of an `n × n` matrix: `n(n+1)/2`.
-pub fn len(n: usize) -> usize {
+pub(crate) fn len(n: usize) -> usize {
     n * (n + 1) / 2
 }
 
 /// Position of entry `(i, j)`, `i ≤ j`, in the vector.
-pub fn index(i: usize, j: usize) -> usize {
+pub(crate) fn index(i: usize, j: usize) -> usize {
     debug_assert!(i <= j);
     j * (j + 1) / 2 + i
 }
 
 /// Factor applied to entry `(i, j)`, `i ≤ j`: 1 on the diagonal, √2 off it.
-pub fn scale(i: usize, j: usize) -> f64 {
+pub(crate) fn scale(i: usize, j: usize) -> f64 {
     if i == j {
         1.0
     } else {
@@ -36,7 +36,7 @@ pub fn scale(i: usize, j: usize) -> f64 {
 }
 
 /// Inverse of [`index`]: the `(i, j)`, `i ≤ j`, stored at position `k`.
-pub fn position(k: usize) -> (usize, usize) {
+pub(crate) fn position(k: usize) -> (usize, usize) {
     // Largest j with j(j+1)/2 <= k.
     let mut j = (((8 * k + 1) as f64).sqrt() as usize).saturating_sub(1) / 2;
     while index(0, j + 1) <= k {
@@ -49,7 +49,8 @@ pub fn position(k: usize) -> (usize, usize) {
 }
 
 /// `svec(S)` of a symmetric matrix (reads the upper triangle only).
-pub fn svec(s: &DMatrix<f64>) -> Vec<f64> {
+#[cfg(test)]
+pub(crate) fn svec(s: &DMatrix<f64>) -> Vec<f64> {
     assert!(s.is_square(), "svec needs a square matrix");
     let n = s.nrows();
     let mut out = Vec::with_capacity(len(n));
@@ -65,7 +66,7 @@ pub fn svec(s: &DMatrix<f64>) -> Vec<f64> {
 ///
 /// # Panics
 /// If `v.len()` is not a triangular number `n(n+1)/2`.
-pub fn smat(v: &[f64]) -> DMatrix<f64> {
+pub(crate) fn smat(v: &[f64]) -> DMatrix<f64> {
     let n = side(v.len()).unwrap_or_else(|| panic!("{} is not a triangular number", v.len()));
     let mut m = DMatrix::zeros(n, n);
     for j in 0..n {
@@ -79,7 +80,7 @@ pub fn smat(v: &[f64]) -> DMatrix<f64> {
 }
 
 /// The `n` with `len(n) == l`, if any.
-pub fn side(l: usize) -> Option<usize> {
+pub(crate) fn side(l: usize) -> Option<usize> {
     let n = ((((8 * l + 1) as f64).sqrt() - 1.0) / 2.0).round() as usize;
     (len(n) == l).then_some(n)
 }
@@ -87,13 +88,13 @@ pub fn side(l: usize) -> Option<usize> {
 /// Entries of `svec(S)` for a sparse symmetric `S` given by its stored entries
 /// `(i, j, value)`: the entries with `i ≤ j` become `(index(i, j), scale(i, j) · value)`;
 /// those below the diagonal are ignored (the caller has checked symmetry).
-pub fn svec_entries(entries: impl IntoIterator<Item = (usize, usize, f64)>) -> impl Iterator<Item = (usize, f64)> {
+pub(crate) fn svec_entries(entries: impl IntoIterator<Item = (usize, usize, f64)>) -> impl Iterator<Item = (usize, f64)> {
     entries.into_iter().filter(|&(i, j, _)| i <= j).map(|(i, j, v)| (index(i, j), scale(i, j) * v))
 }
 
 /// The inverse of [`svec_entries`] for one stored value: position `k` holding `v` is the
 /// matrix entry `(i, j, v / scale(i, j))`, `i ≤ j` (and its mirror `(j, i)`).
-pub fn unsvec_entry(k: usize, v: f64) -> (usize, usize, f64) {
+pub(crate) fn unsvec_entry(k: usize, v: f64) -> (usize, usize, f64) {
     let (i, j) = position(k);
     (i, j, v / scale(i, j))
 }

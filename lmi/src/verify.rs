@@ -395,7 +395,7 @@ pub struct InfeasibilityCertificate {
 }
 
 /// Checks Clarabel's `z` (in the canonical row layout) as an infeasibility certificate.
-pub fn check_infeasibility(
+pub(crate) fn check_infeasibility(
     problem: &Problem,
     canon: &crate::canon::CanonicalForm,
     z: &[f64],

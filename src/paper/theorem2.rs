@@ -251,7 +251,7 @@ fn verify_settings(route: EigRoute) -> VerifySettings {
 pub fn proved_max_eig(m: &SparseMatrix, route: EigRoute) -> Result<f64, LmiError> {
     let mut pb = Problem::new();
     pb.negative_definite("matrix", Expr::constant(m), 0.0)?;
-    let (reports, _) = lmi::verify::verify_point(&pb, &[], &verify_settings(route));
+    let (reports, _) = lmi::verify_point(&pb, &[], &verify_settings(route));
     Ok(reports[0].max_eig_neg_form())
 }
 

@@ -29,7 +29,7 @@
 //!   `−1 = Σ dᵢ cᵢ = tr((Σ dᵢ Fᵢ) Y) ≥ −δ tr(Y)`, so `tr(Y) ≥ 1/δ`: no feasible `Y` with a
 //!   smaller trace (∞ if `δ = 0`); accepted when that radius is at least the stated one.
 //!
-//! Eigenvalues are faer's, less the backward-error allowance of [`crate::verify`].
+//! Eigenvalues are faer's, less the backward-error allowance of the point check (`verify.rs`, [`crate::VerifySettings`]).
 
 use super::enclosure::Enclosure;
 use super::facial::DataFace;
