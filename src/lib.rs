@@ -71,7 +71,7 @@ pub use delay::{
 // The real vehicle: model error, current and thrust limits inside an operating envelope.
 pub use robust::{
     exact_residual, CoefficientBox, Envelope, EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure,
-    HeadingLoop, ResidualBound, ResidualTerms, Thrust, UltimateEnvelope, YawBound,
+    HeadingLoop, ResidualBound, ResidualTerms, SectorBound, SectorReport, Thrust, UltimateEnvelope, YawBound,
 };
 
 // Falsification (simulation, no solver).

@@ -27,6 +27,7 @@
 use serde::Serialize;
 
 use super::residual::{commanded_thrust, max_or_nan, CoefficientBox, Envelope, ResidualBound};
+use super::sector::SectorBound;
 use super::yaw::{HeadingLoop, YawBound};
 use crate::adaptive::{best_bound, AugmentedAxis, AxisBound, BasisBox, InputBounds, TransientBound};
 use crate::lkf::LkfError;
@@ -192,9 +193,31 @@ pub struct EnvelopeCertificate {
     /// sets are verified).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub velocity_per_unit_residual: Option<f64>,
+    /// When the certificate is the sector certificate (docs/robustness.md#a-sector-bound-for-the-velocity-dependent-residual):
+    /// the sector, the bounded part of the residual and the invariant set behind it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sector: Option<SectorReport>,
+    /// When the bounded-input certificate failed `envelope` and the sector certificate was tried
+    /// and refused too: why the sector certificate refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sector_refusal: Option<String>,
     /// Per axis: the target part's and the unit residual's certificates.
     #[serde(skip)]
     pub axes: Vec<[AxisBound; 2]>,
+}
+
+/// What the sector certificate used at its fixed point.
+#[derive(Clone, Debug, Serialize)]
+pub struct SectorReport {
+    /// The slope bounds of the velocity-dependent residual inside the envelope.
+    pub bound: SectorBound,
+    /// The residual at the target's velocity (the bounded input), inside the envelope with the
+    /// target's speed.
+    pub bounded_residual: ResidualBound,
+    /// `V_x(0) + V_y(0)` in the set's units (the transient level is its maximum with 1).
+    pub initial_level: f64,
+    /// The invariant set (one functional, shared by the two axes).
+    pub set: AxisBound,
 }
 
 impl EnvelopeCertificate {
@@ -211,6 +234,8 @@ impl EnvelopeCertificate {
             iterations,
             residual_at_failure: None,
             velocity_per_unit_residual: None,
+            sector: None,
+            sector_refusal: None,
             axes,
         }
     }
@@ -302,8 +327,21 @@ fn norm_of(x: &[f64], n: usize, offset: usize, y: &[f64]) -> f64 {
 }
 
 impl EnvelopeProblem {
-    /// Certifies the envelope (module docs).
+    /// Certifies the envelope (module docs): the bounded-input certificate, and when its fixed
+    /// point fails (`envelope`), the sector certificate ([`EnvelopeProblem::certify_sector`]).
     pub fn certify(&self, solver: &lmi::SolverSettings) -> Result<EnvelopeCertificate, LkfError> {
+        let plain = self.certify_bounded(solver)?;
+        if plain.failed != Some(Failure::Envelope) {
+            return Ok(plain);
+        }
+        match self.certify_sector(solver)? {
+            Ok(c) => Ok(c),
+            Err(why) => Ok(EnvelopeCertificate { sector_refusal: Some(why), ..plain }),
+        }
+    }
+
+    /// The bounded-input certificate (module docs).
+    fn certify_bounded(&self, solver: &lmi::SolverSettings) -> Result<EnvelopeCertificate, LkfError> {
         let mut axes = Vec::new();
         for ax in &self.axes {
             let unit_residual = InputBounds { a_max: 0.0, delta_max: 0.0, residual_max: 1.0 };
@@ -522,7 +560,206 @@ impl EnvelopeProblem {
             iterations,
             residual_at_failure: None,
             velocity_per_unit_residual: Some(velocity_gain(peaks)),
+            sector: None,
+            sector_refusal: None,
             axes,
         }
     }
+}
+
+/// The loop with the sector's centre `c` in it: `ė_v,i` gains `c e_v,i` (the vehicle's own,
+/// undelayed velocity increment).
+fn with_velocity_slope(axis: &AugmentedAxis, centre: f64) -> AugmentedAxis {
+    let mut out = axis.clone();
+    for i in 0..axis.n {
+        out.a.constant[(axis.n + i, axis.n + i)] += centre;
+    }
+    out
+}
+
+/// The smallest box containing both.
+fn hull(a: &BasisBox, b: &BasisBox) -> BasisBox {
+    BasisBox {
+        lower: a.lower.iter().zip(&b.lower).map(|(x, y)| x.min(*y)).collect(),
+        upper: a.upper.iter().zip(&b.upper).map(|(x, y)| x.max(*y)).collect(),
+    }
+}
+
+impl EnvelopeProblem {
+    /// The sector certificate (docs/robustness.md#a-sector-bound-for-the-velocity-dependent-residual):
+    /// each vehicle's residual is `Δ(v0) + w_i`, the residual at the target's velocity (bounded
+    /// inside the envelope with the target's speed) and the increment `w_i = c e_v,i + u_i`,
+    /// `‖u_i‖ ≤ γ ‖e_v,i‖` ([`SectorBound`]). One functional, the same on both axes (their
+    /// loops must be equal; the box is the hull of theirs and the inputs the larger), with
+    /// `V̇ ≤ −α (V − 1)` for `V = V_x + V_y` inside the envelope, so `V(t) ≤ max(1, V(0))`.
+    /// The fixed point and the first-exit argument are those of the bounded-input certificate,
+    /// with the sector and the bounded residual recomputed at every envelope. `Err`: why it
+    /// does not apply or refuses (`envelope`-type refusals only; a thrust refusal is returned
+    /// as a certificate).
+    pub fn certify_sector(&self, solver: &lmi::SolverSettings) -> Result<Result<EnvelopeCertificate, String>, LkfError> {
+        let [x, y] = &self.axes;
+        if x.axis != y.axis {
+            return Ok(Err("the two axes' loops differ: the sector certificate needs one loop for both".to_string()));
+        }
+        let basis = hull(&x.basis, &y.basis);
+        let (n, nx) = (x.axis.n, x.axis.dim());
+        let target = InputBounds::nominal(x.target.a_max.max(y.target.a_max), x.target.delta_max.max(y.target.delta_max));
+        let initial_velocity_error = norm_of(&x.initial, n, n, &y.initial);
+        let initial_position_error = norm_of(&x.initial, n, 0, &y.initial);
+        let max_r0 = self.heading_initial.iter().map(|h| h[1].abs()).fold(0.0, f64::max);
+        let mut env = Envelope { speed: self.target_speed + initial_velocity_error, yaw_rate: max_r0, accel: 0.0, yaw_accel: 0.0 };
+        // Per iteration, the numbers a refusal reports.
+        let mut trace: Vec<String> = Vec::new();
+        for iteration in 1..=MAX_ITERATIONS {
+            let at_target = Envelope { speed: self.target_speed.min(env.speed), ..env };
+            let (Some(sector), Some(bounded), Some(full)) = (
+                SectorBound::new(&self.model, self.current_max, &env, self.cancellation),
+                ResidualBound::new(&self.model, self.current_max, &at_target, self.cancellation),
+                ResidualBound::new(&self.model, self.current_max, &env, self.cancellation),
+            ) else {
+                return Ok(Err("a true inertia may vanish inside the stated uncertainty box".to_string()));
+            };
+            let mut heading: Option<YawBound> = None;
+            for x0 in &self.heading_initial {
+                let Some(b) = self.heading.bound(full.yaw, *x0, solver)? else {
+                    return Ok(Err(format!(
+                        "iteration {iteration}: no verified invariant set of the heading loop for {:.3e} rad/s²",
+                        full.yaw
+                    )));
+                };
+                heading = Some(match heading {
+                    None => b,
+                    Some(h) => YawBound {
+                        heading: h.heading.max(b.heading),
+                        yaw_rate: h.yaw_rate.max(b.yaw_rate),
+                        yaw_accel: h.yaw_accel.max(b.yaw_accel),
+                        ..h
+                    },
+                });
+            }
+            let heading = heading.expect("at least one vehicle");
+            let loop_axis = with_velocity_slope(&x.axis, sector.centre);
+            let inputs = InputBounds { residual_max: bounded.translational, ..target };
+            let Some(set) = AxisBound::with_sector(&loop_axis, &basis, inputs, sector.radius, self.order, self.decay_scale, solver)? else {
+                return Ok(Err(format!(
+                    "iteration {iteration}: no verified invariant set with the sector [centre {:.3}, radius {:.3}] /s and the bounded residual {:.3} m/s² (speed ≤ {:.3} m/s; before: {})",
+                    sector.centre, sector.radius, bounded.translational, env.speed, trace.join("; ")
+                )));
+            };
+            let initial_level = set.initial_level(&x.initial) + set.initial_level(&y.initial);
+            let level = initial_level.max(1.0);
+            // V_x + V_y ≤ level and e_x² ≤ q V_x, e_y² ≤ q V_y (q = gᵀP̃⁻¹g, one P̃ for both
+            // axes): ‖(e_x, e_y)‖ ≤ √(q level), the peak itself.
+            let peak = |g: &[f64], level: f64| set.peak(g, level);
+            let mut velocity = 0.0f64;
+            let mut position = 0.0f64;
+            let mut accel = 0.0f64;
+            let (mut ult_position, mut ult_velocity) = (0.0f64, 0.0f64);
+            let singular = || Ok(Err("the sector set's lower form is numerically singular".to_string()));
+            for i in 0..n {
+                let (Some(v), Some(p), Some(uv), Some(up)) =
+                    (peak(&unit(nx, n + i), level), peak(&unit(nx, i), level), peak(&unit(nx, n + i), 1.0), peak(&unit(nx, i), 1.0))
+                else {
+                    return singular();
+                };
+                velocity = max_or_nan(velocity, v);
+                position = max_or_nan(position, p);
+                ult_velocity = max_or_nan(ult_velocity, uv);
+                ult_position = max_or_nan(ult_position, up);
+                // The commanded acceleration from the loop's own rows (not the sector's centre,
+                // which is the plant's): per axis, then √2 for the 2-D norm.
+                let Some(u) = commanded_accel_peak(x, &basis, i, |g| peak(g, level)) else { return singular() };
+                accel = max_or_nan(accel, std::f64::consts::SQRT_2 * u);
+            }
+            let implied = Envelope { speed: self.target_speed + velocity, yaw_rate: heading.yaw_rate, accel, yaw_accel: heading.yaw_accel };
+            let inside = implied.speed < env.speed.max(f64::MIN_POSITIVE) * (1.0 + 1e-12)
+                && implied.yaw_rate <= env.yaw_rate
+                && implied.accel <= env.accel
+                && implied.yaw_accel <= env.yaw_accel;
+            if inside {
+                let [surge, sway, yaw] = commanded_thrust(&self.model.model.model(), &env, self.cancellation);
+                let thrust = Thrust { surge, sway, yaw };
+                let report = EnvelopeReport {
+                    initial_position_error_m: initial_position_error,
+                    initial_velocity_error_m_s: initial_velocity_error,
+                    velocity_max_m_s: env.speed,
+                    yaw_rate_max_rad_s: env.yaw_rate,
+                    accel_max_m_s2: env.accel,
+                    thrust_max: thrust,
+                    position_error_max_m: position,
+                    velocity_error_max_m_s: velocity,
+                };
+                let over: Vec<String> = match self.thrust {
+                    None => vec![],
+                    Some(l) => [("surge", surge, l.surge, "N"), ("sway", sway, l.sway, "N"), ("yaw", yaw, l.yaw, "N m")]
+                        .iter()
+                        .filter(|(_, t, lim, _)| t > lim)
+                        .map(|(name, t, lim, unit)| format!("{name} {t:.2} {unit} > {lim} {unit}"))
+                        .collect(),
+                };
+                let (certified, failed, reason) = if over.is_empty() {
+                    (true, None, None)
+                } else {
+                    let why =
+                        format!("inside the sector certificate's envelope the commanded thrust may exceed its limit: {}", over.join(", "));
+                    (false, Some(Failure::Thrust), Some(why))
+                };
+                return Ok(Ok(EnvelopeCertificate {
+                    certified,
+                    failed,
+                    reason,
+                    envelope: Some(report),
+                    ultimate_bound: Some(EnvelopeBound { position_m: ult_position, velocity_m_s: ult_velocity }),
+                    residual: Some(full),
+                    ultimate: Some(UltimateEnvelope { envelope: env, residual: full, iterations: 0 }),
+                    heading: Some(heading),
+                    iterations: iteration,
+                    residual_at_failure: None,
+                    velocity_per_unit_residual: None,
+                    sector: Some(SectorReport { bound: sector, bounded_residual: bounded, initial_level, set }),
+                    sector_refusal: None,
+                    axes: vec![],
+                }));
+            }
+            trace.push(format!(
+                "{iteration}: speed ≤ {:.3} m/s, sector centre {:.3} radius {:.3} /s, bounded residual {:.3} m/s², V(0) {:.3}, alpha {:.4} → sup ‖e_v‖ ≤ {velocity:.3} m/s",
+                env.speed, sector.centre, sector.radius, bounded.translational, initial_level, set.alpha
+            ));
+            if implied.speed.is_nan() || implied.speed > SPEED_CAP {
+                return Ok(Err(format!("the velocity envelope grows past {SPEED_CAP} m/s ({})", trace.join("; "))));
+            }
+            let grow = |x: f64| x * (1.0 + ENVELOPE_SLACK);
+            env = Envelope {
+                speed: grow(implied.speed).max(env.speed),
+                yaw_rate: grow(implied.yaw_rate),
+                accel: grow(implied.accel),
+                yaw_accel: grow(implied.yaw_accel),
+            };
+        }
+        Ok(Err(format!("the sector envelope did not settle in {MAX_ITERATIONS} iterations (last speed {:.3} m/s)", env.speed)))
+    }
+}
+
+/// `sup |u_i|` on one axis of the commanded acceleration `u_i = φᵀŵ_i + (feedback row) x +
+/// Σ_r B_d[n+i, r] y_r(t − τ)` (as [`axis_peaks`]), with `peak` the set's peak of a linear output.
+fn commanded_accel_peak(ax: &EnvelopeAxis, basis: &BasisBox, i: usize, peak: impl Fn(&[f64]) -> Option<f64>) -> Option<f64> {
+    let a = &ax.axis;
+    let (n, m, nx) = (a.n, a.m, a.dim());
+    let (a0, bd0) = (&a.a.constant, &a.bd.constant);
+    let mut u = 0.0f64;
+    for phi in basis.vertices() {
+        let mut g: Vec<f64> = (0..nx).map(|j| a0[(n + i, j)]).collect();
+        for (k, p) in phi.iter().enumerate() {
+            g[2 * n + i * m + k] = *p;
+        }
+        u = u.max(peak(&g)?);
+    }
+    for r in 0..a.c.nrows() {
+        let weight = bd0[(n + i, r)].abs();
+        if weight > 0.0 {
+            let row: Vec<f64> = (0..nx).map(|j| a.c[(r, j)]).collect();
+            u += weight * peak(&row)?;
+        }
+    }
+    Some(u)
 }

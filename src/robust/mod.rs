@@ -5,8 +5,12 @@
 
 mod envelope;
 mod residual;
+mod sector;
 mod yaw;
 
-pub use envelope::{EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, Thrust, UltimateEnvelope};
+pub use envelope::{
+    EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, SectorReport, Thrust, UltimateEnvelope,
+};
 pub use residual::{exact_residual, CoefficientBox, Envelope, ResidualBound, ResidualTerms};
+pub use sector::SectorBound;
 pub use yaw::{HeadingLoop, YawBound};

@@ -73,8 +73,14 @@ impl CoefficientBox {
         Spread { nominal: p.model(), delta }
     }
 
+    /// The model's positive entries and the largest change of each over the box.
+    pub(super) fn nominal_and_spread(&self) -> (Model, Model) {
+        let s = self.spread();
+        (s.nominal, s.delta)
+    }
+
     /// The smallest true inertias `m_kk − Δm_kk` (`None` when one may vanish: no bound).
-    fn min_inertia(&self) -> Option<[f64; 3]> {
+    pub(super) fn min_inertia(&self) -> Option<[f64; 3]> {
         let s = self.spread();
         let m = [s.nominal.m11 - s.delta.m11, s.nominal.m22 - s.delta.m22, s.nominal.m33 - s.delta.m33];
         m.iter().all(|x| *x > 0.0).then_some(m)

@@ -156,21 +156,29 @@ pub(super) fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option
     let t = if fixed_t.is_none() { Some(pb.scalar("t")) } else { None };
     // One S-procedure multiplier per input column: V̇ + αV − Σ λ_j d_j² ≤ 0 with |d_j| ≤ 1 and
     // Σ λ_j ≤ α gives V̇ ≤ −α (V − 1).
+    // The sector multipliers μ_i (after the bounded columns) are outside the budget: their
+    // constraint `γ² e_v,i² − u_i² ≥ 0` is homogeneous (functional.rs, `Setting::sector`).
+    let bounded = setting.bounded_columns();
     let names: Vec<String> = (0..setting.input_columns())
         .map(|j| match j {
             0 => "lambda_a".to_string(),
             1 => "lambda_delta".to_string(),
+            j if j >= bounded => format!("mu_sector{}", j - bounded),
             j => format!("lambda_residual{}", j - 2),
         })
         .collect();
     let lambdas: Vec<Scalar> = names.iter().map(|name| pb.scalar(name)).collect();
     let f = add_functional(&mut pb, setting, basis, Some(&lambdas))?;
     let mut sum = Expr::scalar_constant(0.0);
-    for (lambda, name) in lambdas.iter().zip(&names) {
+    for (j, (lambda, name)) in lambdas.iter().zip(&names).enumerate() {
         pb.bound(&format!("{name} >= 0"), lambda.expr(), Relation::Ge, 0.0)?;
-        sum = sum.add(&lambda.expr())?;
+        if j < bounded {
+            sum = sum.add(&lambda.expr())?;
+        }
     }
-    pb.bound("sum of lambdas <= alpha", sum, Relation::Le, setting.alpha)?;
+    // With sector terms the two axes share one LMI and add up (`Setting::sector`): α/2 each.
+    let budget = if setting.sector.is_some() { 0.5 * setting.alpha } else { setting.alpha };
+    pb.bound("sum of lambdas <= alpha", sum, Relation::Le, budget)?;
     let mut lower = lower_form(&f, setting)?;
     if f.classes.len() > 1 {
         let nz = lower.nrows();

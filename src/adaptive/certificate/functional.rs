@@ -71,10 +71,23 @@ pub(super) struct Setting<'a> {
     /// The input bounds that normalize `B_f`'s columns; `None`: unforced.
     pub(super) inputs: Option<InputBounds>,
     pub(super) form: Form,
+    /// A sector term per vehicle (docs/robustness.md#a-sector-bound-for-the-velocity-dependent-residual):
+    /// the radius `γ` of `‖u_i‖ ≤ γ ‖e_v,i‖` (earth-frame 2-vectors), `u_i` entering `ė_v,i` as
+    /// one more input column per vehicle with its own multiplier `μ_i` and the S-procedure term
+    /// `μ_i (γ² e_v,i² − u_i²)`. The multipliers are shared by the two axes (the same LMI
+    /// serves both), so the two axes' terms add up to `μ_i (γ² ‖e_v,i‖² − ‖u_i‖²) ≥ 0`, and the
+    /// bounded inputs' budget is `Σ λ_j ≤ α/2` per axis: `V_x + V_y` then obeys
+    /// `V̇ ≤ −α (V − 1)`.
+    pub(super) sector: Option<f64>,
 }
 
 impl Setting<'_> {
     pub(super) fn input_columns(&self) -> usize {
+        self.bounded_columns() + self.sector.map_or(0, |_| self.axis.n)
+    }
+
+    /// The columns of bounded inputs (`a0`, `δ`, the residuals), before the sector columns.
+    pub(super) fn bounded_columns(&self) -> usize {
         self.inputs.map_or(0, |b| b.column_bounds(self.axis.n).len())
     }
 
@@ -83,13 +96,19 @@ impl Setting<'_> {
     fn scaled_inputs(&self, phi: &[f64]) -> Option<DMatrix<f64>> {
         let bounds = self.inputs?.column_bounds(self.axis.n);
         let target = self.axis.bf.at(phi);
-        let mut bf = DMatrix::zeros(target.nrows(), bounds.len());
+        let mut bf = DMatrix::zeros(target.nrows(), self.input_columns());
         bf.columns_mut(0, 2).copy_from(&target);
         for i in 0..bounds.len() - 2 {
             bf[(self.axis.n + i, 2 + i)] = 1.0;
         }
         for (j, b) in bounds.iter().enumerate() {
             bf.column_mut(j).scale_mut(*b);
+        }
+        // The sector columns `u_i` (unnormalized: their constraint is homogeneous).
+        if self.sector.is_some() {
+            for i in 0..self.axis.n {
+                bf[(self.axis.n + i, bounds.len() + i)] = 1.0;
+            }
         }
         Some(bf)
     }
@@ -148,6 +167,16 @@ fn vertex_lmi(f: &Functional, setting: &Setting, phi: &[f64], lambdas: Option<&[
     for (j, lambda) in lambdas.unwrap_or_default().iter().enumerate() {
         let e = SparseMatrix::from_triplets(cols + q, cols + q, [(cols + j, cols + j, 1.0)]);
         psi = psi.sub(&lambda.expr().kron_right(&e))?;
+    }
+    // The sector terms `+ μ_i γ² e_v,i²` (`e_v,i` is entry `n + i` of `ζ = [x; …]`); the
+    // `− μ_i u_i²` is the loop above on the sector columns.
+    if let (Some(radius), Some(lambdas)) = (setting.sector, lambdas) {
+        let first = setting.bounded_columns();
+        for (i, mu) in lambdas.iter().skip(first).enumerate() {
+            let k = axis.n + i;
+            let e = SparseMatrix::from_triplets(cols + q, cols + q, [(k, k, radius * radius)]);
+            psi = psi.add(&mu.expr().kron_right(&e))?;
+        }
     }
     let x = widen_with(&sel.f0_y, q, cbf_t).scaled(h);
     let xt_r = re.left_mul(x.transpose())?;

@@ -48,9 +48,36 @@ pub fn best_bound(
         Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
         None => (ALPHA_START, ALPHA_STEPS),
     };
-    searched_bound(axis, basis, inputs, order, start, steps, solver)
+    searched_bound(axis, basis, inputs, order, start, steps, None, solver)
 }
 
+impl AxisBound {
+    /// [`best_bound`] with a sector term of radius `radius` per vehicle (the `Setting::sector` of
+    /// functional.rs): `axis` must already carry the sector's centre in its state matrix, and the
+    /// bound holds for the sum `V_x + V_y` of two axes with this same loop and these inputs (the
+    /// budget is `α/2`). Every point returned passed the independent check of its own LMIs.
+    pub(crate) fn with_sector(
+        axis: &AugmentedAxis,
+        basis: &BasisBox,
+        inputs: InputBounds,
+        radius: f64,
+        order: usize,
+        scale: Option<f64>,
+        solver: &SolverSettings,
+    ) -> Result<Option<AxisBound>, LkfError> {
+        validate(axis, basis)?;
+        if input_norm(inputs).is_none() || !(radius.is_finite() && radius >= 0.0) {
+            return Ok(None);
+        }
+        let (start, steps) = match scale.filter(|a| a.is_finite() && *a > 0.0) {
+            Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
+            None => (ALPHA_START, ALPHA_STEPS),
+        };
+        searched_bound(axis, basis, inputs, order, start, steps, Some(radius), solver)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn searched_bound(
     axis: &AugmentedAxis,
     basis: &BasisBox,
@@ -58,10 +85,18 @@ fn searched_bound(
     order: usize,
     start: [f64; 3],
     steps: usize,
+    sector: Option<f64>,
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
-    let setting =
-        |ln_alpha: f64| Setting { axis, order, alpha: ln_alpha.exp(), margin: BOUND_MARGIN, inputs: Some(inputs), form: Form::Symmetric };
+    let setting = |ln_alpha: f64| Setting {
+        axis,
+        order,
+        alpha: ln_alpha.exp(),
+        margin: BOUND_MARGIN,
+        inputs: Some(inputs),
+        form: Form::Symmetric,
+        sector,
+    };
     let mut seen: Vec<(f64, Option<AxisBound>)> = Vec::new();
     let mut unit = unit_norm_estimate(start[1]);
     let mut solves = 0;

@@ -170,7 +170,7 @@ pub fn bound_at_alpha_in(
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
     let search = if options.search_tolerances { search_solver(solver) } else { solver.clone() };
-    let setting = Setting { axis, order, alpha, margin: BOUND_MARGIN, inputs: Some(inputs), form: options.form };
+    let setting = Setting { axis, order, alpha, margin: BOUND_MARGIN, inputs: Some(inputs), form: options.form, sector: None };
     scaled_bound(&setting, basis, unit_norm_estimate(alpha), &search, solver)
 }
 
@@ -183,7 +183,15 @@ pub(crate) fn bound_at_alpha_like(
     inputs: InputBounds,
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
-    let setting = Setting { axis, order: like.order, alpha: like.alpha, margin: BOUND_MARGIN, inputs: Some(inputs), form: Form::Symmetric };
+    let setting = Setting {
+        axis,
+        order: like.order,
+        alpha: like.alpha,
+        margin: BOUND_MARGIN,
+        inputs: Some(inputs),
+        form: Form::Symmetric,
+        sector: None,
+    };
     scaled_bound(&setting, basis, like.witness.unit, &search_solver(solver), solver)
 }
 
@@ -234,8 +242,15 @@ pub fn transfer_bound(
     let w = &from.witness;
     let multiplier = w.multiplier * norm_y / norm_x;
     let problem_inputs = y.divided(multiplier);
-    let setting =
-        Setting { axis, order: from.order, alpha: from.alpha, margin: BOUND_MARGIN, inputs: Some(problem_inputs), form: Form::Full };
+    let setting = Setting {
+        axis,
+        order: from.order,
+        alpha: from.alpha,
+        margin: BOUND_MARGIN,
+        inputs: Some(problem_inputs),
+        form: Form::Full,
+        sector: None,
+    };
     let Posed { pb, f, t, .. } = bound_problem(&setting, basis, w.fixed_t)?;
     if pb.num_unknowns() != w.solution.point().len() {
         return Ok(None);

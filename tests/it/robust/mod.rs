@@ -3,3 +3,4 @@
 mod design;
 mod envelope;
 mod integral;
+mod sector;
