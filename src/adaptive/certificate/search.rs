@@ -173,6 +173,32 @@ fn parabolic_minimum<E>(mut f: impl FnMut(f64) -> Result<f64, E>, start: [f64; 3
 #[cfg(test)]
 mod tests {
     use super::parabolic_minimum;
+    use super::*;
+    use crate::adaptive::system::UpdateLaw;
+
+    /// The sector plumbing: with radius 0 the sector columns carry nothing, and the budget α/2
+    /// of the two-axis sum is the plain LMI with the inputs scaled by √2 (`λ' = 2λ`), so the
+    /// bound is √2 times the plain one (from above: `μ` is finite); a positive radius only
+    /// loosens it; and a sector wider than the loop's damping has no set.
+    #[test]
+    fn a_zero_sector_costs_the_two_axis_budget_and_a_wider_one_more() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json");
+        let graph = crate::model::Graph::from_path(path).unwrap();
+        let (kp, kv) = (1.5, 3.0);
+        let law = UpdateLaw { r: 0.1, rho1: 6.0, rho2: 2.0, p12: 1.0 / (2.0 * kp), p22: (1.0 + kp) / (2.0 * kp * kv) };
+        let basis = BasisBox { lower: vec![-1.0; 2], upper: vec![1.0; 2] };
+        let axis = AugmentedAxis::new(&graph, kp, kv, &law, 0.1, 2);
+        let solver = SolverSettings::default();
+        let inputs = InputBounds { a_max: 0.6, delta_max: 0.16, residual_max: 0.1 };
+        let worst = |b: &AxisBound| b.position.iter().copied().fold(0.0, f64::max);
+        let plain = worst(&best_bound(&axis, &basis, inputs, 0, Some(0.5), &solver).unwrap().unwrap());
+        let zero = worst(&AxisBound::with_sector(&axis, &basis, inputs, 0.0, 0, Some(0.5), &solver).unwrap().unwrap());
+        let ratio = zero / plain;
+        assert!((std::f64::consts::SQRT_2 * 0.97..=std::f64::consts::SQRT_2 * 1.1).contains(&ratio), "{zero} / {plain} = {ratio}");
+        let some = worst(&AxisBound::with_sector(&axis, &basis, inputs, 0.2, 0, Some(0.5), &solver).unwrap().unwrap());
+        assert!(some >= zero * (1.0 - 1e-3), "{some} < {zero}");
+        assert!(AxisBound::with_sector(&axis, &basis, inputs, 100.0, 0, Some(0.5), &solver).unwrap().is_none());
+    }
 
     /// The search finds the minimum of a smooth unimodal function from a bracket that misses it,
     /// and of one that is infinite (infeasible) on one side, as the bound is for large α.
