@@ -57,6 +57,17 @@ impl Render for EnvelopeOutcome {
         if let Some(u) = &c.ultimate_bound {
             let _ = writeln!(out, "  ultimate bound: lim sup |e_p| <= {:.4} m, lim sup |e_v| <= {:.4} m/s", u.position_m, u.velocity_m_s);
         }
+        if let Some(sr) = &c.sector {
+            let b = &sr.bound;
+            let _ = writeln!(
+                out,
+                "  sector certificate: velocity slope of the residual in [{:.3} ± {:.3}] /s, residual at the target's velocity <= {:.4} m/s^2, V(0) = {:.3}, alpha = {:.4}, margin {:.0e}",
+                b.centre, b.radius, sr.bounded_residual.translational, sr.initial_level, sr.set.alpha, sr.set.margin
+            );
+        }
+        if let Some(why) = &c.sector_refusal {
+            let _ = writeln!(out, "  sector certificate tried, refused: {why}");
+        }
         let _ = writeln!(out, "  covers: {}", self.covers);
         let _ = writeln!(out, "  does not cover: {}", self.not_covered);
         let _ = writeln!(out, "  {} fixed-point iteration(s), {:.2} s", c.iterations, self.seconds);
