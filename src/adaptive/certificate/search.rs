@@ -48,9 +48,36 @@ pub fn best_bound(
         Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
         None => (ALPHA_START, ALPHA_STEPS),
     };
-    searched_bound(axis, basis, inputs, order, start, steps, solver)
+    searched_bound(axis, basis, inputs, order, start, steps, None, solver)
 }
 
+impl AxisBound {
+    /// [`best_bound`] with a sector term of radius `radius` per vehicle (the `Setting::sector` of
+    /// functional.rs): `axis` must already carry the sector's centre in its state matrix, and the
+    /// bound holds for the sum `V_x + V_y` of two axes with this same loop and these inputs (the
+    /// budget is `α/2`). Every point returned passed the independent check of its own LMIs.
+    pub(crate) fn with_sector(
+        axis: &AugmentedAxis,
+        basis: &BasisBox,
+        inputs: InputBounds,
+        radius: f64,
+        order: usize,
+        scale: Option<f64>,
+        solver: &SolverSettings,
+    ) -> Result<Option<AxisBound>, LkfError> {
+        validate(axis, basis)?;
+        if input_norm(inputs).is_none() || !(radius.is_finite() && radius >= 0.0) {
+            return Ok(None);
+        }
+        let (start, steps) = match scale.filter(|a| a.is_finite() && *a > 0.0) {
+            Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
+            None => (ALPHA_START, ALPHA_STEPS),
+        };
+        searched_bound(axis, basis, inputs, order, start, steps, Some(radius), solver)
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn searched_bound(
     axis: &AugmentedAxis,
     basis: &BasisBox,
@@ -58,10 +85,18 @@ fn searched_bound(
     order: usize,
     start: [f64; 3],
     steps: usize,
+    sector: Option<f64>,
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
-    let setting =
-        |ln_alpha: f64| Setting { axis, order, alpha: ln_alpha.exp(), margin: BOUND_MARGIN, inputs: Some(inputs), form: Form::Symmetric };
+    let setting = |ln_alpha: f64| Setting {
+        axis,
+        order,
+        alpha: ln_alpha.exp(),
+        margin: BOUND_MARGIN,
+        inputs: Some(inputs),
+        form: Form::Symmetric,
+        sector,
+    };
     let mut seen: Vec<(f64, Option<AxisBound>)> = Vec::new();
     let mut unit = unit_norm_estimate(start[1]);
     let mut solves = 0;
@@ -138,6 +173,32 @@ fn parabolic_minimum<E>(mut f: impl FnMut(f64) -> Result<f64, E>, start: [f64; 3
 #[cfg(test)]
 mod tests {
     use super::parabolic_minimum;
+    use super::*;
+    use crate::adaptive::system::UpdateLaw;
+
+    /// The sector plumbing: with radius 0 the sector columns carry nothing, and the budget α/2
+    /// of the two-axis sum is the plain LMI with the inputs scaled by √2 (`λ' = 2λ`), so the
+    /// bound is √2 times the plain one (from above: `μ` is finite); a positive radius only
+    /// loosens it; and a sector wider than the loop's damping has no set.
+    #[test]
+    fn a_zero_sector_costs_the_two_axis_budget_and_a_wider_one_more() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/graphs/path-ends.json");
+        let graph = crate::model::Graph::from_path(path).unwrap();
+        let (kp, kv) = (1.5, 3.0);
+        let law = UpdateLaw { r: 0.1, rho1: 6.0, rho2: 2.0, p12: 1.0 / (2.0 * kp), p22: (1.0 + kp) / (2.0 * kp * kv) };
+        let basis = BasisBox { lower: vec![-1.0; 2], upper: vec![1.0; 2] };
+        let axis = AugmentedAxis::new(&graph, kp, kv, &law, 0.1, 2);
+        let solver = SolverSettings::default();
+        let inputs = InputBounds { a_max: 0.6, delta_max: 0.16, residual_max: 0.1 };
+        let worst = |b: &AxisBound| b.position.iter().copied().fold(0.0, f64::max);
+        let plain = worst(&best_bound(&axis, &basis, inputs, 0, Some(0.5), &solver).unwrap().unwrap());
+        let zero = worst(&AxisBound::with_sector(&axis, &basis, inputs, 0.0, 0, Some(0.5), &solver).unwrap().unwrap());
+        let ratio = zero / plain;
+        assert!((std::f64::consts::SQRT_2 * 0.97..=std::f64::consts::SQRT_2 * 1.1).contains(&ratio), "{zero} / {plain} = {ratio}");
+        let some = worst(&AxisBound::with_sector(&axis, &basis, inputs, 0.2, 0, Some(0.5), &solver).unwrap().unwrap());
+        assert!(some >= zero * (1.0 - 1e-3), "{some} < {zero}");
+        assert!(AxisBound::with_sector(&axis, &basis, inputs, 100.0, 0, Some(0.5), &solver).unwrap().is_none());
+    }
 
     /// The search finds the minimum of a smooth unimodal function from a bracket that misses it,
     /// and of one that is infinite (infeasible) on one side, as the bound is for large α.
