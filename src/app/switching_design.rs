@@ -5,14 +5,19 @@
 //! The search is `design`'s screened search ([`crate::search::screened_search`]) with the set's
 //! quantities in place of one graph's: the bound is the smallest exact stability-window end of
 //! the members (no common certificate can exceed it, and it needs no solver), the objective the
-//! common functional's largest certified delay, asked only whether it beats the incumbent. The
+//! common functional's largest certified delay, asked only whether it beats the incumbent.
+//! Above order [`SCREENING_ORDER`] it runs in two stages, since every solve of a high-order
+//! common functional over many graphs takes seconds: the box is searched at order 1, then the
+//! design's order searches a box of ±[`POLISH_HALF_WIDTH`] (in `ln`) about the best gains, with
+//! a coarser compass step. The designed gains are the best the design's order certified (never
+//! the screening stage's value); the screening stage is reported as `screening`. The
 //! designed gains are then re-checked by the `margin --graphs` route ([`switching`]: every order,
 //! each member's exact margin) and by one verified solve at the requested delay.
 //!
 //! JSON: `graphs`, `n`, `criterion`, `tau`, `certified`, `gains` (the file `--out` writes; `null`
 //! when nothing was certified), `tau_star` (the switching delay certified at the designed gains),
 //! `max_tau` and `details` (the `margin --graphs` outcome at the designed gains), `at_tau` (the
-//! verified solve at the requested delay), `search`, `notes`.
+//! verified solve at the requested delay), `search`, `screening` (two stages only), `notes`.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -134,11 +139,34 @@ pub struct SwitchingDesignOutcome {
     pub details: Option<SwitchingDetails>,
     /// The verified solve at the requested delay; `None` without gains.
     pub at_tau: Option<SetAtTau>,
-    /// What the search did.
+    /// What the search did (at an order above [`SCREENING_ORDER`]: the polishing stage, whose box
+    /// is the one about the screening stage's best gains).
     pub search: SearchReport,
+    /// At an order above [`SCREENING_ORDER`]: the screening stage over the whole box.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub screening: Option<ScreeningStage>,
     /// The conclusion and remarks (search box, untried grid points).
     pub notes: Vec<String>,
 }
+
+/// Orders above this are designed in two stages (module docs): the box is searched with the
+/// common functional of this order, then the design's order polishes the best point.
+pub const SCREENING_ORDER: usize = 1;
+
+/// Half-width of the polishing stage's box about the screening stage's best gains, in `ln Kp`
+/// and `ln Kv` (±15 %): the orders' optima are close on the shipped sets (docs/time-varying.md).
+pub const POLISH_HALF_WIDTH: f64 = 0.15;
+
+/// The design's order polishes the screening stage's best gains only when it certifies at least
+/// this much more there (relative): below it the orders agree, and so do their optima.
+pub const POLISH_GAIN: f64 = 0.01;
+
+/// What bounds a set's certified delay in the screened search.
+const SET_BOUND: &str = "smallest exact delay margin of the members (no solver; no common certificate can exceed it)";
+
+/// Smallest compass step of the polishing stage, in `ln` units (a 2 % change of a gain): finer
+/// steps at a high order cost seconds each and move the certified delay by less than `rel_tol`.
+pub const POLISH_MIN_STEP: f64 = 0.02;
 
 /// Designs one pair of gains for the set (module docs); `progress` receives the search's events.
 pub fn switching_design(
@@ -146,43 +174,22 @@ pub fn switching_design(
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<SwitchingDesignOutcome, AppError> {
     let started = Instant::now();
-    let settings = set_settings();
-    let spec = request.variation;
     let order = request.order;
+    let settings = set_settings();
     let screen = ScreenSettings::default();
     let solves = AtomicUsize::new(0);
-    let bound = |kp: f64, kv: f64| -> Result<Option<f64>, AppError> {
-        Ok(set_loops(&request.graphs, kp, kv, spec.tau_min, settings.h_cap)?.upper.ok())
-    };
-    // The conditions that bound one evaluation usually bound the next (the binding members and
-    // vertices change little with the gains): each evaluation starts from the last one's.
-    let seed = Mutex::new(ActiveSet::new());
-    let objective = |kp: f64, kv: f64, floor: f64| -> Result<Option<f64>, AppError> {
-        let loops = set_loops(&request.graphs, kp, kv, spec.tau_min, settings.h_cap)?;
-        let Ok(upper) = loops.upper else { return Ok(None) };
-        let mut active = seed.lock().map_or_else(|_| ActiveSet::new(), |s| s.clone());
-        let before = active.solves;
-        let (systems, tau_min, rate) = (&loops.systems, spec.tau_min, spec.rate);
-        let found = if floor > tau_min {
-            max_set_range_end_above(systems, order, tau_min, rate, upper, floor, &mut active, &settings)?
-        } else {
-            Some(max_set_range_end(systems, order, tau_min, rate, upper, None, &mut active, &settings)?)
-        };
-        solves.fetch_add(active.solves - before, Ordering::Relaxed);
-        if let Ok(mut s) = seed.lock() {
-            s.absorb(active);
-        }
-        // Every pass above `floor` was tested, `floor` too: the value is `floor` or above.
-        Ok(found.and_then(|m| m.certified))
-    };
-    let r = search::screened_search(bound, objective, &request.search, &screen, progress)??;
-    let mut report = SearchReport::screened(&r, &request.search, &screen, OBJECTIVE, 0.0, solves.load(Ordering::Relaxed));
-    report.search_seconds = started.elapsed().as_secs_f64();
-    if let Some(s) = report.screened.as_mut() {
-        s.bound = "smallest exact delay margin of the members (no solver; no common certificate can exceed it)";
-    }
+    let (r, mut report, screening, stage_note) = staged_search(request, &settings, &screen, progress, &solves, started)?;
     let mut notes = Vec::new();
-    if r.at_box_boundary {
+    notes.extend(stage_note);
+    let at_request_boundary = on_boundary(&request.search.bounds, r.best.kp, r.best.kv);
+    if r.at_box_boundary && !at_request_boundary {
+        notes.push(format!(
+            "the best order-{order} gains lie on the boundary of the polishing box: the order-{order} optimum may lie further from the \
+             order-{SCREENING_ORDER} one"
+        ));
+    }
+    report.at_box_boundary = at_request_boundary;
+    if at_request_boundary {
         let b = &request.search.bounds;
         notes.push(format!(
             "the best gains lie on the boundary of the search box (Kp in [{}, {}], Kv in [{}, {}]): a larger box may do better (--kp-range, --kv-range)",
@@ -204,6 +211,7 @@ pub fn switching_design(
         details: None,
         at_tau: None,
         search: report,
+        screening,
         notes,
     };
     if r.best.value.is_none() {
@@ -219,6 +227,177 @@ pub fn switching_design(
     }
     recheck(request, Gains::pd(r.best.kp, r.best.kv), &settings, &mut outcome)?;
     Ok(outcome)
+}
+
+/// The search behind [`switching_design`]: at [`SCREENING_ORDER`] or below, one screened search
+/// at the design's order. Above it, the screening order searches the box; the design's order is
+/// then evaluated at its best gains (by the hierarchy it certifies at least the same delay, one
+/// solve; then the search above it), and only when it certifies [`POLISH_GAIN`] more does a
+/// polishing search at the design's order run in the box of ±[`POLISH_HALF_WIDTH`] about them
+/// (the optimum can move only when the orders differ). Returns the final result, its report,
+/// the screening stage and a note saying what ran.
+#[allow(clippy::type_complexity)]
+fn staged_search(
+    request: &SwitchingDesignRequest,
+    settings: &TvdSettings,
+    screen: &ScreenSettings,
+    progress: &(dyn Fn(Progress) + Sync),
+    solves: &AtomicUsize,
+    started: Instant,
+) -> Result<(search::ScreenedResult, SearchReport, Option<ScreeningStage>, Option<String>), AppError> {
+    let order = request.order;
+    let report_of = |r: &search::ScreenedResult, box_settings: &SearchSettings, sc: &ScreenSettings, solves: usize, since: Instant| {
+        let mut report = SearchReport::screened(r, box_settings, sc, OBJECTIVE, 0.0, solves);
+        report.search_seconds = since.elapsed().as_secs_f64();
+        if let Some(s) = report.screened.as_mut() {
+            s.bound = SET_BOUND;
+        }
+        report
+    };
+    if order <= SCREENING_ORDER {
+        let r = search_at_order(request, order, &request.search, screen, settings, progress, solves)?;
+        let report = report_of(&r, &request.search, screen, solves.load(Ordering::Relaxed), started);
+        return Ok((r, report, None, None));
+    }
+    let mut first = search_at_order(request, SCREENING_ORDER, &request.search, screen, settings, progress, solves)?;
+    let stage = ScreeningStage {
+        order: SCREENING_ORDER,
+        search: report_of(&first, &request.search, screen, solves.load(Ordering::Relaxed), started),
+    };
+    let (Some(v1), best) = (first.best.value, first.best) else {
+        // Nothing certified at the screening order: the design's order searches the whole box.
+        let since = (Instant::now(), solves.load(Ordering::Relaxed));
+        let r = search_at_order(request, order, &request.search, screen, settings, progress, solves)?;
+        let report = report_of(&r, &request.search, screen, solves.load(Ordering::Relaxed) - since.1, since.0);
+        let note = format!("the order-{SCREENING_ORDER} screening certified nothing in the box: order {order} searched it");
+        return Ok((r, report, Some(stage), Some(note)));
+    };
+    let since = (Instant::now(), solves.load(Ordering::Relaxed));
+    let seed = Mutex::new(ActiveSet::new());
+    let at_best = set_delay_above(request, order, settings, (best.kp, best.kv), v1, &seed, solves)?;
+    let gain = at_best.map(|v| v / v1 - 1.0);
+    if let Some(g) = gain.filter(|&g| g < POLISH_GAIN) {
+        first.best.value = at_best;
+        let report = report_of(&first, &request.search, screen, solves.load(Ordering::Relaxed) - since.1, since.0);
+        let note = format!(
+            "searched in two stages: the order-{SCREENING_ORDER} common functional over the box ({} evaluations, {:.1} s); at its best \
+             gains order {order} certifies {:.4} % more ({:.6} s against {v1:.6} s), below the {:.0} % that would start a polishing \
+             search at order {order} ({:.1} s)",
+            stage.search.evaluations,
+            stage.search.search_seconds,
+            100.0 * g,
+            at_best.unwrap_or(v1),
+            100.0 * POLISH_GAIN,
+            report.search_seconds
+        );
+        return Ok((first, report, Some(stage), Some(note)));
+    }
+    let polish =
+        SearchSettings { bounds: polish_box(&request.search.bounds, best.kp, best.kv), grid: 2, starts: 1, ..request.search.clone() };
+    let polish_screen = ScreenSettings { min_step: POLISH_MIN_STEP, ..screen.clone() };
+    let mut r = search_at_order(request, order, &polish, &polish_screen, settings, progress, solves)?;
+    if better_than(at_best, r.best.value) {
+        // The polish starts from the box's corners; the screening stage's best is kept if better.
+        r.best = search::Point { value: at_best, ..best };
+    }
+    let report = report_of(&r, &polish, &polish_screen, solves.load(Ordering::Relaxed) - since.1, since.0);
+    let note = format!(
+        "searched in two stages: the order-{SCREENING_ORDER} common functional over the box ({} evaluations, {:.1} s), then order \
+         {order} within ±{:.0} % of its best gains ({} evaluations, {:.1} s)",
+        stage.search.evaluations,
+        stage.search.search_seconds,
+        100.0 * POLISH_HALF_WIDTH,
+        report.evaluations,
+        report.search_seconds
+    );
+    Ok((r, report, Some(stage), Some(note)))
+}
+
+/// `a` is a value and beats `b` (or `b` has none).
+fn better_than(a: Option<f64>, b: Option<f64>) -> bool {
+    match (a, b) {
+        (Some(a), Some(b)) => a > b,
+        (Some(_), None) => true,
+        _ => false,
+    }
+}
+
+/// The first stage of a two-stage design: the order it searched the box with, and its search.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScreeningStage {
+    /// The common functional's order of this stage ([`SCREENING_ORDER`]).
+    pub order: usize,
+    /// Its search over the requested box.
+    pub search: SearchReport,
+}
+
+/// The screened search of the box `box_settings` with the order-`order` common functional as the
+/// objective and the members' smallest exact margin as the bound; counts the LMI solves.
+#[allow(clippy::too_many_arguments)]
+fn search_at_order(
+    request: &SwitchingDesignRequest,
+    order: usize,
+    box_settings: &SearchSettings,
+    screen: &ScreenSettings,
+    settings: &TvdSettings,
+    progress: &(dyn Fn(Progress) + Sync),
+    solves: &AtomicUsize,
+) -> Result<search::ScreenedResult, AppError> {
+    let spec = request.variation;
+    let bound = |kp: f64, kv: f64| -> Result<Option<f64>, AppError> {
+        Ok(set_loops(&request.graphs, kp, kv, spec.tau_min, settings.h_cap)?.upper.ok())
+    };
+    // The conditions that bound one evaluation usually bound the next (the binding members and
+    // vertices change little with the gains): each evaluation starts from the last one's.
+    let seed = Mutex::new(ActiveSet::new());
+    let objective = |kp: f64, kv: f64, floor: f64| set_delay_above(request, order, settings, (kp, kv), floor, &seed, solves);
+    search::screened_search(bound, objective, box_settings, screen, progress)?
+}
+
+/// The largest delay the order-`order` common functional certifies at `gains` when it is above
+/// `floor` (`floor = 0`: whenever certified), `None` otherwise; `seed` carries the conditions
+/// that bound one evaluation to the next, `solves` counts the LMI solves.
+fn set_delay_above(
+    request: &SwitchingDesignRequest,
+    order: usize,
+    settings: &TvdSettings,
+    (kp, kv): (f64, f64),
+    floor: f64,
+    seed: &Mutex<ActiveSet>,
+    solves: &AtomicUsize,
+) -> Result<Option<f64>, AppError> {
+    let spec = request.variation;
+    let loops = set_loops(&request.graphs, kp, kv, spec.tau_min, settings.h_cap)?;
+    let Ok(upper) = loops.upper else { return Ok(None) };
+    let mut active = seed.lock().map_or_else(|_| ActiveSet::new(), |s| s.clone());
+    let before = active.solves;
+    let (systems, tau_min, rate) = (&loops.systems, spec.tau_min, spec.rate);
+    let found = if floor > tau_min {
+        max_set_range_end_above(systems, order, tau_min, rate, upper, floor, &mut active, settings)?
+    } else {
+        Some(max_set_range_end(systems, order, tau_min, rate, upper, None, &mut active, settings)?)
+    };
+    solves.fetch_add(active.solves - before, Ordering::Relaxed);
+    if let Ok(mut s) = seed.lock() {
+        s.absorb(active);
+    }
+    // Every pass above `floor` was tested, `floor` too: the value is `floor` or above.
+    Ok(found.and_then(|m| m.certified))
+}
+
+/// The polishing box: `±POLISH_HALF_WIDTH` in `ln` about `(kp, kv)`, inside the requested box.
+fn polish_box(bounds: &SearchBox, kp: f64, kv: f64) -> SearchBox {
+    let clip = |x: f64, (lo, hi): (f64, f64)| {
+        let w = POLISH_HALF_WIDTH.exp();
+        ((x / w).max(lo), (x * w).min(hi))
+    };
+    SearchBox { kp: clip(kp, bounds.kp), kv: clip(kv, bounds.kv) }
+}
+
+/// `(kp, kv)` lies on the boundary of `bounds` (to a relative 10⁻⁹).
+fn on_boundary(bounds: &SearchBox, kp: f64, kv: f64) -> bool {
+    let at = |x: f64, (lo, hi): (f64, f64)| (x - lo).abs() <= 1e-9 * lo.abs() || (x - hi).abs() <= 1e-9 * hi.abs();
+    at(kp, bounds.kp) || at(kv, bounds.kv)
 }
 
 /// Re-checks the designed gains by the `margin --graphs` route and at the requested delay, and

@@ -799,7 +799,8 @@ def switching_design(
     dict
         ``certified``, ``gains`` (None when nothing was certified), ``tau_star`` (the switching
         delay certified at the designed gains), ``max_tau`` and ``details`` (as
-        :func:`switching_margin` at the designed gains), ``at_tau``, ``search``, ``notes``.
+        :func:`switching_margin` at the designed gains), ``at_tau``, ``search``, ``screening``
+        (above order 1: the order-1 search of the box that comes first), ``notes``.
     """
     options = {"criterion": criterion, "kp_range": kp_range, "kv_range": kv_range, "grid": grid, "starts": starts}
     text = _uuvlmi.switching_design(_graph_set(graphs), _number(tau, "tau"), _options(options))
@@ -857,7 +858,10 @@ def envelope_check(scenario: StrPath, tau: float | None = None, order: int | Non
     dict
         ``certified``, ``failed`` (``delay``, ``residual``, ``heading``, ``envelope``, ``thrust``
         or ``None``), ``reason``, ``envelope``, ``ultimate_bound``, ``residual``, ``assumptions``,
-        ``covers``, ``not_covered``, ...
+        ``covers``, ``not_covered``; when refused by ``envelope``, ``residual_at_failure`` (its
+        terms: ``inertia``, ``model_error``, ``current``, ``uncancelled``) and
+        ``velocity_per_unit_residual``; ``sector`` or ``sector_refusal`` (the sector certificate
+        tried after a refusal by ``envelope``), ...
     """
     if not isinstance(scenario, (str, os.PathLike)):
         raise ValueError(f"scenario: expected the path of a scenario file, got {type(scenario).__name__}")

@@ -56,6 +56,39 @@ fn designed_set_gains_reach_their_delay_below_every_member() {
     assert!(tau_star >= at_paper * (1.0 - 2.0 * SET_REL_TOL), "designed {tau_star} < paper gains {at_paper}");
 }
 
+/// Above order 1 the design runs in two stages: the order-1 search of the box is reported as
+/// `screening`, and the design's order is never worse than the screening stage's best value (the
+/// hierarchy: order 2 certifies what order 1 does at the same gains), solved and verified at its
+/// delay directly, and below every member's exact margin.
+#[test]
+fn a_high_order_set_design_screens_at_order_one_and_is_never_worse() {
+    let graphs = path_three();
+    // A small box keeps the test short (each order-2 solve over three graphs takes a while).
+    let options = DesignOptions {
+        criterion: Some("bessel-legendre:2".into()),
+        kp_range: (1.0, 2.0),
+        kv_range: (2.0, 4.0),
+        ..DesignOptions::default()
+    };
+    let out = switching_design(&SwitchingDesignRequest::new(graphs.clone(), 0.2, &options).unwrap(), &|_| {}).unwrap();
+    let stage = out.screening.as_ref().expect("a screening stage at order 2");
+    assert_eq!(stage.order, 1);
+    let screened = stage.search.best.value.expect("order 1 certifies a delay on path-three");
+    let tau_star = out.tau_star.expect("a certified switching delay");
+    assert!(tau_star >= screened * (1.0 - 2.0 * SET_REL_TOL), "order 2 at the design {tau_star} < order 1's best {screened}");
+    let gains = out.gains.clone().unwrap();
+    // One order-2 solve at tau* itself, verified (not the search's own route).
+    let systems: Vec<_> = graphs.iter().map(|g| tracking_all_outputs(&g.1, gains.kp, gains.kv).unwrap()).collect();
+    let range = DelayRange::new(0.0, tau_star, RateBound::Bounded(0.0)).unwrap();
+    assert!(check_common(&systems, 2, &range, &set_settings()).unwrap().certified);
+    let exact_min = graphs
+        .iter()
+        .map(|g| uuvlmi::tracking_exact_margin(&g.1, gains.kp, gains.kv).unwrap().max_tau().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(tau_star < exact_min, "{tau_star} vs {exact_min}");
+    assert!(out.notes.iter().any(|n| n.contains("two stages")), "{:?}", out.notes);
+}
+
 /// The CLI writes the gains file only when the required delay is certified: above the smallest
 /// exact margin it cannot be (exit 1, no file).
 #[test]
