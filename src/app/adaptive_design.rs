@@ -2,9 +2,9 @@
 //! default, `P′A + AᵀP′ = −I`) chosen for the smallest certified ultimate position bound of the
 //! adaptive loop (53) at τ ([`crate::app::adaptive`], docs/adaptive.md#design).
 //!
-//! The search reuses [`crate::search::search`] (log grid, then Nelder–Mead on the logs) three
+//! The search reuses `crate::search::search` (log grid, then Nelder–Mead on the logs) three
 //! times on a cheap screen of the certificate — one SDP solve (two when its optimum lands far
-//! from 1, see [`crate::adaptive::certificate::T_WINDOW`]): the bound of the axis with the larger
+//! from 1, see `crate::adaptive::certificate::T_WINDOW`): the bound of the axis with the larger
 //! inputs at `α = 0.85 σ` ([`crate::adaptive::best_bound`]'s scale), no stability solve, no α
 //! search:
 //! 1. (Kp, Kv) with the paper's update law, only where the nominal loop's exact delay margin is at

@@ -41,7 +41,7 @@ pub trait Criterion: Send + Sync + std::fmt::Debug {
     fn objective_name(&self) -> &'static str;
     /// The design objective at (Kp, Kv): a certified delay or margin, `None` when nothing is.
     fn objective(&self, graph: &Graph, kp: f64, kv: f64, request: &DesignRequest) -> Result<Option<f64>, AppError>;
-    /// Whether the screened search ([`crate::search::screened_search`]) applies.
+    /// Whether the screened search (`crate::search::screened_search`) applies.
     fn supports_screened(&self) -> bool {
         false
     }

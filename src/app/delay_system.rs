@@ -2,7 +2,7 @@
 //! `ẋ = A x + A_d x(t − h)`, and optionally its Bessel–Legendre certificates
 //! (`uuvlmi delay-system`): the largest certified delay from 0 per order, the certified
 //! sub-interval of every stability window when there is more than the first one or the system is
-//! unstable at `h = 0` ([`crate::lkf`]), or with a delay `tau` the verdicts at that delay
+//! unstable at `h = 0` (`crate::lkf`), or with a delay `tau` the verdicts at that delay
 //! alone.
 
 use serde::Serialize;
@@ -30,7 +30,7 @@ pub struct DelaySystemRequest {
     pub tau: Option<f64>,
     /// Write every SDP solved to this directory (SDPA format, `--export-sdpa`).
     pub export_sdpa: Option<std::path::PathBuf>,
-    /// Also the largest certified upper bound of a time-varying delay ([`crate::varying`]; orders
+    /// Also the largest certified upper bound of a time-varying delay (`crate::varying`; orders
     /// `0..=order`, order 1 when none is given).
     pub time_varying: Option<VariationSpec>,
     /// With `time_varying`: search delay profiles for counterexamples at 0.95 of the highest
@@ -88,7 +88,7 @@ impl DelaySystemRequest {
     }
 
     /// Whether the LMIs are solved on balanced data (the default) or on the data as given
-    /// ([`crate::lkf`]; certificates are verified on the data as given either way).
+    /// (`crate::lkf`; certificates are verified on the data as given either way).
     pub fn with_balance(mut self, balance: bool) -> Self {
         self.lkf.balance = balance;
         self
@@ -124,7 +124,7 @@ impl Serialize for LmiData {
     }
 }
 
-/// The balancing the LKF LMIs were solved with ([`crate::lkf`]); the time unit of the LMI at
+/// The balancing the LKF LMIs were solved with (`crate::lkf`); the time unit of the LMI at
 /// delay `h` is `time_scale` (`delay`: `s = h`).
 #[derive(Debug, Clone, Serialize)]
 pub struct BalancingReport {
@@ -177,7 +177,7 @@ pub struct DelaySystemOutcome {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<OrderReport>>,
     /// With an order, when the system is unstable at `h = 0` or has more than one stability
-    /// window: `[order][window]` ([`crate::lkf`]).
+    /// window: `[order][window]` (`crate::lkf`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre_windows: Option<Vec<Vec<WindowReport>>>,
     /// With a delay `tau`: the verdicts at that delay (the searches are not run).

@@ -1,5 +1,5 @@
 //! `check --criterion envelope`: the operating-envelope certificate of the paper's adaptive
-//! loop on the real vehicle ([`crate::robust`], docs/robustness.md), from a scenario that
+//! loop on the real vehicle (`crate::robust`, docs/robustness.md), from a scenario that
 //! states the model error (`uncertainty`), the current (`current_max`) and the thrust limits
 //! (`thrust_limit`, else the vehicle file's `thrust_max`).
 

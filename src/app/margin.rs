@@ -100,7 +100,7 @@ pub struct MarginRequest {
     pub skipped: Vec<Skipped>,
     /// Write every SDP solved to this directory (SDPA format, `--export-sdpa`).
     pub export_sdpa: Option<std::path::PathBuf>,
-    /// Also the largest certified upper bound of a time-varying delay ([`crate::varying`]).
+    /// Also the largest certified upper bound of a time-varying delay (`crate::varying`).
     pub time_varying: Option<VariationSpec>,
     /// Also sampled, delayed and lost measurements ([`crate::varying::DelayRange::sampled`]).
     pub sampling: Option<SamplingSpec>,

@@ -7,9 +7,9 @@
 //! "peak_omega", "effort_weight", "omega_bound", "evaluations"}, "stable", "notes"}`.
 //! `l2_gain.exact` is `null` when the loop is not exponentially stable at τ (the gain is
 //! infinite). `decay_rate.certified` is the largest decay rate a verified Bessel–Legendre
-//! certificate of the requested `order` proves ([`crate::lkf`], with its LMI
+//! certificate of the requested `order` proves (`crate::lkf`, with its LMI
 //! `solves`); `null` when none certifies (or τ = 0). `l2_gain.certified` is the smallest L2 gain
-//! a verified certificate of that order proves ([`crate::lkf`]).
+//! a verified certificate of that order proves (`crate::lkf`).
 
 use serde::Serialize;
 
@@ -43,7 +43,7 @@ pub const DEFAULT_PERFORMANCE_ORDER: usize = 2;
 
 impl PerformanceRequest {
     /// Validates the request: `order` defaults to [`DEFAULT_PERFORMANCE_ORDER`]; refuses integral
-    /// action, τ < 0, β outside \[0, 10⁶\] and more than [`MAX_PERFORMANCE_VEHICLES`] vehicles.
+    /// action, τ < 0, β outside \[0, 10⁶\] and more than `MAX_PERFORMANCE_VEHICLES` vehicles.
     pub fn new(graph: Graph, gains: Gains, tau: f64, effort_weight: f64, order: Option<usize>) -> Result<Self, AppError> {
         let order = order.unwrap_or(DEFAULT_PERFORMANCE_ORDER);
         if order > 3 {

@@ -5,7 +5,7 @@
 //! the scenario's initial state (a non-empty envelope containing it).
 //!
 //! The update law (r, ρ1, ρ2) and the cancellation fraction are the scenario's. The search is
-//! [`crate::search::search`] (a log grid of [`GRID`]² points, then Nelder–Mead on the logs from
+//! `crate::search::search` (a log grid of [`GRID`]² points, then Nelder–Mead on the logs from
 //! the best one) on the certificate itself: every value it reports is a full envelope
 //! certificate at those gains. Points whose nominal loop has an exact delay margin at or below τ
 //! are skipped without a solve (the adaptive loop contains the nominal one, so no envelope is

@@ -142,7 +142,7 @@ pub struct SwitchingRequest {
     pub order: usize,
     /// How the delay varies: `τ(t) ∈ [tau_min, τ2]` and its rate bound.
     pub variation: VariationSpec,
-    /// Also the smallest certified average dwell time at this constant delay ([`crate::varying`],
+    /// Also the smallest certified average dwell time at this constant delay (`crate::varying`,
     /// at the highest order).
     pub dwell_at: Option<f64>,
     /// Also search switching signals for a counterexample ([`crate::falsify`]): at
@@ -223,7 +223,7 @@ pub struct SwitchingDetails {
     /// is another relabelled is not one: a common functional must hold for both orderings.
     pub duplicates: Vec<String>,
     /// Solves per order: a test solves only the derivative conditions kept so far, and again
-    /// with more when its point violates others ([`crate::varying`]).
+    /// with more when its point violates others (`crate::varying`).
     pub solves: Vec<usize>,
     /// Derivative conditions `(member, vertex)` kept at the end, of members × vertices.
     pub conditions_kept: usize,

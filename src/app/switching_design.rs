@@ -2,7 +2,7 @@
 //! member, maximizing the delay certified for arbitrary switching among them by one common
 //! Bessel–Legendre functional ([`crate::varying::tvd_problem_common`]).
 //!
-//! The search is `design`'s screened search ([`crate::search::screened_search`]) with the set's
+//! The search is `design`'s screened search (`crate::search::screened_search`) with the set's
 //! quantities in place of one graph's: the bound is the smallest exact stability-window end of
 //! the members (no common certificate can exceed it, and it needs no solver), the objective the
 //! common functional's largest certified delay, asked only whether it beats the incumbent.

@@ -34,7 +34,7 @@ pub struct SystemPerformanceRequest {
 
 impl SystemPerformanceRequest {
     /// Validates the request: `tau` is required (≥ 0), `order` defaults to
-    /// [`DEFAULT_PERFORMANCE_ORDER`], and at most [`MAX_PERFORMANCE_STATES`] states are taken.
+    /// [`DEFAULT_PERFORMANCE_ORDER`], and at most `MAX_PERFORMANCE_STATES` states are taken.
     pub fn new(system: DelaySystem, tau: Option<f64>, order: Option<usize>) -> Result<Self, AppError> {
         let Some(tau) = tau else {
             return Err(AppError::invalid("tau", "the performance analysis is at one delay: give --tau H (H >= 0)"));

@@ -1,4 +1,4 @@
-//! Time-varying, interval and sampled delays ([`crate::varying`]) for `delay-system` and `margin`:
+//! Time-varying, interval and sampled delays (`crate::varying`) for `delay-system` and `margin`:
 //! validated specifications, and the JSON they add.
 //!
 //! JSON: `max_tau.time_varying = {"mu": number|null, "rate": "bounded"|"unknown", "tau_min",

@@ -82,7 +82,7 @@ impl Schedule {
 pub struct ScheduleSummary {
     /// How many switches the signal makes.
     pub switches: usize,
-    /// The shortest dwell between two switches [s] (`None` without switches).
+    /// The shortest dwell between two switches \[s\] (`None` without switches).
     pub shortest_dwell: Option<f64>,
     /// The members (indices into the set) it visits.
     pub members: Vec<usize>,
@@ -93,11 +93,11 @@ pub struct ScheduleSummary {
 /// What the search found at one delay.
 #[derive(Clone, Debug, Serialize)]
 pub struct SwitchingFalsification {
-    /// The delay [s].
+    /// The delay \[s\].
     pub tau: f64,
-    /// The shortest dwell between switches allowed in the draws [s].
+    /// The shortest dwell between switches allowed in the draws \[s\].
     pub min_dwell: f64,
-    /// The largest fitted growth rate [1/s] and the signal that gave it.
+    /// The largest fitted growth rate \[1/s\] and the signal that gave it.
     pub max_growth: f64,
     /// The signal with the largest growth rate.
     pub worst: ScheduleSummary,
@@ -105,11 +105,11 @@ pub struct SwitchingFalsification {
     pub diverged: bool,
     /// How many signals were simulated.
     pub simulations: usize,
-    /// The growth rate [1/s] above which a run counts as diverging.
+    /// The growth rate \[1/s\] above which a run counts as diverging.
     pub growth_threshold: f64,
-    /// Length of each simulation [s].
+    /// Length of each simulation \[s\].
     pub duration: f64,
-    /// Step of each simulation [s].
+    /// Step of each simulation \[s\].
     pub dt: f64,
 }
 

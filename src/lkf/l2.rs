@@ -37,7 +37,7 @@ pub struct CertifiedL2 {
     pub solver_gamma_squared: Option<f64>,
     /// The relative increase of γ² that verified.
     pub backoff: Option<f64>,
-    /// The margin ε of the LMIs ([`L2_MARGIN`]).
+    /// The margin ε of the LMIs (`L2_MARGIN`).
     pub margin: f64,
     /// LMI solves: the optimization of γ² and each fixed-γ² check tried.
     pub solves: usize,

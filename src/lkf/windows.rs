@@ -45,9 +45,9 @@ pub(super) const WINDOW_SCAN_POINTS: usize = 7;
 /// which the windows are established.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct WindowBracket {
-    /// The window's lower end [s].
+    /// The window's lower end \[s\].
     pub lo: f64,
-    /// The window's upper end [s].
+    /// The window's upper end \[s\].
     pub hi: f64,
     /// `hi` is a cap, not a crossing delay.
     pub capped: bool,

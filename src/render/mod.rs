@@ -26,7 +26,7 @@ pub trait Render: Serialize {
 }
 
 /// The `--json` form: one pretty-printed object and a newline, its first key `version` (the
-/// software's, [`VERSION`]) before the outcome's own keys. Python's dictionaries are this text.
+/// software's, `VERSION`) before the outcome's own keys. Python's dictionaries are this text.
 pub fn json<T: Serialize + ?Sized>(outcome: &T) -> Result<String, serde_json::Error> {
     Ok(serde_json::to_string_pretty(&Versioned { version: VERSION, outcome })? + "\n")
 }

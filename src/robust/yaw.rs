@@ -27,7 +27,7 @@ pub struct YawBound {
     pub yaw_accel: f64,
     /// The α of the verified LMI, `V̇ ≤ −α (V − 1)` [1/s] (0 for a loop at rest).
     pub alpha: f64,
-    /// The LMI margin ([`YAW_MARGIN`]).
+    /// The LMI margin (`YAW_MARGIN`).
     pub margin: f64,
 }
 

@@ -43,7 +43,7 @@ impl Default for SearchBox {
     }
 }
 
-/// Settings of [`search`].
+/// Settings of `search`.
 #[derive(Debug, Clone)]
 pub struct SearchSettings {
     /// The box searched.
@@ -118,7 +118,7 @@ pub struct Refinement {
     pub converged: bool,
 }
 
-/// What [`search`] found.
+/// What `search` found.
 #[derive(Debug, Clone)]
 pub struct SearchResult {
     /// The best point of the grid and of the refinements.
@@ -236,7 +236,7 @@ fn run<E: Send>(
     Ok(SearchResult { best, grid, refinements, evaluations, at_box_boundary })
 }
 
-/// Settings of the objective stage of [`screened_search`] (the screening uses the
+/// Settings of the objective stage of `screened_search` (the screening uses the
 /// [`SearchSettings`]).
 #[derive(Debug, Clone)]
 pub struct ScreenSettings {
@@ -256,12 +256,12 @@ impl Default for ScreenSettings {
     }
 }
 
-/// What [`screened_search`] found.
+/// What `screened_search` found.
 #[derive(Debug, Clone)]
 pub struct ScreenedResult {
     /// The best point: its value is the objective (never the bound).
     pub best: Point,
-    /// The screening: the full [`search`] run on the bound (its points' values are bounds).
+    /// The screening: the full `search` run on the bound (its points' values are bounds).
     pub screen: SearchResult,
     /// The objective at the screening's Nelder–Mead end points, best bound first (`None`: not
     /// certified above the incumbent, or skipped because its bound was not above it).

@@ -101,7 +101,7 @@ impl Topology {
     }
 
     /// The distinct graphs: for each graph its class (0, 1, … in order of first appearance),
-    /// and the first graph of each class. `None` beyond [`MAX_TOPOLOGY_GRAPHS`] classes (so a
+    /// and the first graph of each class. `None` beyond `MAX_TOPOLOGY_GRAPHS` classes (so a
     /// long schedule of different graphs costs at most that many comparisons per entry).
     pub fn classes(&self) -> Option<(Vec<usize>, Vec<usize>)> {
         let (mut class, mut firsts) = (Vec::with_capacity(self.graphs.len()), Vec::<usize>::new());

@@ -46,11 +46,11 @@ impl Default for DwellSettings {
 /// One decay rate's result.
 #[derive(Clone, Debug, Serialize)]
 pub struct DwellPoint {
-    /// The decay rate α [1/s].
+    /// The decay rate α \[1/s\].
     pub alpha: f64,
     /// The smallest `μ` certified (`None`: not even `mu_max`).
     pub mu: Option<f64>,
-    /// `ln μ / (2α)` [s].
+    /// `ln μ / (2α)` \[s\].
     pub dwell_time: Option<f64>,
     /// LMI solves spent at this α.
     pub solves: usize,

@@ -64,7 +64,7 @@ pub fn check_constant_delay(system: &LkfSystem, order: usize, h: f64, settings: 
 
 /// The certified decay rate at a constant delay `τ > 0`: the constant-delay functional on the
 /// α-shifted loop ([`crate::lkf::BesselLegendre::certified_decay_rate`]), and when it does not certify near the exact
-/// rate at a small delay ([`is_small_delay`]), also the range functional on `[0, τ]` of any rate
+/// rate at a small delay (`is_small_delay`), also the range functional on `[0, τ]` of any rate
 /// with one certificate for both ends of the shift (the larger certified α is kept). Why that proves decay α at τ: with `x_α = e^{αt} x`, a delay
 /// `τ(t) ∈ [0, τ]` gives `ẋ_α = (A + αI) x_α + e^{α τ(t)} B_d C x_α(t − τ(t))`, whose delayed
 /// gain lies between `B_d` and `e^{ατ} B_d`. The range LMI is matrix-convex in `B_d` (its

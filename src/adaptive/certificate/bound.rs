@@ -15,7 +15,7 @@ use crate::lkf::LkfError;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Verification {
-    /// The search's own solve at the best α (stopped at a relative gap of [`SEARCH_GAP_REL`](super::SEARCH_GAP_REL),
+    /// The search's own solve at the best α (stopped at a relative gap of `SEARCH_GAP_REL`,
     /// so strictly inside the feasible set) passed the independent check.
     SearchPoint,
     /// Re-solved with `t` fixed slightly above the search's optimum (`backoff`).
@@ -40,7 +40,7 @@ pub struct AxisBound {
     pub position: Vec<f64>,
     /// `lim sup |e_v,i|` on this axis [m/s], per vehicle, at the verified point.
     pub velocity: Vec<f64>,
-    /// The LMI margin ε ([`BOUND_MARGIN`]).
+    /// The LMI margin ε (`BOUND_MARGIN`).
     pub margin: f64,
     /// SDP solves of this axis's bound (search and verification; 0 when transferred).
     pub solves: usize,

@@ -31,7 +31,7 @@ const MAX_BRACKET_MOVES: usize = 4;
 ///
 /// `scale`: the loop's expected decay rate `σ` (e.g. the nominal loop's exact decay rate, capped
 /// by the leakage `ρ1`); the search starts at `SCALED_ALPHA_START` `× σ` and takes
-/// `SCALED_ALPHA_STEPS` step. `None`: from [`ALPHA_START`], `ALPHA_STEPS` steps.
+/// `SCALED_ALPHA_STEPS` step. `None`: from `ALPHA_START`, `ALPHA_STEPS` steps.
 pub fn best_bound(
     axis: &AugmentedAxis,
     basis: &BasisBox,

@@ -148,7 +148,7 @@ pub fn bound_at_alpha(
 pub struct BoundOptions {
     /// How the LMIs are posed.
     pub form: Form,
-    /// Stop at [`SEARCH_GAP_REL`] / [`SEARCH_FEAS`] when the solver's own tolerances are
+    /// Stop at `SEARCH_GAP_REL` / `SEARCH_FEAS` when the solver's own tolerances are
     /// tighter (`false`: the solver's settings as given, e.g. a reference solve).
     pub search_tolerances: bool,
 }

@@ -19,7 +19,7 @@ pub struct StabilityCheck {
     pub tau: f64,
     /// How many vertices φ's box has (a degenerate side counted once).
     pub vertices: usize,
-    /// The LMI margin ε ([`STABILITY_MARGIN`]).
+    /// The LMI margin ε (`STABILITY_MARGIN`).
     pub margin: f64,
     /// True exactly when the `lmi` crate's independent check accepted the point.
     pub certified: bool,

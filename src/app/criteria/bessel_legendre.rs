@@ -1,5 +1,5 @@
 //! The Bessel–Legendre Lyapunov–Krasovskii functional of order N on the nominal tracking loop
-//! (W̃ = 0: target acceleration known or perfectly estimated), [`crate::lkf`].
+//! (W̃ = 0: target acceleration known or perfectly estimated), `crate::lkf`.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;

@@ -2,8 +2,8 @@
 //! for a graph and a required delay, complete the gains file, re-check it, report the delay
 //! bounds of the designed gains (`uuvlmi design`).
 //!
-//! The search is [`crate::search::search`] (a log grid over the box, then Nelder–Mead on the
-//! log-gains; deterministic) or, for Bessel–Legendre, [`crate::search::screened_search`] (the
+//! The search is `crate::search::search` (a log grid over the box, then Nelder–Mead on the
+//! log-gains; deterministic) or, for Bessel–Legendre, `crate::search::screened_search` (the
 //! exact margin screens the box, the LKF is solved only near its best points).
 
 mod report;

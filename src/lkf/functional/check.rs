@@ -41,7 +41,7 @@ pub struct LkfCheck {
     pub balanced: Option<BalancedSolve>,
 }
 
-/// The balanced solve behind an [`LkfCheck`] ([`crate::lkf::balance`]).
+/// The balanced solve behind an [`LkfCheck`] (`crate::lkf::balance`).
 #[derive(Clone, Debug)]
 pub struct BalancedSolve {
     /// The time and state scaling applied before the solve.
@@ -52,7 +52,7 @@ pub struct BalancedSolve {
     pub verdict: Verdict,
     /// The margin of the balanced LMI whose point was mapped (`ε`, or smaller after a stall).
     pub margin: f64,
-    /// Solves of the balanced LMI (1 + retries after stalls, [`BALANCED_RETRY_MARGINS`]).
+    /// Solves of the balanced LMI (1 + retries after stalls, `BALANCED_RETRY_MARGINS`).
     pub solves: usize,
     /// The factor applied to the mapped certificate so that it has the margin `ε` on the user's
     /// data: `κ` ([`Balancing::margin_rescale`]) times `ε / margin`.

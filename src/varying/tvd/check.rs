@@ -21,7 +21,7 @@ pub struct TvdCheck {
     pub certified: bool,
     /// The `lmi` crate's verdict on the returned point.
     pub verdict: Verdict,
-    /// Wall time of the solve and the check [s].
+    /// Wall time of the solve and the check \[s\].
     pub seconds: f64,
     /// The solver's point.
     pub solution: Solution,

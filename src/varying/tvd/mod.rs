@@ -127,7 +127,7 @@ pub enum TvdError {
         /// The first system's delayed-output dimension.
         m0: usize,
     },
-    /// The Bessel–Legendre order is above [`MAX_ORDER`].
+    /// The Bessel–Legendre order is above `MAX_ORDER`.
     #[error("order {0} must be 0, 1, 2 or 3")]
     InvalidOrder(usize),
     /// An error of the constant-delay machinery (settings, system, exact margin).

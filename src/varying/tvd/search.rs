@@ -289,7 +289,7 @@ impl TimeVaryingReport {
 }
 
 /// [`max_certified_range_end`] for every order up to `max_order`, bracketed by the exact analysis
-/// `report` of the constant-delay system ([`upper_bracket`]).
+/// `report` of the constant-delay system (`upper_bracket`).
 pub fn time_varying_hierarchy(
     system: &LkfSystem,
     max_order: usize,
