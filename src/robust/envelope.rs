@@ -669,7 +669,7 @@ impl EnvelopeProblem {
                 // The commanded acceleration from the loop's own rows (not the sector's centre,
                 // which is the plant's): per axis, then √2 for the 2-D norm.
                 let Some(u) = commanded_accel_peak(x, &basis, i, |g| peak(g, level)) else { return singular() };
-                accel = max_or_nan(accel, std::f64::consts::SQRT_2 * u);
+                accel = max_or_nan(accel, u.hypot(u));
             }
             let implied = Envelope { speed: self.target_speed + velocity, yaw_rate: heading.yaw_rate, accel, yaw_accel: heading.yaw_accel };
             let inside = implied.speed < env.speed.max(f64::MIN_POSITIVE) * (1.0 + 1e-12)

@@ -194,7 +194,8 @@ mod tests {
         let plain = worst(&best_bound(&axis, &basis, inputs, 0, Some(0.5), &solver).unwrap().unwrap());
         let zero = worst(&AxisBound::with_sector(&axis, &basis, inputs, 0.0, 0, Some(0.5), &solver).unwrap().unwrap());
         let ratio = zero / plain;
-        assert!((std::f64::consts::SQRT_2 * 0.97..=std::f64::consts::SQRT_2 * 1.1).contains(&ratio), "{zero} / {plain} = {ratio}");
+        let two_axes = 1f64.hypot(1.0); // ‖(1, 1)‖: the budget shared by both axes
+        assert!((two_axes * 0.97..=two_axes * 1.1).contains(&ratio), "{zero} / {plain} = {ratio}");
         let some = worst(&AxisBound::with_sector(&axis, &basis, inputs, 0.2, 0, Some(0.5), &solver).unwrap().unwrap());
         assert!(some >= zero * (1.0 - 1e-3), "{some} < {zero}");
         assert!(AxisBound::with_sector(&axis, &basis, inputs, 100.0, 0, Some(0.5), &solver).unwrap().is_none());
