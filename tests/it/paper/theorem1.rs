@@ -83,10 +83,13 @@ proptest! {
         let full = theorem1::search_weights(&g, kp, kv, &WeightSearchSettings { formulation: WeightFormulation::Full, ..Default::default() }).unwrap();
         let reduced = theorem1::search_weights(&g, kp, kv, &settings).unwrap();
         let (tf, tr) = (full.margin.unwrap(), reduced.margin.unwrap());
-        // Absolute 5e-8: each solve's optimum is accurate to Clarabel's gap and feasibility
-        // tolerances (1e-8 each) on the O(1) normalization P0 ⪯ I, and two solves may err in
-        // opposite directions (a recorded case differs by 2.3e-8 at t = 3.3e-3).
-        prop_assert!((tf - tr).abs() <= OPT_TOL * tf.abs().max(tr.abs()).max(1e-3) + 5e-8, "full t = {} vs reduced t = {}", tf, tr);
+        // Absolute 5e-8 ‖E‖_F: each solve's optimum is accurate to Clarabel's gap and
+        // feasibility tolerances (1e-8 each), which are relative to the data's scale (P0 ⪯ I
+        // is O(1), but PE + E'P carries ‖E‖), and two solves may err in opposite directions
+        // (recorded cases: 2.3e-8 at t = 3.3e-3; 1.4e-7 at t = 4.4e-3 on a heavy graph).
+        let e_norm = theorem1::error_matrix(&g, kp, kv).norm().max(1.0);
+        prop_assert!((tf - tr).abs() <= OPT_TOL * tf.abs().max(tr.abs()).max(1e-3) + 5e-8 * e_norm,
+            "full t = {} vs reduced t = {} (‖E‖_F = {})", tf, tr, e_norm);
         // Within a factor 10 of the required margin the two solves may fall either side of it.
         prop_assume!(tf.min(tr) > 10.0 * settings.min_margin || tf.max(tr) < 0.1 * settings.min_margin);
         if tf.max(tr) < 0.1 * settings.min_margin {
@@ -99,7 +102,7 @@ proptest! {
         // the unknown P0 (normalized to P0 ≤ I) is multiplied by E, so the margin the solver
         // reports can exceed the rebuilt one by about 1e-8 ‖E‖ (a recorded case: 1.1e-7 at
         // ‖E‖_F ≈ 13). P > t I involves no data: the O(1) normalization alone.
-        let e_scale = theorem1::error_matrix(&g, kp, kv).norm().max(1.0);
+        let e_scale = e_norm;
         let (lyap_tol, p_tol) = (1e-7 * e_scale, 1e-7);
         for (name, s) in [("full", &full), ("reduced", &reduced)] {
             let ev = theorem1::evaluate(&g, kp, kv, &s.p0);
