@@ -73,7 +73,8 @@ pub struct AugmentedAxis {
     pub n: usize,
     /// Basis functions of this axis.
     pub m: usize,
-    /// The detection delay τ \[s\].
+    /// The delay τ \[s\] at which the delayed output is read (the functionals' delay): the
+    /// update law's own τ unless [`AugmentedAxis::read_at`] moved it.
     pub tau: f64,
     /// `A(φ)`, the undelayed state matrix.
     pub a: Affine,
@@ -157,6 +158,13 @@ impl AugmentedAxis {
         let a = Affine { constant: a0, ..grow_affine(&self.a, nx + n, nx + n) };
         let bd = Affine { constant: bd0, ..grow_affine(&self.bd, nx + n, mi) };
         AugmentedAxis { c, bf: grow_affine(&self.bf, nx + n, self.bf.constant.ncols()), a, bd, ki, ..self }
+    }
+
+    /// The same loop (its update law's `τ r` terms unchanged) with the delayed output read at
+    /// `h` instead of the law's `τ`: the functionals' delay, when the real delay varies about `h`
+    /// and the difference is a bounded input (docs/robustness.md#a-time-varying-delay).
+    pub fn read_at(self, h: f64) -> AugmentedAxis {
+        AugmentedAxis { tau: h, ..self }
     }
 
     /// State dimension `2n + n m` (`+ n` integrators with [`AugmentedAxis::with_integral`]).

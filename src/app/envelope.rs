@@ -45,6 +45,66 @@ pub struct Assumptions {
     pub target_speed_m_s: f64,
     /// The fraction of the modelled damping and Coriolis forces cancelled (1: the paper's law).
     pub cancellation: f64,
+    /// The delays covered.
+    pub delay: DelayCovered,
+}
+
+/// The delays the certificate covers: one constant `τ`, or every `τ(t)` in `[tau_min, tau_max]`
+/// however it varies (docs/robustness.md#a-time-varying-delay).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct DelayCovered {
+    /// `constant`, or the scenario's profile kind (`sampled`, `random`, …).
+    pub kind: &'static str,
+    /// The smallest delay \[s\].
+    pub tau_min: f64,
+    /// The largest delay \[s\].
+    pub tau_max: f64,
+    /// The update law's `τ` (its `τ r` terms and the bound on `δ`): the largest delay \[s\].
+    pub law_tau: f64,
+    /// The functional's delay `h` \[s\], the middle of the range.
+    pub reference: f64,
+    /// `sup |τ(t) − h|` \[s\] (0 for a constant delay).
+    pub deviation: f64,
+}
+
+impl DelayCovered {
+    /// The scenario's delay, or the constant `tau` when given (refused for a scenario whose
+    /// delay varies, unless it is the range's top, the update law's own `τ`).
+    fn of(scenario: &Scenario, tau: Option<f64>) -> Result<DelayCovered, AppError> {
+        let varying = scenario.delay.as_ref().filter(|p| !matches!(p, crate::sim::DelayProfile::Constant { .. }));
+        let Some(profile) = varying else {
+            let tau = tau.unwrap_or(scenario.tau);
+            return Ok(DelayCovered { kind: "constant", tau_min: tau, tau_max: tau, law_tau: tau, reference: tau, deviation: 0.0 });
+        };
+        let (lo, hi) = profile.bounds();
+        if let Some(t) = tau.filter(|t| *t != scenario.tau) {
+            return Err(AppError::invalid(
+                "tau",
+                format!(
+                    "this scenario's delay is {} between {} and {} s, and the certificate covers that range; a constant tau = {} would be another loop: remove `delay` from the scenario to certify a constant delay",
+                    profile.kind(),
+                    crate::report::number(lo),
+                    crate::report::number(hi),
+                    crate::report::number(t)
+                ),
+            ));
+        }
+        let reference = 0.5 * (lo + hi);
+        Ok(DelayCovered { kind: profile.kind(), tau_min: lo, tau_max: hi, law_tau: scenario.tau, reference, deviation: 0.5 * (hi - lo) })
+    }
+
+    /// What the certificate covers of the delay, in words.
+    fn covers(&self) -> String {
+        match self.deviation > 0.0 {
+            false => "constant delay tau".to_string(),
+            true => format!(
+                "every delay tau(t) in [{}, {}] s however it varies ({} profile: sampled packets, losses and jumps included)",
+                crate::report::number(self.tau_min),
+                crate::report::number(self.tau_max),
+                self.kind
+            ),
+        }
+    }
 }
 
 /// `wrap(a)` into `[−π, π)`.
@@ -70,19 +130,9 @@ impl EnvelopeRequest {
                 "the envelope certificate covers the paper's adaptive loop (law theorem2, estimator adaptive); this scenario runs another",
             ));
         }
-        // The certificate is for one constant delay and one graph: a scenario whose delay varies
-        // or whose topology switches is outside what it proves (refused, not certified wrongly).
-        if let Some(profile) = scenario.delay.as_ref().filter(|p| !matches!(p, crate::sim::DelayProfile::Constant { .. })) {
-            return Err(AppError::invalid(
-                "delay",
-                format!(
-                    "the envelope certificate covers a constant delay; this scenario's delay is {} (between {} and {} s): simulate it with --monte-carlo, or certify the nominal loop's time-varying delay with margin --mu",
-                    profile.kind(),
-                    profile.bounds().0,
-                    profile.bounds().1
-                ),
-            ));
-        }
+        // The certificate is for one graph: a scenario whose topology switches is outside what
+        // it proves (refused, not certified wrongly). A delay that varies is covered by its range.
+        let delay = DelayCovered::of(&scenario, tau)?;
         if scenario.topology.is_some() {
             return Err(AppError::invalid(
                 "topology",
@@ -91,7 +141,7 @@ impl EnvelopeRequest {
         }
         let graph = graph.unwrap_or_else(|| scenario.graph.clone());
         let gains = gains.unwrap_or_else(|| scenario.gains.clone());
-        let tau = tau.unwrap_or(scenario.tau);
+        let tau = delay.law_tau;
         let adaptive = AdaptiveRequest::new(graph, &gains, tau, order, Some((&scenario, source.clone())), None)?;
         let n = adaptive.graph.n();
         let target = &scenario.target;
@@ -111,7 +161,7 @@ impl EnvelopeRequest {
             .iter()
             .enumerate()
             .map(|(k, (t, m))| EnvelopeAxis {
-                axis: adaptive.axis(*m, tau),
+                axis: adaptive.axis(*m, tau).read_at(delay.reference),
                 basis: t.basis_box.clone(),
                 target: t.inputs,
                 initial: initial_axis(k, adaptive.axis(*m, tau).dim()),
@@ -136,6 +186,7 @@ impl EnvelopeRequest {
             heading_initial,
             thrust,
             cancellation: scenario.cancellation,
+            delay_deviation: delay.deviation,
         };
         let assumptions = Assumptions {
             uncertainty: scenario.uncertainty.clone(),
@@ -145,6 +196,7 @@ impl EnvelopeRequest {
             target: adaptive.axes.iter().map(|(t, _)| t.clone()).collect(),
             target_speed_m_s: target_speed,
             cancellation: scenario.cancellation,
+            delay,
         };
         Ok(EnvelopeRequest { adaptive, problem, assumptions, source })
     }
@@ -157,7 +209,7 @@ impl EnvelopeRequest {
 pub struct EnvelopeOutcome {
     /// `envelope:N`, N the order of the functional.
     pub criterion: String,
-    /// The constant delay τ \[s\].
+    /// The update law's τ \[s\]: the constant delay, or the top of a varying delay's range (`assumptions.delay`).
     pub tau: f64,
     /// Position gain Kp.
     pub kp: f64,
@@ -181,12 +233,25 @@ pub struct EnvelopeOutcome {
     pub seconds: f64,
 }
 
-const COVERS: &str = "the paper's adaptive loop (53) on the 3-DOF vehicles: law (29) and update law (37) through the \
-controller's nominal feedback linearization, every plant whose coefficients lie in the stated box, every constant current up \
-to current_max, the heading loop, constant delay tau, the scenario's initial state (held before t = 0): the state stays in \
-the envelope, the commanded thrust within the limits, and the errors converge to the ultimate bound";
-const NOT_COVERED: &str = "time-varying currents, waves, unmodelled dynamics (thruster lag, coupling to heave, roll and \
-pitch), time-varying delays, lost packets and switching topologies";
+/// What a positive answer covers, around the delay's words.
+fn covers(delay: &DelayCovered) -> String {
+    format!(
+        "the paper's adaptive loop (53) on the 3-DOF vehicles: law (29) and update law (37) through the controller's nominal \
+feedback linearization, every plant whose coefficients lie in the stated box, every constant current up to current_max, the \
+heading loop, {}, the scenario's initial state (held before t = 0): the state stays in the envelope, the commanded thrust \
+within the limits, and the errors converge to the ultimate bound",
+        delay.covers()
+    )
+}
+
+/// What it does not cover.
+fn not_covered(delay: &DelayCovered) -> String {
+    let delays = if delay.deviation > 0.0 { "delays outside that range" } else { "time-varying delays, lost packets" };
+    format!(
+        "time-varying currents, waves, unmodelled dynamics (thruster lag, coupling to heave, roll and pitch), {delays} and \
+switching topologies"
+    )
+}
 
 /// Certifies the envelope.
 pub fn check_envelope(request: &EnvelopeRequest) -> Result<EnvelopeOutcome, AppError> {
@@ -202,10 +267,14 @@ pub fn check_envelope(request: &EnvelopeRequest) -> Result<EnvelopeOutcome, AppE
         certificate,
         assumptions: request.assumptions.clone(),
         covers: match a.ki > 0.0 {
-            false => COVERS.to_string(),
-            true => format!("{COVERS}; the law with integral action ki = {} (states Z appended to each axis)", a.ki),
+            false => covers(&request.assumptions.delay),
+            true => format!(
+                "{}; the law with integral action ki = {} (states Z appended to each axis)",
+                covers(&request.assumptions.delay),
+                a.ki
+            ),
         },
-        not_covered: NOT_COVERED.to_string(),
+        not_covered: not_covered(&request.assumptions.delay),
         scenario: request.source.clone(),
         seconds: t0.elapsed().as_secs_f64(),
     })
@@ -288,6 +357,18 @@ pub fn max_envelope_tau(
     upper: (f64, &'static str),
 ) -> Result<EnvelopeMaxTau, AppError> {
     let t0 = std::time::Instant::now();
+    if let Some(profile) = scenario.0.delay.as_ref().filter(|p| !matches!(p, crate::sim::DelayProfile::Constant { .. })) {
+        let (lo, hi) = profile.bounds();
+        return Err(AppError::invalid(
+            "delay",
+            format!(
+                "max_tau.envelope is the largest constant delay with a certified envelope; this scenario's delay is {} between {} and {} s: check --criterion envelope certifies that range",
+                profile.kind(),
+                crate::report::number(lo),
+                crate::report::number(hi)
+            ),
+        ));
+    }
     let request_at = |tau: f64| EnvelopeRequest::new(scenario.clone(), Some(graph.clone()), Some(gains.clone()), Some(tau), order);
     // Refuse a bad scenario, graph or gains before any solve (at a τ inside the bracket).
     let first = request_at(0.5 * upper.0)?;

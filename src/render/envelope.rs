@@ -10,11 +10,21 @@ impl Render for EnvelopeOutcome {
         let verdict = if c.certified { "CERTIFIED" } else { "NOT CERTIFIED" };
         let a = &self.assumptions;
         let ki = self.ki.map_or(String::new(), |k| format!(", Ki = {k}"));
-        let _ = writeln!(
-            out,
-            "Operating envelope ({}) at tau = {}: {verdict}  (Kp = {}, Kv = {}{ki})",
-            self.criterion, self.tau, self.kp, self.kv
-        );
+        let d = &a.delay;
+        let at = match d.deviation > 0.0 {
+            false => format!("tau = {}", self.tau),
+            true => format!("tau(t) in [{}, {}] ({})", crate::report::number(d.tau_min), crate::report::number(d.tau_max), d.kind),
+        };
+        let _ = writeln!(out, "Operating envelope ({}) at {at}: {verdict}  (Kp = {}, Kv = {}{ki})", self.criterion, self.kp, self.kv);
+        if d.deviation > 0.0 {
+            let _ = writeln!(
+                out,
+                "  delay: the functional's h = {} s, |tau(t) - h| <= {} s, the difference a bounded input (the update law's tau = {} s)",
+                crate::report::number(d.reference),
+                crate::report::number(d.deviation),
+                crate::report::number(d.law_tau)
+            );
+        }
         let box_words = if a.uncertainty.is_empty() {
             "the model exact".to_string()
         } else {
@@ -45,6 +55,9 @@ impl Render for EnvelopeOutcome {
             let limit =
                 a.thrust_limit.map_or("no limit stated".to_string(), |l| format!("limits {} N, {} N, {} N m", l.surge, l.sway, l.yaw));
             let _ = writeln!(out, "  commanded thrust <= {:.2} N surge, {:.2} N sway, {:.3} N m yaw ({limit})", t.surge, t.sway, t.yaw);
+            if let Some(j) = e.jitter_max {
+                let _ = writeln!(out, "  delayed channels' jitter |y(t - tau(t)) - y(t - h)| <= {j:.4}");
+            }
         }
         if let Some(u) = &c.ultimate {
             let e = &u.envelope;

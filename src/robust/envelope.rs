@@ -82,6 +82,10 @@ pub struct EnvelopeProblem {
     pub thrust: Option<ThrustLimit>,
     /// The fraction of the modelled Coriolis and damping forces the controller cancels.
     pub cancellation: f64,
+    /// `sup_t |τ(t) − h|` \[s\], `h` the functional's delay (`axes[k].axis.tau`): how far a
+    /// time-varying delay strays from it (0: the delay is the constant `h`). The delayed output
+    /// is then `y(t − h) + j(t)` with `|j_r(t)| ≤ deviation · sup |ẏ_r|` (docs/robustness.md#a-time-varying-delay).
+    pub delay_deviation: f64,
 }
 
 /// Which constraint a not-certified envelope fails.
@@ -102,6 +106,10 @@ pub enum Failure {
 
 crate::report::named_kinds! {
     Failure { Delay => "delay", Residual => "residual", Heading => "heading", Envelope => "envelope", Thrust => "thrust" }
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// Thrust per axis.
@@ -137,6 +145,11 @@ pub struct EnvelopeReport {
     pub position_error_max_m: f64,
     /// `sup ‖v_i(t) − v0(t)‖` over the run [m/s].
     pub velocity_error_max_m_s: f64,
+    /// For a time-varying delay: `sup |j_r(t)|`, the bound on every delayed channel's jitter
+    /// `y_r(t − τ(t)) − y_r(t − h)` inside the envelope (the delayed output's units, m/s² as it
+    /// enters `ė_v`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jitter_max: Option<f64>,
 }
 
 /// `lim sup` of the errors.
@@ -158,6 +171,9 @@ pub struct UltimateEnvelope {
     pub envelope: Envelope,
     /// The residual bound inside [`Self::envelope`].
     pub residual: ResidualBound,
+    /// `lim sup` of the delayed channels' jitter (0 for a constant delay).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub jitter: f64,
     /// Shrinking steps taken (0: the transient envelope itself).
     pub iterations: usize,
 }
@@ -201,6 +217,12 @@ pub struct EnvelopeCertificate {
     /// and refused too: why the sector certificate refused.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sector_refusal: Option<String>,
+    /// The fixed point was closed (or tried) a second time with sets sized for the commanded
+    /// accelerations beside the position-sized ones, each output taking the smaller peak
+    /// (docs/robustness.md#sets-sized-per-output): tried when the first attempt failed on the
+    /// envelope or the thrust.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub accel_sized_sets: bool,
     /// Per axis: the target part's and the unit residual's certificates.
     #[serde(skip)]
     pub axes: Vec<[AxisBound; 2]>,
@@ -236,21 +258,41 @@ impl EnvelopeCertificate {
             velocity_per_unit_residual: None,
             sector: None,
             sector_refusal: None,
+            accel_sized_sets: false,
             axes,
         }
     }
 }
 
-/// The bounds one axis's three certificates imply on every vehicle, for a residual `Δ̄`.
+/// The bounds one axis's certificates imply on every vehicle: `[peak₀, peak₁, peak₂, peak₃]`
+/// of the free response, the target's part, and the parts per unit residual and per unit
+/// jitter (0 for a constant delay).
+type Peaks = [f64; 4];
+
+/// The bounds one axis's certificates imply on every vehicle, for a residual `Δ̄` and a jitter `J̄`.
 struct AxisPeaks {
-    /// `[peak₀, peak₁, peak₂]` of `e_p,i`, `e_v,i`, `u_i` (the commanded acceleration), per vehicle.
-    position: Vec<[f64; 3]>,
-    velocity: Vec<[f64; 3]>,
-    accel: Vec<[f64; 3]>,
-    ultimate_position: Vec<[f64; 3]>,
-    ultimate_velocity: Vec<[f64; 3]>,
+    /// [`Peaks`] of `e_p,i`, `e_v,i`, `u_i` (the commanded acceleration), per vehicle.
+    position: Vec<Peaks>,
+    velocity: Vec<Peaks>,
+    accel: Vec<Peaks>,
+    ultimate_position: Vec<Peaks>,
+    ultimate_velocity: Vec<Peaks>,
     /// `accel` without the free response (it decays).
-    ultimate_accel: Vec<[f64; 3]>,
+    ultimate_accel: Vec<Peaks>,
+}
+
+/// The two inputs bounded by the envelope: the residual `Δ̄` [m/s²] and the jitter `J̄` of the
+/// delayed channels (0 for a constant delay).
+#[derive(Clone, Copy, Debug)]
+struct Inputs {
+    residual: f64,
+    jitter: f64,
+}
+
+impl Inputs {
+    fn total(self, p: &Peaks) -> f64 {
+        p[0] + p[1] + self.residual * p[2] + self.jitter * p[3]
+    }
 }
 
 fn unit(len: usize, i: usize) -> Vec<f64> {
@@ -259,14 +301,62 @@ fn unit(len: usize, i: usize) -> Vec<f64> {
     g
 }
 
-/// `sup` of every output on the three sets.
-fn axis_peaks(ax: &EnvelopeAxis, free: Option<&TransientBound>, bounds: &[AxisBound; 2]) -> Option<AxisPeaks> {
+/// The forced sets of one axis: the target's part, a unit residual's and (for a time-varying
+/// delay) a unit jitter's; each part may have several verified sets (sized for different
+/// outputs), and every output takes the smallest of its peaks over them (each set holds that
+/// part of the trajectory). No jitter set: the delay is constant, its part is 0.
+#[derive(Clone)]
+struct ForcedSets {
+    target: Vec<AxisBound>,
+    residual: Vec<AxisBound>,
+    jitter: Vec<AxisBound>,
+}
+
+/// The smallest peak of `g` over `sets` (0 for no set: no such input); `None` when every set's
+/// lower form is numerically singular.
+fn least_peak(sets: &[AxisBound], g: &[f64]) -> Option<f64> {
+    if sets.is_empty() {
+        return Some(0.0);
+    }
+    sets.iter().filter_map(|s| s.peak(g, 1.0)).reduce(f64::min)
+}
+
+/// The smallest of a per-vehicle value over `sets` (0 for no set).
+fn least_of(sets: &[AxisBound], value: impl Fn(&AxisBound) -> f64) -> f64 {
+    sets.iter().map(value).reduce(f64::min).unwrap_or(0.0)
+}
+
+/// The commanded-acceleration outputs of one axis: for every vehicle and every vertex of φ's
+/// box, `φᵀŵ_i` plus the feedback row of `ė_v,i` (as [`axis_peaks`] bounds them).
+fn accel_outputs(ax: &EnvelopeAxis) -> Vec<Vec<f64>> {
+    let a = &ax.axis;
+    let (n, m, nx) = (a.n, a.m, a.dim());
+    let mut out = Vec::new();
+    for i in 0..n {
+        for phi in ax.basis.vertices() {
+            let mut g: Vec<f64> = (0..nx).map(|j| a.a.constant[(n + i, j)]).collect();
+            for (k, p) in phi.iter().enumerate() {
+                g[2 * n + i * m + k] = *p;
+            }
+            out.push(g);
+        }
+    }
+    out
+}
+
+/// `sup` of every output on the sets.
+fn axis_peaks(ax: &EnvelopeAxis, free: &[TransientBound], sets: &ForcedSets) -> Option<AxisPeaks> {
     let a = &ax.axis;
     let (n, m, nx) = (a.n, a.m, a.dim());
     let a0 = &a.a.constant;
     let bd0 = &a.bd.constant;
-    let both = |g: &[f64]| -> Option<[f64; 3]> {
-        Some([free.map_or(Some(0.0), |f| f.peak(g))?, bounds[0].peak(g, 1.0)?, bounds[1].peak(g, 1.0)?])
+    let both = |g: &[f64]| -> Option<Peaks> {
+        Some([
+            if free.is_empty() { Some(0.0) } else { free.iter().filter_map(|f| f.peak(g)).reduce(f64::min) }?,
+            least_peak(&sets.target, g)?,
+            least_peak(&sets.residual, g)?,
+            least_peak(&sets.jitter, g)?,
+        ])
     };
     let mut out = AxisPeaks {
         position: vec![],
@@ -281,7 +371,7 @@ fn axis_peaks(ax: &EnvelopeAxis, free: Option<&TransientBound>, bounds: &[AxisBo
         out.velocity.push(both(&unit(nx, n + i))?);
         // u_i = φᵀŵ_i + (feedback row of ė_v,i at φ = 0) x + Σ_r B_d[n+i, r] y_r(t − τ): the
         // first two are one linear output for each φ, largest at a vertex of the box (convex in φ).
-        let mut u = [0.0f64; 3];
+        let mut u: Peaks = [0.0; 4];
         for phi in ax.basis.vertices() {
             let mut g = vec![0.0; nx];
             // Every column of the row outside Ŵ (Ŵ enters through φ): E_p, E_v and, with
@@ -291,29 +381,67 @@ fn axis_peaks(ax: &EnvelopeAxis, free: Option<&TransientBound>, bounds: &[AxisBo
                 g[2 * n + i * m + k] = *p;
             }
             let v = both(&g)?;
-            u = [u[0].max(v[0]), u[1].max(v[1]), u[2].max(v[2])];
+            u = std::array::from_fn(|k| u[k].max(v[k]));
         }
+        // The delayed output read is `y(t − h) + j`: its peak, and `|j_r| ≤ J̄` (unit on peak₃).
         for r in 0..a.c.nrows() {
             let weight = bd0[(n + i, r)].abs();
             if weight > 0.0 {
                 let row: Vec<f64> = (0..nx).map(|j| a.c[(r, j)]).collect();
                 let y = both(&row)?;
-                u = [u[0] + weight * y[0], u[1] + weight * y[1], u[2] + weight * y[2]];
+                u = std::array::from_fn(|k| u[k] + weight * (y[k] + if k == 3 { 1.0 } else { 0.0 }));
             }
         }
         out.accel.push(u);
-        out.ultimate_accel.push([0.0, u[1], u[2]]);
-        out.ultimate_position.push([0.0, bounds[0].position[i], bounds[1].position[i]]);
-        out.ultimate_velocity.push([0.0, bounds[0].velocity[i], bounds[1].velocity[i]]);
+        out.ultimate_accel.push([0.0, u[1], u[2], u[3]]);
+        let (t, r, j) = (&sets.target, &sets.residual, &sets.jitter);
+        out.ultimate_position.push([0.0, least_of(t, |b| b.position[i]), least_of(r, |b| b.position[i]), least_of(j, |b| b.position[i])]);
+        out.ultimate_velocity.push([0.0, least_of(t, |b| b.velocity[i]), least_of(r, |b| b.velocity[i]), least_of(j, |b| b.velocity[i])]);
     }
     Some(out)
 }
 
-/// Largest over vehicles of the 2-D norm of the per-axis bounds `p₀ + p₁ + Δ̄ p₂`.
-fn worst(peaks: &[AxisPeaks; 2], residual: f64, pick: impl Fn(&AxisPeaks) -> &Vec<[f64; 3]>) -> f64 {
+/// Largest over vehicles of the 2-D norm of the per-axis bounds `p₀ + p₁ + Δ̄ p₂ + J̄ p₃`.
+fn worst(peaks: &[AxisPeaks; 2], inputs: Inputs, pick: impl Fn(&AxisPeaks) -> &Vec<Peaks>) -> f64 {
     let (x, y) = (pick(&peaks[0]), pick(&peaks[1]));
-    let total = |p: &[f64; 3]| p[0] + p[1] + residual * p[2];
-    x.iter().zip(y).map(|(px, py)| total(px).hypot(total(py))).fold(0.0, max_or_nan)
+    x.iter().zip(y).map(|(px, py)| inputs.total(px).hypot(inputs.total(py))).fold(0.0, max_or_nan)
+}
+
+/// The jitter bound an envelope implies: `|j_r| ≤ ρ sup |ẏ_r|` with `ρ` the delay's deviation
+/// and, for the channel `y_r = c_p e_p,i + c_v e_v,i`, `|ẏ_r| ≤ |c_p| sup |e_v,i| + |c_v| sup
+/// |ė_v,i|`, `ė_v,i = u_i + Δ_i − a0` (the vehicle's acceleration is its command plus the
+/// residual), per axis. `velocity` and `accel` pick the per-axis peaks (transient or
+/// ultimate). `None` when a channel reads anything but positions and velocities.
+fn implied_jitter(
+    problem: &EnvelopeProblem,
+    peaks: &[AxisPeaks; 2],
+    inputs: Inputs,
+    velocity: impl Fn(&AxisPeaks) -> &Vec<Peaks>,
+    accel: impl Fn(&AxisPeaks) -> &Vec<Peaks>,
+) -> Option<f64> {
+    if problem.delay_deviation == 0.0 {
+        return Some(0.0);
+    }
+    let mut rate = 0.0f64;
+    for (ax, p) in problem.axes.iter().zip(peaks) {
+        let (n, c) = (ax.axis.n, &ax.axis.c);
+        for r in 0..c.nrows() {
+            let mut bound = 0.0;
+            for j in 0..c.ncols() {
+                let w = c[(r, j)].abs();
+                if w == 0.0 {
+                    continue;
+                }
+                bound += match j {
+                    j if j < n => w * inputs.total(&velocity(p)[j]),
+                    j if j < 2 * n => w * (inputs.total(&accel(p)[j - n]) + inputs.residual + ax.target.a_max),
+                    _ => return None,
+                };
+            }
+            rate = max_or_nan(rate, bound);
+        }
+    }
+    Some(problem.delay_deviation * rate)
 }
 
 /// `sup ‖e_v,i‖` from rest per unit residual, the largest over vehicles (the residual's share of
@@ -343,19 +471,28 @@ impl EnvelopeProblem {
     /// The bounded-input certificate (module docs).
     fn certify_bounded(&self, solver: &lmi::SolverSettings) -> Result<EnvelopeCertificate, LkfError> {
         let mut axes = Vec::new();
+        let mut jitter_sets = Vec::new();
         for ax in &self.axes {
-            let unit_residual = InputBounds { a_max: 0.0, delta_max: 0.0, residual_max: 1.0 };
+            let unit_residual = InputBounds::unit_residual();
             let residual = best_bound(&ax.axis, &ax.basis, unit_residual, self.order, self.decay_scale, solver)?;
             // A target at rest on this axis drives nothing: its part of the trajectory is 0.
             let target = match ax.target.is_zero() {
                 true => residual.clone().map(AxisBound::without_input),
                 false => best_bound(&ax.axis, &ax.basis, ax.target, self.order, self.decay_scale, solver)?,
             };
-            match (target, residual) {
-                (Some(t), Some(r)) => axes.push([t, r]),
+            // A time-varying delay: the jitter of the delayed channels, a unit bound on each.
+            let jitter = match self.delay_deviation > 0.0 {
+                true => best_bound(&ax.axis, &ax.basis, InputBounds::unit_jitter(), self.order, self.decay_scale, solver)?.map(Some),
+                false => Some(None),
+            };
+            match (target, residual, jitter) {
+                (Some(t), Some(r), Some(j)) => {
+                    axes.push([t, r]);
+                    jitter_sets.push(j);
+                }
                 _ => {
                     let reason =
-                        "no verified invariant set of the delayed loop for the target's inputs or a unit residual at this delay and order"
+                        "no verified invariant set of the delayed loop for the target's inputs, a unit residual or a unit jitter at this delay and order"
                             .to_string();
                     return Ok(EnvelopeCertificate::failed(Failure::Delay, reason, 0, axes));
                 }
@@ -367,18 +504,60 @@ impl EnvelopeProblem {
             let nx = ax.axis.dim();
             let velocities: Vec<Vec<f64>> = (0..n).map(|i| unit(nx, n + i)).collect();
             if ax.initial.iter().all(|v| *v == 0.0) {
-                free.push(None);
+                free.push(vec![]);
                 continue;
             }
             match TransientBound::new(&ax.axis, &ax.basis, self.order, &ax.initial, &velocities, solver)? {
-                Some(b) => free.push(Some(b)),
+                Some(b) => free.push(vec![b]),
                 None => {
                     let reason = "no verified invariant set of the unforced delayed loop through the initial state".to_string();
                     return Ok(EnvelopeCertificate::failed(Failure::Delay, reason, 0, axes));
                 }
             }
         }
-        let peaks_of = |k: usize| axis_peaks(&self.axes[k], free[k].as_ref(), &axes[k]);
+        let mut sets: Vec<ForcedSets> = axes
+            .iter()
+            .zip(&jitter_sets)
+            .map(|([t, r], j)| ForcedSets { target: vec![t.clone()], residual: vec![r.clone()], jitter: j.iter().cloned().collect() })
+            .collect();
+        let first = self.fixed_point(&sets, &free, axes.clone(), solver)?;
+        // A failure at the first iteration does not depend on the accelerations (that envelope
+        // starts with none, and no jitter): sets sized for them cannot close it.
+        let accel_bound = first.failed == Some(Failure::Thrust) || (first.failed == Some(Failure::Envelope) && first.iterations > 1);
+        if !accel_bound {
+            return Ok(first);
+        }
+        // Sets sized for the commanded accelerations (which the residual and the thrust grow
+        // with), beside the position-sized ones: every output takes the smaller peak.
+        for ((ax, s), f) in self.axes.iter().zip(&mut sets).zip(&mut free) {
+            let outputs = accel_outputs(ax);
+            if !f.is_empty() {
+                f.extend(TransientBound::new(&ax.axis, &ax.basis, self.order, &ax.initial, &outputs, solver)?);
+            }
+            let sized = |inputs: InputBounds| {
+                AxisBound::best_for_outputs(&ax.axis, &ax.basis, inputs, &outputs, self.order, self.decay_scale, solver)
+            };
+            if !ax.target.is_zero() {
+                s.target.extend(sized(ax.target)?);
+            }
+            s.residual.extend(sized(InputBounds::unit_residual())?);
+            if self.delay_deviation > 0.0 {
+                s.jitter.extend(sized(InputBounds::unit_jitter())?);
+            }
+        }
+        let second = self.fixed_point(&sets, &free, axes, solver)?;
+        Ok(EnvelopeCertificate { accel_sized_sets: true, ..second })
+    }
+
+    /// The fixed point of the envelope (module docs) on the verified sets.
+    fn fixed_point(
+        &self,
+        sets: &[ForcedSets],
+        free: &[Vec<TransientBound>],
+        axes: Vec<[AxisBound; 2]>,
+        solver: &lmi::SolverSettings,
+    ) -> Result<EnvelopeCertificate, LkfError> {
+        let peaks_of = |k: usize| axis_peaks(&self.axes[k], &free[k], &sets[k]);
         let (Some(px), Some(py)) = (peaks_of(0), peaks_of(1)) else {
             let reason = "a verified functional's lower form is numerically singular: it bounds no output".to_string();
             return Ok(EnvelopeCertificate::failed(Failure::Delay, reason, 0, axes));
@@ -389,6 +568,7 @@ impl EnvelopeProblem {
         let initial_position_error = norm_of(&self.axes[0].initial, n, 0, &self.axes[1].initial);
         let max_r0 = self.heading_initial.iter().map(|h| h[1].abs()).fold(0.0, f64::max);
         let mut env = Envelope { speed: self.target_speed + initial_velocity_error, yaw_rate: max_r0, accel: 0.0, yaw_accel: 0.0 };
+        let mut jitter = 0.0;
         for iteration in 1..=MAX_ITERATIONS {
             let Some(residual) = ResidualBound::new(&self.model, self.current_max, &env, self.cancellation) else {
                 let reason = "a true inertia (mass minus added mass) may vanish inside the stated uncertainty box".to_string();
@@ -415,20 +595,27 @@ impl EnvelopeProblem {
             }
             let heading = heading.expect("at least one vehicle");
             let d = residual.translational;
+            let inputs = Inputs { residual: d, jitter };
+            let Some(implied_jitter) = implied_jitter(self, &peaks, inputs, |p| &p.velocity, |p| &p.accel) else {
+                let reason =
+                    "a delayed channel reads a state other than the positions and velocities: its jitter is not bounded".to_string();
+                return Ok(EnvelopeCertificate::failed(Failure::Delay, reason, iteration, axes));
+            };
             let implied = Envelope {
-                speed: self.target_speed + worst(&peaks, d, |p| &p.velocity),
+                speed: self.target_speed + worst(&peaks, inputs, |p| &p.velocity),
                 yaw_rate: heading.yaw_rate,
-                accel: worst(&peaks, d, |p| &p.accel),
+                accel: worst(&peaks, inputs, |p| &p.accel),
                 yaw_accel: heading.yaw_accel,
             };
             let inside = implied.speed < env.speed.max(f64::MIN_POSITIVE) * (1.0 + 1e-12)
                 && implied.yaw_rate <= env.yaw_rate
                 && implied.accel <= env.accel
-                && implied.yaw_accel <= env.yaw_accel;
+                && implied.yaw_accel <= env.yaw_accel
+                && implied_jitter <= jitter;
             if inside {
-                let ultimate = self.ultimate_envelope(env, residual, &peaks, solver)?;
+                let ultimate = self.ultimate_envelope(env, residual, jitter, &peaks, solver)?;
                 let initial = [initial_position_error, initial_velocity_error];
-                return Ok(self.finish(env, residual, ultimate, heading, &peaks, iteration, axes, initial));
+                return Ok(self.finish(env, residual, jitter, ultimate, heading, &peaks, iteration, axes, initial));
             }
             if implied.speed.is_nan() || implied.speed > SPEED_CAP {
                 let (t, gain) = (residual.terms, velocity_gain(&peaks));
@@ -448,6 +635,7 @@ impl EnvelopeProblem {
                 accel: grow(implied.accel),
                 yaw_accel: grow(implied.yaw_accel),
             };
+            jitter = grow(implied_jitter);
         }
         let reason = format!("the envelope did not settle in {MAX_ITERATIONS} iterations (last speed {:.3} m/s)", env.speed);
         let mut out = EnvelopeCertificate::failed(Failure::Envelope, reason, MAX_ITERATIONS, axes);
@@ -468,10 +656,11 @@ impl EnvelopeProblem {
         &self,
         transient: Envelope,
         transient_residual: ResidualBound,
+        transient_jitter: f64,
         peaks: &[AxisPeaks; 2],
         solver: &lmi::SolverSettings,
     ) -> Result<UltimateEnvelope, LkfError> {
-        let mut last = UltimateEnvelope { envelope: transient, residual: transient_residual, iterations: 0 };
+        let mut last = UltimateEnvelope { envelope: transient, residual: transient_residual, jitter: transient_jitter, iterations: 0 };
         // The heading loop from rest is linear in its residual: one set for a unit residual,
         // scaled. Without one (or if its solve fails) the transient envelope's heading bounds stay.
         let unit_yaw = self.heading.bound(1.0, [0.0, 0.0], solver).ok().flatten();
@@ -484,16 +673,21 @@ impl EnvelopeProblem {
                 None => (f64::INFINITY, f64::INFINITY),
             };
             let e = last.envelope;
+            let inputs = Inputs { residual: d, jitter: last.jitter };
             let next = Envelope {
-                speed: e.speed.min(self.target_speed + worst(peaks, d, |p| &p.ultimate_velocity)),
+                speed: e.speed.min(self.target_speed + worst(peaks, inputs, |p| &p.ultimate_velocity)),
                 yaw_rate: e.yaw_rate.min(yaw_rate),
-                accel: e.accel.min(worst(peaks, d, |p| &p.ultimate_accel)),
+                accel: e.accel.min(worst(peaks, inputs, |p| &p.ultimate_accel)),
                 yaw_accel: e.yaw_accel.min(yaw_accel),
             };
+            let implied = implied_jitter(self, peaks, inputs, |p| &p.ultimate_velocity, |p| &p.ultimate_accel);
+            let jitter = last.jitter.min(implied.unwrap_or(f64::INFINITY));
             let Some(residual) = ResidualBound::new(&self.model, self.current_max, &next, self.cancellation) else { break };
             let settled = |old: f64, new: f64| new >= old * (1.0 - ULTIMATE_REL_TOL);
-            let done = settled(last.residual.translational, residual.translational) && settled(last.residual.yaw, residual.yaw);
-            last = UltimateEnvelope { envelope: next, residual, iterations: iteration };
+            let done = settled(last.residual.translational, residual.translational)
+                && settled(last.residual.yaw, residual.yaw)
+                && settled(last.jitter, jitter);
+            last = UltimateEnvelope { envelope: next, residual, jitter, iterations: iteration };
             if done {
                 break;
             }
@@ -506,6 +700,7 @@ impl EnvelopeProblem {
         &self,
         env: Envelope,
         residual: ResidualBound,
+        jitter: f64,
         ultimate_envelope: UltimateEnvelope,
         heading: YawBound,
         peaks: &[AxisPeaks; 2],
@@ -513,7 +708,7 @@ impl EnvelopeProblem {
         axes: Vec<[AxisBound; 2]>,
         initial: [f64; 2],
     ) -> EnvelopeCertificate {
-        let d = residual.translational;
+        let inputs = Inputs { residual: residual.translational, jitter };
         let [surge, sway, yaw] = commanded_thrust(&self.model.model.model(), &env, self.cancellation);
         let thrust = Thrust { surge, sway, yaw };
         let report = EnvelopeReport {
@@ -523,13 +718,14 @@ impl EnvelopeProblem {
             yaw_rate_max_rad_s: env.yaw_rate,
             accel_max_m_s2: env.accel,
             thrust_max: thrust,
-            position_error_max_m: worst(peaks, d, |p| &p.position),
-            velocity_error_max_m_s: worst(peaks, d, |p| &p.velocity),
+            position_error_max_m: worst(peaks, inputs, |p| &p.position),
+            velocity_error_max_m_s: worst(peaks, inputs, |p| &p.velocity),
+            jitter_max: Some(jitter).filter(|_| self.delay_deviation > 0.0),
         };
-        let du = ultimate_envelope.residual.translational;
+        let ultimate_inputs = Inputs { residual: ultimate_envelope.residual.translational, jitter: ultimate_envelope.jitter };
         let ultimate = EnvelopeBound {
-            position_m: worst(peaks, du, |p| &p.ultimate_position),
-            velocity_m_s: worst(peaks, du, |p| &p.ultimate_velocity),
+            position_m: worst(peaks, ultimate_inputs, |p| &p.ultimate_position),
+            velocity_m_s: worst(peaks, ultimate_inputs, |p| &p.ultimate_velocity),
         };
         let over: Vec<String> = match self.thrust {
             None => vec![],
@@ -562,6 +758,7 @@ impl EnvelopeProblem {
             velocity_per_unit_residual: Some(velocity_gain(peaks)),
             sector: None,
             sector_refusal: None,
+            accel_sized_sets: false,
             axes,
         }
     }
@@ -598,6 +795,9 @@ impl EnvelopeProblem {
     /// as a certificate).
     pub fn certify_sector(&self, solver: &lmi::SolverSettings) -> Result<Result<EnvelopeCertificate, String>, LkfError> {
         let [x, y] = &self.axes;
+        if self.delay_deviation > 0.0 {
+            return Ok(Err("the sector certificate covers a constant delay; this delay varies".to_string()));
+        }
         if x.axis != y.axis {
             return Ok(Err("the two axes' loops differ: the sector certificate needs one loop for both".to_string()));
         }
@@ -688,6 +888,7 @@ impl EnvelopeProblem {
                     thrust_max: thrust,
                     position_error_max_m: position,
                     velocity_error_max_m_s: velocity,
+                    jitter_max: None,
                 };
                 let over: Vec<String> = match self.thrust {
                     None => vec![],
@@ -711,13 +912,14 @@ impl EnvelopeProblem {
                     envelope: Some(report),
                     ultimate_bound: Some(EnvelopeBound { position_m: ult_position, velocity_m_s: ult_velocity }),
                     residual: Some(full),
-                    ultimate: Some(UltimateEnvelope { envelope: env, residual: full, iterations: 0 }),
+                    ultimate: Some(UltimateEnvelope { envelope: env, residual: full, jitter: 0.0, iterations: 0 }),
                     heading: Some(heading),
                     iterations: iteration,
                     residual_at_failure: None,
                     velocity_per_unit_residual: None,
                     sector: Some(SectorReport { bound: sector, bounded_residual: bounded, initial_level, set }),
                     sector_refusal: None,
+                    accel_sized_sets: false,
                     axes: vec![],
                 }));
             }

@@ -61,6 +61,8 @@ pub(super) struct Witness {
     /// The input norm at which this axis's bound LMI has `t ≈ 1` (see [`T_WINDOW`](super::T_WINDOW)).
     pub(super) unit: f64,
     pub(super) fixed_t: Option<f64>,
+    /// The corner LMIs were on other outputs than the positions (`Setting::outputs`).
+    pub(super) outputs_optimized: bool,
     pub(super) solution: Solution,
     /// The functional's matrices at the verified point (normalized units).
     values: FunctionalValues,
@@ -159,14 +161,8 @@ pub(super) fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option
     // The sector multipliers μ_i (after the bounded columns) are outside the budget: their
     // constraint `γ² e_v,i² − u_i² ≥ 0` is homogeneous (functional.rs, `Setting::sector`).
     let bounded = setting.bounded_columns();
-    let names: Vec<String> = (0..setting.input_columns())
-        .map(|j| match j {
-            0 => "lambda_a".to_string(),
-            1 => "lambda_delta".to_string(),
-            j if j >= bounded => format!("mu_sector{}", j - bounded),
-            j => format!("lambda_residual{}", j - 2),
-        })
-        .collect();
+    let mut names: Vec<String> = setting.bounded_input_columns().iter().map(|(kind, _)| kind.multiplier_name()).collect();
+    names.extend((bounded..setting.input_columns()).map(|j| format!("mu_sector{}", j - bounded)));
     let lambdas: Vec<Scalar> = names.iter().map(|name| pb.scalar(name)).collect();
     let f = add_functional(&mut pb, setting, basis, Some(&lambdas))?;
     let mut sum = Expr::scalar_constant(0.0);
@@ -179,7 +175,8 @@ pub(super) fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option
     // With sector terms the two axes share one LMI and add up (`Setting::sector`): α/2 each.
     let budget = if setting.sector.is_some() { 0.5 * setting.alpha } else { setting.alpha };
     pb.bound("sum of lambdas <= alpha", sum, Relation::Le, budget)?;
-    let mut lower = lower_form(&f, setting)?;
+    let full_lower = lower_form(&f, setting)?;
+    let mut lower = full_lower.clone();
     if f.classes.len() > 1 {
         let nz = lower.nrows();
         for (c, idx) in f.classes.iter().enumerate().skip(1) {
@@ -188,10 +185,21 @@ pub(super) fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option
         // Class 0 lists the positions first (entries 0..n of z, in order).
         lower = lower.congruence(picker(&f.classes[0], nz).transpose())?;
     }
-    let nz = lower.nrows();
-    let n = setting.axis.n;
-    for i in 0..n {
-        let c = SparseMatrix::from_triplets(nz, 1, [(i, 0, 1.0)]);
+    // The corners: each position on class 0's block, or each output on the whole `P̃`.
+    let corners: Vec<(String, Expr, SparseMatrix)> = match setting.outputs {
+        None => (0..setting.axis.n)
+            .map(|i| (format!("bound e_p{i}"), lower.clone(), SparseMatrix::from_triplets(lower.nrows(), 1, [(i, 0, 1.0)])))
+            .collect(),
+        Some(outputs) => outputs
+            .iter()
+            .enumerate()
+            .map(|(k, g)| {
+                let entries = g.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(j, v)| (j, 0, *v));
+                (format!("bound output {k}"), full_lower.clone(), SparseMatrix::from_triplets(full_lower.nrows(), 1, entries))
+            })
+            .collect(),
+    };
+    for (name, lower, c) in corners {
         let corner = match (t, fixed_t) {
             (Some(t), _) => t.expr(),
             (None, Some(value)) => Expr::scalar_constant(value),
@@ -200,7 +208,7 @@ pub(super) fn bound_problem(setting: &Setting, basis: &BasisBox, fixed_t: Option
         let col = Expr::constant(c);
         let row = col.transpose();
         let block = Expr::block(&[&[Some(&lower), Some(&col)], &[Some(&row), Some(&corner)]])?;
-        pb.positive_definite(&format!("bound e_p{i}"), block, BOUND_MARGIN)?;
+        pb.positive_definite(&name, block, BOUND_MARGIN)?;
     }
     if let Some(t) = t {
         pb.minimize(t.expr())?;
@@ -238,8 +246,12 @@ pub(super) fn certified_bound(
         tau: setting.axis.tau,
         alpha: setting.alpha,
         inputs: setting.inputs.expect("a bound setting has inputs"),
-        // Each position bound is at most √t by the verified corner LMIs; report the tighter value.
-        position: position.into_iter().map(|b| b.min(corner.sqrt())).collect(),
+        // Each position bound is at most √t by the verified corner LMIs when they are the
+        // positions'; report the tighter value.
+        position: match setting.outputs {
+            None => position.into_iter().map(|b| b.min(corner.sqrt())).collect(),
+            Some(_) => position,
+        },
         velocity,
         margin: BOUND_MARGIN,
         solves: 1,
@@ -249,6 +261,7 @@ pub(super) fn certified_bound(
             multiplier: 1.0,
             unit: input_norm(setting.inputs.expect("a bound setting has inputs")).unwrap_or(1.0),
             fixed_t,
+            outputs_optimized: setting.outputs.is_some(),
             solution: solution.clone(),
             values: FunctionalValues {
                 lower,

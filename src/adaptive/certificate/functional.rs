@@ -5,7 +5,7 @@
 use lmi::{Expr, LmiError, Problem, Scalar, Solution, SolverSettings, SparseMatrix, SymMatrixVar};
 use nalgebra::DMatrix;
 
-use super::{Form, InputBounds};
+use super::{Form, InputBounds, InputColumn};
 use crate::adaptive::system::{AugmentedAxis, BasisBox};
 use crate::lkf::{widen, widen_with};
 use crate::lkf::{LkfError, Selectors};
@@ -79,6 +79,9 @@ pub(super) struct Setting<'a> {
     /// bounded inputs' budget is `Σ λ_j ≤ α/2` per axis: `V_x + V_y` then obeys
     /// `V̇ ≤ −α (V − 1)`.
     pub(super) sector: Option<f64>,
+    /// The outputs `g` (in the state `x`'s coordinates) whose largest peak `max_g gᵀP̃⁻¹g ≤ t`
+    /// the bound LMI minimizes; `None`: every vehicle's position (the ultimate bound).
+    pub(super) outputs: Option<&'a [Vec<f64>]>,
 }
 
 impl Setting<'_> {
@@ -88,26 +91,36 @@ impl Setting<'_> {
 
     /// The columns of bounded inputs (`a0`, `δ`, the residuals), before the sector columns.
     pub(super) fn bounded_columns(&self) -> usize {
-        self.inputs.map_or(0, |b| b.column_bounds(self.axis.n).len())
+        self.bounded_input_columns().len()
+    }
+
+    /// The bounded input columns with their bounds (`InputBounds::columns`).
+    pub(super) fn bounded_input_columns(&self) -> Vec<(InputColumn, f64)> {
+        self.inputs.map_or_else(Vec::new, |b| b.columns(self.axis.n, self.axis.c.nrows()))
     }
 
     /// `B_f(φ)` with its columns scaled by the input bounds; the residual `Δ_i` enters
-    /// `ė_v,i` (row `n + i`) like the target's acceleration, vehicle by vehicle.
+    /// `ė_v,i` (row `n + i`) like the target's acceleration, vehicle by vehicle, and the jitter
+    /// `j_r` of a delayed channel like the delayed output itself (column `r` of `B_d(φ)`).
     fn scaled_inputs(&self, phi: &[f64]) -> Option<DMatrix<f64>> {
-        let bounds = self.inputs?.column_bounds(self.axis.n);
+        self.inputs?;
+        let columns = self.bounded_input_columns();
         let target = self.axis.bf.at(phi);
+        let delayed = self.axis.bd.at(phi);
         let mut bf = DMatrix::zeros(target.nrows(), self.input_columns());
-        bf.columns_mut(0, 2).copy_from(&target);
-        for i in 0..bounds.len() - 2 {
-            bf[(self.axis.n + i, 2 + i)] = 1.0;
-        }
-        for (j, b) in bounds.iter().enumerate() {
-            bf.column_mut(j).scale_mut(*b);
+        for (j, &(kind, bound)) in columns.iter().enumerate() {
+            match kind {
+                InputColumn::Target => bf.column_mut(j).copy_from(&target.column(0)),
+                InputColumn::Delta => bf.column_mut(j).copy_from(&target.column(1)),
+                InputColumn::Residual(i) => bf[(self.axis.n + i, j)] = 1.0,
+                InputColumn::Jitter(r) => bf.column_mut(j).copy_from(&delayed.column(r)),
+            }
+            bf.column_mut(j).scale_mut(bound);
         }
         // The sector columns `u_i` (unnormalized: their constraint is homogeneous).
         if self.sector.is_some() {
             for i in 0..self.axis.n {
-                bf[(self.axis.n + i, bounds.len() + i)] = 1.0;
+                bf[(self.axis.n + i, columns.len() + i)] = 1.0;
             }
         }
         Some(bf)

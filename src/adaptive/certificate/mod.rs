@@ -60,9 +60,11 @@ pub(crate) const BOUND_MARGIN: f64 = 1e-8;
 /// search's own point does not).
 const BACKOFFS: [f64; 3] = [1e-3, 1e-2, 1e-1];
 
-/// The inputs' bounds on one axis: `|a0(t)| ≤ a_max`, `|δ(t)| ≤ delta_max`, and on every
+/// The inputs' bounds on one axis: `|a0(t)| ≤ a_max`, `|δ(t)| ≤ delta_max`, on every
 /// vehicle's residual acceleration `|Δ_i(t)| ≤ residual_max` (the real vehicle's departure from
-/// the double integrator, docs/robustness.md; 0 for the nominal loop).
+/// the double integrator, docs/robustness.md; 0 for the nominal loop), and on every delayed
+/// channel's jitter `|j_r(t)| ≤ jitter_max`, `j = y(t − τ(t)) − y(t − h)`, when the delay varies
+/// about the functional's `h` (docs/robustness.md#a-time-varying-delay; 0 for a constant delay).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct InputBounds {
     /// The bound on the target's acceleration `|a0(t)|` [m/s²].
@@ -72,6 +74,10 @@ pub struct InputBounds {
     /// The bound on every vehicle's residual acceleration `|Δ_i(t)|` [m/s²] (not serialized when 0).
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_max: f64,
+    /// The bound on every delayed channel's jitter `|j_r(t)|` (the delayed output's units; not
+    /// serialized when 0). It enters like the delayed output itself, through `B_d(φ)`.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub jitter_max: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -82,27 +88,76 @@ impl InputBounds {
     /// No input at all: the unforced loop, whose verified exponential stability alone gives
     /// the ultimate bound 0 (no bound LMI is posed for it).
     pub fn is_zero(&self) -> bool {
-        self.a_max == 0.0 && self.delta_max == 0.0 && self.residual_max == 0.0
+        self.a_max == 0.0 && self.delta_max == 0.0 && self.residual_max == 0.0 && self.jitter_max == 0.0
     }
 
     /// The nominal loop's inputs: the target's acceleration and the delayed-target term.
     pub fn nominal(a_max: f64, delta_max: f64) -> InputBounds {
-        InputBounds { a_max, delta_max, residual_max: 0.0 }
+        InputBounds { a_max, delta_max, residual_max: 0.0, jitter_max: 0.0 }
+    }
+
+    /// A unit residual on every vehicle and nothing else.
+    pub fn unit_residual() -> InputBounds {
+        InputBounds { residual_max: 1.0, ..InputBounds::nominal(0.0, 0.0) }
+    }
+
+    /// A unit jitter on every delayed channel and nothing else.
+    pub fn unit_jitter() -> InputBounds {
+        InputBounds { jitter_max: 1.0, ..InputBounds::nominal(0.0, 0.0) }
+    }
+
+    /// The bounds as one vector (for norms and proportionality).
+    fn as_array(self) -> [f64; 4] {
+        [self.a_max, self.delta_max, self.residual_max, self.jitter_max]
     }
 
     /// Every bound divided by `s`.
     fn divided(self, s: f64) -> InputBounds {
-        InputBounds { a_max: self.a_max / s, delta_max: self.delta_max / s, residual_max: self.residual_max / s }
+        InputBounds {
+            a_max: self.a_max / s,
+            delta_max: self.delta_max / s,
+            residual_max: self.residual_max / s,
+            jitter_max: self.jitter_max / s,
+        }
     }
 
-    /// The bound of each input column of `B_f` on a loop of `n` vehicles: `a0`, `δ`, then one
-    /// residual per vehicle when `residual_max > 0`.
-    fn column_bounds(self, n: usize) -> Vec<f64> {
-        let mut b = vec![self.a_max, self.delta_max];
+    /// The input columns on a loop of `n` vehicles and `channels` delayed channels, each with
+    /// its kind and bound: `a0`, `δ`, then one residual per vehicle when `residual_max > 0`,
+    /// then one jitter per channel when `jitter_max > 0`.
+    fn columns(self, n: usize, channels: usize) -> Vec<(InputColumn, f64)> {
+        let mut b = vec![(InputColumn::Target, self.a_max), (InputColumn::Delta, self.delta_max)];
         if self.residual_max > 0.0 {
-            b.extend(std::iter::repeat_n(self.residual_max, n));
+            b.extend((0..n).map(|i| (InputColumn::Residual(i), self.residual_max)));
+        }
+        if self.jitter_max > 0.0 {
+            b.extend((0..channels).map(|r| (InputColumn::Jitter(r), self.jitter_max)));
         }
         b
+    }
+}
+
+/// What one bounded input column of the bound LMI carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum InputColumn {
+    /// The target's acceleration `a0`.
+    Target,
+    /// The delayed-target term `δ`.
+    Delta,
+    /// Vehicle `i`'s residual, entering `ė_v,i`.
+    Residual(usize),
+    /// Channel `r`'s jitter, entering through column `r` of `B_d(φ)`.
+    Jitter(usize),
+}
+
+impl InputColumn {
+    /// The name of its S-procedure multiplier.
+    fn multiplier_name(self) -> String {
+        match self {
+            InputColumn::Target => "lambda_a".to_string(),
+            InputColumn::Delta => "lambda_delta".to_string(),
+            InputColumn::Residual(i) => format!("lambda_residual{i}"),
+            InputColumn::Jitter(r) => format!("lambda_jitter{r}"),
+        }
     }
 }
 

@@ -48,7 +48,7 @@ pub fn best_bound(
         Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
         None => (ALPHA_START, ALPHA_STEPS),
     };
-    searched_bound(axis, basis, inputs, order, start, steps, None, solver)
+    searched_bound(axis, basis, inputs, order, start, steps, None, None, solver)
 }
 
 impl AxisBound {
@@ -73,7 +73,32 @@ impl AxisBound {
             Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
             None => (ALPHA_START, ALPHA_STEPS),
         };
-        searched_bound(axis, basis, inputs, order, start, steps, Some(radius), solver)
+        searched_bound(axis, basis, inputs, order, start, steps, Some(radius), None, solver)
+    }
+
+    /// [`best_bound`] with the set sized for the outputs `outputs` (vectors in the state's
+    /// coordinates) instead of the positions: `max_g gᵀP̃⁻¹g` minimized. Any verified invariant
+    /// set bounds every output, so a set sized for, say, the commanded accelerations bounds them
+    /// more tightly than the position-sized one, and each output may take the smaller of the two
+    /// (docs/robustness.md#sets-sized-per-output).
+    pub(crate) fn best_for_outputs(
+        axis: &AugmentedAxis,
+        basis: &BasisBox,
+        inputs: InputBounds,
+        outputs: &[Vec<f64>],
+        order: usize,
+        scale: Option<f64>,
+        solver: &SolverSettings,
+    ) -> Result<Option<AxisBound>, LkfError> {
+        validate(axis, basis)?;
+        if input_norm(inputs).is_none() || outputs.is_empty() || outputs.iter().any(|g| g.len() != axis.dim()) {
+            return Ok(None);
+        }
+        let (start, steps) = match scale.filter(|a| a.is_finite() && *a > 0.0) {
+            Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
+            None => (ALPHA_START, ALPHA_STEPS),
+        };
+        searched_bound(axis, basis, inputs, order, start, steps, None, Some(outputs), solver)
     }
 }
 
@@ -86,6 +111,7 @@ fn searched_bound(
     start: [f64; 3],
     steps: usize,
     sector: Option<f64>,
+    outputs: Option<&[Vec<f64>]>,
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
     let setting = |ln_alpha: f64| Setting {
@@ -96,6 +122,7 @@ fn searched_bound(
         inputs: Some(inputs),
         form: Form::Symmetric,
         sector,
+        outputs,
     };
     let mut seen: Vec<(f64, Option<AxisBound>)> = Vec::new();
     let mut unit = unit_norm_estimate(start[1]);
@@ -189,7 +216,7 @@ mod tests {
         let basis = BasisBox { lower: vec![-1.0; 2], upper: vec![1.0; 2] };
         let axis = AugmentedAxis::new(&graph, kp, kv, &law, 0.1, 2);
         let solver = SolverSettings::default();
-        let inputs = InputBounds { a_max: 0.6, delta_max: 0.16, residual_max: 0.1 };
+        let inputs = InputBounds { residual_max: 0.1, ..InputBounds::nominal(0.6, 0.16) };
         let worst = |b: &AxisBound| b.position.iter().copied().fold(0.0, f64::max);
         let plain = worst(&best_bound(&axis, &basis, inputs, 0, Some(0.5), &solver).unwrap().unwrap());
         let zero = worst(&AxisBound::with_sector(&axis, &basis, inputs, 0.0, 0, Some(0.5), &solver).unwrap().unwrap());

@@ -97,7 +97,7 @@ pub(super) fn verified_bound(
 
 /// `|d|` when the inputs can be bounded (finite and not both 0), else `None`.
 pub(super) fn input_norm(inputs: InputBounds) -> Option<f64> {
-    Some(inputs.a_max.hypot(inputs.delta_max).hypot(inputs.residual_max)).filter(|n| n.is_finite() && *n > 0.0)
+    Some(inputs.as_array().iter().fold(0.0, |acc: f64, b| acc.hypot(*b))).filter(|n| n.is_finite() && *n > 0.0)
 }
 
 /// A solve of the bound LMI (with `search`'s settings) for the real inputs of `setting`, posed
@@ -170,7 +170,8 @@ pub fn bound_at_alpha_in(
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
     let search = if options.search_tolerances { search_solver(solver) } else { solver.clone() };
-    let setting = Setting { axis, order, alpha, margin: BOUND_MARGIN, inputs: Some(inputs), form: options.form, sector: None };
+    let setting =
+        Setting { axis, order, alpha, margin: BOUND_MARGIN, inputs: Some(inputs), form: options.form, sector: None, outputs: None };
     scaled_bound(&setting, basis, unit_norm_estimate(alpha), &search, solver)
 }
 
@@ -191,6 +192,7 @@ pub(crate) fn bound_at_alpha_like(
         inputs: Some(inputs),
         form: Form::Symmetric,
         sector: None,
+        outputs: None,
     };
     scaled_bound(&setting, basis, like.witness.unit, &search_solver(solver), solver)
 }
@@ -232,10 +234,14 @@ pub fn transfer_bound(
     solver: &SolverSettings,
 ) -> Result<Option<AxisBound>, LkfError> {
     validate(axis, basis)?;
+    // A set sized for other outputs poses other corner LMIs: not this problem's point.
+    if from.witness.outputs_optimized {
+        return Ok(None);
+    }
     let (x, y) = (from.inputs, inputs);
-    let (vx, vy) = ([x.a_max, x.delta_max, x.residual_max], [y.a_max, y.delta_max, y.residual_max]);
+    let (vx, vy) = (x.as_array(), y.as_array());
     let (norm_x, norm_y) = (input_norm(x).unwrap_or(0.0), input_norm(y).unwrap_or(f64::INFINITY));
-    let cross = (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| (vy[i] * vx[j] - vy[j] * vx[i]).abs()).fold(0.0, f64::max);
+    let cross = (0..4).flat_map(|i| (0..4).map(move |j| (i, j))).map(|(i, j)| (vy[i] * vx[j] - vy[j] * vx[i]).abs()).fold(0.0, f64::max);
     if !(norm_x > 0.0 && norm_y.is_finite() && norm_y > 0.0 && cross <= 1e-9 * norm_x * norm_y) {
         return Ok(None);
     }
@@ -250,6 +256,7 @@ pub fn transfer_bound(
         inputs: Some(problem_inputs),
         form: Form::Full,
         sector: None,
+        outputs: None,
     };
     let Posed { pb, f, t, .. } = bound_problem(&setting, basis, w.fixed_t)?;
     if pb.num_unknowns() != w.solution.point().len() {

@@ -47,7 +47,7 @@ pub fn check_stability_in(
 ) -> Result<StabilityCheck, LkfError> {
     validate(axis, basis)?;
     let t0 = Instant::now();
-    let setting = Setting { axis, order, alpha: 0.0, margin: STABILITY_MARGIN, inputs: None, form, sector: None };
+    let setting = Setting { axis, order, alpha: 0.0, margin: STABILITY_MARGIN, inputs: None, form, sector: None, outputs: None };
     let build = |setting: &Setting| -> Result<Posed, LkfError> {
         let mut pb = Problem::new();
         let f = add_functional(&mut pb, setting, basis, None)?;

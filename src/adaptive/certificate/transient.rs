@@ -41,7 +41,8 @@ impl TransientBound {
         // tolerance decides the check; when it fails, the peak is fixed slightly above the
         // optimum and the (then strictly feasible) problem solved again.
         let values = |pb_x0: &[f64], fixed_t: Option<f64>| -> Result<(Option<FunctionalValues>, Option<f64>), LkfError> {
-            let setting = Setting { axis, order, alpha: 0.0, margin: BOUND_MARGIN, inputs: None, form: Form::Full, sector: None };
+            let setting =
+                Setting { axis, order, alpha: 0.0, margin: BOUND_MARGIN, inputs: None, form: Form::Full, sector: None, outputs: None };
             let mut pb = Problem::new();
             let t_var = if fixed_t.is_none() { Some(pb.scalar("t")) } else { None };
             let t_expr = match (t_var, fixed_t) {

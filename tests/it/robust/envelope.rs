@@ -50,6 +50,13 @@ fn a_certified_envelope_holds_for_plants_drawn_from_its_box() {
     let base = scenario("near-formation.json");
     let out = certify(&base);
     assert!(out.certified, "{:?}", out.reason);
+    assert_draws_stay_inside(&base, &out);
+}
+
+/// The second route: plants at the corners and inside the ±10 % damping box (the scenario's
+/// `uncertainty`), each run with its own channel seed, stay inside the certified envelope (peak
+/// errors and thrust) and converge within the certified ultimate bound.
+fn assert_draws_stay_inside(base: &Scenario, out: &uuvlmi::EnvelopeCertificate) {
     let env = out.envelope.clone().unwrap();
     let ultimate = out.ultimate_bound.unwrap();
     // Corners and interior points of the ±10 % damping box (the scenario's `uncertainty`).
@@ -61,9 +68,10 @@ fn a_certified_envelope_holds_for_plants_drawn_from_its_box() {
         [0.03, -0.07, 0.05, 0.0],
         [-0.06, 0.02, -0.09, 0.08],
     ];
-    for draw in draws {
+    for (k, draw) in draws.into_iter().enumerate() {
         let mismatch: BTreeMap<String, f64> = ["x_u", "y_v", "x_uu", "y_vv"].iter().map(|k| k.to_string()).zip(draw).collect();
         let mut s = base.clone();
+        s.seed = k as u64;
         s.plant = s.nominal.perturbed(&mismatch).unwrap();
         s.mismatch = mismatch;
         let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
@@ -154,17 +162,67 @@ fn the_envelope_margin_is_certified_where_it_says_and_simulates_inside_its_envel
 }
 
 #[test]
-fn a_sampled_or_switching_scenario_is_refused_not_certified_as_if_constant() {
-    // The certificate proves a constant delay on one graph; the shipped fleet's packets are
-    // sampled and lost (delays in [1, 1.5] s), so the request is refused naming `delay`.
+fn a_sampled_delay_is_certified_over_its_range_and_its_runs_stay_inside() {
+    // Packets every 25 ms, 0.25 s late, some lost: τ(t) ∈ [0.25, 0.30] s. The functional is at
+    // the middle, h = 0.275 s, and y(t − τ(t)) − y(t − h) is a bounded input (jitter).
+    let base = scenario("near-formation-sampled.json");
+    let request = EnvelopeRequest::new((base.clone(), "test".into()), None, None, None, None).unwrap();
+    let d = request.assumptions.delay;
+    assert_eq!((d.kind, d.tau_min, d.tau_max, d.law_tau), ("sampled", 0.25, 0.3, 0.3));
+    assert!((d.reference - 0.275).abs() < 1e-12 && (d.deviation - 0.025).abs() < 1e-12, "{d:?}");
+    let out = check_envelope(&request).unwrap().certificate;
+    assert!(out.certified, "{:?}", out.reason);
+    let jitter = out.envelope.as_ref().unwrap().jitter_max.expect("a varying delay reports its jitter bound");
+    assert!(jitter > 0.0);
+    // Measured: the position-sized sets alone do not close it (the accelerations, which size
+    // the jitter, are loose on them); with sets sized for the accelerations beside them they do.
+    assert!(out.accel_sized_sets);
+    assert_draws_stay_inside(&base, &out);
+    // The same loop with the constant delay at the range's top is one of the loops covered;
+    // its own certificate bounds no more than the range's (a sanity check of the jitter's
+    // sign: the range costs).
+    let mut top = base.clone();
+    top.delay = None;
+    let constant = certify(&top);
+    assert!(constant.certified);
+    assert!(constant.ultimate_bound.unwrap().position_m <= out.ultimate_bound.unwrap().position_m);
+}
+
+#[test]
+fn a_wider_delay_range_is_refused_by_its_envelope_not_certified_as_if_constant() {
+    // Packets every 0.1 s with one loss: τ(t) ∈ [0.25, 0.45] s, deviation 0.1 s. The jitter's
+    // small-gain loop does not close (measured: the envelope fixed point diverges).
+    let mut s = scenario("near-formation-sampled.json");
+    s.delay = Some(uuvlmi::DelayProfile::Sampled { period: 0.1, tau: 0.25, max_drops: 1, drop_probability: 0.2 });
+    s.tau = 0.45;
+    let out = certify(&s);
+    assert!(!out.certified);
+    assert_eq!(out.failed, Some(Failure::Envelope), "{:?}", out.reason);
+}
+
+#[test]
+fn a_varying_delay_is_not_replaced_by_a_constant_one_and_switching_is_refused() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/bluerov2-fleet.json");
     let fleet = Scenario::from_path(&path).unwrap();
-    let err = EnvelopeRequest::new((fleet.clone(), "fleet".into()), None, None, None, None).unwrap_err().to_string();
-    assert!(err.contains("delay") && err.contains("sampled"), "{err}");
-    // With the delay made constant the same request is accepted (the refusal is the delay's).
-    let mut constant = fleet;
-    constant.delay = None;
-    assert!(EnvelopeRequest::new((constant, "fleet".into()), None, None, None, None).is_ok());
+    // The fleet's packets are sampled and lost: delays in [1, 1.5] s, all of them covered.
+    let request = EnvelopeRequest::new((fleet.clone(), "fleet".into()), None, None, None, None).unwrap();
+    assert_eq!((request.assumptions.delay.tau_min, request.assumptions.delay.tau_max), (1.0, 1.5));
+    // A constant τ in its place would be another loop: refused by the field that asks for it.
+    let err = EnvelopeRequest::new((fleet.clone(), "fleet".into()), None, None, Some(1.0), None).unwrap_err().to_string();
+    assert!(err.contains("tau") && err.contains("sampled"), "{err}");
+    // The largest constant delay is not a question about this scenario.
+    use uuvlmi::app::envelope::max_envelope_tau;
+    let err = max_envelope_tau(&(fleet.clone(), "fleet".into()), &fleet.graph, &fleet.gains, None, (3.0, "test")).unwrap_err();
+    assert!(err.to_string().contains("delay"), "{err}");
+    // A switching topology is outside the certificate: refused naming `topology`.
+    let mut switching = scenario("near-formation.json");
+    switching.topology = Some(uuvlmi::Topology {
+        graphs: vec![switching.graph.clone(), switching.graph.clone()],
+        switching: uuvlmi::Switching::Schedule(vec![0.0, 5.0]),
+        fields: vec!["topology.schedule[0].graph".into(), "topology.schedule[1].graph".into()],
+    });
+    let err = EnvelopeRequest::new((switching, "test".into()), None, None, None, None).unwrap_err().to_string();
+    assert!(err.contains("topology"), "{err}");
 }
 
 #[test]
