@@ -585,12 +585,7 @@ impl EnvelopeProblem {
                 };
                 heading = Some(match heading {
                     None => b,
-                    Some(h) => YawBound {
-                        heading: h.heading.max(b.heading),
-                        yaw_rate: h.yaw_rate.max(b.yaw_rate),
-                        yaw_accel: h.yaw_accel.max(b.yaw_accel),
-                        ..h
-                    },
+                    Some(h) => h.worst(&b),
                 });
             }
             let heading = heading.expect("at least one vehicle");
@@ -829,12 +824,7 @@ impl EnvelopeProblem {
                 };
                 heading = Some(match heading {
                     None => b,
-                    Some(h) => YawBound {
-                        heading: h.heading.max(b.heading),
-                        yaw_rate: h.yaw_rate.max(b.yaw_rate),
-                        yaw_accel: h.yaw_accel.max(b.yaw_accel),
-                        ..h
-                    },
+                    Some(h) => h.worst(&b),
                 });
             }
             let heading = heading.expect("at least one vehicle");

@@ -31,6 +31,19 @@ pub struct YawBound {
     pub margin: f64,
 }
 
+impl YawBound {
+    /// The larger of each bound of two vehicles' sets (the fleet's envelope needs the worst
+    /// vehicle); the α and margin stay `self`'s.
+    pub(crate) fn worst(self, other: &YawBound) -> YawBound {
+        YawBound {
+            heading: self.heading.max(other.heading),
+            yaw_rate: self.yaw_rate.max(other.yaw_rate),
+            yaw_accel: self.yaw_accel.max(other.yaw_accel),
+            ..self
+        }
+    }
+}
+
 /// The heading loop's gains.
 #[derive(Clone, Copy, Debug)]
 pub struct HeadingLoop {

@@ -44,10 +44,7 @@ pub fn best_bound(
     if input_norm(inputs).is_none() {
         return Ok(None);
     }
-    let (start, steps) = match scale.filter(|a| a.is_finite() && *a > 0.0) {
-        Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
-        None => (ALPHA_START, ALPHA_STEPS),
-    };
+    let (start, steps) = alpha_start(scale);
     searched_bound(axis, basis, inputs, order, start, steps, None, None, solver)
 }
 
@@ -69,10 +66,7 @@ impl AxisBound {
         if input_norm(inputs).is_none() || !(radius.is_finite() && radius >= 0.0) {
             return Ok(None);
         }
-        let (start, steps) = match scale.filter(|a| a.is_finite() && *a > 0.0) {
-            Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
-            None => (ALPHA_START, ALPHA_STEPS),
-        };
+        let (start, steps) = alpha_start(scale);
         searched_bound(axis, basis, inputs, order, start, steps, Some(radius), None, solver)
     }
 
@@ -94,11 +88,17 @@ impl AxisBound {
         if input_norm(inputs).is_none() || outputs.is_empty() || outputs.iter().any(|g| g.len() != axis.dim()) {
             return Ok(None);
         }
-        let (start, steps) = match scale.filter(|a| a.is_finite() && *a > 0.0) {
-            Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
-            None => (ALPHA_START, ALPHA_STEPS),
-        };
+        let (start, steps) = alpha_start(scale);
         searched_bound(axis, basis, inputs, order, start, steps, None, Some(outputs), solver)
+    }
+}
+
+/// The search's starting decay rates and parabola steps: scaled by the loop's decay rate `σ`
+/// when there is one, else the fixed start.
+fn alpha_start(scale: Option<f64>) -> ([f64; 3], usize) {
+    match scale.filter(|a| a.is_finite() && *a > 0.0) {
+        Some(a) => (SCALED_ALPHA_START.map(|k| k * a), SCALED_ALPHA_STEPS),
+        None => (ALPHA_START, ALPHA_STEPS),
     }
 }
 
