@@ -1,10 +1,15 @@
 //! A structured fuzz run of every input-file parser (graph, gains, delay system, vehicle,
-//! scenario and its channel keys, SDPA `.dat-s`): 1.5·10⁵ generated documents, valid and malformed, with hostile numbers (±1e308,
-//! subnormals, huge integers), wrong types, ragged and empty arrays, unknown keys. Each parser must
-//! return a value or a typed error, never panic; a graph or system that parses must be usable
-//! (its H spectrum, its undelayed matrix are finite). Failing seeds persist beside this module.
+//! scenario and its channel keys, SDPA `.dat-s`): 2.2·10⁵ generated documents, valid and
+//! malformed, with hostile numbers (±1e308, subnormals, huge integers), wrong types, ragged and
+//! empty arrays, unknown keys; 1.2·10⁵ of them are SDPA files (8·10⁴) and channel keys (4·10⁴). Each
+//! parser must return a value or a typed error, never panic; a graph or system that parses must
+//! be usable (its H spectrum, its undelayed matrix are finite); an SDPA file built from known
+//! parts is read exactly when it is valid, as built. Drawn from a fixed seed ([`FUZZ_SEED`]);
+//! failing cases persist beside this module. The whole file runs in about 9 s in release on two
+//! busy cores (measured by hand: the SDPA fuzzes 1.3 s, the channel keys 2.9 s).
 
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use serde_json::{json, Value};
 
 use crate::common::proptest_config;
@@ -64,8 +69,17 @@ fn object(keys: &'static [&'static str], value: impl Strategy<Value = Value> + C
     })
 }
 
+/// The seed every fuzz here draws from: the same documents on every run, in CI and on a
+/// desk; `PROPTEST_RNG_SEED=K` draws other ones (a failing case is also kept beside this file).
+const FUZZ_SEED: u64 = 0x5eed_0ff0_2222;
+
 fn cases(n: u32) -> ProptestConfig {
-    ProptestConfig { cases: n, ..proptest_config() }
+    let base = proptest_config();
+    let rng_seed = match base.rng_seed {
+        RngSeed::Random => RngSeed::Fixed(FUZZ_SEED),
+        given => given,
+    };
+    ProptestConfig { cases: n, rng_seed, ..base }
 }
 
 proptest! {
@@ -209,29 +223,214 @@ fn sdpa_document() -> impl Strategy<Value = String> {
     })
 }
 
-proptest! {
-    #![proptest_config(cases(20_000))]
+/// A field that no stage of the reader accepts, wherever it is put (`m`, the block count, a
+/// block size, an entry of `c`, an entry's index or value: neither an integer nor a finite
+/// number): the oracle of [`StructuredSdpa`].
+fn sdpa_bad_field() -> impl Strategy<Value = &'static str> {
+    prop::sample::select(vec!["x", "1.5e", "nan", "NaN", "inf", "-inf", "1e999", "-1e999", "=", "--1", "0x1"])
+}
 
-    /// The SDPA reader: a problem or a typed error naming a line, never a panic; a problem that
-    /// parses writes back to itself and builds its LMI model.
-    #[test]
-    fn sdpa_files_parse_or_say_why(doc in sdpa_document()) {
-        match lmi::SdpaProblem::parse(&doc) {
-            Ok(p) => {
-                prop_assert_eq!(lmi::SdpaProblem::parse(&p.to_sdpa_string()).unwrap(), p.clone());
-                prop_assert!(p.to_problem().is_ok());
+/// A value of `c` or of an entry: ordinary, extreme (all finite), in SDPA's spellings.
+fn sdpa_value() -> impl Strategy<Value = &'static str> {
+    prop::sample::select(vec![
+        "0", "-0", "1", "-1", "2", "0.5", "-2.5", "1.0e+00", "1e308", "-1e308", "1e-320", "5e-324", "1e10", "-1e-10", "3",
+    ])
+}
+
+/// How a generated line is spoiled, if it is.
+#[derive(Clone, Debug)]
+enum Spoil {
+    /// A field replaced by one the reader refuses there.
+    Field(usize, &'static str),
+    /// An entry with a field too few or too many.
+    Arity(bool),
+    /// An entry index one past its range (matrix, block, row or column), or 0 where 1 is the first.
+    Index(usize, bool),
+}
+
+/// A `.dat-s` document built from its parts, mostly well formed: the header's sizes, the `c`
+/// entries and entry lines inside their ranges, with SDPA's separators (`{ } ( ) ,`), labels
+/// after the sizes and `c`, comments and blank lines; some lines spoiled (`Spoil`), some
+/// entries repeated. It knows whether it is valid: exactly then the reader must accept it, with
+/// the sizes, costs and entries it was built from (the second route).
+#[derive(Clone, Debug)]
+struct StructuredSdpa {
+    text: String,
+    /// `Some((m, block sizes, c, entries))` when no line is spoiled and no position repeats.
+    valid: Option<(usize, Vec<i64>, Vec<f64>, usize)>,
+}
+
+fn structured_sdpa() -> impl Strategy<Value = StructuredSdpa> {
+    let spoil = || prop::option::weighted(0.04, (0usize..5, sdpa_bad_field()).prop_map(|(k, f)| Spoil::Field(k, f)));
+    let entry_spoil = prop_oneof![
+        20 => Just(None),
+        1 => sdpa_bad_field().prop_flat_map(|f| (0usize..5).prop_map(move |k| Some(Spoil::Field(k, f)))),
+        1 => any::<bool>().prop_map(|more| Some(Spoil::Arity(more))),
+        1 => (0usize..4, any::<bool>()).prop_map(|(k, zero)| Some(Spoil::Index(k, zero))),
+    ];
+    let entry = (any::<u8>(), any::<u8>(), any::<u8>(), any::<u8>(), sdpa_value(), entry_spoil, 0u8..8);
+    (
+        1usize..=4,
+        prop::collection::vec(prop_oneof![3 => 1i64..=4, 2 => -4i64..=-1], 1..=3),
+        (spoil(), spoil(), spoil(), spoil()),
+        prop::collection::vec(sdpa_value(), 4),
+        prop::collection::vec(entry, 0..16),
+        (0u8..4, 0u8..4, any::<bool>()),
+    )
+        .prop_map(|(m, sizes, (m_spoil, nb_spoil, size_spoil, c_spoil), c, entries, (sep, label, comment))| {
+            let mut ok = m_spoil.is_none() && nb_spoil.is_none() && size_spoil.is_none() && c_spoil.is_none();
+            let spoilt = |fields: Vec<String>, spoil: &Option<Spoil>| match spoil {
+                Some(Spoil::Field(k, bad)) => {
+                    let mut f = fields;
+                    let k = k % f.len();
+                    f[k] = (*bad).to_string();
+                    f
+                }
+                _ => fields,
+            };
+            let join = |f: &[String]| match sep {
+                0 => f.join(" "),
+                1 => format!("{{{}}}", f.join(", ")),
+                2 => format!("({})", f.join(",")),
+                _ => f.join("\t"),
+            };
+            let tail = |what: &str| match label {
+                0 => String::new(),
+                1 => format!(" = {what}"),
+                2 => " \"a label\"".to_string(),
+                _ => "   ".to_string(),
+            };
+            let mut lines = Vec::new();
+            if comment {
+                lines.push("\"a comment: m, blocks, sizes, c, entries\"".to_string());
             }
-            Err(e) => prop_assert!(matches!(e, lmi::LmiError::SdpaParse { line, .. } if line >= 1), "{e}"),
+            lines.push(format!("{}{}", spoilt(vec![m.to_string()], &m_spoil)[0], tail("mDIM")));
+            lines.push(format!("{}{}", spoilt(vec![sizes.len().to_string()], &nb_spoil)[0], tail("nBLOCK")));
+            lines.push(format!("{}{}", join(&spoilt(sizes.iter().map(i64::to_string).collect(), &size_spoil)), tail("bLOCKsTRUCT")));
+            let c: Vec<&str> = c[..m].to_vec();
+            lines.push(format!("{}{}", join(&spoilt(c.iter().map(|v| v.to_string()).collect(), &c_spoil)), tail("c")));
+            let mut seen = std::collections::HashSet::new();
+            let count = entries.len();
+            for (a, b, i, j, value, spoil, blank) in entries {
+                if blank == 0 {
+                    lines.push(if comment { "* a comment among the entries".into() } else { String::new() });
+                }
+                let block = usize::from(b) % sizes.len();
+                let side = sizes[block].unsigned_abs() as usize;
+                let (mut i, mut j) = (usize::from(i) % side, usize::from(j) % side);
+                if sizes[block] < 0 {
+                    j = i;
+                } else if i > j {
+                    std::mem::swap(&mut i, &mut j);
+                }
+                let mut index = [usize::from(a) % (m + 1), block + 1, i + 1, j + 1];
+                let mut fields: Vec<String> = index.iter().map(usize::to_string).collect();
+                fields.push(value.to_string());
+                match &spoil {
+                    None => ok &= seen.insert(index),
+                    Some(Spoil::Field(k, bad)) => fields[*k] = (*bad).to_string(),
+                    Some(Spoil::Arity(true)) => fields.push("1".into()),
+                    Some(Spoil::Arity(false)) => {
+                        fields.pop();
+                    }
+                    Some(Spoil::Index(k, zero)) => {
+                        let past = [m + 1, sizes.len() + 1, side + 1, side + 1];
+                        index[*k] = if *zero && *k > 0 { 0 } else { past[*k] };
+                        // Row past the side in a PSD block is also below the diagonal; both refused.
+                        fields[*k] = index[*k].to_string();
+                    }
+                }
+                ok &= spoil.is_none();
+                lines.push(join(&fields));
+            }
+            let text = format!("{}\n", lines.join("\n"));
+            let parsed_c = c.iter().map(|v| v.parse::<f64>().unwrap()).collect();
+            StructuredSdpa { text, valid: ok.then_some((m, sizes, parsed_c, count)) }
+        })
+}
+
+/// What every parsed or refused document must satisfy: a problem writes back to itself and
+/// builds its LMI model; an error is typed and names a line of the document (or the one after
+/// its end).
+fn sdpa_case(doc: &str) -> Result<Option<lmi::SdpaProblem>, TestCaseError> {
+    match lmi::SdpaProblem::parse(doc) {
+        Ok(p) => {
+            prop_assert_eq!(lmi::SdpaProblem::parse(&p.to_sdpa_string()).unwrap(), p.clone());
+            prop_assert!(p.to_problem().is_ok());
+            Ok(Some(p))
+        }
+        Err(e) => {
+            let last = doc.lines().count() + 1;
+            prop_assert!(matches!(e, lmi::LmiError::SdpaParse { line, .. } if (1..=last).contains(&line)), "{e}");
+            Ok(None)
         }
     }
 }
 
-proptest! {
-    #![proptest_config(cases(300))]
+/// Cases of each SDPA fuzz: 60 000 of the structured documents, 20 000 of the field soup.
+const SDPA_STRUCTURED_CASES: u32 = 60_000;
+const SDPA_SOUP_CASES: u32 = 20_000;
 
-    /// Small hostile problems that parse also solve to an outcome (extreme values included).
+proptest! {
+    #![proptest_config(cases(SDPA_SOUP_CASES))]
+
+    /// The SDPA reader on a soup of hostile fields: a problem or a typed error naming a line,
+    /// never a panic ([`sdpa_case`]).
     #[test]
-    fn parsed_sdpa_problems_solve_without_panicking(doc in sdpa_document()) {
+    fn sdpa_files_parse_or_say_why(doc in sdpa_document()) {
+        sdpa_case(&doc)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(cases(SDPA_STRUCTURED_CASES))]
+
+    /// The SDPA reader on documents built from their parts ([`StructuredSdpa`]): accepted exactly
+    /// when valid, with the sizes, costs and entries the document was built from.
+    #[test]
+    fn structured_sdpa_files_are_read_as_built(doc in structured_sdpa()) {
+        let parsed = sdpa_case(&doc.text)?;
+        match (&doc.valid, parsed) {
+            (Some((m, sizes, c, entries)), Some(p)) => {
+                prop_assert_eq!(p.m(), *m);
+                prop_assert_eq!(p.blocks().iter().map(|b| b.sdpa_size()).collect::<Vec<_>>(), sizes.clone());
+                prop_assert!(p.c().iter().zip(c).all(|(a, b)| a.to_bits() == b.to_bits()), "{:?} against {:?}", p.c(), c);
+                prop_assert_eq!(p.entries().len(), *entries);
+            }
+            (None, None) => {}
+            (Some(_), None) => prop_assert!(false, "a valid document was refused:\n{}", doc.text),
+            (None, Some(_)) => prop_assert!(false, "a spoiled document was accepted:\n{}", doc.text),
+        }
+    }
+}
+
+/// The structured fuzz is not vacuous: both valid and spoiled documents are drawn in a good
+/// share, and the valid ones have entries.
+#[test]
+fn structured_sdpa_fuzz_reaches_both_sides() {
+    let (valid, with_entries) = (std::cell::Cell::new(0usize), std::cell::Cell::new(0usize));
+    let mut runner = proptest::test_runner::TestRunner::new(cases(2_000));
+    runner
+        .run(&structured_sdpa(), |doc| {
+            if let Some((.., entries)) = doc.valid {
+                valid.set(valid.get() + 1);
+                with_entries.set(with_entries.get() + usize::from(entries > 0));
+            }
+            Ok(())
+        })
+        .unwrap();
+    let (valid, with_entries) = (valid.get(), with_entries.get());
+    assert!((300..=1700).contains(&valid), "{valid} of 2000 structured documents are valid");
+    assert!(with_entries >= valid / 2, "only {with_entries} of {valid} valid documents have entries");
+}
+
+proptest! {
+    #![proptest_config(cases(2_000))]
+
+    /// Small hostile problems that parse also solve to an outcome (extreme values included):
+    /// about 300 of these documents are solved (1–2 ms each).
+    #[test]
+    fn parsed_sdpa_problems_solve_without_panicking(doc in prop_oneof![1 => sdpa_document(), 3 => structured_sdpa().prop_map(|d| d.text)]) {
         if let Ok(p) = lmi::SdpaProblem::parse(&doc) {
             if p.m() <= 3 && p.blocks().iter().all(|b| b.side() <= 3) {
                 let _ = p.solve(&lmi::SolverSettings::default(), &lmi::sdpa::SdpaTolerances::default());
@@ -316,8 +515,11 @@ fn channel_case(delay: Value, seed: u64) -> Result<bool, TestCaseError> {
     Ok(true)
 }
 
+/// Cases of the channel-key fuzz.
+const CHANNEL_CASES: u32 = 40_000;
+
 proptest! {
-    #![proptest_config(cases(25_000))]
+    #![proptest_config(cases(CHANNEL_CASES))]
 
     /// The channel keys ([`channel_case`]).
     #[test]
