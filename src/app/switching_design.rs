@@ -26,7 +26,9 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::app::criterion;
-use crate::app::design::{check_count, check_range, DesignObjective, DesignOptions, SearchMode, SearchReport, MAX_GRID, MAX_STARTS};
+use crate::app::design::{
+    check_count, check_range, shrunk_box_note, DesignObjective, DesignOptions, SearchMode, SearchReport, MAX_GRID, MAX_STARTS,
+};
 use crate::app::error::require;
 use crate::app::switching::{
     set_loops, set_settings, switching, validate_set, SwitchingDetails, SwitchingMaxTau, SwitchingRequest, DEFAULT_SET_ORDER,
@@ -55,6 +57,9 @@ pub struct SwitchingDesignRequest {
     pub search: SearchSettings,
     /// How the delay varies (a constant delay in `[0, τ2]`, like `margin --graphs` by default).
     pub variation: VariationSpec,
+    /// The default search box shrunk to the members' smallest gain limit, when it was (the
+    /// user did not write it: said in a note, not refused).
+    pub box_note: Option<String>,
 }
 
 impl SwitchingDesignRequest {
@@ -92,7 +97,8 @@ impl SwitchingDesignRequest {
             starts: check_count("starts", options.starts, 1, MAX_STARTS)?,
             ..SearchSettings::default()
         };
-        Ok(SwitchingDesignRequest { graphs, tau, order, search, variation: VariationSpec::new(Some(0.0), None)? })
+        let box_note = shrunk_box_note((options.kp_range, options.kv_range), &search.bounds, limit, "every graph of the set");
+        Ok(SwitchingDesignRequest { graphs, tau, order, search, variation: VariationSpec::new(Some(0.0), None)?, box_note })
     }
 }
 
@@ -179,7 +185,7 @@ pub fn switching_design(
     let screen = ScreenSettings::default();
     let solves = AtomicUsize::new(0);
     let (r, mut report, screening, stage_note) = staged_search(request, &settings, &screen, progress, &solves, started)?;
-    let mut notes = Vec::new();
+    let mut notes: Vec<String> = request.box_note.iter().cloned().collect();
     notes.extend(stage_note);
     let at_request_boundary = on_boundary(&request.search.bounds, r.best.kp, r.best.kv);
     if r.at_box_boundary && !at_request_boundary {

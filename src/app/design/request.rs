@@ -218,8 +218,9 @@ pub(crate) fn check_range(field: &str, (lo, hi): (f64, f64), default: (f64, f64)
     Ok((lo, hi))
 }
 
-/// The note on a search box [`check_range`] shrank: which range, to what, and why.
-pub(crate) fn shrunk_box_note(given: ((f64, f64), (f64, f64)), used: &SearchBox, limit: f64) -> Option<String> {
+/// The note on a search box [`check_range`] shrank: which range, to what, and why (`subject`
+/// admits gains up to `limit`: "this graph", or the members of a set).
+pub(crate) fn shrunk_box_note(given: ((f64, f64), (f64, f64)), used: &SearchBox, limit: f64, subject: &str) -> Option<String> {
     let number = crate::report::number;
     let changed: Vec<String> = [("--kp-range", given.0, used.kp), ("--kv-range", given.1, used.kv)]
         .iter()
@@ -228,7 +229,7 @@ pub(crate) fn shrunk_box_note(given: ((f64, f64), (f64, f64)), used: &SearchBox,
         .collect();
     (!changed.is_empty()).then(|| {
         format!(
-            "search box {}: this graph admits gains up to {} (larger ones put entries above 1e6 into its closed loop)",
+            "search box {}: {subject} admits gains up to {} (larger ones put entries above 1e6 into its closed loop)",
             changed.join(", "),
             number(limit)
         )
@@ -325,7 +326,7 @@ impl DesignRequest {
                 "delay_factor must be in [1, 1e3] and effort_weight in [0, 1e6]",
             ));
         }
-        let box_note = shrunk_box_note((options.kp_range, options.kv_range), &search.bounds, graph.max_gain());
+        let box_note = shrunk_box_note((options.kp_range, options.kv_range), &search.bounds, graph.max_gain(), "this graph");
         Ok(DesignRequest {
             objective,
             objective_note,

@@ -353,23 +353,41 @@ fn every_signal_ends_every_command_with_one_line_and_its_status() {
 /// On a graph with weights of 1e5 the largest admitted gain is about 5: the default search box
 /// (0.05:20, which the user did not write) used to be refused by the `--kp-range` flag. It is
 /// now shrunk to end at the limit, and a range the user writes past the limit is still refused
-/// by its flag.
+/// by its flag; the same for a set of graphs (`design --graphs`), at its members' smallest limit.
 #[test]
 fn the_default_search_box_shrinks_to_a_heavy_graphs_limit_and_a_written_one_is_refused() {
     use uuvlmi::app::design::{DesignOptions, DesignRequest};
     let graph = uuvlmi::Graph::new(vec![vec![0.0, 1e5, 0.0], vec![1e5, 0.0, 1e5], vec![0.0, 1e5, 0.0]], vec![1e5, 0.0, 1e5]).unwrap();
     let limit = graph.max_gain();
     assert!(limit < 20.0 && limit > 0.05, "{limit}");
-    let request = DesignRequest::new(graph.clone(), 0.1, &DesignOptions::default()).unwrap();
-    let (kp, kv) = (request.search.bounds.kp, request.search.bounds.kv);
-    assert_eq!((kp.1, kv.1), (limit, limit));
-    assert!(kp.0 > 0.0 && kp.0 <= 0.05 && kp.0 < kp.1, "{kp:?}");
-    let note = request.box_note.as_deref().expect("the shrunk box is said");
-    assert!(note.contains("--kp-range 0.05:20 shrunk to") && note.contains("admits gains up to"), "{note}");
-    // Gains at the box's top are admitted by the loop's own check (the second route).
-    assert!(uuvlmi::LkfSystem::tracking(&graph, kp.1, kv.1).is_ok());
+    // The box ends at the limit, its lower end at most the default's, the note says so, and gains
+    // at its top are admitted by the loop's own check (the second route).
+    let shrunk = |kp: (f64, f64), kv: (f64, f64), note: Option<&str>, subject: &str| {
+        assert_eq!((kp.1, kv.1), (limit, limit));
+        assert!(kp.0 > 0.0 && kp.0 <= 0.05 && kp.0 < kp.1, "{kp:?}");
+        let note = note.expect("the shrunk box is said");
+        assert!(note.contains("--kp-range 0.05:20 shrunk to") && note.contains(&format!("{subject} admits gains up to")), "{note}");
+        assert!(uuvlmi::LkfSystem::tracking(&graph, kp.1, kv.1).is_ok());
+    };
+    let refused = |err: Option<uuvlmi::app::AppError>| {
+        let err = err.expect("a written range past the limit is refused").to_string();
+        assert!(err.contains("kp") && err.contains("at most"), "{err}");
+    };
     let written = DesignOptions { kp_range: (0.05, 30.0), ..DesignOptions::default() };
-    let Err(err) = DesignRequest::new(graph, 0.1, &written).map(|_| ()) else { panic!("a written range past the limit is refused") };
-    let err = err.to_string();
-    assert!(err.contains("kp") && err.contains("at most"), "{err}");
+    let request = DesignRequest::new(graph.clone(), 0.1, &DesignOptions::default()).unwrap();
+    shrunk(request.search.bounds.kp, request.search.bounds.kv, request.box_note.as_deref(), "this graph");
+    refused(DesignRequest::new(graph.clone(), 0.1, &written).err());
+
+    // A set of graphs (`design --graphs`): the box ends at the smallest member limit, and says so.
+    use uuvlmi::app::switching_design::SwitchingDesignRequest;
+    let light = uuvlmi::Graph::path(3, &[0]).unwrap();
+    assert!(light.max_gain() > 20.0);
+    let set = vec![("heavy".to_string(), graph.clone()), ("light".to_string(), light)];
+    let request = SwitchingDesignRequest::new(set.clone(), 0.1, &DesignOptions::default()).unwrap();
+    shrunk(request.search.bounds.kp, request.search.bounds.kv, request.box_note.as_deref(), "every graph of the set");
+    refused(SwitchingDesignRequest::new(set, 0.1, &written).err());
+    // A set within every limit keeps the default box, without a note.
+    let light_set =
+        vec![("a".to_string(), uuvlmi::Graph::path(3, &[0]).unwrap()), ("b".to_string(), uuvlmi::Graph::path(3, &[2]).unwrap())];
+    assert!(SwitchingDesignRequest::new(light_set, 0.1, &DesignOptions::default()).unwrap().box_note.is_none());
 }
