@@ -332,6 +332,75 @@ fn extreme_weights_do_not_turn_rounding_of_lambda_min_into_a_marginal_verdict() 
     }
 }
 
+/// The second route to "H = L + B is positive definite", with no arithmetic on the weights:
+/// xᵀHx = ½Σ a_ij (x_i − x_j)² + Σ b_i x_i² vanishes exactly when x is constant on each
+/// connected component (edges a_ij > 0) and zero on every informed vehicle (b_i > 0), so H is
+/// positive definite iff every component has an informed vehicle.
+fn h_is_positive_definite_by_structure(adjacency: &[Vec<f64>], informed: &[f64]) -> bool {
+    let n = adjacency.len();
+    let mut component = vec![usize::MAX; n];
+    for start in 0..n {
+        if component[start] != usize::MAX {
+            continue;
+        }
+        let mut stack = vec![start];
+        component[start] = start;
+        while let Some(i) = stack.pop() {
+            for j in 0..n {
+                if adjacency[i][j] > 0.0 && component[j] == usize::MAX {
+                    component[j] = start;
+                    stack.push(j);
+                }
+            }
+        }
+    }
+    (0..n).filter(|&c| component[c] == c).all(|c| (0..n).any(|i| component[i] == c && informed[i] > 0.0))
+}
+
+/// Weights 300 decades apart (the largest accepted weight is 1e6): λ_min(H) is far below the
+/// rounding of λ_max, so its computed value is noise of either sign. The verdict at τ = 0 agrees
+/// with the structural route on every one, through the exact margin and `performance`, and the
+/// abscissa is never reported positive beside "stable". (Only the verdict at 0 is tested: a
+/// uniformly tiny graph, or a subnormal b, makes the sweep itself fail with a typed error, and
+/// the margin's crossings at frequencies of order √(Kp b) are not all found for such b.)
+#[test]
+fn stability_at_zero_at_weights_300_decades_apart_is_decided_by_the_structure() {
+    let path = |w01: f64, w12: f64| vec![vec![0.0, w01, 0.0], vec![w01, 0.0, w12], vec![0.0, w12, 0.0]];
+    let cases = vec![
+        ("heavy path, one informed at 1e-300", path(1e6, 1e6), vec![1e-300, 0.0, 0.0]),
+        ("heavy path, informed at 1e-300 in the middle", path(1e6, 1e6), vec![0.0, 1e-300, 0.0]),
+        ("a vehicle hanging by an edge of 1e-300", path(1e6, 1e-300), vec![1e6, 0.0, 0.0]),
+        ("informed through an edge of 1e-300", path(1e-300, 1e6), vec![1e6, 0.0, 0.0]),
+        ("edges of 1e-300, all informed at 1e6", path(1e-300, 1e-300), vec![1e6, 1e6, 1e6]),
+        ("unequal pinning 1e6 and 1e-300", path(1e6, 1e6), vec![1e6, 0.0, 1e-300]),
+    ];
+    for (what, adjacency, informed) in cases {
+        assert!(h_is_positive_definite_by_structure(&adjacency, &informed), "{what}");
+        let g = Graph::new(adjacency, informed).unwrap();
+        // Gains within what the graph admits (its largest entries times the gains stay <= 1e6).
+        let s = (g.max_gain() / 3.0).min(1.0);
+        for (kp, kv) in [(s, 2.0 * s), (1e-6 * s, 3.0 * s), (3.0 * s, 1e-3 * s)] {
+            let report = tracking_exact_margin(&g, kp, kv).unwrap_or_else(|e| panic!("{what}, Kp = {kp}, Kv = {kv}: {e}"));
+            assert!(report.stable_at_zero && !report.marginal_at_zero, "{what}, Kp = {kp}, Kv = {kv}: {:?}", g.h_eigen_range());
+            assert_eq!(report.unstable_roots_at_zero, 0, "{what}");
+            assert!(report.abscissa_at_zero <= 0.0, "{what}: abscissa {:e} beside 'stable'", report.abscissa_at_zero);
+            assert_eq!(report.is_stable_at(0.0), Some(true), "{what}, Kp = {kp}, Kv = {kv}");
+        }
+        // `performance` at τ = 0 never says "not stable" here. Where its spectral route cannot
+        // resolve the near-double root at 0 (a Jordan-like pair moves by √(ε‖A‖) ≈ 1e-5 in
+        // floating point), it refuses with a typed error rather than claim a rate.
+        let request = uuvlmi::app::performance::PerformanceRequest::new(g.clone(), uuvlmi::Gains::pd(s, 2.0 * s), 0.0, 1.0, None).unwrap();
+        match uuvlmi::app::performance::performance(&request) {
+            Ok(outcome) => assert!(outcome.stable, "{what}: performance at tau = 0 says not stable ({:?})", outcome.notes),
+            Err(e) => assert!(e.to_string().contains("did not converge"), "{what}: {e}"),
+        }
+    }
+    // The structural route refuses what it should: an uninformed component, an isolated vehicle.
+    assert!(!h_is_positive_definite_by_structure(&path(1.0, 0.0), &[1.0, 0.0, 0.0]));
+    assert!(!h_is_positive_definite_by_structure(&path(1e-300, 0.0), &[0.0, 0.0, 1e6]));
+    assert!(h_is_positive_definite_by_structure(&path(1e-300, 0.0), &[5e-324, 0.0, 1e6]));
+}
+
 /// Gains whose loop has entries above what the analysis accepts are refused naming the gain
 /// and the largest one the graph admits (1e6 over the graph's largest entry of L and B).
 #[test]
