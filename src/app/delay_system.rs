@@ -12,7 +12,7 @@ use crate::app::time_varying::{falsification_of, time_varying, TimeVaryingDetail
 use crate::app::AppError;
 use crate::delay::{exact_delay_margin, DelayMarginReport, DelaySystem, StabilityWindow};
 use crate::falsify::CertificateGap;
-use crate::lkf::{has_windows_beyond_first, window_hierarchy, WindowReport};
+use crate::lkf::{has_windows_beyond_first, window_hierarchy, WindowCertificate, WindowReport};
 use crate::lkf::{Balancing, TimeScale};
 use crate::lkf::{BesselLegendre, LkfSettings, LkfSystem, MaxDelay, OrderReport};
 use crate::report::number;
@@ -195,6 +195,11 @@ pub struct DelaySystemOutcome {
     /// `--falsify`: the search below and above the certified bound.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub falsification: Option<CertificateGap>,
+    /// A certificate of constant delays that no exact stability window contains (from 0, in a
+    /// window, at `tau`, or the constant delays of a time-varying range): the two routes
+    /// disagree and one is wrong (`crate::app::margin::contradictions`); empty when they agree.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub contradictions: Vec<String>,
     /// The per-order results (for the human table).
     #[serde(skip)]
     pub levels: Vec<MaxDelay>,
@@ -213,7 +218,7 @@ pub struct SystemAtTau {
     /// The LMI of each order `0..=N` at `tau`, solved and verified.
     pub bessel_legendre: Vec<PointVerdict>,
     /// Set when a certificate and the exact verdict disagree (a certificate at an unstable delay
-    /// would be a bug: report it).
+    /// would be a bug: report it); the same lines are the outcome's `contradictions`.
     pub note: Option<String>,
 }
 
@@ -293,7 +298,9 @@ pub fn delay_system(request: &DelaySystemRequest) -> Result<DelaySystemOutcome, 
         let b = Balancing::of(&system, 1.0, request.lkf.time_scale);
         BalancingReport { time_scale: request.lkf.time_scale, state_scaling: b.state_scaling, output_scaling: b.output_scaling }
     });
+    let contradictions = contradictions(&exact, &levels, windows.as_deref(), at_tau.as_ref(), varying_max.as_ref());
     Ok(DelaySystemOutcome {
+        contradictions,
         source: None,
         max_tau: SystemMaxTau {
             exact: exact.max_tau(),
@@ -352,12 +359,45 @@ fn verdicts_at(
         };
         verdicts.push(verdict);
     }
-    let note = (exact_stable == Some(false) && verdicts.iter().any(|v| v.certified)).then(|| {
-        format!(
-            "CONFLICT: an LKF certificate passed at tau = {} where the exact analysis finds the system unstable; one of the two \
-             computations is wrong (please report this system)",
-            number(tau)
-        )
-    });
-    Ok(SystemAtTau { tau, exact_stable, window, bessel_legendre: verdicts, note })
+    let mut at = SystemAtTau { tau, exact_stable, window, bessel_legendre: verdicts, note: None };
+    let lines = contradictions(exact, &[], None, Some(&at), None);
+    at.note = (!lines.is_empty()).then(|| lines.join("; "));
+    Ok(at)
+}
+
+/// Every certificate of constant delays the outcome holds, against the exact stability windows
+/// ([`crate::app::margin::contradictions`]'s rule): each order's `[0, h]`, each window's `[a, b]`,
+/// each order certified at `tau`, and the constant delays `[τ1, τ2]` of each order's
+/// time-varying range (a delay held constant is one of its profiles). Nothing is compared when
+/// the exact analysis decides nothing at 0 (an eigenvalue of `A + A_d` on the axis).
+fn contradictions(
+    exact: &DelayMarginReport,
+    levels: &[MaxDelay],
+    windows: Option<&[Vec<WindowCertificate>]>,
+    at_tau: Option<&SystemAtTau>,
+    varying: Option<&TimeVaryingMaxTau>,
+) -> Vec<String> {
+    if exact.marginal_at_zero {
+        return Vec::new();
+    }
+    let order_name = |order: usize| format!("bessel-legendre order {order}");
+    let mut certified: Vec<(String, [f64; 2])> = Vec::new();
+    certified.extend(levels.iter().filter_map(|m| m.certified.map(|h| (order_name(m.order), [0.0, h]))));
+    for w in windows.into_iter().flatten().flatten() {
+        certified.extend(w.certified.map(|(a, b)| (format!("{} in its window", order_name(w.order)), [a, b])));
+    }
+    if let Some(at) = at_tau {
+        certified.extend(at.bessel_legendre.iter().filter(|v| v.certified).map(|v| (order_name(v.order), [at.tau, at.tau])));
+    }
+    if let Some(tv) = varying {
+        for (order, tau2) in tv.by_order.iter().enumerate() {
+            certified.extend(tau2.map(|t| (format!("the time-varying {}", order_name(order)), [tv.tau_min, t])));
+        }
+    }
+    certified
+        .into_iter()
+        .filter_map(|(name, ab)| {
+            crate::app::margin::certificate_outside_windows(&name, ab, &exact.stability_windows, exact.windows_horizon)
+        })
+        .collect()
 }

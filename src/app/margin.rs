@@ -486,7 +486,6 @@ pub const CONTRADICTION_SLACK: f64 = 1e-6;
 /// analysis missed a stable stretch or a certificate is wrong, and the tool says so rather than
 /// print both as facts. (Time-varying and sampled rows cover other delay sets: not compared.)
 pub fn contradictions(max_tau: &MaxTau) -> Vec<String> {
-    let MethodValue::Value(exact) = max_tau.exact else { return Vec::new() };
     let mut named: Vec<(String, f64)> = Vec::new();
     let mut add = |name: &str, tau: MethodValue| {
         if let MethodValue::Value(t) = tau {
@@ -499,18 +498,49 @@ pub fn contradictions(max_tau: &MaxTau) -> Vec<String> {
     for (order, t) in max_tau.bessel_legendre.iter().flatten().enumerate() {
         add(&format!("bessel-legendre order {order}"), MethodValue::from(*t));
     }
-    named
-        .into_iter()
-        .filter(|(_, t)| *t > exact * (1.0 + CONTRADICTION_SLACK))
-        .map(|(name, t)| {
-            format!(
-                "CONTRADICTION: {name} certifies every delay up to {} s, above the exact margin {} s: one of the two routes is wrong, \
-                 so neither number should be relied on (please report it)",
-                crate::report::number(t),
-                crate::report::number(exact)
-            )
-        })
-        .collect()
+    certificates_above_margin(max_tau.exact, named)
+}
+
+/// [`contradictions`] of named certificates, each of every delay in `[0, τ]`, against the exact
+/// margin `exact` (nothing to compare unless it is a value).
+pub(crate) fn certificates_above_margin(exact: MethodValue, named: impl IntoIterator<Item = (String, f64)>) -> Vec<String> {
+    let MethodValue::Value(exact) = exact else { return Vec::new() };
+    let from_zero = [StabilityWindow { start: 0.0, end: Some(exact) }];
+    named.into_iter().filter_map(|(name, tau)| certificate_outside_windows(&name, [0.0, tau], &from_zero, None)).collect()
+}
+
+/// The CONTRADICTION line of a certificate (`name`) of every constant delay in `[a, b]` (a
+/// single delay when `a = b`) that no exact stability window contains, by more than
+/// [`CONTRADICTION_SLACK`] (relative); `None` when one does, or when `b` lies beyond the
+/// `horizon` the windows are established to (nothing is claimed there).
+pub(crate) fn certificate_outside_windows(
+    name: &str,
+    [a, b]: [f64; 2],
+    windows: &[StabilityWindow],
+    horizon: Option<f64>,
+) -> Option<String> {
+    let slack = CONTRADICTION_SLACK;
+    let inside = |w: &StabilityWindow| a >= w.start * (1.0 - slack) && w.end.is_none_or(|e| b <= e * (1.0 + slack));
+    if windows.iter().any(inside) || horizon.is_some_and(|h| b > h) {
+        return None;
+    }
+    let number = crate::report::number;
+    let what = if a == 0.0 {
+        format!("every delay up to {} s", number(b))
+    } else if a == b {
+        format!("the delay {} s", number(a))
+    } else {
+        format!("every delay in [{}, {}] s", number(a), number(b))
+    };
+    let margin = windows.iter().find(|w| w.start == 0.0).and_then(|w| w.end).filter(|_| a == 0.0);
+    let exact = match margin {
+        Some(e) => format!("above the exact margin {} s", number(e)),
+        None => format!("outside the exact stability windows {}", windows_text(windows, 6)),
+    };
+    Some(format!(
+        "CONTRADICTION: {name} certifies {what}, {exact}: one of the two routes is wrong, so neither number should be relied on \
+         (please report it)"
+    ))
 }
 
 impl Bounds {
@@ -851,4 +881,41 @@ fn varying_rows(request: &MarginRequest, out: &mut Bounds) -> Result<(), AppErro
         out.details.sampled = Some(details);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{certificate_outside_windows, certificates_above_margin, MethodValue, CONTRADICTION_SLACK};
+    use crate::delay::StabilityWindow;
+
+    fn w(start: f64, end: Option<f64>) -> StabilityWindow {
+        StabilityWindow { start, end }
+    }
+
+    #[test]
+    fn certificates_beyond_the_exact_windows_are_contradictions() {
+        let named = |t: f64| vec![("x".to_string(), t)];
+        // Below, at, and within the slack of the margin: none; above it: one, naming both numbers.
+        for t in [0.5, 1.0, 1.0 + 0.5 * CONTRADICTION_SLACK] {
+            assert!(certificates_above_margin(MethodValue::Value(1.0), named(t)).is_empty(), "{t}");
+        }
+        let above = certificates_above_margin(MethodValue::Value(1.0), named(1.01));
+        assert_eq!(above.len(), 1);
+        assert!(above[0].starts_with("CONTRADICTION: x certifies every delay up to 1.01 s, above the exact margin 1 s"), "{}", above[0]);
+        // No finite margin (stable for every delay, or not requested): nothing to compare.
+        assert!(certificates_above_margin(MethodValue::NoValue, named(1e9)).is_empty());
+        assert!(certificates_above_margin(MethodValue::NotRequested, named(1e9)).is_empty());
+        // Windows away from 0: an interval inside one is fine, across a gap or outside all is not.
+        let windows = [w(0.0, Some(1.0)), w(2.0, Some(3.0))];
+        assert!(certificate_outside_windows("x", [2.1, 2.9], &windows, None).is_none());
+        assert!(certificate_outside_windows("x", [2.5, 2.5], &windows, None).is_none());
+        let across = certificate_outside_windows("x", [0.5, 2.5], &windows, None).expect("across the gap");
+        assert!(across.contains("every delay in [0.5, 2.5] s, outside the exact stability windows"), "{across}");
+        let point = certificate_outside_windows("x", [1.5, 1.5], &windows, None).expect("in the gap");
+        assert!(point.contains("the delay 1.5 s"), "{point}");
+        // Unstable at 0 with no window: any certificate is one, unless beyond the windows' horizon.
+        assert!(certificate_outside_windows("x", [0.0, 0.1], &[], None).is_some());
+        assert!(certificate_outside_windows("x", [4.0, 5.0], &windows, Some(3.5)).is_none());
+        assert!(certificate_outside_windows("x", [0.0, 1e9], &[w(0.0, None)], None).is_none());
+    }
 }

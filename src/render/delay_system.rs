@@ -27,6 +27,9 @@ impl Render for DelaySystemOutcome {
         if let Some(f) = &self.falsification {
             s.push_str(&super::falsification_lines(f));
         }
+        for c in &self.contradictions {
+            let _ = writeln!(s, "{c}");
+        }
         s
     }
 }
@@ -176,9 +179,7 @@ fn at_tau_table(at: &SystemAtTau) -> String {
     }
     let eps = at.bessel_legendre.first().map_or(f64::NAN, |v| v.margin);
     let _ = writeln!(s, "  (certified: every LMI held with margin eps = {eps:e} on the given data, checked independently of the solver)");
-    if let Some(n) = &at.note {
-        let _ = writeln!(s, "  {n}");
-    }
+    // (`at.note`'s lines are the outcome's contradictions, printed once at the end.)
     s
 }
 

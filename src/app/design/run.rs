@@ -42,10 +42,17 @@ pub fn design(request: &DesignRequest, progress: &(dyn Fn(Progress) + Sync)) -> 
             r.untried_grid_points, r.max_grid_tries
         ));
     }
-    let bounds = match &designed {
+    let mut bounds = match &designed {
         Some(d) => margin::compute(&request.methods, &request.graph, &d.gains, request.bounds_order)?,
         None => Bounds::default(),
     };
+    // The designed τ* is a certificate of every delay up to it: held against the exact margin
+    // like the bounds' own rows (a τ* above it is said, not printed as a fact beside it).
+    // (Theorem 1's value is a margin t, not a delay: it has no bound method.)
+    if let Some(t) = designed.as_ref().filter(|_| criterion.bound_method().is_some()).map(|d| d.value) {
+        let name = format!("the designed gains' {} tau*", criterion.name());
+        bounds.contradictions.extend(margin::certificates_above_margin(bounds.max_tau.exact, [(name, t)]));
+    }
     let performance = match (&designed, request.objective) {
         (Some(d), DesignObjective::L2 | DesignObjective::Decay) => {
             let outcome =

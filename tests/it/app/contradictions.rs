@@ -32,3 +32,36 @@ fn the_shipped_gains_show_no_contradiction() {
         assert!(out.bounds.contradictions.is_empty(), "{graph}, {gains}: {:?}", out.bounds.contradictions);
     }
 }
+
+/// `design` holds the designed τ* against the exact margin of the designed gains, like its
+/// bounds: none is above it here, and the second route (the spectral discretization of the
+/// designed loop) finds the loop stable at τ*, for the performance objective and for the delay
+/// objective.
+#[test]
+fn designed_delays_show_no_contradiction_and_are_stable() {
+    use uuvlmi::app::design::{design, DesignObjective, DesignOptions, DesignRequest};
+    let g = uuvlmi::Graph::from_path(crate::common::example("graphs/path-ends.json")).unwrap();
+    let runs = [
+        (0.1, DesignOptions { grid: 4, starts: 1, ..DesignOptions::default() }),
+        (
+            0.05,
+            DesignOptions {
+                grid: 3,
+                starts: 1,
+                criterion: Some("bessel-legendre:1".into()),
+                objective: Some(DesignObjective::Delay),
+                ..DesignOptions::default()
+            },
+        ),
+    ];
+    for (tau, options) in runs {
+        let out = design(&DesignRequest::new(g.clone(), tau, &options).unwrap(), &|_| {}).unwrap();
+        assert!(out.bounds.contradictions.is_empty(), "tau = {tau}: {:?}", out.bounds.contradictions);
+        assert!(out.performance.as_ref().is_none_or(|p| p.contradictions.is_empty()), "tau = {tau}");
+        let (gains, tau_star) = (out.gains.unwrap(), out.value.unwrap());
+        assert!(tau_star <= out.bounds.max_tau.exact.value().unwrap(), "tau = {tau}");
+        let system = uuvlmi::tracking_delay_system(&g, gains.kp, gains.kv).unwrap();
+        let abscissa = uuvlmi::spectral_abscissa(&system, tau_star, 64).unwrap();
+        assert!(abscissa < 0.0, "tau = {tau}: the designed loop at tau* = {tau_star} has abscissa {abscissa}");
+    }
+}

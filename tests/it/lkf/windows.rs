@@ -157,6 +157,38 @@ fn at_tau_inside_and_outside() {
     assert!(!outside.succeeded());
 }
 
+/// Every certificate `delay-system` prints (each order from 0, each window, at one delay, a
+/// time-varying range's constant delays) is held against the exact windows, and none is outside
+/// them here: no CONTRADICTION line. The second route: the spectral discretization finds the
+/// system stable at both ends of every certified interval.
+#[test]
+fn delay_system_certificates_lie_inside_the_exact_windows() {
+    let stable = |system: &DelaySystem, h: f64| spectral_abscissa(system, h, NODES).unwrap() < 0.0;
+    // Unstable at 0, one window away from it (the window search).
+    let out = delay_system(&request(gkc(), 2, None).unwrap()).unwrap();
+    assert!(out.contradictions.is_empty(), "{:?}", out.contradictions);
+    let windows = out.bessel_legendre_windows.as_ref().expect("a window away from 0");
+    let certified: Vec<[f64; 2]> = windows.iter().flatten().filter_map(|w| w.certified).collect();
+    assert!(!certified.is_empty());
+    for [a, b] in certified {
+        assert!(stable(&gkc(), a) && stable(&gkc(), b), "[{a}, {b}]");
+    }
+    // Stable at 0: each order from 0, then a time-varying range of rate 0.5 from 0.1.
+    let textbook = DelaySystem::from_path(example("systems/textbook.json")).unwrap();
+    let spec = uuvlmi::app::time_varying::VariationSpec::new(Some(0.5), Some(0.1)).unwrap();
+    let out = delay_system(&request(textbook.clone(), 1, None).unwrap().with_time_varying(Some(spec))).unwrap();
+    assert!(out.contradictions.is_empty(), "{:?}", out.contradictions);
+    let from_zero: Vec<f64> = out.max_tau.bessel_legendre.iter().flatten().flatten().copied().collect();
+    let ranges: Vec<f64> = out.max_tau.time_varying.as_ref().unwrap().by_order.iter().flatten().copied().collect();
+    assert!(!from_zero.is_empty() && !ranges.is_empty());
+    for h in from_zero.into_iter().chain(ranges) {
+        assert!(stable(&textbook, h), "h = {h}");
+    }
+    // At one delay inside the window: certified, no contradiction, no note.
+    let out = delay_system(&request(gkc(), 2, Some(0.5)).unwrap()).unwrap();
+    assert!(out.contradictions.is_empty() && out.at_tau.as_ref().unwrap().note.is_none(), "{:?}", out.contradictions);
+}
+
 #[test]
 fn tau_is_validated() {
     let field = |r: Result<DelaySystemRequest, AppError>| match r.unwrap_err() {
