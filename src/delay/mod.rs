@@ -231,6 +231,18 @@ pub enum DelayError {
         /// The largest informed count accepted with unequal weights.
         limit: usize,
     },
+    /// The pinning is too weak beside the graph's other weights for the slow mode to be resolved.
+    #[error(
+        "lambda_min(L + B) / lambda_max(L + B) = {ratio:e} is below {limit:e}: the slowest mode \
+         (s ~ +/-j sqrt(Kp lambda_min)) and its crossing delay are not resolved in double precision, so no margin is claimed; \
+         give the informed vehicles weights within 1e9 of the graph's other weights"
+    )]
+    PinningUnresolved {
+        /// `λ_min(H)/λ_max(H)` as computed.
+        ratio: f64,
+        /// The smallest ratio accepted (`MIN_PINNING_CONDITIONING`, 1e-10).
+        limit: f64,
+    },
     /// An eigenvalue computation failed, or its result could not be confirmed; the text says which.
     #[error("eigenvalue computation did not converge ({0})")]
     Eigen(String),

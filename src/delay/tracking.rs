@@ -20,7 +20,7 @@ use faer::c64;
 use faer::Mat;
 use nalgebra::DMatrix;
 
-use super::exact::{analyze, MuProblem, RootsAtZero, CROSSING_RESIDUAL_TOL};
+use super::exact::{analyze, slowest_root, MuProblem, RootsAtZero, CROSSING_RESIDUAL_TOL};
 use super::linalg::{complex_eigenvalues, smallest_right_singular_vector, smallest_singular_value, symmetric_eigen};
 use super::{DelayError, DelayMarginReport, DelaySystem};
 use crate::Graph;
@@ -60,6 +60,14 @@ pub fn tracking_delay_system(graph: &Graph, kp: f64, kv: f64) -> Result<DelaySys
 /// With a few informed vehicles n = 2000 takes seconds; with every vehicle informed with one weight
 /// the closed form per mode has no such limit.
 pub const MAX_UNEQUAL_INFORMED: usize = 100;
+
+/// Smallest `λ_min(H)/λ_max(H)` (`H = L + B`) the exact analysis accepts. The slow mode crosses
+/// the axis near `√(Kp λ_min(H))`, where the crossing's phase is computed to about `ε·cond(H)`, and
+/// the delay `phase/ω` to that relative accuracy. Measured on the unit path with one informed
+/// vehicle (Kp = 1, Kv = 2, margin → 2 s as the weight b → 0): b = 1e-9 (ratio 1.1e-10) gives
+/// 2 s to 1e-9; b = 1e-11 gave 1.99997 s, 1e-15 gave 1.797 s; and before the sweep reached below
+/// 1e-6 ω_max, b ≤ 1e-10 printed "stable for every delay".
+pub(crate) const MIN_PINNING_CONDITIONING: f64 = 1e-10;
 
 /// The n×n reduction of the tracking loop's crossing problem, in the z form (module docs).
 struct TrackingProblem {
@@ -139,6 +147,14 @@ impl TrackingProblem {
         let rho = l_eigenvalues.last().copied().unwrap_or(0.0) + b.max();
         let (kv2r2, kp2r2) = (kv * kv * rho * rho, kp * kp * rho * rho);
         let omega_max = ((kv2r2 + (kv2r2 * kv2r2 + 4.0 * kp2r2).sqrt()) / 2.0).sqrt();
+        // The slow mode s ≈ ±j√(Kp λ_min(H)) crosses the axis near that frequency; with λ_min(H)
+        // within rounding of 0 relative to λ_max(H), neither it nor its crossing delay is
+        // resolved in double precision (measured: an informed weight of 1e-15 on a unit path gave
+        // a margin of 1.80 s for the true 2.0 s, and 1e-20 "stable for every delay"): refused.
+        let conditioning = h_eigenvalues[0] / h_eigenvalues[n - 1];
+        if conditioning.is_nan() || conditioning < MIN_PINNING_CONDITIONING {
+            return Err(DelayError::PinningUnresolved { ratio: conditioning, limit: MIN_PINNING_CONDITIONING });
+        }
         let laplacian_entries =
             (0..n).flat_map(|j| (0..n).map(move |i| (i, j))).filter(|&(i, j)| l[(i, j)] != 0.0).map(|(i, j)| (i, j, l[(i, j)])).collect();
         Ok(Self {
@@ -324,7 +340,7 @@ impl MuProblem for TrackingProblem {
         // (The abscissa computed from a rounded λ_min can come out positive: it is then within
         // rounding of the axis, and reported as 0 rather than beside the verdict "stable".)
         debug_assert!(self.kp > 0.0 && self.kv > 0.0, "gains are checked positive");
-        Ok(RootsAtZero { unstable: 0, marginal: false, abscissa: counted.abscissa.min(0.0) })
+        Ok(RootsAtZero { unstable: 0, marginal: false, abscissa: counted.abscissa.min(0.0), slowest: slowest_root(&roots) })
     }
 }
 

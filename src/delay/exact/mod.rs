@@ -64,7 +64,7 @@ use faer::c64;
 
 pub use json::MarginKind;
 pub use problem::exact_delay_margin;
-pub(crate) use problem::{MuProblem, RootsAtZero};
+pub(crate) use problem::{slowest_root, MuProblem, RootsAtZero};
 pub(crate) use sweep::analyze;
 pub use windows::windows_text;
 
@@ -76,8 +76,16 @@ pub(super) const GEOMETRIC_CELLS: usize = 24;
 pub(super) const LIPSCHITZ_SAFETY: f64 = 4.0;
 /// Smallest cell the guard splits, relative to `ω_max`.
 pub(super) const MIN_CELL_RELATIVE: f64 = 1e-10;
-/// Lower end of the sweep, relative to `ω_max`.
+/// Lower end of the sweep, relative to `ω_max` (lowered to [`SLOW_ROOT_FRACTION`] of the slowest
+/// root at τ = 0 when that is below).
 pub(super) const OMEGA_MIN_RELATIVE: f64 = 1e-6;
+/// The sweep reaches down to this fraction of the smallest nonzero root modulus at τ = 0: a
+/// weakly pinned fleet (an informed weight of 1e-12) has a slow mode `s ≈ ±j√(Kp λ_min(H))` that
+/// crosses the axis near that frequency, six decades below `ω_max·1e-6`; a sweep stopping above
+/// it reported "stable for every delay" for a loop whose margin is 2 s.
+pub(super) const SLOW_ROOT_FRACTION: f64 = 1e-2;
+/// Geometric cells per decade below the uniform grid (at least [`GEOMETRIC_CELLS`] in all).
+pub(super) const GEOMETRIC_CELLS_PER_DECADE: f64 = 4.0;
 /// `|r_k − 1|` below this is numerical noise: such values neither bracket a crossing nor trigger
 /// the guard (the moduli are computed to about 1e−14 where they matter).
 pub(super) const NOISE_FLOOR: f64 = 1e-12;

@@ -15,6 +15,14 @@ pub(crate) struct RootsAtZero {
     pub unstable: usize,
     pub marginal: bool,
     pub abscissa: f64,
+    /// The smallest modulus of a root away from 0 (`∞` when there is none): a slow mode's roots
+    /// can cross the axis at about its frequency once τ > 0, so the sweep reaches well below it.
+    pub slowest: f64,
+}
+
+/// The smallest modulus of a nonzero root.
+pub(crate) fn slowest_root(roots: &[c64]) -> f64 {
+    roots.iter().map(|l| l.norm()).filter(|m| *m > 0.0).fold(f64::INFINITY, f64::min)
 }
 
 impl RootsAtZero {
@@ -25,6 +33,7 @@ impl RootsAtZero {
             unstable: eigenvalues.iter().filter(|l| l.re > tol).count(),
             marginal: eigenvalues.iter().any(|l| l.re.abs() <= tol),
             abscissa,
+            slowest: eigenvalues.iter().map(|l| l.norm()).filter(|m| *m > tol).fold(f64::INFINITY, f64::min),
         }
     }
 }

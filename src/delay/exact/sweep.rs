@@ -11,7 +11,8 @@ use rayon::prelude::*;
 use super::windows::stability_windows;
 use super::{
     Crossing, CrossingDirection, DelayMargin, DelayMarginReport, MuProblem, RootsAtZero, SweepStats, BASE_CELLS, CROSSING_RESIDUAL_TOL,
-    GEOMETRIC_CELLS, LIPSCHITZ_SAFETY, MIN_CELL_RELATIVE, NOISE_FLOOR, OMEGA_MIN_RELATIVE, SPLIT_BUDGET_FACTOR,
+    GEOMETRIC_CELLS, GEOMETRIC_CELLS_PER_DECADE, LIPSCHITZ_SAFETY, MIN_CELL_RELATIVE, NOISE_FLOOR, OMEGA_MIN_RELATIVE, SLOW_ROOT_FRACTION,
+    SPLIT_BUDGET_FACTOR,
 };
 use crate::delay::DelayError;
 
@@ -87,11 +88,12 @@ impl MuProblem for SingleRoute<'_> {
     }
 }
 
-/// The base grid on `(0, ω_max]`.
-fn base_grid(omega_max: f64) -> Vec<f64> {
+/// The base grid on `[ω_min, ω_max]`: geometric below the first uniform point, uniform above.
+fn base_grid(omega_min: f64, omega_max: f64) -> Vec<f64> {
     let h = omega_max / BASE_CELLS as f64;
-    let lo = omega_max * OMEGA_MIN_RELATIVE;
-    let mut grid: Vec<f64> = (0..GEOMETRIC_CELLS).map(|i| lo * (h / lo).powf(i as f64 / GEOMETRIC_CELLS as f64)).collect();
+    let lo = omega_min.min(h);
+    let cells = ((GEOMETRIC_CELLS_PER_DECADE * (h / lo).log10()).ceil() as usize).max(GEOMETRIC_CELLS);
+    let mut grid: Vec<f64> = (0..cells).map(|i| lo * (h / lo).powf(i as f64 / cells as f64)).collect();
     grid.extend((1..=BASE_CELLS).map(|i| h * i as f64));
     grid
 }
@@ -200,7 +202,7 @@ fn brackets_sign_change(sa: f64, sb: f64) -> bool {
 /// test. Adds its work to `stats` (not `evaluations`, counted by the caller).
 fn sweep(problem: &dyn MuProblem, stats: &mut SweepStats) -> Result<Vec<Crossing>, DelayError> {
     let omega_max = stats.omega_max;
-    let grid = base_grid(omega_max);
+    let grid = base_grid(stats.omega_min, omega_max);
     let mut samples = sample_all(problem, &grid)?;
 
     // Pair-crossing guard: split suspicious cells until none is left (or too narrow / budget).
@@ -211,7 +213,10 @@ fn sweep(problem: &dyn MuProblem, stats: &mut SweepStats) -> Result<Vec<Crossing
         let mut unresolved = 0;
         for i in 0..samples.len() - 1 {
             if cell_is_suspicious(&samples, i) {
-                if samples[i + 1].omega - samples[i].omega > min_width && stats.split_cells < budget {
+                // Below ω_max·MIN_CELL_RELATIVE (a slow mode's decades) a cell still splits
+                // down to the same relative width of its own frequency.
+                let width = samples[i + 1].omega - samples[i].omega;
+                if width > min_width.min(MIN_CELL_RELATIVE * samples[i + 1].omega * 1e4) && stats.split_cells < budget {
                     mids.push(0.5 * (samples[i].omega + samples[i + 1].omega));
                 } else {
                     unresolved += 1;
@@ -274,8 +279,12 @@ pub(crate) fn analyze(problem: &(impl MuProblem + ?Sized)) -> Result<DelayMargin
     let problem: &dyn MuProblem = &counted;
     let roots0 = problem.roots_at_zero()?;
     let omega_max = problem.omega_max() * (1.0 + 1e-6) + 1e-300;
+    // Down to a fraction of the slowest root at τ = 0 (a slow mode crosses near its frequency),
+    // but never below the smallest normal double's square root times ω_max (the moduli lose
+    // every digit there).
+    let omega_min = (omega_max * OMEGA_MIN_RELATIVE).min(SLOW_ROOT_FRACTION * roots0.slowest).max(omega_max * 1e-150);
     let mut stats = SweepStats {
-        omega_min: omega_max * OMEGA_MIN_RELATIVE,
+        omega_min,
         omega_max,
         evaluations: 0,
         split_cells: 0,

@@ -326,7 +326,15 @@ fn extreme_weights_do_not_turn_rounding_of_lambda_min_into_a_marginal_verdict() 
         let g = Graph::new(vec![vec![0.0, 1e6, 0.0], vec![1e6, 0.0, 1e6], vec![0.0, 1e6, 0.0]], vec![b, 0.0, 0.0]).unwrap();
         let (lo, hi) = g.h_eigen_range();
         assert!(lo.abs() < 1e-6 * hi, "b = {b:e}: the computed lambda_min {lo:e} is not at the noise level of {hi:e}");
-        let report = tracking_exact_margin(&g, 1.0, 2.0).unwrap();
+        // Either refused (λ_min(H)/λ_max(H) below what resolves the slow mode: no margin
+        // claimed) or decided stable at zero, never marginal.
+        let report = match tracking_exact_margin(&g, 1.0, 2.0) {
+            Err(DelayError::PinningUnresolved { ratio, .. }) => {
+                assert!(ratio < 1e-10, "b = {b:e}: refused at ratio {ratio:e}");
+                continue;
+            }
+            other => other.unwrap(),
+        };
         assert!(report.stable_at_zero && !report.marginal_at_zero, "b = {b:e}: lambda_min computed as {lo:e}");
         assert!(report.abscissa_at_zero <= 0.0, "b = {b:e}: a positive abscissa {:e} beside 'stable'", report.abscissa_at_zero);
     }
@@ -380,7 +388,12 @@ fn stability_at_zero_at_weights_300_decades_apart_is_decided_by_the_structure() 
         // Gains within what the graph admits (its largest entries times the gains stay <= 1e6).
         let s = (g.max_gain() / 3.0).min(1.0);
         for (kp, kv) in [(s, 2.0 * s), (1e-6 * s, 3.0 * s), (3.0 * s, 1e-3 * s)] {
-            let report = tracking_exact_margin(&g, kp, kv).unwrap_or_else(|e| panic!("{what}, Kp = {kp}, Kv = {kv}: {e}"));
+            // Below a conditioning of 1e-10 the slow mode's crossings are not resolved: refused
+            // (typed) rather than a margin claimed; otherwise decided stable at zero.
+            let report = match tracking_exact_margin(&g, kp, kv) {
+                Err(DelayError::PinningUnresolved { .. }) => continue,
+                other => other.unwrap_or_else(|e| panic!("{what}, Kp = {kp}, Kv = {kv}: {e}")),
+            };
             assert!(report.stable_at_zero && !report.marginal_at_zero, "{what}, Kp = {kp}, Kv = {kv}: {:?}", g.h_eigen_range());
             assert_eq!(report.unstable_roots_at_zero, 0, "{what}");
             assert!(report.abscissa_at_zero <= 0.0, "{what}: abscissa {:e} beside 'stable'", report.abscissa_at_zero);
@@ -392,13 +405,44 @@ fn stability_at_zero_at_weights_300_decades_apart_is_decided_by_the_structure() 
         let request = uuvlmi::app::performance::PerformanceRequest::new(g.clone(), uuvlmi::Gains::pd(s, 2.0 * s), 0.0, 1.0, None).unwrap();
         match uuvlmi::app::performance::performance(&request) {
             Ok(outcome) => assert!(outcome.stable, "{what}: performance at tau = 0 says not stable ({:?})", outcome.notes),
-            Err(e) => assert!(e.to_string().contains("did not converge"), "{what}: {e}"),
+            Err(e) => assert!(e.to_string().contains("did not converge") || e.to_string().contains("no margin is claimed"), "{what}: {e}"),
         }
     }
     // The structural route refuses what it should: an uninformed component, an isolated vehicle.
     assert!(!h_is_positive_definite_by_structure(&path(1.0, 0.0), &[1.0, 0.0, 0.0]));
     assert!(!h_is_positive_definite_by_structure(&path(1e-300, 0.0), &[0.0, 0.0, 1e6]));
     assert!(h_is_positive_definite_by_structure(&path(1e-300, 0.0), &[5e-324, 0.0, 1e6]));
+}
+
+/// A weakly pinned path (one informed weight b on a unit path, Kp = 1, Kv = 2): the margin tends
+/// to 2 s as b → 0 (the slow mode s ≈ ±j√(b/3) crosses near that frequency). Where the analysis
+/// answers it finds that crossing — the second route is the limit and the b = 1e-3 value, and the
+/// crossing frequency against √(Kp λ_min(H)) — and where it cannot resolve it, it refuses: it
+/// used to print "stable for every delay" for b ≤ 1e-10 (the sweep stopped at 1e-6 ω_max), and
+/// with the sweep lowered the phase of the crossing loses digits as ε·cond(H) (1.99997 s at
+/// b = 1e-11, 1.797 s at 1e-15).
+#[test]
+fn a_weakly_pinned_fleet_keeps_its_slow_crossing_or_is_refused() {
+    let path = vec![vec![0.0, 1.0, 0.0], vec![1.0, 0.0, 1.0], vec![0.0, 1.0, 0.0]];
+    let reference = tracking_exact_margin(&Graph::new(path.clone(), vec![1e-3, 0.0, 0.0]).unwrap(), 1.0, 2.0).unwrap();
+    let tau_ref = reference.max_tau().unwrap();
+    assert!((tau_ref - 2.0).abs() < 1e-3, "{tau_ref}");
+    for b in [1e-6, 1e-8, 1e-9] {
+        let g = Graph::new(path.clone(), vec![b, 0.0, 0.0]).unwrap();
+        let r = tracking_exact_margin(&g, 1.0, 2.0).unwrap();
+        let tau = r.max_tau().unwrap_or_else(|| panic!("b = {b:e}: no finite margin ({:?})", r.margin));
+        // The margin moves towards 2 as b shrinks (2.00022 at 1e-3): within 1e-6 of it here.
+        assert!((tau - 2.0).abs() < 1e-6, "b = {b:e}: {tau}");
+        let omega = r.crossing_omega().unwrap();
+        let slow = (g.h_eigen_range().0).sqrt();
+        assert!(omega > 0.5 * slow && omega < 2.0 * slow, "b = {b:e}: crossing at {omega:e}, slow mode {slow:e}");
+    }
+    for b in [1e-10, 1e-11, 1e-12, 1e-15, 1e-20, 1e-300] {
+        let g = Graph::new(path.clone(), vec![b, 0.0, 0.0]).unwrap();
+        let e = tracking_exact_margin(&g, 1.0, 2.0).unwrap_err();
+        assert!(matches!(e, DelayError::PinningUnresolved { .. }), "b = {b:e}: {e}");
+        assert!(e.to_string().contains("no margin is claimed"), "{e}");
+    }
 }
 
 /// Gains whose loop has entries above what the analysis accepts are refused naming the gain
