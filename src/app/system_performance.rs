@@ -52,9 +52,26 @@ impl SystemPerformanceRequest {
                 format!("{} states: the exact performance analysis takes at most {MAX_PERFORMANCE_STATES}", system.dim()),
             ));
         }
+        if let Some(io) = &system.io {
+            let (inputs, outputs) = (io.b_w.ncols(), io.c.nrows());
+            if inputs.max(outputs) > MAX_PERFORMANCE_CHANNELS {
+                return Err(AppError::invalid(
+                    "system",
+                    format!(
+                        "{inputs} disturbance inputs (b_w's columns) and {outputs} outputs (c's rows): the L2-gain analysis takes at most \
+                         {MAX_PERFORMANCE_CHANNELS} of each (its certificate grows steeply with them: measured on a 2-state system, 20 \
+                         channels took 1.8 s, 50 took 52 s, 200 passed 18 GB of memory in 2 minutes); bound a few outputs at a time"
+                    ),
+                ));
+            }
+        }
         Ok(SystemPerformanceRequest { system, tau, order, export_sdpa: None })
     }
 }
+
+/// Most disturbance inputs, and most outputs, `delay-system --performance` accepts (measured
+/// costs in the refusal's message and docs/performance.md).
+pub const MAX_PERFORMANCE_CHANNELS: usize = 32;
 
 /// The exact and certified L2 gain from `w` to `z`.
 #[derive(Debug, Clone, Serialize)]

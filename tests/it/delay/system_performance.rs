@@ -304,3 +304,24 @@ fn an_unresolved_rate_of_a_generic_system_claims_nothing() {
     let human = uuvlmi::Render::human(&out);
     assert!(!human.to_lowercase().contains("unstable") && human.contains("not proved stable"), "{human}");
 }
+
+/// The audit's 200-output system allocated 4.2 GB (measured here: 18 GB after 2 minutes) before
+/// any answer: the channel counts are bounded up front, naming the field and the limit, and a
+/// system at the limit is accepted (the bound is the refusal's, not a smaller hidden one).
+#[test]
+fn too_many_performance_channels_are_refused_before_any_work() {
+    use uuvlmi::app::system_performance::MAX_PERFORMANCE_CHANNELS;
+    let with = |inputs: usize, outputs: usize| {
+        let b_w = DMatrix::from_fn(2, inputs, |i, _| i as f64);
+        let c = DMatrix::from_fn(outputs, 2, |_, j| if j == 0 { 1.0 } else { 0.0 });
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -2.0, -0.5]);
+        let ad = DMatrix::from_row_slice(2, 2, &[0.0, 0.0, 0.0, -0.5]);
+        DelaySystem::new(a, ad).unwrap().with_io(b_w, c, None).unwrap()
+    };
+    let limit = MAX_PERFORMANCE_CHANNELS;
+    assert!(SystemPerformanceRequest::new(with(limit, limit), Some(0.4), None).is_ok());
+    for (inputs, outputs) in [(limit + 1, 1), (1, limit + 1), (200, 200)] {
+        let e = SystemPerformanceRequest::new(with(inputs, outputs), Some(0.4), None).unwrap_err().to_string();
+        assert!(e.contains("system") && e.contains(&format!("at most {limit}")), "{e}");
+    }
+}
