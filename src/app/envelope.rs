@@ -54,7 +54,7 @@ pub struct Assumptions {
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct DelayCovered {
     /// `constant`, or the scenario's profile kind (`sampled`, `random`, …).
-    pub kind: &'static str,
+    pub kind: DelayKind,
     /// The smallest delay \[s\].
     pub tau_min: f64,
     /// The largest delay \[s\].
@@ -67,6 +67,38 @@ pub struct DelayCovered {
     pub deviation: f64,
 }
 
+/// The kinds of delay a scenario states (its `delay.kind`, or a constant `tau`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DelayKind {
+    /// One constant delay.
+    Constant,
+    /// Sampled packets, delayed, some lost.
+    Sampled,
+    /// Piecewise linear between random targets.
+    Random,
+    /// Switching among given values.
+    Switching,
+    /// Read from a CSV file.
+    Csv,
+}
+
+crate::report::named_kinds! {
+    DelayKind { Constant => "constant", Sampled => "sampled", Random => "random", Switching => "switching", Csv => "csv" }
+}
+
+impl DelayKind {
+    fn of(profile: &crate::sim::DelayProfile) -> DelayKind {
+        use crate::sim::DelayProfile as P;
+        match profile {
+            P::Constant { .. } => DelayKind::Constant,
+            P::Sampled { .. } => DelayKind::Sampled,
+            P::Random { .. } => DelayKind::Random,
+            P::Switching { .. } => DelayKind::Switching,
+            P::Csv { .. } => DelayKind::Csv,
+        }
+    }
+}
+
 impl DelayCovered {
     /// The scenario's delay, or the constant `tau` when given (refused for a scenario whose
     /// delay varies, unless it is the range's top, the update law's own `τ`).
@@ -74,7 +106,14 @@ impl DelayCovered {
         let varying = scenario.delay.as_ref().filter(|p| !matches!(p, crate::sim::DelayProfile::Constant { .. }));
         let Some(profile) = varying else {
             let tau = tau.unwrap_or(scenario.tau);
-            return Ok(DelayCovered { kind: "constant", tau_min: tau, tau_max: tau, law_tau: tau, reference: tau, deviation: 0.0 });
+            return Ok(DelayCovered {
+                kind: DelayKind::Constant,
+                tau_min: tau,
+                tau_max: tau,
+                law_tau: tau,
+                reference: tau,
+                deviation: 0.0,
+            });
         };
         let (lo, hi) = profile.bounds();
         if let Some(t) = tau.filter(|t| *t != scenario.tau) {
@@ -90,7 +129,14 @@ impl DelayCovered {
             ));
         }
         let reference = 0.5 * (lo + hi);
-        Ok(DelayCovered { kind: profile.kind(), tau_min: lo, tau_max: hi, law_tau: scenario.tau, reference, deviation: 0.5 * (hi - lo) })
+        Ok(DelayCovered {
+            kind: DelayKind::of(profile),
+            tau_min: lo,
+            tau_max: hi,
+            law_tau: scenario.tau,
+            reference,
+            deviation: 0.5 * (hi - lo),
+        })
     }
 
     /// What the certificate covers of the delay, in words.

@@ -168,7 +168,7 @@ fn a_sampled_delay_is_certified_over_its_range_and_its_runs_stay_inside() {
     let base = scenario("near-formation-sampled.json");
     let request = EnvelopeRequest::new((base.clone(), "test".into()), None, None, None, None).unwrap();
     let d = request.assumptions.delay;
-    assert_eq!((d.kind, d.tau_min, d.tau_max, d.law_tau), ("sampled", 0.25, 0.3, 0.3));
+    assert_eq!((d.kind.name(), d.tau_min, d.tau_max, d.law_tau), ("sampled", 0.25, 0.3, 0.3));
     assert!((d.reference - 0.275).abs() < 1e-12 && (d.deviation - 0.025).abs() < 1e-12, "{d:?}");
     let out = check_envelope(&request).unwrap().certificate;
     assert!(out.certified, "{:?}", out.reason);
