@@ -26,7 +26,7 @@ use uuvlmi::{
 };
 
 const SEED: u64 = 2026;
-const METHODS: [&str; 5] = ["exact", "theorem2", "bessel-legendre:1", "bessel-legendre:2", "performance"];
+const METHODS: [&str; 6] = ["exact", "zero-exclusion", "theorem2", "bessel-legendre:1", "bessel-legendre:2", "performance"];
 
 /// A seeded random geometric graph (module docs), or the paper's path for n = 3.
 fn fleet(n: usize) -> Graph {
@@ -73,6 +73,7 @@ fn one(n: usize, method: &str) {
         _ => {
             let (m, order) = match method {
                 "exact" => (Method::Exact, 1),
+                "zero-exclusion" => (Method::ZeroExclusion, 1),
                 "theorem2" => (Method::Theorem2, 1),
                 "bessel-legendre:1" => (Method::BesselLegendre, 1),
                 _ => (Method::BesselLegendre, 2),
@@ -82,6 +83,7 @@ fn one(n: usize, method: &str) {
                     let t = &b.max_tau;
                     let v = match m {
                         Method::Exact => t.exact.value(),
+                        Method::ZeroExclusion => t.zero_exclusion.value(),
                         Method::Theorem2 => t.theorem2.value(),
                         _ => t.bessel_legendre.as_ref().and_then(|v| v.last().copied().flatten()),
                     };

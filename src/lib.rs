@@ -64,8 +64,8 @@ pub use delay::{
     decay_rate, exact_delay_margin, l2_gain, rightmost_roots, spectral_abscissa, tracking_decay_rate, tracking_delay_system,
     tracking_exact_margin, tracking_exact_margin_checked, tracking_l2_gain, tracking_l2_gain_of_stable_loop, tracking_response,
     tracking_sensitivity, windows_text, CharacteristicRoot, Crossing, CrossingCheck, CrossingDirection, DecayRate, DelayError, DelayMargin,
-    DelayMarginReport, DelaySystem, Io, L2Gain, MarginKind, StabilityWindow, SweepStats, DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED,
-    ROOT_RESIDUAL,
+    DelayMarginReport, DelaySystem, ExclusionVerdict, Io, L2Gain, MarginKind, MaxZeroExclusion, RegionPoint, StabilityWindow, SweepStats,
+    TriedDelay, ZeroExclusion, ZeroExclusionCertificate, ZeroExclusionSettings, DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED, ROOT_RESIDUAL,
 };
 
 // The real vehicle: model error, current and thrust limits inside an operating envelope.

@@ -140,7 +140,7 @@ def test_margin_matches_cli(graph):
     extra = {k: v for k, v in gains.items() if k not in ("kp", "kv")}
     py = uuvlmi.margin(adjacency, informed, gains["kp"], gains["kv"], methods=None, **extra)
     same_keys(py, ref)
-    assert py["methods"] == ref["methods"] == ["exact", "theorem2", "bessel-legendre"]
+    assert py["methods"] == ref["methods"] == ["exact", "zero-exclusion", "theorem2", "bessel-legendre"]
     same_max_tau(py, ref)
     close(py["crossing_omega"], ref["crossing_omega"], "crossing_omega")
     close(py["stability_windows"], ref["stability_windows"], "stability_windows")

@@ -116,9 +116,10 @@ const REGISTRY: &[(&str, Parser)] = &[
     ("theorem1", super::criteria::theorem1::parse),
     ("theorem2", super::criteria::theorem2::parse),
     ("bessel-legendre[:N] (N = 0..3)", super::criteria::bessel_legendre::parse),
+    ("zero-exclusion", super::criteria::zero_exclusion::parse),
 ];
 
-/// Parses a criterion name: `theorem1`, `theorem2`, `bessel-legendre[:N]`.
+/// Parses a criterion name: `theorem1`, `theorem2`, `bessel-legendre[:N]`, `zero-exclusion`.
 pub fn parse(name: &str) -> Result<Box<dyn Criterion>, String> {
     let name = name.trim();
     for (_, parser) in REGISTRY {
@@ -136,11 +137,14 @@ pub fn parse(name: &str) -> Result<Box<dyn Criterion>, String> {
     Err(format!("`{name}`: unknown criterion; known: {}", known.join(", ")))
 }
 
-/// The default criterion for a required delay: Theorem 1 at τ = 0, otherwise the strongest
-/// certificate offered (Bessel–Legendre of [`DEFAULT_CRITERION_ORDER`]).
-pub fn default_for(tau: f64) -> Box<dyn Criterion> {
+/// The default criterion for a required delay on `graph`: Theorem 1 at τ = 0, otherwise the
+/// strongest certificate offered that fits the graph: Bessel–Legendre of
+/// [`DEFAULT_CRITERION_ORDER`] up to its size limit, zero exclusion above it.
+pub fn default_for(tau: f64, graph: &Graph) -> Box<dyn Criterion> {
     if tau == 0.0 {
         Box::new(super::criteria::theorem1::Theorem1)
+    } else if Method::BesselLegendre.size_limit_error(graph).is_some() {
+        Box::new(super::criteria::zero_exclusion::ZeroExclusionCriterion)
     } else {
         Box::new(super::criteria::bessel_legendre::BesselLegendreCriterion { order: DEFAULT_CRITERION_ORDER })
     }

@@ -25,7 +25,14 @@ use crate::{Gains, Graph};
 pub const DEFAULT_HIERARCHY_ORDER: usize = 3;
 
 crate::report::named_kinds! {
-    Method { Exact => "exact", Theorem2 => "theorem2", BesselLegendre => "bessel-legendre", Adaptive => "adaptive", Envelope => "envelope" }
+    Method {
+        Exact => "exact",
+        ZeroExclusion => "zero-exclusion",
+        Theorem2 => "theorem2",
+        BesselLegendre => "bessel-legendre",
+        Adaptive => "adaptive",
+        Envelope => "envelope",
+    }
 }
 
 /// The delay bounds `margin` knows (`--methods`; `name()` is the flag's word).
@@ -33,6 +40,9 @@ crate::report::named_kinds! {
 pub enum Method {
     /// The exact delay margin of the nominal loop (W̃ = 0): the physical limit.
     Exact,
+    /// The zero-exclusion certificate of the nominal loop ([`crate::ZeroExclusion`]): an m×m
+    /// reduction (m informed vehicles), so it runs wherever the exact analysis does.
+    ZeroExclusion,
     /// Theorem 2's C1–C2 as one SDP (a sufficient, conservative bound).
     Theorem2,
     /// The Bessel–Legendre LKF hierarchy on the nominal loop (sufficient, near the exact margin).
@@ -47,14 +57,15 @@ pub enum Method {
 
 impl Method {
     /// The default list.
-    pub const ALL: &'static [Method] = &[Method::Exact, Method::Theorem2, Method::BesselLegendre];
+    pub const ALL: &'static [Method] = &[Method::Exact, Method::ZeroExclusion, Method::Theorem2, Method::BesselLegendre];
     /// Every method `--methods` accepts.
-    pub const KNOWN: &'static [Method] = &[Method::Exact, Method::Theorem2, Method::BesselLegendre, Method::Adaptive, Method::Envelope];
+    pub const KNOWN: &'static [Method] =
+        &[Method::Exact, Method::ZeroExclusion, Method::Theorem2, Method::BesselLegendre, Method::Adaptive, Method::Envelope];
 
     /// Why this method refuses `graph` up front (its size limit, with the reason), or `None`.
     pub fn size_limit_error(self, graph: &Graph) -> Option<String> {
         match self {
-            Method::Exact => crate::delay::exact_margin_size_check(graph).err().map(|e| e.to_string()),
+            Method::Exact | Method::ZeroExclusion => crate::delay::exact_margin_size_check(graph).err().map(|e| e.to_string()),
             Method::Theorem2 => theorem2::size_check(graph).err().map(|e| e.to_string()),
             Method::BesselLegendre | Method::Adaptive | Method::Envelope => {
                 let n = graph.n();
@@ -292,6 +303,10 @@ pub struct MaxTau {
     /// none at that order).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bessel_legendre: Option<Vec<Option<f64>>>,
+    /// The largest delay the zero-exclusion certificate proves \[s\] (a fraction of the exact
+    /// margin, [`crate::delay::ZeroExclusion::max_delay`]); `null`: none.
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub zero_exclusion: MethodValue,
     /// The largest certified upper end τ2 of a time-varying delay, per order.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_varying: Option<TimeVaryingMaxTau>,
@@ -309,6 +324,9 @@ pub struct MaxTau {
 /// `ratio_to_exact`: every non-exact bound divided by the exact margin.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Ratios {
+    /// The zero-exclusion certificate's delay over the exact margin; `null` without both.
+    #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
+    pub zero_exclusion: MethodValue,
     /// Theorem 2's certified delay over the exact margin; `null` without both.
     #[serde(skip_serializing_if = "MethodValue::is_not_requested")]
     pub theorem2: MethodValue,
@@ -382,12 +400,30 @@ pub struct BesselLegendreDetails {
     pub notes: Vec<String>,
 }
 
+/// `details.zero_exclusion`: the certificates tried, and the one that proved the delay.
+#[derive(Debug, Clone, Serialize)]
+pub struct ZeroExclusionDetails {
+    /// The search over fractions of the exact margin and its certificate (flattened).
+    #[serde(flatten)]
+    pub search: crate::delay::MaxZeroExclusion,
+    /// What the upper bracket is (the exact margin, or a cap when no delay destabilizes).
+    pub upper: &'static str,
+    /// What a certificate proves, in words.
+    pub covers: &'static str,
+    /// Seconds spent on the certificates (the exact margin not included).
+    pub seconds: f64,
+}
+
 /// `details`: what each method computed.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct Details {
     /// The exact analysis; `None` when `exact` was not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub exact: Option<ExactDetails>,
+    /// The zero-exclusion certificate at the largest delay it proves (or the last one tried);
+    /// `None` when not requested.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub zero_exclusion: Option<ZeroExclusionDetails>,
     /// Theorem 2's search; `None` when not requested.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub theorem2: Option<Theorem2Details>,
@@ -492,6 +528,7 @@ pub fn contradictions(max_tau: &MaxTau) -> Vec<String> {
             named.push((name.to_string(), t));
         }
     };
+    add("zero-exclusion", max_tau.zero_exclusion);
     add("theorem2", max_tau.theorem2);
     add("adaptive", max_tau.adaptive);
     add("envelope", max_tau.envelope);
@@ -605,6 +642,7 @@ pub fn compute(methods: &[Method], graph: &Graph, gains: &Gains, order: usize) -
         let row = match (method, &exact) {
             (Method::Exact, Some(report)) => exact_row(report.clone(), &mut out),
             (Method::Exact, None) => continue,
+            (Method::ZeroExclusion, _) => zero_exclusion_row(graph, gains, exact_tau, &mut out)?,
             (Method::Theorem2, _) => theorem2_row(graph, gains, exact_tau, &mut out)?,
             (Method::BesselLegendre, _) => bessel_legendre_row(graph, gains, order, exact.as_ref(), &mut out)?,
             (Method::Adaptive, _) => adaptive_row(graph, gains, order, exact_tau, &mut out)?,
@@ -649,6 +687,43 @@ fn exact_row(report: DelayMarginReport, out: &mut Bounds) -> BoundRow {
         covers: "the nominal tracking loop (W~ = 0): asymptotic stability of E' = A0 E + A1 E(t - tau) exactly for the delays in stability_windows",
     });
     row
+}
+
+/// What a zero-exclusion certificate proves.
+pub(crate) const ZERO_EXCLUSION_COVERS: &str = "the nominal tracking loop (W~ = 0): no characteristic root reaches the imaginary axis \
+     for any constant delay in [0, tau], so it is asymptotically stable for all of them (double precision with the reported roundoff \
+     allowance, not interval arithmetic)";
+
+/// The zero-exclusion row: the largest fraction of the exact margin (or the cap) it proves.
+fn zero_exclusion_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Bounds) -> Result<BoundRow, AppError> {
+    let started = std::time::Instant::now();
+    let (upper, source) = nominal_upper(graph, gains, exact)?;
+    let search = crate::delay::ZeroExclusion::new(graph, gains.kp, gains.kv)?.max_delay(upper, &Default::default())?;
+    let seconds = started.elapsed().as_secs_f64();
+    let top = search.tau;
+    let c = &search.certificate;
+    let notes = vec![format!(
+        "Z is {} x {} ({} vehicles): {} frequency cells on ({:.3e}, {:.4}] rad/s, {} singular values, largest roundoff \
+         allowance {:.1e}, {:.3} s; tried {}",
+        c.informed,
+        c.informed,
+        c.vehicles,
+        c.cells,
+        c.omega_low,
+        c.omega_max,
+        c.evaluations,
+        c.largest_allowance,
+        seconds,
+        search.tried.iter().map(|t| format!("{:.6} ({})", t.tau, t.verdict)).collect::<Vec<_>>().join(", ")
+    )];
+    let status = match top {
+        Some(_) => "zero exclusion proved on the m x m reduction (nominal loop, W~ = 0)".to_string(),
+        None => format!("no delay proved (last tried {:.6}: {})", c.tau, c.verdict),
+    };
+    out.max_tau.zero_exclusion = top.into();
+    out.ratio_to_exact.zero_exclusion = ratio(top, exact).into();
+    out.details.zero_exclusion = Some(ZeroExclusionDetails { search, upper: source, covers: ZERO_EXCLUSION_COVERS, seconds });
+    Ok(BoundRow::certificate(Method::ZeroExclusion.name(), top, exact, status, notes))
 }
 
 fn theorem2_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Bounds) -> Result<BoundRow, AppError> {
@@ -759,7 +834,7 @@ fn adaptive_row(graph: &Graph, gains: &Gains, order: usize, exact: Option<f64>, 
 
 /// The upper bracket of a certificate containing the nominal loop: its exact margin (the one
 /// `compute` found, else computed now), or the LKF search's cap when no delay destabilizes it.
-fn nominal_upper(graph: &Graph, gains: &Gains, exact: Option<f64>) -> Result<(f64, &'static str), AppError> {
+pub(crate) fn nominal_upper(graph: &Graph, gains: &Gains, exact: Option<f64>) -> Result<(f64, &'static str), AppError> {
     Ok(match exact {
         Some(e) => (e, "exact margin of the nominal loop"),
         None => match nominal_exact_margin(graph, gains)?.max_tau() {

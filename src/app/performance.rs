@@ -237,6 +237,8 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
     let (g, kp, kv, tau, beta) = (&request.graph, request.gains.kp, request.gains.kv, request.tau, request.effort_weight);
     let _export = crate::app::export::export_scope(request.export_sdpa.as_deref(), "performance")?;
     let settings = LkfSettings::default();
+    // Above the functional's size limit the exact values stand alone (the note says so).
+    let lkf_fits = g.n() <= crate::lkf::TRACKING_MAX_N;
     // The L2 certificate needs nothing exact, the decay certificate only the exact rate: the
     // certificate of the gain runs beside the exact analysis and the decay certificate (two
     // cores nearly halve the wall time), in order when the SDPs are exported (their files are
@@ -247,9 +249,9 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
         parallel,
         || -> Result<_, AppError> {
             let decay = tracking_decay_rate(g, kp, kv, tau)?;
-            let order = (decay.exact > 0.0 && decay.resolved() && tau > 0.0).then_some(request.order);
-            let loop_system = LkfSystem::tracking(g, kp, kv)?;
-            let certificate = order.map(|k| certified_decay_rate_at(&loop_system, tau, k, decay.exact, &settings)).transpose()?;
+            let order = (decay.exact > 0.0 && decay.resolved() && tau > 0.0 && lkf_fits).then_some(request.order);
+            let certificate =
+                order.map(|k| certified_decay_rate_at(&LkfSystem::tracking(g, kp, kv)?, tau, k, decay.exact, &settings)).transpose()?;
             let gain = tracking_l2_gain(g, kp, kv, tau, beta, &decay)?;
             Ok((decay, certificate, gain))
         },
@@ -258,14 +260,14 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
                 let gain = BesselLegendre::tracking(g, kp, kv, k, &settings)?.with_effort_weight(beta).certified_l2_gain(tau)?;
                 Ok(gain.unwrap_or_else(|| CertifiedL2::none(k)))
             };
-            (tau > 0.0).then(|| l2_gain_at(&LkfSystem::tracking(g, kp, kv)?, tau, request.order, certify)).transpose()
+            (tau > 0.0 && lkf_fits).then(|| l2_gain_at(&LkfSystem::tracking(g, kp, kv)?, tau, request.order, certify)).transpose()
         },
         |(decay, _, _)| decay.exact > 0.0 && decay.resolved() && tau > 0.0,
     );
     let (decay, decay_certificate, gain) = exact?;
     let verdict = Stability::decide(&decay, tau, || crate::delay::tracking_exact_margin(g, kp, kv))?;
     let stable = verdict.stable;
-    let order = (stable && decay.resolved() && tau > 0.0).then_some(request.order);
+    let order = (stable && decay.resolved() && tau > 0.0 && lkf_fits).then_some(request.order);
     // (Unstable at τ: the speculative certificate, and any error of it, is dropped.)
     let l2_certificate = if order.is_some() { l2_certificate? } else { None };
     let mut notes = vec![format!(
@@ -281,6 +283,14 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
     }
     if tau == 0.0 {
         notes.push("no delay: the certificates need tau > 0".into());
+    }
+    if !lkf_fits {
+        notes.push(format!(
+            "no certificates of the decay rate and L2 gain: n = {} vehicles is above the Bessel-Legendre functional's limit {} \
+             (its P is a full (2n + N m)-sided block); the exact values stand alone",
+            g.n(),
+            crate::lkf::TRACKING_MAX_N
+        ));
     }
     let decay_best = decay_certificate.as_ref().and_then(|c| c.certified);
     let l2_best = l2_certificate.as_ref().and_then(|c| c.certified);

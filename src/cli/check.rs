@@ -24,7 +24,12 @@ rho2 and phi_sq_max from the gains file (searched when absent).
 
 bessel-legendre[:N] (tau > 0, N = 0..3, default 2): the Lyapunov-Krasovskii functional of order
 N on the nominal loop (W~ = 0), solved and verified at tau; only kp, kv of the gains file are used
-(so it checks the file `design` writes).
+(so it checks the file `design` writes). At most 12 vehicles.
+
+zero-exclusion (tau > 0): no characteristic root of the nominal loop (W~ = 0) reaches the
+imaginary axis for any delay in [0, tau], proved on the m x m reduction (m informed vehicles) by
+smallest singular values over frequency cells with explicit Lipschitz bounds; no solver, for
+fleets of hundreds (docs/scale.md). The exact margin is reported beside it as the second route.
 
 envelope[:N] (N = 0..2, default 1): the adaptive loop on the real vehicle: the scenario (--scenario,
 required) states the model error (\"uncertainty\": {\"all\": 0.2} or per coefficient), the current
@@ -68,7 +73,7 @@ pub(crate) struct Args {
     /// Gains JSON file; envelope: the scenario's by default.
     #[arg(long, value_name = "F.json", required_unless_present = "scenario")]
     pub gains: Option<PathBuf>,
-    /// Criterion: theorem1, theorem2, bessel-legendre[:N], adaptive[:N], envelope[:N].
+    /// Criterion: theorem1, theorem2, bessel-legendre[:N], zero-exclusion, adaptive[:N], envelope[:N].
     #[arg(long, conflicts_with = "theorem", required_unless_present = "theorem")]
     pub criterion: Option<String>,
     /// Alias: --theorem 1 is --criterion theorem1, --theorem 2 is --criterion theorem2.

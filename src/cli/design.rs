@@ -1,4 +1,4 @@
-//! `uuvlmi design --graph G.json --tau T [--criterion theorem1|theorem2|bessel-legendre[:N]]
+//! `uuvlmi design --graph G.json --tau T [--criterion theorem1|theorem2|bessel-legendre[:N]|zero-exclusion]
 //! [--json] [--out F] [--validate]`: search Kp, Kv (and the certificate) for a graph and a
 //! required delay ([`uuvlmi::app::design`] documents the search, the gains file and the JSON);
 //! `--graphs SET` instead of `--graph`: one Kp, Kv for a set of graphs under arbitrary switching
@@ -41,9 +41,10 @@ pub(crate) struct Args {
     /// with any SDP solver or `uuvlmi sdp --file`.
     #[arg(long, value_name = "DIR")]
     pub export_sdpa: Option<PathBuf>,
-    /// What to maximize (default: theorem1 when tau = 0, bessel-legendre:2 otherwise, the
-    /// strongest certificate offered): theorem1, theorem2 (the paper's; covers the adaptive
-    /// loop), bessel-legendre[:N] (N = 0..3, default 2; covers the nominal loop W~ = 0).
+    /// What to maximize (default: theorem1 when tau = 0, else bessel-legendre:2, the strongest
+    /// certificate offered, up to 12 vehicles and zero-exclusion above): theorem1, theorem2 (the
+    /// paper's; covers the adaptive loop), bessel-legendre[:N] (N = 0..3, default 2; covers the
+    /// nominal loop W~ = 0), zero-exclusion (the nominal loop, for fleets of hundreds).
     #[arg(long)]
     pub criterion: Option<String>,
     /// Search box of Kp, log-spaced grid, LO:HI.

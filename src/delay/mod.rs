@@ -23,6 +23,7 @@ mod performance;
 mod spectral;
 mod system;
 mod tracking;
+mod zero_exclusion;
 
 pub use exact::{
     exact_delay_margin, windows_text, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, MarginKind, StabilityWindow, SweepStats,
@@ -39,6 +40,9 @@ pub use system::{DelaySystem, Io};
 pub(crate) use tracking::exact_margin_size_check;
 pub use tracking::{
     tracking_delay_system, tracking_exact_margin, tracking_exact_margin_checked, CrossingCheck, DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED,
+};
+pub use zero_exclusion::{
+    ExclusionVerdict, MaxZeroExclusion, RegionPoint, TriedDelay, ZeroExclusion, ZeroExclusionCertificate, ZeroExclusionSettings,
 };
 
 /// Why a delay system or a margin computation was rejected.

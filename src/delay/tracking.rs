@@ -70,34 +70,34 @@ pub const MAX_UNEQUAL_INFORMED: usize = 100;
 pub(crate) const MIN_PINNING_CONDITIONING: f64 = 1e-10;
 
 /// The n×n reduction of the tracking loop's crossing problem, in the z form (module docs).
-struct TrackingProblem {
-    kp: f64,
-    kv: f64,
+pub(super) struct TrackingProblem {
+    pub(super) kp: f64,
+    pub(super) kv: f64,
     /// `L_II`, m×m (informed rows and columns).
-    l_ii: DMatrix<f64>,
+    pub(super) l_ii: DMatrix<f64>,
     /// Eigenvalues λ' of `L_UU` (uninformed block; positive definite for a connected graph).
-    lambda_uu: Vec<f64>,
+    pub(super) lambda_uu: Vec<f64>,
     /// `V`, the orthonormal eigenvectors of `L_UU = V Λ' Vᵀ` (for the witness vector).
     v_uu: Mat<f64>,
     /// `P = L_IU V`, m×(n−m).
-    p: DMatrix<f64>,
+    pub(super) p: DMatrix<f64>,
     informed: Vec<usize>,
     uninformed: Vec<usize>,
     /// `b_i^{−1/2}` of the informed vehicles.
-    inv_sqrt_b: Vec<f64>,
+    pub(super) inv_sqrt_b: Vec<f64>,
     /// `(λ_min(H), λ_max(H))`, H = L + B: the loop at τ = 0 has modes s² + Kv λ s + Kp λ.
     h_range: (f64, f64),
     /// Every vehicle informed with the same weight b (B = bI, the only case where L and B
     /// commute on a connected graph): `(b, spec(L))`, for the per-mode closed form of `mu`.
-    uniform: Option<(f64, Vec<f64>)>,
+    pub(super) uniform: Option<(f64, Vec<f64>)>,
     /// The nonzero entries `(i, j, L_ij)` of L and the b_i, for the characteristic matrix
     /// `−ω²I + c(L + zB)` applied to a witness vector.
     laplacian_entries: Vec<(usize, usize, f64)>,
-    pinning: Vec<f64>,
+    pub(super) pinning: Vec<f64>,
     /// `‖L‖₂ + ‖B‖₂`.
-    norm_sum: f64,
-    omega_max: f64,
-    n: usize,
+    pub(super) norm_sum: f64,
+    pub(super) omega_max: f64,
+    pub(super) n: usize,
     check: CrossingCheck,
 }
 
@@ -129,7 +129,7 @@ pub(crate) fn exact_margin_size_check(graph: &Graph) -> Result<bool, DelayError>
 }
 
 impl TrackingProblem {
-    fn new(graph: &Graph, kp: f64, kv: f64, check: CrossingCheck) -> Result<Self, DelayError> {
+    pub(super) fn new(graph: &Graph, kp: f64, kv: f64, check: CrossingCheck) -> Result<Self, DelayError> {
         check_gains(kp, kv)?;
         let n = graph.n();
         let l = graph.laplacian();

@@ -4,3 +4,4 @@
 pub mod bessel_legendre;
 pub mod theorem1;
 pub mod theorem2;
+pub mod zero_exclusion;

@@ -251,7 +251,7 @@ impl DesignRequest {
         let tau = require("tau", tau, 0.0, false)?;
         let criterion = match &options.criterion {
             Some(name) => criterion::parse(name).map_err(|e| AppError::invalid("criterion", e))?,
-            None => criterion::default_for(tau),
+            None => criterion::default_for(tau, &graph),
         };
         criterion.validate_tau(tau).map_err(|e| AppError::invalid("tau", e))?;
         let mode = match (options.search, criterion.supports_screened()) {

@@ -144,7 +144,8 @@ pub enum LkfError {
         "n = {n} vehicles exceeds the limit {limit}: the functional's P is a full (2n + N m)-sided variable block, so \
          Clarabel's KKT system grows like the cube of its triangle (measured on a path with 3 informed: n = 10 took \
          7.5 s of CPU for orders 0..3, n = 20 did not finish in 150 s, n = 300 ran out of memory); use the exact \
-         margin and theorem2 (margin --methods exact,theorem2; design --criterion theorem2)"
+         margin and zero exclusion, which follow the informed vehicles only (margin --methods exact,zero-exclusion; \
+         check or design --criterion zero-exclusion)"
     )]
     TooLarge {
         /// The vehicle count.

@@ -168,3 +168,27 @@ fn envelope_exit_codes_json_and_the_failing_constraint() {
     assert_eq!(code(&o), 2, "{}", stdout(&o));
     assert!(stderr(&o).contains("uncertainty: unknown coefficient `x_uuu`"), "{}", stderr(&o));
 }
+
+#[test]
+fn zero_exclusion_certifies_below_the_exact_margin_and_refuses_above_it() {
+    // path-end at the paper's Example 2 gains: exact margin 1.342124 s (tests/it/delay/tracking.rs
+    // checks it against the generic 2n sweep and the spectral route).
+    let graph = example("graphs/path-end.json");
+    let gains = example("gains/paper-example2.json");
+    let exact = uuvlmi::tracking_exact_margin(&uuvlmi::Graph::from_path(&graph).unwrap(), 1.5, 3.0).unwrap().max_tau().unwrap();
+    let below = format!("{}", 0.999 * exact);
+    let o = run(&["check", "--graph", &graph, "--gains", &gains, "--criterion", "zero-exclusion", "--tau", &below, "--json"]);
+    assert_eq!(code(&o), 0, "{}{}", stdout(&o), stderr(&o));
+    let json: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(json["certified"], true);
+    assert_eq!(json["criterion"], "zero-exclusion");
+    let above = format!("{}", 1.001 * exact);
+    let o = run(&["check", "--graph", &graph, "--gains", &gains, "--criterion", "zero-exclusion", "--tau", &above]);
+    assert_eq!(code(&o), 1, "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("not excluded near omega"), "{}", stdout(&o));
+    // Integral action is not the loop it covers: exit 2 naming `ki`.
+    let with_ki = tmp_file("ze-ki.json", r#"{"kp": 1.5, "kv": 3.0, "ki": 0.1}"#);
+    let o = run(&["check", "--graph", &graph, "--gains", &with_ki, "--criterion", "zero-exclusion", "--tau", "0.5"]);
+    assert_eq!(code(&o), 2, "{}{}", stdout(&o), stderr(&o));
+    assert!(stderr(&o).contains("ki"), "{}", stderr(&o));
+}

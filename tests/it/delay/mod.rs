@@ -5,3 +5,4 @@ mod performance;
 mod size_limits;
 mod system_performance;
 mod tracking;
+mod zero_exclusion;

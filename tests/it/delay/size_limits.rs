@@ -112,12 +112,28 @@ fn binary_refuses_or_skips_beyond_the_limits() {
     let limit = format!("exceeds the limit {TRACKING_MAX_N}");
     refused(&["margin", "--graph", &big, "--gains", &gains, "--methods", "bessel-legendre"], &[&limit]);
     refused(&["check", "--graph", &big, "--gains", &gains, "--criterion", "bessel-legendre", "--tau", "0.1"], &[&limit]);
-    refused(&["design", "--graph", &big, "--tau", "0.1"], &["--graph", &limit, "--criterion theorem2"]);
+    refused(
+        &["design", "--graph", &big, "--tau", "0.1", "--criterion", "bessel-legendre"],
+        &["--graph", &limit, "--criterion zero-exclusion"],
+    );
+    // Without a criterion, design picks the certificate that fits: zero exclusion above the limit.
+    let o = uuvlmi(&["design", "--graph", &big, "--tau", "0.1", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["criterion"], "zero-exclusion", "{v}");
+    // `performance` above the functional's limit: the exact values, no certificates, said so.
+    let o = uuvlmi(&["performance", "--graph", &big, "--gains", &gains, "--tau", "0.1", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let g = uuvlmi::Graph::from_path(&big).unwrap();
+    let exact = uuvlmi::tracking_decay_rate(&g, 1.5, 3.0, 0.1).unwrap().exact;
+    assert_eq!(v["decay_rate"]["exact"].as_f64(), Some(exact), "{v}");
+    assert!(v["notes"].as_array().unwrap().iter().any(|n| n.as_str().unwrap().contains("no certificates")), "{v}");
 
     let o = uuvlmi(&["margin", "--graph", &big, "--gains", &gains, "--json"]);
     assert!(matches!(o.status.code(), Some(0 | 1)), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["methods"], serde_json::json!(["exact", "theorem2"]));
+    assert_eq!(v["methods"], serde_json::json!(["exact", "zero-exclusion", "theorem2"]));
     assert_eq!(v["skipped"][0]["method"], "bessel-legendre");
     assert!(v["skipped"][0]["reason"].as_str().unwrap().contains(&limit));
     assert!(v["max_tau"]["exact"].is_number() && v["max_tau"].get("bessel_legendre").is_none(), "{v}");

@@ -87,7 +87,7 @@ fn jobs_whose_certificate_is_of_the_law_without_integral_action_refuse_it_by_nam
     // Among the defaults, the methods without it are skipped and say why.
     let defaults = MarginRequest::new(ring(), gains.clone(), None::<&[&str]>, None).unwrap();
     let skipped: Vec<&str> = defaults.skipped.iter().map(|s| s.method.name()).collect();
-    assert_eq!(skipped, ["theorem2"]);
+    assert_eq!(skipped, ["zero-exclusion", "theorem2"]);
     assert!(!defaults.methods.iter().any(|m| m.name() == "theorem2"));
     // The Bessel–Legendre check is of the loop with the integrator.
     assert!(CheckRequest::new(ring(), gains, "bessel-legendre:1", Some(0.5)).is_ok());

@@ -19,7 +19,7 @@ fn default_reports_orders_0_to_3_below_exact() {
     for graph in ["graphs/path-end.json", "graphs/triangle-two.json"] {
         let (code, v) = margin(&["--graph", &example(graph), "--gains", &example("gains/paper-example2.json"), "--json"]);
         assert_eq!(code, Some(0), "{graph}");
-        assert_eq!(v["methods"], serde_json::json!(["exact", "theorem2", "bessel-legendre"]));
+        assert_eq!(v["methods"], serde_json::json!(["exact", "zero-exclusion", "theorem2", "bessel-legendre"]));
         let exact = v["max_tau"]["exact"].as_f64().unwrap();
         let bl = v["max_tau"]["bessel_legendre"].as_array().unwrap();
         let ratios = v["ratio_to_exact"]["bessel_legendre"].as_array().unwrap();

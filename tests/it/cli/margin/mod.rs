@@ -35,7 +35,7 @@ fn json_reports_the_theorem2_bound_and_it_matches_the_library() {
     assert!(d["rho1_needed_at_gains_r"].as_f64().is_some(), "the gains give r = 0.1");
     assert_eq!(d["conditions"].as_array().unwrap().len(), 4);
     assert!(d["conditions"].as_array().unwrap().iter().all(|c| c["max_eig"].as_f64().unwrap() < 0.0));
-    assert_eq!(v["methods"], serde_json::json!(["exact", "theorem2", "bessel-legendre"]), "default: every method");
+    assert_eq!(v["methods"], serde_json::json!(["exact", "zero-exclusion", "theorem2", "bessel-legendre"]), "default: every method");
 }
 
 #[test]
@@ -137,7 +137,7 @@ fn unknown_method_is_an_error_listing_the_valid_ones() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bogus") && err.contains("valid methods: exact, theorem2, bessel-legendre"), "{err}");
+    assert!(err.contains("bogus") && err.contains("valid methods: exact, zero-exclusion, theorem2, bessel-legendre"), "{err}");
 }
 
 #[test]
