@@ -95,7 +95,10 @@ pub use sim::{
 pub use search::{DesignError, Point, Refinement, ScreenSettings, ScreenedResult, SearchBox, SearchResult, SearchSettings};
 
 // Sweeps over many cases.
-pub use campaign::{connected_topologies, count_graphs, TopologyError, MAX_ENUMERATED_VEHICLES};
+pub use campaign::{
+    connected_topologies, count_graphs, CampaignError, CampaignSpec, ResultsError, TopologyError, MAX_CAMPAIGN_JOBS,
+    MAX_ENUMERATED_VEHICLES,
+};
 
 // One renderer for human and JSON output.
 pub use render::{json, render, Render};

@@ -51,6 +51,9 @@ pub enum AppError {
     /// An SDP could not be built, solved or exported; never an input error.
     #[error("SDP: {0}")]
     Sdp(#[from] lmi::LmiError),
+    /// A campaign is refused (its spec, a point, the job count) or its results folder failed.
+    #[error(transparent)]
+    Campaign(#[from] crate::campaign::CampaignError),
     /// A computation disagreed with itself (e.g. a point certified during a search but not on
     /// re-evaluation); never an input error.
     #[error("{0}")]
@@ -76,6 +79,7 @@ impl AppError {
             AppError::TimeVarying(t) => !matches!(t, TvdError::Lkf(_) | TvdError::Lmi(_)),
             AppError::Delay(d) => !matches!(d, DelayError::Eigen(_) | DelayError::InconsistentCrossings { .. }),
             AppError::Sim(s) => matches!(s, SimError::Input(_)),
+            AppError::Campaign(c) => c.is_input_error(),
             AppError::Sdp(_) | AppError::Inconsistent(_) => false,
         }
     }

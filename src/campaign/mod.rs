@@ -1,7 +1,17 @@
-//! Campaigns: sweeps of one job over many cases. What exists so far is the first axis a fleet
-//! sweep needs, every topology of a small team up to isomorphism ([`connected_topologies`]);
-//! the campaign description, its local runner and its Parquet results are still to come.
+//! Campaigns: sweeps of one job over many cases (docs/campaigns.md). The building blocks the
+//! runner of [`crate::app::campaign`] composes: every topology of a small team up to
+//! isomorphism ([`connected_topologies`]), the campaign description and its expansion to points
+//! ([`CampaignSpec`]), and the results folder of Parquet part files, each complete or absent.
 
+mod results;
+mod spec;
 mod topologies;
 
+pub use results::ResultsError;
+pub(crate) use results::{part_files, prepare, read_text_column, write_part, write_text_atomically, ColumnValues, ResultColumn};
+pub(crate) use spec::fnv1a_128;
+pub use spec::{
+    Axes, CampaignError, CampaignGraph, CampaignJob, CampaignPlan, CampaignPoint, CampaignSpec, Combine, FixedOptions, GraphAxis,
+    NumberAxis, NumberRange, TopologyAxis, MAX_CAMPAIGN_JOBS,
+};
 pub use topologies::{connected_topologies, count_graphs, TopologyError, MAX_ENUMERATED_VEHICLES};
