@@ -42,6 +42,8 @@ enum Command {
     /// Exact delay margin (and LKF certificates) of a generic system x' = A x + Ad x(t-h).
     #[command(after_help = EXIT_CODES)]
     DelaySystem(cli::delay_system::Args),
+    // `campaign` documents itself (the description, resuming, exit codes) in cli/campaign.rs.
+    Campaign(cli::campaign::Args),
     // `sdp` documents itself (convention, check, exit codes) in cli/sdp.rs.
     Sdp(cli::sdp::Args),
 }
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => cli::simulate::run(args),
         Command::DelaySystem(args) => cli::delay_system::run(args),
         Command::Sdp(args) => cli::sdp::run(args),
+        Command::Campaign(args) => cli::campaign::run(args),
     };
     match result {
         Ok(cli::Outcome::Ok) => ExitCode::from(0),

@@ -16,12 +16,14 @@
 //! | gains for a set of graphs (`design --graphs`) | [`switching_design::SwitchingDesignRequest`] | [`switching_design::switching_design`] | [`switching_design::SwitchingDesignOutcome`] |
 //! | generic delay system | [`delay_system::DelaySystemRequest`] | [`delay_system::delay_system`] | [`delay_system::DelaySystemOutcome`] |
 //! | its performance at one delay | [`system_performance::SystemPerformanceRequest`] | [`system_performance::system_performance`] | [`system_performance::SystemPerformanceOutcome`] |
+//! | a sweep of a job over many cases (`campaign`) | [`campaign::CampaignRequest`] | [`campaign::campaign`] | [`campaign::CampaignOutcome`] |
 //!
 //! Certification criteria (Theorem 1, Theorem 2, Bessel–Legendre) implement one trait,
 //! [`criterion::Criterion`], and are registered in one place, [`criterion::parse`].
 
 pub mod adaptive;
 pub mod adaptive_design;
+pub mod campaign;
 pub mod check;
 pub mod criteria;
 pub mod criterion;

@@ -2,6 +2,7 @@
 //! of [`uuvlmi::app`], calling the library, and handing the outcome to [`uuvlmi::render`].
 //! Nothing here computes; everything here is parsing, progress display and printing.
 
+pub(crate) mod campaign;
 pub(crate) mod check;
 pub(crate) mod delay_system;
 pub(crate) mod design;

@@ -3,6 +3,7 @@
 
 mod adaptive;
 mod adaptive_design;
+mod campaign;
 mod check;
 mod delay_system;
 mod design;

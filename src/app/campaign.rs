@@ -1,0 +1,409 @@
+//! A campaign run locally (`uuvlmi campaign`, docs/campaigns.md): every point of a
+//! [`CampaignSpec`] as one job of the library, in parallel (rayon, `jobs` threads), its row
+//! written to Parquet part files in the output folder, resumable.
+//!
+//! Every point is validated before any job runs ([`CampaignRequest::new`]); a job that fails
+//! anyway is a row with `status = error` and its message, not a failed campaign. Each job has a
+//! key, the FNV-1a hash (128 bits) of its inputs' canonical JSON; a rerun with the same folder
+//! reads the finished keys and runs only the rest. Rows are written in batches of
+//! [`DEFAULT_BATCH`] jobs, each part under a temporary name renamed when complete: an interrupted
+//! run loses at most the batch in flight, and every `part-*.parquet` is whole. The rows (every
+//! column but `seconds`) do not depend on the number of threads.
+//!
+//! Columns (one row per job): `key`, `index` (the point's position in the campaign's order),
+//! `graph` (its label: `topology N` or the file), `n`, `adjacency` and `informed` (JSON text),
+//! `kp`, `kv`, `max_tau_exact` (null when not finite), `max_tau_exact_kind` (`finite`,
+//! `stable_for_all_delays`, `unstable_at_zero`), `crossing_omega`, `status` (`ok`, `error`),
+//! `seconds`, `error`.
+
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::app::margin::{margin, MarginRequest, Method};
+use crate::app::AppError;
+use crate::campaign::{fnv1a_128, ColumnValues, ResultColumn};
+pub use crate::campaign::{
+    Axes, CampaignError, CampaignGraph, CampaignJob, CampaignPlan, CampaignPoint, CampaignSpec, Combine, FixedOptions, GraphAxis,
+    NumberAxis, NumberRange, ResultsError, TopologyAxis, MAX_CAMPAIGN_JOBS,
+};
+use crate::delay::MarginKind;
+use crate::{Gains, Graph};
+
+/// Jobs per Parquet part file: an interruption loses at most this many finished jobs, and a
+/// part is small enough to be written in milliseconds.
+pub const DEFAULT_BATCH: usize = 256;
+
+/// The most threads a campaign takes (`jobs`).
+pub const MAX_THREADS: usize = 1024;
+
+/// The name of the campaign record in the output folder.
+pub const RECORD_FILE: &str = "campaign.json";
+
+/// A job's status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JobStatus {
+    /// The job ran; its outcome columns hold its answer.
+    Ok,
+    /// The job failed; `error` says why.
+    Error,
+}
+
+crate::report::named_kinds! {
+    JobStatus { Ok => "ok", Error => "error" }
+}
+
+/// A validated campaign: the spec, its points with their keys, where to write, how many threads.
+#[derive(Debug, Clone)]
+pub struct CampaignRequest {
+    /// The description.
+    pub spec: CampaignSpec,
+    /// Its graphs and points.
+    pub plan: CampaignPlan,
+    /// Each point's key (same index as `plan.points`).
+    pub keys: Vec<String>,
+    /// The output folder.
+    pub out: PathBuf,
+    /// Threads.
+    pub jobs: usize,
+    /// Jobs per part file ([`DEFAULT_BATCH`]).
+    pub batch: usize,
+}
+
+/// The canonical inputs of a `margin` job, whose JSON is hashed into its key.
+#[derive(Serialize)]
+struct MarginKeyInputs<'a> {
+    job: CampaignJob,
+    methods: [Method; 1],
+    graph: &'a Graph,
+    kp: f64,
+    kv: f64,
+}
+
+fn point_words(plan: &CampaignPlan, p: &CampaignPoint) -> String {
+    format!("graph = {}, kp = {}, kv = {}", plan.graphs[p.graph].label, p.kp, p.kv)
+}
+
+fn point_error(plan: &CampaignPlan, p: &CampaignPoint, field: &str, message: impl Into<String>) -> AppError {
+    CampaignError::Point { index: p.index, inputs: point_words(plan, p), field: field.to_string(), message: message.into() }.into()
+}
+
+impl CampaignRequest {
+    /// Expands and validates the campaign: the job count against [`MAX_CAMPAIGN_JOBS`] first,
+    /// then every graph, every point's gains, and that no two points have the same inputs.
+    /// `jobs`: threads (default: the machine's cores).
+    pub fn new(spec: CampaignSpec, out: PathBuf, jobs: Option<usize>) -> Result<Self, AppError> {
+        let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        if jobs == 0 || jobs > MAX_THREADS {
+            return Err(AppError::invalid("jobs", format!("{jobs}: must be in 1..={MAX_THREADS}")));
+        }
+        let plan = spec.plan()?;
+        // Each graph once: the exact margin's size limit.
+        let mut graph_checked = vec![false; plan.graphs.len()];
+        let mut keys = Vec::with_capacity(plan.points.len());
+        let mut seen: HashMap<String, usize> = HashMap::with_capacity(plan.points.len());
+        for p in &plan.points {
+            let graph = &plan.graphs[p.graph];
+            if !graph_checked[p.graph] {
+                if let Some(reason) = Method::Exact.size_limit_error(&graph.graph) {
+                    return Err(point_error(&plan, p, "graph", reason));
+                }
+                graph_checked[p.graph] = true;
+            }
+            if let Err(e) = Gains::pd(p.kp, p.kv).validate() {
+                let field = if Gains::pd(p.kp, 1.0).validate().is_err() { "kp" } else { "kv" };
+                return Err(point_error(&plan, p, field, e.to_string()));
+            }
+            let inputs = MarginKeyInputs { job: spec.job, methods: [Method::Exact], graph: &graph.graph, kp: p.kp, kv: p.kv };
+            let text = serde_json::to_string(&inputs).map_err(|e| AppError::Inconsistent(format!("a job's key: {e}")))?;
+            let key = fnv1a_128(text.as_bytes());
+            if let Some(first) = seen.insert(key.clone(), p.index) {
+                return Err(point_error(&plan, p, "axes", format!("the same inputs as point {first}: every point must differ")));
+            }
+            keys.push(key);
+        }
+        Ok(CampaignRequest { spec, plan, keys, out, jobs, batch: DEFAULT_BATCH })
+    }
+
+    /// The number of jobs.
+    pub fn len(&self) -> usize {
+        self.plan.points.len()
+    }
+
+    /// Whether the campaign has no job (never: every axis has a value).
+    pub fn is_empty(&self) -> bool {
+        self.plan.points.is_empty()
+    }
+
+    /// The JSON of `DIR/campaign.json`: the software's version, the job count, the spec.
+    pub fn record(&self) -> Result<String, AppError> {
+        #[derive(Serialize)]
+        struct Record<'a> {
+            version: &'static str,
+            jobs: usize,
+            spec: &'a CampaignSpec,
+        }
+        let record = Record { version: crate::render::VERSION, jobs: self.len(), spec: &self.spec };
+        serde_json::to_string_pretty(&record).map(|s| s + "\n").map_err(|e| AppError::Inconsistent(format!("campaign record: {e}")))
+    }
+}
+
+/// One job's row.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CampaignRow {
+    /// The job's key (32 hex digits).
+    pub key: String,
+    /// The point's index in the campaign's order.
+    pub index: usize,
+    /// The graph's label.
+    pub graph: String,
+    /// Number of vehicles.
+    pub n: usize,
+    /// The adjacency matrix as JSON rows.
+    pub adjacency: String,
+    /// The pinning gains b_i as a JSON list.
+    pub informed: String,
+    /// Kp.
+    pub kp: f64,
+    /// Kv.
+    pub kv: f64,
+    /// The exact delay margin \[s\]; `None` when not finite (see the kind) or on error.
+    pub max_tau_exact: Option<f64>,
+    /// Why the margin is what it is; `None` on error.
+    pub max_tau_exact_kind: Option<MarginKind>,
+    /// The frequency at which the roots reach the axis \[rad/s\]; `None` when not finite.
+    pub crossing_omega: Option<f64>,
+    /// `ok` or `error`.
+    pub status: JobStatus,
+    /// The job's wall time \[s\] (the one column that differs between runs).
+    pub seconds: f64,
+    /// The error, when `status` is `error`.
+    pub error: Option<String>,
+}
+
+/// Runs one point's job (a panic in it is caught and becomes the row's error).
+fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
+    let start = Instant::now();
+    let graph = &request.plan.graphs[point.graph];
+    let adjacency = json_text(&crate::report::matrix_rows(graph.graph.adjacency()));
+    let informed = json_text(&graph.graph.informed().as_slice());
+    let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let margin_request = MarginRequest::new(graph.graph.clone(), Gains::pd(point.kp, point.kv), Some(&["exact"]), None)?;
+        margin(&margin_request)
+    }));
+    let mut row = CampaignRow {
+        key: request.keys[point.index].clone(),
+        index: point.index,
+        graph: graph.label.clone(),
+        n: graph.graph.n(),
+        adjacency,
+        informed,
+        kp: point.kp,
+        kv: point.kv,
+        max_tau_exact: None,
+        max_tau_exact_kind: None,
+        crossing_omega: None,
+        status: JobStatus::Ok,
+        seconds: 0.0,
+        error: None,
+    };
+    match answer {
+        Ok(Ok(outcome)) => {
+            row.max_tau_exact = outcome.bounds.max_tau.exact.value();
+            row.max_tau_exact_kind = outcome.bounds.max_tau_exact_kind;
+            row.crossing_omega = outcome.bounds.crossing_omega;
+        }
+        Ok(Err(e)) => {
+            row.status = JobStatus::Error;
+            row.error = Some(e.to_string());
+        }
+        Err(panic) => {
+            let message = panic.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| panic.downcast_ref::<String>().cloned());
+            row.status = JobStatus::Error;
+            row.error = Some(format!("internal error (please report it): {}", message.unwrap_or_else(|| "a panic".into())));
+        }
+    }
+    row.seconds = start.elapsed().as_secs_f64();
+    row
+}
+
+/// The JSON text of numbers or lists of numbers (which always serialize).
+fn json_text<T: Serialize + ?Sized>(value: &T) -> String {
+    serde_json::to_string(value).unwrap_or_default()
+}
+
+/// The rows as Parquet columns (the order of the module's documentation).
+fn columns(rows: &[CampaignRow]) -> Vec<ResultColumn> {
+    fn text(rows: &[CampaignRow], f: impl Fn(&CampaignRow) -> Option<String>) -> ColumnValues {
+        ColumnValues::Text(rows.iter().map(f).collect())
+    }
+    fn float(rows: &[CampaignRow], f: impl Fn(&CampaignRow) -> Option<f64>) -> ColumnValues {
+        ColumnValues::Float(rows.iter().map(f).collect())
+    }
+    fn int(rows: &[CampaignRow], f: impl Fn(&CampaignRow) -> usize) -> ColumnValues {
+        ColumnValues::Int(rows.iter().map(|r| i64::try_from(f(r)).ok()).collect())
+    }
+    let column = |name, nullable, values| ResultColumn { name, nullable, values };
+    vec![
+        column("key", false, text(rows, |r| Some(r.key.clone()))),
+        column("index", false, int(rows, |r| r.index)),
+        column("graph", false, text(rows, |r| Some(r.graph.clone()))),
+        column("n", false, int(rows, |r| r.n)),
+        column("adjacency", false, text(rows, |r| Some(r.adjacency.clone()))),
+        column("informed", false, text(rows, |r| Some(r.informed.clone()))),
+        column("kp", false, float(rows, |r| Some(r.kp))),
+        column("kv", false, float(rows, |r| Some(r.kv))),
+        column("max_tau_exact", true, float(rows, |r| r.max_tau_exact)),
+        column("max_tau_exact_kind", true, text(rows, |r| r.max_tau_exact_kind.map(|k| k.name().to_string()))),
+        column("crossing_omega", true, float(rows, |r| r.crossing_omega)),
+        column("status", false, text(rows, |r| Some(r.status.name().to_string()))),
+        column("seconds", false, float(rows, |r| Some(r.seconds))),
+        column("error", true, text(rows, |r| r.error.clone())),
+    ]
+}
+
+/// Where a campaign stands, reported before the first job (`done = 0`) and after each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CampaignProgress {
+    /// Jobs of the campaign.
+    pub total: usize,
+    /// Jobs found finished in the output folder (skipped).
+    pub already_done: usize,
+    /// Jobs this run runs (`total − already_done`).
+    pub to_run: usize,
+    /// Jobs this run has finished so far.
+    pub done: usize,
+}
+
+/// What a campaign run did.
+#[derive(Debug, Clone, Serialize)]
+pub struct CampaignOutcome {
+    /// The job.
+    pub job: CampaignJob,
+    /// The output folder.
+    pub out: String,
+    /// Jobs of the campaign.
+    pub jobs: usize,
+    /// Jobs already finished in the folder before this run (skipped).
+    pub already_done: usize,
+    /// Jobs this run ran.
+    pub ran: usize,
+    /// Of those, how many succeeded.
+    pub ok: usize,
+    /// Of those, how many failed (rows with `status = error`).
+    pub failed: usize,
+    /// Part files this run wrote.
+    pub parts_written: usize,
+    /// Every part file of the folder now.
+    pub parts: Vec<String>,
+    /// Threads.
+    pub threads: usize,
+    /// Wall time of this run \[s\].
+    pub seconds: f64,
+    /// Jobs per second of this run (`None` when it ran none).
+    pub jobs_per_second: Option<f64>,
+}
+
+fn results_error(e: ResultsError) -> AppError {
+    AppError::Campaign(CampaignError::Results(e))
+}
+
+/// Writes `DIR/campaign.json`, or checks that the one there describes the same campaign.
+fn write_record(request: &CampaignRequest) -> Result<(), AppError> {
+    let path = request.out.join(RECORD_FILE);
+    let record = request.record()?;
+    match std::fs::read_to_string(&path) {
+        Ok(existing) if existing == record => Ok(()),
+        Ok(_) => Err(AppError::invalid(
+            "out",
+            format!(
+                "{} describes another campaign or another version of uuvlmi: resume with the same spec and version, or use a new folder",
+                path.display()
+            ),
+        )),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let parts = crate::campaign::part_files(&request.out).map_err(results_error)?;
+            if !parts.is_empty() {
+                return Err(AppError::invalid(
+                    "out",
+                    format!("{} holds part files but no {RECORD_FILE}: not this campaign's folder", request.out.display()),
+                ));
+            }
+            crate::campaign::write_text_atomically(&path, &record).map_err(results_error)
+        }
+        Err(source) => Err(results_error(ResultsError::Io { path: path.display().to_string(), source })),
+    }
+}
+
+/// Runs the campaign's unfinished jobs, `progress` told before the first and after each.
+pub fn campaign(request: &CampaignRequest, progress: &(dyn Fn(CampaignProgress) + Sync)) -> Result<CampaignOutcome, AppError> {
+    let start = Instant::now();
+    let first_part = crate::campaign::prepare(&request.out).map_err(results_error)?;
+    write_record(request)?;
+    let finished = crate::campaign::read_text_column(&request.out, "key").map_err(results_error)?;
+    // Rows of jobs this campaign does not have (a graph file edited since they were written)
+    // would stay beside the new ones: refused, as a folder of another campaign is.
+    let planned: HashSet<&str> = request.keys.iter().map(String::as_str).collect();
+    if let Some(stray) = finished.iter().find(|k| !planned.contains(k.as_str())) {
+        return Err(AppError::invalid(
+            "out",
+            format!(
+                "{} holds a row (key {stray}) of no job of this campaign (a graph file changed since it was written?): use a new folder",
+                request.out.display()
+            ),
+        ));
+    }
+    let todo: Vec<&CampaignPoint> = request.plan.points.iter().filter(|p| !finished.contains(&request.keys[p.index])).collect();
+    let total = request.len();
+    let mut state = CampaignProgress { total, already_done: total - todo.len(), to_run: todo.len(), done: 0 };
+    progress(state);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(request.jobs)
+        .build()
+        .map_err(|e| AppError::Inconsistent(format!("cannot start {} threads: {e}", request.jobs)))?;
+    let done = AtomicUsize::new(0);
+    let (mut ok, mut failed, mut parts_written) = (0, 0, 0);
+    for (number, chunk) in (first_part..).zip(todo.chunks(request.batch.max(1))) {
+        let rows: Vec<CampaignRow> = pool.install(|| {
+            chunk
+                .par_iter()
+                .map(|p| {
+                    let row = run_point(request, p);
+                    let done = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    progress(CampaignProgress { done, ..state });
+                    row
+                })
+                .collect()
+        });
+        crate::campaign::write_part(&request.out, number, &columns(&rows)).map_err(results_error)?;
+        parts_written += 1;
+        ok += rows.iter().filter(|r| r.status == JobStatus::Ok).count();
+        failed += rows.iter().filter(|r| r.status == JobStatus::Error).count();
+    }
+    state.done = done.load(Ordering::Relaxed);
+    let parts = crate::campaign::part_files(&request.out).map_err(results_error)?;
+    let seconds = start.elapsed().as_secs_f64();
+    Ok(CampaignOutcome {
+        job: request.spec.job,
+        out: request.out.display().to_string(),
+        jobs: total,
+        already_done: state.already_done,
+        ran: state.done,
+        ok,
+        failed,
+        parts_written,
+        parts: parts.iter().map(|p| p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned())).collect(),
+        threads: request.jobs,
+        seconds,
+        jobs_per_second: (state.done > 0 && seconds > 0.0).then(|| state.done as f64 / seconds),
+    })
+}
+
+/// Reads a campaign spec file (relative graph paths start at its folder).
+pub fn read_spec(path: &Path) -> Result<CampaignSpec, AppError> {
+    Ok(CampaignSpec::from_path(path)?)
+}

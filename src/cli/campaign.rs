@@ -1,0 +1,85 @@
+//! `uuvlmi campaign --spec campaign.json --out DIR [--jobs N] [--json]`: every job of a
+//! campaign description, in parallel, its rows in Parquet part files under DIR, resumable
+//! ([`uuvlmi::app::campaign`] documents the spec, the columns and resuming; docs/campaigns.md).
+//!
+//! Exit 0 when the campaign ran (jobs that failed are rows with their error), 2 on errors (an
+//! invalid spec or point, more jobs than the bound, an unwritable folder): nothing runs then.
+
+use std::path::PathBuf;
+
+use uuvlmi::app::campaign::{campaign, read_spec, CampaignProgress, CampaignRequest, MAX_CAMPAIGN_JOBS};
+
+use super::Outcome;
+
+const LONG_ABOUT: &str = "\
+Runs one job (so far: the exact delay margin, `\"job\": \"margin\"`) at every point of a campaign
+description and writes one Parquet row per job under --out (docs/campaigns.md).
+
+The description (JSON; unknown keys are errors): `job`; `fixed` (the inputs that do not vary:
+`graph` a file, `kp`, `kv`, `methods: [\"exact\"]`); `axes` (`kp`, `kv`: a list or {\"from\", \"to\",
+\"steps\"}; `graph`: {\"topologies\": {\"vehicles\": n, \"informed\": k}}, every connected topology of
+n <= 7 vehicles with every k informed up to symmetry, or {\"folder\": DIR}, or {\"files\": [...]});
+`combine`: \"product\" (default) or \"zip\". Every point is validated and the job count is checked
+against the bound before any job runs.
+
+Resuming: each job has a key (a hash of its inputs); rerunning with the same --out skips the
+jobs whose rows are there. Rows are written in batches, each part renamed when complete, so an
+interrupted run loses at most the batch in flight.";
+
+const EXIT: &str = "\
+Exit codes:
+  0  the campaign ran (a job that failed is a row with status = error and its message)
+  2  input error (the spec, a point, more jobs than the bound), a folder of another campaign or
+     one that cannot be written, or bad usage: no job runs
+  130, 143, 129  interrupted by SIGINT, SIGTERM, SIGHUP: the finished parts stay, rerun to resume";
+
+#[derive(Debug, clap::Args)]
+#[command(
+    about = "A sweep of one job over topologies and gains, in parallel, results in Parquet (resumable)",
+    long_about = LONG_ABOUT,
+    after_help = EXIT
+)]
+pub(crate) struct Args {
+    /// The campaign description (JSON); relative graph paths start at its folder.
+    #[arg(long, value_name = "campaign.json")]
+    pub spec: PathBuf,
+    /// The results folder: DIR/campaign.json (the spec and version) and DIR/part-*.parquet.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Threads (default: the machine's cores). The rows do not depend on it.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
+    /// Print one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
+    let spec = read_spec(&args.spec)?;
+    let request = CampaignRequest::new(spec, args.out.clone(), args.jobs).map_err(super::flag_error)?;
+    let bar = super::progress_bar(0, "campaign {bar:40} {pos}/{len} jobs, {per_sec}, ETA {eta} ({elapsed})", args.json);
+    let out = args.out.display().to_string();
+    // A signal (cli/interrupt.rs): every part file is whole (written, then renamed); say how to go on.
+    let resume = format!("the finished parts in {out} are kept; rerun the same command to resume");
+    super::interrupt::on_interrupt(move || Some(resume.clone()));
+    let on_progress = |p: CampaignProgress| {
+        if p.done == 0 {
+            let line = format!(
+                "campaign: {} jobs (at most {MAX_CAMPAIGN_JOBS}), {} already in {out}, {} to run on {} threads",
+                p.total, p.already_done, p.to_run, request.jobs
+            );
+            eprintln!("{line}");
+            if let Some(bar) = &bar {
+                bar.set_length(p.to_run as u64);
+            }
+        } else if let Some(bar) = &bar {
+            bar.set_position(p.done as u64);
+        }
+    };
+    let outcome = campaign(&request, &on_progress).map_err(super::flag_error)?;
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    super::emit(&outcome, args.json)?;
+    Ok(Outcome::Ok)
+}

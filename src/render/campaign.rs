@@ -1,0 +1,17 @@
+use std::fmt::Write;
+
+use super::Render;
+use crate::app::campaign::CampaignOutcome;
+
+impl Render for CampaignOutcome {
+    fn human(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "Campaign ({}): {} jobs in {}", self.job, self.jobs, self.out);
+        let _ = writeln!(s, "  already done     {}", self.already_done);
+        let _ = writeln!(s, "  ran              {} ({} ok, {} with an error row)", self.ran, self.ok, self.failed);
+        let rate = self.jobs_per_second.map_or(String::new(), |r| format!(", {r:.1} jobs/s"));
+        let _ = writeln!(s, "  time             {:.2} s on {} threads{rate}", self.seconds, self.threads);
+        let _ = writeln!(s, "  part files       {} ({} written now)", self.parts.len(), self.parts_written);
+        s
+    }
+}
