@@ -9,6 +9,7 @@ mod lkf_common;
 mod adaptive;
 mod app;
 mod architecture;
+mod campaign;
 mod cli;
 mod delay;
 mod inputs;

@@ -1,0 +1,105 @@
+//! `uuvlmi campaign` end to end.
+
+use crate::common::{cli, example};
+use uuvlmi::connected_topologies;
+
+#[test]
+fn the_quick_example_runs_and_prints_its_job_count_first() {
+    let out = super::fresh_dir("cli-quick");
+    let out_arg = out.display().to_string();
+    let (code, stdout, stderr) = cli(&["campaign", "--spec", &example("campaigns/quick.json"), "--out", &out_arg, "--jobs", "2", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let jobs = connected_topologies(4, 1).unwrap().len();
+    assert!(stderr.contains(&format!("campaign: {jobs} jobs")), "{stderr}");
+    let outcome: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(
+        (outcome["jobs"].as_u64(), outcome["ran"].as_u64(), outcome["failed"].as_u64()),
+        (Some(jobs as u64), Some(jobs as u64), Some(0))
+    );
+    assert_eq!(super::read_rows(&out).len(), jobs);
+    // Rerun: everything is found done.
+    let (code, stdout, _) = cli(&["campaign", "--spec", &example("campaigns/quick.json"), "--out", &out_arg]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains(&format!("already done     {jobs}")), "{stdout}");
+    assert_eq!(super::read_rows(&out).len(), jobs);
+}
+
+#[test]
+fn an_invalid_spec_exits_2_naming_the_field_and_writes_nothing() {
+    let dir = super::fresh_dir("cli-invalid");
+    let spec = dir.join("bad.json");
+    std::fs::write(
+        &spec,
+        r#"{"job": "margin", "fixed": {"kp": 1.5, "kv": 3}, "axes": {"graph": {"topologies": {"vehicles": 4, "informd": 1}}}}"#,
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let (code, _, stderr) = cli(&["campaign", "--spec", &spec.display().to_string(), "--out", &out.display().to_string()]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("axes.graph.topologies") && stderr.contains("informd"), "{stderr}");
+    assert!(!out.exists());
+    let (code, stdout, _) = cli(&["campaign", "--help"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("Resuming") && stdout.contains("Exit codes"), "{stdout}");
+}
+
+/// A run killed outright (SIGKILL: no cleanup, as a crash or a power cut) mid-run, then rerun:
+/// every part left is whole, the rerun skips exactly their jobs, and the final rows hold each
+/// job once, equal to an uninterrupted run's.
+#[test]
+fn a_killed_run_resumes_with_each_job_exactly_once() {
+    let dir = super::fresh_dir("cli-killed");
+    let spec = dir.join("six.json");
+    // Every connected 6-vehicle topology with one informed vehicle, at 10 Kp: ~4000 jobs, a
+    // second or two on one thread in release, 16 parts.
+    std::fs::write(
+        &spec,
+        r#"{"job": "margin", "fixed": {"kv": 3}, "axes": {"graph": {"topologies": {"vehicles": 6, "informed": 1}}, "kp": {"from": 1, "to": 4, "steps": 10}}}"#,
+    )
+    .unwrap();
+    let (spec, out) = (spec.display().to_string(), dir.join("out"));
+    let out_arg = out.display().to_string();
+    let total = connected_topologies(6, 1).unwrap().len() * 10;
+    let mut child = crate::common::bin()
+        .args(["campaign", "--spec", &spec, "--out", &out_arg, "--jobs", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it once its second part is there.
+    let start = std::time::Instant::now();
+    while !out.join("part-000001.parquet").exists() {
+        assert!(start.elapsed().as_secs() < 300, "no second part after 300 s");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let survived = super::read_rows(&out).len();
+    assert!(survived >= 512 && survived < total, "{survived} rows of {total} survived the kill");
+    assert_eq!(survived % 256, 0, "only whole parts of 256 rows survive");
+    let (code, stdout, stderr) = cli(&["campaign", "--spec", &spec, "--out", &out_arg, "--jobs", "2", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let outcome: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(outcome["already_done"].as_u64(), Some(survived as u64));
+    assert_eq!(outcome["ran"].as_u64(), Some((total - survived) as u64));
+    let rows = super::read_rows(&out);
+    let keys: std::collections::BTreeSet<String> = rows.iter().map(|r| super::text(r, "key")).collect();
+    assert_eq!((rows.len(), keys.len()), (total, total), "each job exactly once");
+    // The same rows (but the timings) as an uninterrupted run.
+    let reference = dir.join("reference");
+    let (code, _, stderr) = cli(&["campaign", "--spec", &spec, "--out", &reference.display().to_string(), "--jobs", "2"]);
+    assert_eq!(code, 0, "{stderr}");
+    let by_key = |dir: &std::path::Path| {
+        let mut rows: Vec<_> = super::read_rows(dir)
+            .into_iter()
+            .map(|mut r| {
+                r.remove("seconds");
+                r
+            })
+            .collect();
+        rows.sort_by_key(|r| super::text(r, "key"));
+        rows
+    };
+    assert_eq!(by_key(&out), by_key(&reference));
+}

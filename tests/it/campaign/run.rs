@@ -1,0 +1,190 @@
+//! Local campaign runs: the Parquet rows against the library's own answers, resuming after an
+//! interruption, and rows that do not depend on the thread count.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use parquet::record::Field;
+use uuvlmi::app::campaign::{campaign, CampaignProgress, CampaignRequest, CampaignSpec, RECORD_FILE};
+use uuvlmi::app::margin::{margin, MarginRequest};
+use uuvlmi::app::AppError;
+use uuvlmi::{connected_topologies, Gains, Graph};
+
+use super::{number, read_rows, text};
+
+/// Every connected 4-vehicle topology with 2 informed vehicles, at two Kp and one Kv.
+const SMALL: &str = r#"{
+  "job": "margin",
+  "fixed": { "kv": 3.0 },
+  "axes": { "graph": { "topologies": { "vehicles": 4, "informed": 2 } }, "kp": [1.5, 4.0] }
+}"#;
+
+fn small_request(out: PathBuf, jobs: usize) -> CampaignRequest {
+    CampaignRequest::new(CampaignSpec::from_json_str(SMALL, Path::new(".")).unwrap(), out, Some(jobs)).unwrap()
+}
+
+fn quiet(_: CampaignProgress) {}
+
+/// The rows without their timings, by key.
+fn rows_by_key(dir: &Path) -> BTreeMap<String, BTreeMap<String, Field>> {
+    read_rows(dir)
+        .into_iter()
+        .map(|mut r| {
+            assert!(matches!(r.remove("seconds"), Some(Field::Double(s)) if s >= 0.0));
+            (text(&r, "key"), r)
+        })
+        .collect()
+}
+
+#[test]
+fn the_parquet_rows_are_the_library_answers_one_per_point() {
+    let out = super::fresh_dir("run-readback");
+    let request = small_request(out.clone(), 2);
+    let outcome = campaign(&request, &quiet).unwrap();
+    assert_eq!((outcome.jobs, outcome.ran, outcome.already_done, outcome.failed), (request.len(), request.len(), 0, 0));
+    let rows = read_rows(&out);
+    assert_eq!(rows.len(), request.len());
+    let keys: BTreeSet<String> = rows.iter().map(|r| text(r, "key")).collect();
+    assert_eq!(keys, request.keys.iter().cloned().collect::<BTreeSet<_>>(), "each key exactly once");
+    // The graphs are the enumeration's, each with both Kp values.
+    let topologies = connected_topologies(4, 2).unwrap();
+    assert_eq!(rows.len(), topologies.len() * 2);
+    for row in &rows {
+        let adjacency: Vec<Vec<f64>> = serde_json::from_str(&text(row, "adjacency")).unwrap();
+        let informed: Vec<f64> = serde_json::from_str(&text(row, "informed")).unwrap();
+        let graph = Graph::new(adjacency, informed).unwrap();
+        assert!(topologies.contains(&graph));
+        assert_eq!(row["n"], Field::Long(4));
+        let (kp, kv) = (number(row, "kp").unwrap(), number(row, "kv").unwrap());
+        // The second route: the margin job called directly.
+        let direct = margin(&MarginRequest::new(graph, Gains::pd(kp, kv), Some(&["exact"]), None).unwrap()).unwrap();
+        assert_eq!(text(row, "status"), "ok");
+        assert_eq!(row["error"], Field::Null);
+        assert_eq!(number(row, "max_tau_exact"), direct.bounds.max_tau.exact.value());
+        assert_eq!(number(row, "crossing_omega"), direct.bounds.crossing_omega);
+        assert_eq!(text(row, "max_tau_exact_kind"), direct.bounds.max_tau_exact_kind.unwrap().name());
+    }
+    // The record: the spec and the version.
+    let record = std::fs::read_to_string(out.join(RECORD_FILE)).unwrap();
+    let record: serde_json::Value = serde_json::from_str(&record).unwrap();
+    assert_eq!(record["version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(record["jobs"], request.len());
+    assert_eq!(record["spec"]["axes"]["kp"], serde_json::json!([1.5, 4.0]));
+}
+
+#[test]
+fn rows_do_not_depend_on_the_thread_count() {
+    let (one, two) = (super::fresh_dir("run-jobs1"), super::fresh_dir("run-jobs2"));
+    let mut request = small_request(one.clone(), 1);
+    request.batch = 5;
+    campaign(&request, &quiet).unwrap();
+    let mut request = small_request(two.clone(), 2);
+    request.batch = 5;
+    campaign(&request, &quiet).unwrap();
+    let (a, b) = (rows_by_key(&one), rows_by_key(&two));
+    assert_eq!(a.len(), request.len());
+    assert_eq!(a, b);
+    // And the same part files, row for row (the batches are the same whatever the threads).
+    let mut a = read_rows(&one);
+    let mut b = read_rows(&two);
+    for r in a.iter_mut().chain(b.iter_mut()) {
+        r.remove("seconds");
+    }
+    assert_eq!(a, b);
+}
+
+#[test]
+fn an_interrupted_campaign_resumes_and_runs_each_job_exactly_once() {
+    let reference = super::fresh_dir("run-resume-reference");
+    campaign(&small_request(reference.clone(), 2), &quiet).unwrap();
+    let out = super::fresh_dir("run-resume");
+    let mut request = small_request(out.clone(), 1);
+    request.batch = 3;
+    // A crash after the 8th job: the batches before it are on disk, the one in flight is not.
+    let crash = |p: CampaignProgress| {
+        if p.done == 8 {
+            panic!("simulated crash");
+        }
+    };
+    let crashed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| campaign(&request, &crash)));
+    assert!(crashed.is_err());
+    let survived = read_rows(&out).len();
+    assert_eq!(survived, 6, "two complete batches of 3 survive the crash in the third");
+    // Debris of a write cut short is not a part, and is removed.
+    std::fs::write(out.join(".part-000002.parquet.tmp"), b"PAR1 cut short").unwrap();
+    let total = request.len();
+    let seen = std::sync::Mutex::new(Vec::new());
+    let record = |p: CampaignProgress| seen.lock().unwrap().push(p);
+    let outcome = campaign(&request, &record).unwrap();
+    assert_eq!((outcome.already_done, outcome.ran), (survived, total - survived));
+    let first = seen.lock().unwrap()[0];
+    assert_eq!(first, CampaignProgress { total, already_done: survived, to_run: total - survived, done: 0 });
+    let rows = read_rows(&out);
+    let keys: Vec<String> = rows.iter().map(|r| text(r, "key")).collect();
+    let unique: BTreeSet<&String> = keys.iter().collect();
+    assert_eq!((keys.len(), unique.len()), (total, total), "each key exactly once");
+    assert_eq!(rows_by_key(&out), rows_by_key(&reference));
+    assert!(!out.join(".part-000002.parquet.tmp").exists());
+    // A third run finds everything done.
+    let again = campaign(&request, &quiet).unwrap();
+    assert_eq!((again.already_done, again.ran, again.parts_written), (total, 0, 0));
+    assert_eq!(read_rows(&out).len(), total);
+}
+
+#[test]
+fn a_folder_of_another_campaign_is_refused() {
+    let out = super::fresh_dir("run-other");
+    campaign(&small_request(out.clone(), 1), &quiet).unwrap();
+    let other = SMALL.replace("3.0", "2.5");
+    let request = CampaignRequest::new(CampaignSpec::from_json_str(&other, Path::new(".")).unwrap(), out, Some(1)).unwrap();
+    match campaign(&request, &quiet).unwrap_err() {
+        AppError::Invalid { field, .. } => assert_eq!(field, "out"),
+        other => panic!("expected the folder refused, got {other}"),
+    }
+}
+
+#[test]
+fn a_failing_job_is_a_row_with_its_error() {
+    // A valid graph whose pinning the exact margin cannot resolve (lambda_min(H)/lambda_max(H)
+    // < 1e-10): refused by the job itself, not by the campaign's validation.
+    let dir = super::fresh_dir("run-failing");
+    let weak = dir.join("weak.json");
+    std::fs::write(&weak, r#"{"adjacency": [[0, 1], [1, 0]], "informed": [1e-12, 0]}"#).unwrap();
+    let good = super::super::common::example("graphs/path-end.json");
+    let text_spec = format!(
+        r#"{{"job": "margin", "fixed": {{"kp": 1.5, "kv": 3}}, "axes": {{"graph": {{"files": [{:?}, {:?}]}}}}}}"#,
+        weak.display().to_string(),
+        good
+    );
+    let out = dir.join("out");
+    let request = CampaignRequest::new(CampaignSpec::from_json_str(&text_spec, Path::new(".")).unwrap(), out.clone(), Some(2)).unwrap();
+    let direct = margin(&MarginRequest::new(Graph::from_path(&weak).unwrap(), Gains::pd(1.5, 3.0), Some(&["exact"]), None).unwrap());
+    let outcome = campaign(&request, &quiet).unwrap();
+    let rows = read_rows(&out);
+    let weak_row = rows.iter().find(|r| r["index"] == Field::Long(0)).unwrap();
+    match direct {
+        Err(e) => {
+            assert_eq!((outcome.ok, outcome.failed), (1, 1));
+            assert_eq!(text(weak_row, "status"), "error");
+            assert_eq!(text(weak_row, "error"), e.to_string());
+            assert_eq!(weak_row["max_tau_exact"], Field::Null);
+        }
+        Ok(_) => panic!("the weakly pinned graph was expected to be refused by the exact margin"),
+    }
+}
+
+#[test]
+fn rows_of_a_graph_file_changed_since_are_refused_not_mixed() {
+    let dir = super::fresh_dir("run-changed");
+    let file = dir.join("g.json");
+    std::fs::write(&file, r#"{"adjacency": [[0, 1], [1, 0]], "informed": [1, 0]}"#).unwrap();
+    let text = format!(r#"{{"job": "margin", "fixed": {{"graph": {:?}, "kv": 3}}, "axes": {{"kp": [1, 2]}}}}"#, file.display().to_string());
+    let request = || CampaignRequest::new(CampaignSpec::from_json_str(&text, Path::new(".")).unwrap(), dir.join("out"), Some(1)).unwrap();
+    assert_eq!(campaign(&request(), &quiet).unwrap().ran, 2);
+    std::fs::write(&file, r#"{"adjacency": [[0, 1], [1, 0]], "informed": [1, 1]}"#).unwrap();
+    match campaign(&request(), &quiet).unwrap_err() {
+        AppError::Invalid { field, message } => assert!(field == "out" && message.contains("no job of this campaign"), "{message}"),
+        other => panic!("expected the folder refused, got {other}"),
+    }
+    assert_eq!(read_rows(&dir.join("out")).len(), 2);
+}
