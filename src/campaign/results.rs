@@ -223,9 +223,12 @@ pub(crate) fn write_part(dir: &Path, number: usize, columns: &[ResultColumn]) ->
     Ok(final_path)
 }
 
-/// Writes `text` to `path` through a temporary file renamed over it.
+/// Writes `text` to `path` through a temporary file, synced to disk, then renamed over it.
 pub(crate) fn write_text_atomically(path: &Path, text: &str) -> Result<(), ResultsError> {
+    use std::io::Write;
     let temporary = path.with_extension("json.tmp");
-    std::fs::write(&temporary, text).map_err(io_error(&temporary))?;
+    let mut file = File::create(&temporary).map_err(io_error(&temporary))?;
+    file.write_all(text.as_bytes()).and_then(|()| file.sync_all()).map_err(io_error(&temporary))?;
+    drop(file);
     std::fs::rename(&temporary, path).map_err(io_error(path))
 }
