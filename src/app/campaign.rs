@@ -13,7 +13,8 @@
 //! Columns (one row per job): `key`, `index` (the point's position in the campaign's order),
 //! `graph` (its label: `topology N` or the file), `n`, `adjacency` and `informed` (JSON text),
 //! `kp`, `kv`, `max_tau_exact` (null when not finite), `max_tau_exact_kind` (`finite`,
-//! `stable_for_all_delays`, `unstable_at_zero`), `crossing_omega`, `status` (`ok`, `error`),
+//! `stable_for_all_delays`, `unstable_at_zero`), `crossing_omega`, `max_tau_zero_exclusion` and
+//! `zero_exclusion_ratio` (null unless `methods` lists `zero-exclusion`), `status` (`ok`, `error`),
 //! `seconds`, `error`.
 
 use std::collections::{HashMap, HashSet};
@@ -66,6 +67,8 @@ pub struct CampaignRequest {
     pub plan: CampaignPlan,
     /// Each point's key (same index as `plan.points`).
     pub keys: Vec<String>,
+    /// The `margin` job's methods (`["exact"]` unless the spec says `["exact", "zero-exclusion"]`).
+    pub methods: Vec<Method>,
     /// The output folder.
     pub out: PathBuf,
     /// Threads.
@@ -78,7 +81,7 @@ pub struct CampaignRequest {
 #[derive(Serialize)]
 struct MarginKeyInputs<'a> {
     job: CampaignJob,
-    methods: [Method; 1],
+    methods: &'a [Method],
     graph: &'a Graph,
     kp: f64,
     kv: f64,
@@ -102,6 +105,11 @@ impl CampaignRequest {
             return Err(AppError::invalid("jobs", format!("{jobs}: must be in 1..={MAX_THREADS}")));
         }
         let plan = spec.plan()?;
+        // `plan` checked the list against the campaign's; `["exact"]` when not given.
+        let methods = match spec.fixed.methods.as_deref() {
+            Some(list) => Method::parse_list(Some(list))?,
+            None => vec![Method::Exact],
+        };
         // Each graph once: the exact margin's size limit.
         let mut graph_checked = vec![false; plan.graphs.len()];
         let mut keys = Vec::with_capacity(plan.points.len());
@@ -118,7 +126,7 @@ impl CampaignRequest {
                 let field = if Gains::pd(p.kp, 1.0).validate().is_err() { "kp" } else { "kv" };
                 return Err(point_error(&plan, p, field, e.to_string()));
             }
-            let inputs = MarginKeyInputs { job: spec.job, methods: [Method::Exact], graph: &graph.graph, kp: p.kp, kv: p.kv };
+            let inputs = MarginKeyInputs { job: spec.job, methods: &methods, graph: &graph.graph, kp: p.kp, kv: p.kv };
             let text = serde_json::to_string(&inputs).map_err(|e| AppError::Inconsistent(format!("a job's key: {e}")))?;
             let key = fnv1a_128(text.as_bytes());
             if let Some(first) = seen.insert(key.clone(), p.index) {
@@ -126,7 +134,7 @@ impl CampaignRequest {
             }
             keys.push(key);
         }
-        Ok(CampaignRequest { spec, plan, keys, out, jobs, batch: DEFAULT_BATCH })
+        Ok(CampaignRequest { spec, plan, keys, methods, out, jobs, batch: DEFAULT_BATCH })
     }
 
     /// The number of jobs.
@@ -177,6 +185,11 @@ pub struct CampaignRow {
     pub max_tau_exact_kind: Option<MarginKind>,
     /// The frequency at which the roots reach the axis \[rad/s\]; `None` when not finite.
     pub crossing_omega: Option<f64>,
+    /// The largest delay the zero-exclusion certificate proves \[s\]; `None` when not requested,
+    /// when it proves none, or on error.
+    pub max_tau_zero_exclusion: Option<f64>,
+    /// `max_tau_zero_exclusion / max_tau_exact`; `None` without both.
+    pub zero_exclusion_ratio: Option<f64>,
     /// `ok` or `error`.
     pub status: JobStatus,
     /// The job's wall time \[s\] (the one column that differs between runs).
@@ -192,7 +205,8 @@ fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
     let adjacency = json_text(&crate::report::matrix_rows(graph.graph.adjacency()));
     let informed = json_text(&graph.graph.informed().as_slice());
     let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let margin_request = MarginRequest::new(graph.graph.clone(), Gains::pd(point.kp, point.kv), Some(&["exact"]), None)?;
+        let names: Vec<&str> = request.methods.iter().map(|m| m.name()).collect();
+        let margin_request = MarginRequest::new(graph.graph.clone(), Gains::pd(point.kp, point.kv), Some(&names), None)?;
         margin(&margin_request)
     }));
     let mut row = CampaignRow {
@@ -207,6 +221,8 @@ fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
         max_tau_exact: None,
         max_tau_exact_kind: None,
         crossing_omega: None,
+        max_tau_zero_exclusion: None,
+        zero_exclusion_ratio: None,
         status: JobStatus::Ok,
         seconds: 0.0,
         error: None,
@@ -216,6 +232,8 @@ fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
             row.max_tau_exact = outcome.bounds.max_tau.exact.value();
             row.max_tau_exact_kind = outcome.bounds.max_tau_exact_kind;
             row.crossing_omega = outcome.bounds.crossing_omega;
+            row.max_tau_zero_exclusion = outcome.bounds.max_tau.zero_exclusion.value();
+            row.zero_exclusion_ratio = outcome.bounds.ratio_to_exact.zero_exclusion.value();
         }
         Ok(Err(e)) => {
             row.status = JobStatus::Error;
@@ -260,6 +278,8 @@ fn columns(rows: &[CampaignRow]) -> Vec<ResultColumn> {
         column("max_tau_exact", true, float(rows, |r| r.max_tau_exact)),
         column("max_tau_exact_kind", true, text(rows, |r| r.max_tau_exact_kind.map(|k| k.name().to_string()))),
         column("crossing_omega", true, float(rows, |r| r.crossing_omega)),
+        column("max_tau_zero_exclusion", true, float(rows, |r| r.max_tau_zero_exclusion)),
+        column("zero_exclusion_ratio", true, float(rows, |r| r.zero_exclusion_ratio)),
         column("status", false, text(rows, |r| Some(r.status.name().to_string()))),
         column("seconds", false, float(rows, |r| Some(r.seconds))),
         column("error", true, text(rows, |r| r.error.clone())),

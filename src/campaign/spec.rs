@@ -106,11 +106,14 @@ pub struct FixedOptions {
     /// Kv, when it is not an axis.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kv: Option<f64>,
-    /// The `margin` job's methods: `["exact"]`, the default and so far the only one a campaign
-    /// runs.
+    /// The `margin` job's methods: `["exact"]` (the default) or `["exact", "zero-exclusion"]`
+    /// (also the certificate and its ratio to the exact margin).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub methods: Option<Vec<String>>,
 }
+
+/// The `methods` lists a `margin` campaign accepts, in this order.
+pub(crate) const MARGIN_METHOD_LISTS: [&[&str]; 2] = [&["exact"], &["exact", "zero-exclusion"]];
 
 /// The axes swept; each input is either here or in [`FixedOptions`].
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -355,9 +358,12 @@ impl CampaignSpec {
     fn check_job(&self) -> Result<(), CampaignError> {
         match self.job {
             CampaignJob::Margin => match &self.fixed.methods {
-                Some(m) if m.len() != 1 || m[0].trim() != "exact" => Err(invalid(
+                Some(m) if !MARGIN_METHOD_LISTS.iter().any(|ok| m.iter().map(|s| s.trim()).eq(ok.iter().copied())) => Err(invalid(
                     "fixed.methods",
-                    format!("{m:?}: a margin campaign runs the exact margin only so far (\"methods\": [\"exact\"])"),
+                    format!(
+                        "{m:?}: a margin campaign runs [\"exact\"] or [\"exact\", \"zero-exclusion\"] so far (the exact margin, and the \
+                         zero-exclusion certificate with its ratio to it)"
+                    ),
                 )),
                 _ => Ok(()),
             },

@@ -188,3 +188,29 @@ fn rows_of_a_graph_file_changed_since_are_refused_not_mixed() {
     }
     assert_eq!(read_rows(&dir.join("out")).len(), 2);
 }
+
+#[test]
+fn a_zero_exclusion_campaign_certifies_below_each_exact_margin() {
+    let spec = r#"{
+      "job": "margin",
+      "fixed": { "kp": 1.5, "kv": 3.0, "methods": ["exact", "zero-exclusion"] },
+      "axes": { "graph": { "topologies": { "vehicles": 4, "informed": 1 } } }
+    }"#;
+    let out = super::fresh_dir("run-zero-exclusion");
+    let request = CampaignRequest::new(CampaignSpec::from_json_str(spec, Path::new(".")).unwrap(), out.clone(), Some(2)).unwrap();
+    campaign(&request, &quiet).unwrap();
+    let rows = read_rows(&out);
+    assert_eq!(rows.len(), request.len());
+    for row in &rows {
+        let exact = number(row, "max_tau_exact").expect("every connected 4-vehicle loop has a finite margin at these gains");
+        let certified = number(row, "max_tau_zero_exclusion").expect("certified");
+        let ratio = number(row, "zero_exclusion_ratio").unwrap();
+        // Never above the exact margin (the second route), and within the search's top fraction.
+        assert!(certified <= exact && ratio >= 0.999, "{certified} / {exact}");
+        assert!((certified / exact - ratio).abs() < 1e-12);
+    }
+    // An exact-only campaign leaves the certificate's columns null.
+    let out = super::fresh_dir("run-exact-only-nulls");
+    campaign(&small_request(out.clone(), 1), &quiet).unwrap();
+    assert!(read_rows(&out).iter().all(|r| r["max_tau_zero_exclusion"] == Field::Null && r["zero_exclusion_ratio"] == Field::Null));
+}
