@@ -1,4 +1,4 @@
-//! `uuvlmi margin --graph G.json --gains F.json [--methods exact,theorem2,bessel-legendre]
+//! `uuvlmi margin --graph G.json --gains F.json [--methods exact,zero-exclusion,theorem2,bessel-legendre]
 //! [--order N] [--mu M|unknown [--tau-min T1]] [--scenario S.json] [--sample-period TS --max-drops D | --tau T
 //! --max-drops D] [--json]`: the largest tolerable delay for the gains' Kp, Kv, by every requested
 //! bound side by side, and for time-varying delays and sampled measurements when asked ([`uuvlmi::app::margin`] documents the JSON keys).
@@ -34,8 +34,10 @@ pub(crate) struct Args {
     /// Gains JSON (kp, kv; phi_sq_max and r are used for what C3 needs of rho1).
     #[arg(long)]
     pub gains: PathBuf,
-    /// Comma-separated bounds to compute (default: exact, theorem2, bessel-legendre). Known: exact,
-    /// theorem2, bessel-legendre, adaptive (the adaptive loop (53) itself, robust in phi(t); needs
+    /// Comma-separated bounds to compute (default: exact, zero-exclusion, theorem2,
+    /// bessel-legendre, less those past their size limits). Known: exact, zero-exclusion (no root
+    /// on the axis for any delay up to a fraction of the exact margin, on the m x m reduction: for
+    /// fleets of hundreds), theorem2, bessel-legendre, adaptive (the adaptive loop (53) itself, robust in phi(t); needs
     /// r, rho1, rho2 in the gains file; order min(--order, 2)), envelope (the operating-envelope
     /// certificate on the real vehicle of --scenario: the largest delay at which it holds from the
     /// scenario's initial state, max_tau.envelope; order min(--order, 2), default 1).
