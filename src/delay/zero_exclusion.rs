@@ -180,7 +180,7 @@ pub struct ZeroExclusion {
 
 impl std::fmt::Debug for ZeroExclusion {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ZeroExclusion").field("n", &self.problem.n).field("m", &self.problem.l_ii.nrows()).finish_non_exhaustive()
+        f.debug_struct("ZeroExclusion").field("n", &self.problem.n).field("m", &self.informed()).finish_non_exhaustive()
     }
 }
 
@@ -344,7 +344,7 @@ impl ZeroExclusion {
 
     /// Informed vehicles m.
     pub fn informed(&self) -> usize {
-        self.problem.pinning.iter().filter(|&&b| b > 0.0).count()
+        self.problem.l_ii.nrows()
     }
 
     /// `σ_min(e^{−jθ} I − Z(f(ω)))` at one point (for tests and second routes).
