@@ -70,8 +70,8 @@ pub use delay::{
 
 // The real vehicle: model error, current and thrust limits inside an operating envelope.
 pub use robust::{
-    exact_residual, CoefficientBox, Envelope, EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure,
-    HeadingLoop, ResidualBound, ResidualTerms, SectorBound, SectorReport, Thrust, UltimateEnvelope, YawBound,
+    exact_residual, CoefficientBox, CurrentBound, Envelope, EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem,
+    EnvelopeReport, Failure, HeadingLoop, ResidualBound, ResidualTerms, SectorBound, SectorReport, Thrust, UltimateEnvelope, YawBound,
 };
 
 // Falsification (simulation, no solver).
@@ -87,8 +87,8 @@ pub use sim::vehicle::Model as VehicleModel;
 pub use sim::{
     check_step, default_scenario, simulate, simulate_linear_dde, simulate_switched_dde, simulate_with_progress, validate, AxisBasis,
     BasisKind, BasisTerm, DelayProfile, DelayRealization, DelayReport, Estimator, HeadingControl, Law, LinearDdeRun, PPrime, PacketCounts,
-    RealizedDelay, Run, RunVerdict, Scenario, Side, SimError, StepCheck, Summary, Switching, TargetSetup, Thresholds, ThrustLimit,
-    Topology, TopologyReport, Trajectory, VehicleInitial, VehicleParams, VehicleSummary,
+    RealizedDelay, RotaryCurrent, Run, RunVerdict, Scenario, Side, SimError, StepCheck, Summary, Switching, TargetSetup, Thresholds,
+    ThrustLimit, Topology, TopologyReport, Trajectory, VehicleInitial, VehicleParams, VehicleSummary,
 };
 
 // The generic gain search.

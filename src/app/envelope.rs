@@ -32,8 +32,10 @@ pub struct EnvelopeRequest {
 pub struct Assumptions {
     /// Relative bound per coefficient (`true = model (1 + ε)`, `|ε| ≤ bound`).
     pub uncertainty: BTreeMap<String, f64>,
-    /// `sup ‖V_c‖` [m/s], constant current of unknown direction.
+    /// `sup ‖V_c‖` [m/s], a uniform current of unknown direction.
     pub current_max: f64,
+    /// `sup ‖V̇_c‖` [m/s²], how fast it may change (0: constant).
+    pub current_rate_max: f64,
     /// The thrust limits checked; `None`: none stated (the thrust is bounded, not checked).
     pub thrust_limit: Option<ThrustLimit>,
     /// Where the limits come from (the scenario's `thrust_limit`, the vehicle file's `thrust_max`),
@@ -196,7 +198,8 @@ impl EnvelopeRequest {
             let mut x = vec![0.0; dim];
             for (i, v) in scenario.initial.iter().enumerate() {
                 let (s, c) = v.eta[2].sin_cos();
-                let ground = [c * v.surge - s * v.sway + scenario.current[0], s * v.surge + c * v.sway + scenario.current[1]];
+                let current = scenario.current_at(0.0);
+                let ground = [c * v.surge - s * v.sway + current[0], s * v.surge + c * v.sway + current[1]];
                 x[i] = v.eta[ax] - target.position[ax];
                 x[n + i] = ground[ax] - target.velocity[ax];
             }
@@ -227,7 +230,8 @@ impl EnvelopeRequest {
             decay_scale: adaptive.decay_scale(),
             target_speed,
             model: CoefficientBox { model: scenario.nominal.clone(), bound: scenario.uncertainty.clone() },
-            current_max: scenario.current_max.max(scenario.current[0].hypot(scenario.current[1])),
+            current_max: scenario.current_bounds().0,
+            current_rate_max: scenario.current_bounds().1,
             heading,
             heading_initial,
             thrust,
@@ -236,7 +240,8 @@ impl EnvelopeRequest {
         };
         let assumptions = Assumptions {
             uncertainty: scenario.uncertainty.clone(),
-            current_max: scenario.current_max.max(scenario.current[0].hypot(scenario.current[1])),
+            current_max: scenario.current_bounds().0,
+            current_rate_max: scenario.current_bounds().1,
             thrust_limit: thrust,
             thrust_source,
             target: adaptive.axes.iter().map(|(t, _)| t.clone()).collect(),
@@ -279,12 +284,21 @@ pub struct EnvelopeOutcome {
     pub seconds: f64,
 }
 
+/// The stated current in words: `current up to 0.2 m/s`, `…, changing at most 0.001 m/s²`.
+pub(crate) fn current_words(speed: f64, rate: f64) -> String {
+    let shown = crate::report::number;
+    match rate > 0.0 {
+        false => format!("current up to {} m/s", shown(speed)),
+        true => format!("current up to {} m/s changing at most {rate:.3e} m/s²", shown(speed)),
+    }
+}
+
 /// What a positive answer covers, around the delay's words.
 fn covers(delay: &DelayCovered) -> String {
     format!(
         "the paper's adaptive loop (53) on the 3-DOF vehicles: law (29) and update law (37) through the controller's nominal \
-feedback linearization, every plant whose coefficients lie in the stated box, every constant current up to current_max, the \
-heading loop, {}, the scenario's initial state (held before t = 0): the state stays in the envelope, the commanded thrust \
+feedback linearization, every plant whose coefficients lie in the stated box, every uniform current up to current_max changing \
+at most current_rate_max (a constant one when 0), the heading loop, {}, the scenario's initial state (held before t = 0): the state stays in the envelope, the commanded thrust \
 within the limits, and the errors converge to the ultimate bound",
         delay.covers()
     )
@@ -294,7 +308,8 @@ within the limits, and the errors converge to the ultimate bound",
 fn not_covered(delay: &DelayCovered) -> String {
     let delays = if delay.deviation > 0.0 { "delays outside that range" } else { "time-varying delays, lost packets" };
     format!(
-        "time-varying currents, waves, unmodelled dynamics (thruster lag, coupling to heave, roll and pitch), {delays} and \
+        "currents changing faster than current_rate_max or not uniform over the vehicle (shear), a vehicle that is not neutrally \
+buoyant in a changing current, waves, unmodelled dynamics (thruster lag, coupling to heave, roll and pitch), {delays} and \
 switching topologies"
     )
 }

@@ -852,11 +852,11 @@ fn envelope_row(request: &MarginRequest, out: &mut Bounds) -> Result<(), AppErro
     let search = crate::app::envelope::max_envelope_tau(scenario, &request.graph, &request.gains, request.envelope_order, upper)?;
     let top = search.certified;
     let mut notes = vec![format!(
-        "{} ({} envelope certificates, {:.1} s): model error, current up to {} m/s, thrust limits from {}",
+        "{} ({} envelope certificates, {:.1} s): model error, {}, thrust limits from {}",
         search.scenario,
         search.tested.len(),
         search.seconds,
-        search.assumptions.current_max,
+        super::envelope::current_words(search.assumptions.current_max, search.assumptions.current_rate_max),
         search.assumptions.thrust_source
     )];
     if let Some(u) = &search.ultimate_bound {

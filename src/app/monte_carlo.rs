@@ -9,6 +9,12 @@
 //!   corners instead when `2^k ≤ N/2`;
 //! - the current: speed uniform in `[0, current_max)`, direction uniform; the (up to) 8 runs
 //!   after the corners at `current_max` in the 8 directions `2πj/8` (when `current_max > 0`).
+//!   When the scenario states `current_rate_max > 0`, the current also turns: a random run's
+//!   speed is split at a uniform fraction between a constant part and a rotary part
+//!   (src/sim/current.rs) whose rate is uniform in `[0, current_rate_max)` and phase uniform;
+//!   the 8 direction runs turn at `current_rate_max` with the speed `current_max` throughout,
+//!   starting from their direction (both bounds attained at every instant). Without a rate
+//!   bound the draws are those of a constant current, number for number.
 //!
 //! Only each run's summary numbers are kept (no trajectory files; the trajectory is sampled at
 //! the horizon only), so memory stays bounded by the rows.
@@ -23,7 +29,7 @@ use serde::Serialize;
 use crate::app::AppError;
 use crate::sim::figures::{curves_figure, Curve};
 use crate::sim::rng::SplitMix64;
-use crate::sim::{self, RunVerdict, Scenario, SimError};
+use crate::sim::{self, RotaryCurrent, RunVerdict, Scenario, SimError};
 
 /// Largest number of runs accepted.
 pub const MAX_RUNS: usize = 100_000;
@@ -50,10 +56,23 @@ pub struct Draw {
     pub kind: DrawKind,
     /// `ε` per uncertain coefficient: `true = model (1 + ε)`.
     pub mismatch: BTreeMap<String, f64>,
-    /// Earth-frame current [m/s].
+    /// Earth-frame current [m/s] (its constant part).
     pub current: [f64; 2],
+    /// The current's rotary part, drawn when the scenario states `current_rate_max > 0`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotary_current: Option<RotaryCurrent>,
     /// The channel's seed (`Scenario::seed`).
     pub seed: u64,
+}
+
+/// A rotary current of speed `amplitude` turning at the rate `rate` (> 0) [m/s²] from the
+/// direction `phase` \[rad\]: its period is the smallest whose `2π a / T` does not exceed `rate`.
+fn turning(amplitude: f64, rate: f64, phase: f64) -> RotaryCurrent {
+    let mut rotary = RotaryCurrent { amplitude, period: std::f64::consts::TAU * amplitude / rate, phase_deg: phase.to_degrees() };
+    while rotary.rate() > rate {
+        rotary.period = rotary.period.next_up();
+    }
+    rotary
 }
 
 /// A validated Monte-Carlo request.
@@ -142,7 +161,18 @@ impl MonteCarloRequest {
             DrawKind::Random
         };
         let speed = if kind == DrawKind::Direction { c_max } else { speed };
-        Draw { kind, mismatch, current: [speed * angle.cos(), speed * angle.sin()], seed }
+        let rate_max = self.scenario.current_rate_max;
+        if rate_max > 0.0 && c_max > 0.0 {
+            // Drawn after every draw of a constant current, so that those stay as they were.
+            let (fraction, rate, phase) = (rng.uniform(0.0, 1.0), rng.uniform(0.0, rate_max), rng.uniform(0.0, std::f64::consts::TAU));
+            let (constant, rotary) = match kind {
+                DrawKind::Direction => (0.0, Some(turning(c_max, rate_max, angle))),
+                _ if fraction * speed > 0.0 && rate > 0.0 => ((1.0 - fraction) * speed, Some(turning(fraction * speed, rate, phase))),
+                _ => (speed, None),
+            };
+            return Draw { kind, mismatch, current: [constant * angle.cos(), constant * angle.sin()], rotary_current: rotary, seed };
+        }
+        Draw { kind, mismatch, current: [speed * angle.cos(), speed * angle.sin()], rotary_current: None, seed }
     }
 
     /// The scenario of run `index` (its draw applied; trajectory sampled at the horizon only).
@@ -151,6 +181,7 @@ impl MonteCarloRequest {
         s.plant = s.nominal.perturbed(&draw.mismatch)?;
         s.mismatch = draw.mismatch.clone();
         s.current = draw.current;
+        s.rotary_current = draw.rotary_current;
         s.seed = draw.seed;
         s.sample_dt = s.duration;
         Ok(s)
@@ -166,8 +197,11 @@ pub struct RunRow {
     pub kind: DrawKind,
     /// `ε` per uncertain coefficient: plant = nominal × (1 + ε).
     pub mismatch: BTreeMap<String, f64>,
-    /// Earth-frame current \[m/s\].
+    /// Earth-frame current \[m/s\] (its constant part).
     pub current: [f64; 2],
+    /// The current's rotary part, when the run's current turns.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotary_current: Option<RotaryCurrent>,
     /// The channel's seed (`Scenario::seed`).
     pub seed: u64,
     /// Converged, bounded or diverged.
@@ -249,6 +283,9 @@ pub struct MonteCarloOutcome {
     pub uncertainty: BTreeMap<String, f64>,
     /// The scenario's largest current speed \[m/s\].
     pub current_max: f64,
+    /// The scenario's bound on the current's rate of change [m/s²] (0: the runs' currents are
+    /// constant).
+    pub current_rate_max: f64,
     /// Runs at the corners of the uncertainty box ([`MonteCarloRequest::corners`]).
     pub corner_runs: usize,
     /// Runs at `current_max` in the 8 directions ([`MonteCarloRequest::directions`]).
@@ -298,6 +335,7 @@ fn run_one(request: &MonteCarloRequest, index: usize) -> Result<RunRow, AppError
         kind: draw.kind,
         mismatch: draw.mismatch,
         current: draw.current,
+        rotary_current: draw.rotary_current,
         seed: draw.seed,
         verdict: s.verdict,
         ultimate_position_error_m: s.ultimate_position_bound,
@@ -393,6 +431,7 @@ pub fn monte_carlo(request: &MonteCarloRequest, progress: &(dyn Fn(usize) + Sync
         seed: request.seed,
         uncertainty: request.scenario.uncertainty.clone(),
         current_max: request.scenario.current_max,
+        current_rate_max: request.scenario.current_rate_max,
         corner_runs: request.corners(),
         direction_runs: request.directions(),
         diverged,

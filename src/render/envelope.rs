@@ -32,8 +32,10 @@ impl Render for EnvelopeOutcome {
         };
         let _ = writeln!(
             out,
-            "  assumes: {box_words}; current up to {} m/s; target speed up to {:.3} m/s; thrust limits from {}",
-            a.current_max, a.target_speed_m_s, a.thrust_source
+            "  assumes: {box_words}; {}; target speed up to {:.3} m/s; thrust limits from {}",
+            crate::app::envelope::current_words(a.current_max, a.current_rate_max),
+            a.target_speed_m_s,
+            a.thrust_source
         );
         if let (Some(f), Some(r)) = (&c.failed, &c.reason) {
             let _ = writeln!(out, "  fails: {} — {r}", f.name());

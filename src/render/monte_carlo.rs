@@ -18,9 +18,14 @@ impl Render for MonteCarloOutcome {
         };
         let _ = write!(
             out,
-            "Monte-Carlo over {} runs of {} (seed {}; {box_words}; current up to {} m/s; {} corner runs, {} at the largest current): \
-             {} diverged",
-            self.runs, self.scenario, self.seed, self.current_max, self.corner_runs, self.direction_runs, self.diverged
+            "Monte-Carlo over {} runs of {} (seed {}; {box_words}; {}; {} corner runs, {} at the largest current): {} diverged",
+            self.runs,
+            self.scenario,
+            self.seed,
+            crate::app::envelope::current_words(self.current_max, self.current_rate_max),
+            self.corner_runs,
+            self.direction_runs,
+            self.diverged
         );
         match &self.ultimate_position_error {
             Some(d) => {

@@ -26,7 +26,7 @@
 
 use serde::Serialize;
 
-use super::residual::{commanded_thrust, max_or_nan, CoefficientBox, Envelope, ResidualBound};
+use super::residual::{commanded_thrust, max_or_nan, CoefficientBox, CurrentBound, Envelope, ResidualBound};
 use super::sector::SectorBound;
 use super::yaw::{HeadingLoop, YawBound};
 use crate::adaptive::{best_bound, AugmentedAxis, AxisBound, BasisBox, InputBounds, TransientBound};
@@ -74,6 +74,8 @@ pub struct EnvelopeProblem {
     pub model: CoefficientBox,
     /// A bound on the current's speed [m/s].
     pub current_max: f64,
+    /// A bound on the current's rate of change `‖V̇_c‖` [m/s²] (0: constant).
+    pub current_rate_max: f64,
     /// The heading loop's gains.
     pub heading: HeadingLoop,
     /// Per vehicle, `(ψ(0) − ψ_d, r(0))`.
@@ -455,6 +457,11 @@ fn norm_of(x: &[f64], n: usize, offset: usize, y: &[f64]) -> f64 {
 }
 
 impl EnvelopeProblem {
+    /// The stated current bounds the residual is bounded for.
+    fn current(&self) -> CurrentBound {
+        CurrentBound { speed: self.current_max, rate: self.current_rate_max }
+    }
+
     /// Certifies the envelope (module docs): the bounded-input certificate, and when its fixed
     /// point fails (`envelope`), the sector certificate ([`EnvelopeProblem::certify_sector`]).
     pub fn certify(&self, solver: &lmi::SolverSettings) -> Result<EnvelopeCertificate, LkfError> {
@@ -570,7 +577,7 @@ impl EnvelopeProblem {
         let mut env = Envelope { speed: self.target_speed + initial_velocity_error, yaw_rate: max_r0, accel: 0.0, yaw_accel: 0.0 };
         let mut jitter = 0.0;
         for iteration in 1..=MAX_ITERATIONS {
-            let Some(residual) = ResidualBound::new(&self.model, self.current_max, &env, self.cancellation) else {
+            let Some(residual) = ResidualBound::new(&self.model, self.current(), &env, self.cancellation) else {
                 let reason = "a true inertia (mass minus added mass) may vanish inside the stated uncertainty box".to_string();
                 return Ok(EnvelopeCertificate::failed(Failure::Residual, reason, iteration, axes));
             };
@@ -634,7 +641,7 @@ impl EnvelopeProblem {
         }
         let reason = format!("the envelope did not settle in {MAX_ITERATIONS} iterations (last speed {:.3} m/s)", env.speed);
         let mut out = EnvelopeCertificate::failed(Failure::Envelope, reason, MAX_ITERATIONS, axes);
-        out.residual_at_failure = ResidualBound::new(&self.model, self.current_max, &env, self.cancellation);
+        out.residual_at_failure = ResidualBound::new(&self.model, self.current(), &env, self.cancellation);
         out.velocity_per_unit_residual = Some(velocity_gain(&peaks));
         Ok(out)
     }
@@ -677,7 +684,7 @@ impl EnvelopeProblem {
             };
             let implied = implied_jitter(self, peaks, inputs, |p| &p.ultimate_velocity, |p| &p.ultimate_accel);
             let jitter = last.jitter.min(implied.unwrap_or(f64::INFINITY));
-            let Some(residual) = ResidualBound::new(&self.model, self.current_max, &next, self.cancellation) else { break };
+            let Some(residual) = ResidualBound::new(&self.model, self.current(), &next, self.cancellation) else { break };
             let settled = |old: f64, new: f64| new >= old * (1.0 - ULTIMATE_REL_TOL);
             let done = settled(last.residual.translational, residual.translational)
                 && settled(last.residual.yaw, residual.yaw)
@@ -809,8 +816,8 @@ impl EnvelopeProblem {
             let at_target = Envelope { speed: self.target_speed.min(env.speed), ..env };
             let (Some(sector), Some(bounded), Some(full)) = (
                 SectorBound::new(&self.model, self.current_max, &env, self.cancellation),
-                ResidualBound::new(&self.model, self.current_max, &at_target, self.cancellation),
-                ResidualBound::new(&self.model, self.current_max, &env, self.cancellation),
+                ResidualBound::new(&self.model, self.current(), &at_target, self.cancellation),
+                ResidualBound::new(&self.model, self.current(), &env, self.cancellation),
             ) else {
                 return Ok(Err("a true inertia may vanish inside the stated uncertainty box".to_string()));
             };

@@ -11,6 +11,6 @@ mod yaw;
 pub use envelope::{
     EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, SectorReport, Thrust, UltimateEnvelope,
 };
-pub use residual::{exact_residual, CoefficientBox, Envelope, ResidualBound, ResidualTerms};
+pub use residual::{exact_residual, CoefficientBox, CurrentBound, Envelope, ResidualBound, ResidualTerms};
 pub use sector::SectorBound;
 pub use yaw::{HeadingLoop, YawBound};

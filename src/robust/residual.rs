@@ -3,14 +3,17 @@
 //! The controller's feedback linearization (with its nominal model, measuring the ground
 //! velocity ν) commands `τ = M̂ ν̇_d + n̂(ν)`, `n(ν) = C(ν)ν + D(ν)ν`, for the earth-frame
 //! acceleration `a` and the yaw acceleration `a_r`. The plant, with true coefficients and a
-//! constant current `V_c` (`ν_r = ν − R(ψ)ᵀ V_c` relative to the water), obeys
-//! `M ν̇_r = τ − n(ν_r)`, so its earth-frame acceleration is `p̈ = a + Δ` with
+//! uniform current `V_c(t)` (`ν_r = ν − R(ψ)ᵀ V_c` relative to the water), obeys
+//! `M ν̇_r = τ − n(ν_r)` (for a varying current too, the vehicle being neutrally buoyant:
+//! src/sim/engine.rs), so its earth-frame acceleration, `p̈ = R(ψ)(ν̇_r + S(r)ν_r) + V̇_c`, is
+//! `p̈ = a + Δ` with
 //!
-//! `Δ = R(ψ) [M⁻¹ ((M̂ − M) ν̇_d + n̂(ν) − n(ν_r)) − S(r) R(ψ)ᵀ V_c]`,
+//! `Δ = R(ψ) [M⁻¹ ((M̂ − M) ν̇_d + n̂(ν) − n(ν_r)) − S(r) R(ψ)ᵀ V_c] + V̇_c`,
 //!
 //! and its yaw acceleration is `ṙ = a_r + Δ_r`, `Δ_r = ((m̂33 − m33) a_r + n̂_3(ν) − n_3(ν_r)) / m33`.
 //! Inside an [`Envelope`] (ground speed, yaw rate, commanded accelerations) and for every
-//! plant in the coefficient box and every current of speed `≤ current_max`, [`ResidualBound::new`]
+//! plant in the coefficient box and every current of speed `≤ current_max` changing at a rate
+//! `‖V̇_c‖ ≤ current_rate_max` ([`CurrentBound`]), [`ResidualBound::new`]
 //! bounds `‖Δ‖` and `|Δ_r|` term by term (triangle inequalities only). Quadratic damping makes
 //! the bound grow with the speed: outside the envelope there is no bound.
 
@@ -87,12 +90,21 @@ impl CoefficientBox {
     }
 }
 
+/// What the user states about the current: bounds on its speed and on its rate of change.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct CurrentBound {
+    /// `sup ‖V_c‖` [m/s].
+    pub speed: f64,
+    /// `sup ‖V̇_c‖` [m/s²] (0: a constant current).
+    pub rate: f64,
+}
+
 /// Grid intervals of the velocity's direction in [`ResidualBound::new`] (the bound exceeds the
 /// maximum over directions by at most the change over one interval, 1/128 of a quarter turn).
 const DIRECTIONS: usize = 128;
 
 /// Bounds on the residual accelerations inside an envelope, for every plant of the box and
-/// every current up to `current_max`.
+/// every current within a [`CurrentBound`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ResidualBound {
     /// `sup ‖Δ‖` [m/s²] (earth frame; each axis's `|Δ_x|`, `|Δ_y|` is at most this).
@@ -113,7 +125,8 @@ pub struct ResidualTerms {
     pub inertia: f64,
     /// The damping and Coriolis coefficient error at the measured velocity, `n̂(ν) − n(ν)`.
     pub model_error: f64,
-    /// The current: `n(ν) − n(ν_r)` at the true coefficients, plus the turning term `r̄ c̄`.
+    /// The current: `n(ν) − n(ν_r)` at the true coefficients, plus the turning term `r̄ c̄` and
+    /// the current's rate `sup ‖V̇_c‖`.
     pub current: f64,
     /// The part of the modelled forces the controller does not cancel, `(1 − κ) n̂(ν)`.
     pub uncancelled: f64,
@@ -123,11 +136,11 @@ impl ResidualBound {
     /// The bound of the module docs, or `None` when a true inertia may vanish; with a
     /// controller that cancels only the fraction `cancellation` of `n̂`, the rest,
     /// `(1 − κ) n̂(ν)`, is one more term.
-    pub fn new(model: &CoefficientBox, current_max: f64, env: &Envelope, cancellation: f64) -> Option<ResidualBound> {
+    pub fn new(model: &CoefficientBox, current: CurrentBound, env: &Envelope, cancellation: f64) -> Option<ResidualBound> {
         let [m11_min, m22_min, m33_min] = model.min_inertia()?;
         let Spread { nominal: n, delta: d } = model.spread();
         let n3 = modelled_forces(&n, env)[2];
-        let (v, r, c, a, ar) = (env.speed, env.yaw_rate, current_max, env.accel, env.yaw_accel);
+        let (v, r, c, a, ar) = (env.speed, env.yaw_rate, current.speed, env.accel, env.yaw_accel);
         let hi = |x: f64, dx: f64| x + dx;
         // |ν̇_d,k| ≤ ‖a‖ + |r| ‖(u, v)‖ (ν̇_d = R(ψ)ᵀ a − S(r) ν).
         let body_accel = a + r * v;
@@ -163,9 +176,11 @@ impl ResidualBound {
             (sum(surge(ua, va)) / m11_min).hypot(sum(sway(ua, va)) / m22_min)
         };
         let sup = |pick: &dyn Fn(usize) -> bool| (0..DIRECTIONS).map(|k| corner(k, pick)).fold(0.0, max_or_nan);
-        let translational = sup(&|_| true) + r * c;
+        // The earth-frame terms: the turning of the current's body components, and V̇_c.
+        let earth = r * c + current.rate;
+        let translational = sup(&|_| true) + earth;
         let term = |j: usize| sup(&|i| i == j);
-        let terms = ResidualTerms { inertia: term(0), model_error: term(1), current: term(2) + r * c, uncancelled: term(3) };
+        let terms = ResidualTerms { inertia: term(0), model_error: term(1), current: term(2) + earth, uncancelled: term(3) };
         // Yaw: |uv| ≤ v²/2, and |uv − u_r v_r| ≤ |u| |v − v_r| + |v_r| |u − u_r| ≤ (2v + c) c.
         let munk = (n.m22 - n.m11).abs() + d.m22 + d.m11;
         let yaw_moment =
@@ -211,7 +226,8 @@ pub(crate) fn commanded_thrust(model: &Model, env: &Envelope, cancellation: f64)
 
 /// The residual of one plant at one state, computed from the simulator's own vehicle model
 /// (the second route the bound is tested against): the plant's earth-frame and yaw
-/// accelerations under the controller's linearizing thrust, minus the commanded ones.
+/// accelerations under the controller's linearizing thrust, minus the commanded ones, with the
+/// current `current` changing at `current_rate` (`V̇_c`, earth frame) at that instant.
 #[allow(clippy::too_many_arguments)]
 pub fn exact_residual(
     controller: &Model,
@@ -219,7 +235,7 @@ pub fn exact_residual(
     cancellation: f64,
     psi: f64,
     nu: [f64; 3],
-    current: [f64; 2],
+    [current, current_rate]: [[f64; 2]; 2],
     a: [f64; 2],
     a_r: f64,
 ) -> ([f64; 2], f64) {
@@ -229,9 +245,9 @@ pub fn exact_residual(
     let nu_r = [nu[0] - current_body[0], nu[1] - current_body[1], nu[2]];
     let d = plant.acceleration(nu_r, tau);
     let r = nu_r[2];
-    // p̈ = R(ψ) (ν̇_r + S(r) ν_r): the current is constant in the earth frame.
+    // p̈ = R(ψ) (ν̇_r + S(r) ν_r) + V̇_c (module docs).
     let (bu, bv) = (d[0] - r * nu_r[1], d[1] + r * nu_r[0]);
-    let p_ddot = [c * bu - s * bv, s * bu + c * bv];
+    let p_ddot = [c * bu - s * bv + current_rate[0], s * bu + c * bv + current_rate[1]];
     ([p_ddot[0] - a[0], p_ddot[1] - a[1]], d[2] - a_r)
 }
 
@@ -249,10 +265,10 @@ mod tests {
     fn the_exact_model_without_current_has_no_residual() {
         let b = bluerov2_box(0.0);
         let env = Envelope { speed: 1.0, yaw_rate: 0.5, accel: 2.0, yaw_accel: 1.0 };
-        let r = ResidualBound::new(&b, 0.0, &env, 1.0).unwrap();
+        let r = ResidualBound::new(&b, CurrentBound::default(), &env, 1.0).unwrap();
         assert_eq!((r.translational, r.yaw), (0.0, 0.0));
         let m = b.model.model();
-        let (d, dr) = exact_residual(&m, &m, 1.0, 0.7, [0.3, -0.4, 0.2], [0.0, 0.0], [0.5, -1.0], 0.3);
+        let (d, dr) = exact_residual(&m, &m, 1.0, 0.7, [0.3, -0.4, 0.2], [[0.0, 0.0]; 2], [0.5, -1.0], 0.3);
         // Rounding of forces ~1e2 N divided by masses ~10 kg.
         assert!(d[0].abs() < 1e-12 && d[1].abs() < 1e-12 && dr.abs() < 1e-12, "{d:?} {dr}");
     }
@@ -263,10 +279,12 @@ mod tests {
         b.bound.insert("mass".into(), 0.89);
         b.bound.insert("x_udot".into(), 0.89);
         // m11 = 17 kg, Δm11 = 0.89 × 17: still positive; iz with n_rdot at 0.89 also.
-        assert!(ResidualBound::new(&b, 0.0, &Envelope { speed: 1.0, yaw_rate: 0.1, accel: 0.1, yaw_accel: 0.1 }, 1.0).is_some());
+        assert!(ResidualBound::new(&b, CurrentBound::default(), &Envelope { speed: 1.0, yaw_rate: 0.1, accel: 0.1, yaw_accel: 0.1 }, 1.0)
+            .is_some());
         let p = VehicleParams { x_udot: -100.0, ..VehicleParams::bluerov2() };
         let b = CoefficientBox { model: p, bound: [("x_udot".to_string(), 0.5)].into() };
-        assert!(ResidualBound::new(&b, 0.0, &Envelope { speed: 1.0, yaw_rate: 0.1, accel: 0.1, yaw_accel: 0.1 }, 1.0).is_some());
+        assert!(ResidualBound::new(&b, CurrentBound::default(), &Envelope { speed: 1.0, yaw_rate: 0.1, accel: 0.1, yaw_accel: 0.1 }, 1.0)
+            .is_some());
     }
 
     #[test]
@@ -282,7 +300,7 @@ mod tests {
         };
         let speed = 0.4;
         let env = Envelope { speed, yaw_rate: 0.0, accel: 0.0, yaw_accel: 0.0 };
-        let bound = ResidualBound::new(&b, 0.0, &env, 1.0).unwrap().translational;
+        let bound = ResidualBound::new(&b, CurrentBound::default(), &env, 1.0).unwrap().translational;
         let low = ["x_u", "y_v", "x_uu", "y_vv"].iter().map(|k| (k.to_string(), -0.1)).collect();
         let plant = b.model.perturbed(&low).unwrap().model();
         let controller = b.model.model();
@@ -290,7 +308,7 @@ mod tests {
             .map(|k| {
                 let theta = std::f64::consts::FRAC_PI_2 * k as f64 / 20_000.0;
                 let nu = [speed * theta.cos(), speed * theta.sin(), 0.0];
-                let (d, _) = exact_residual(&controller, &plant, 1.0, 0.3, nu, [0.0, 0.0], [0.0, 0.0], 0.0);
+                let (d, _) = exact_residual(&controller, &plant, 1.0, 0.3, nu, [[0.0, 0.0]; 2], [0.0, 0.0], 0.0);
                 d[0].hypot(d[1])
             })
             .fold(0.0, f64::max);
@@ -304,13 +322,13 @@ mod tests {
         // the largest of them; a source that is absent contributes nothing.
         let b = bluerov2_box(0.2);
         let env = Envelope { speed: 0.9, yaw_rate: 0.05, accel: 0.3, yaw_accel: 0.1 };
-        let r = ResidualBound::new(&b, 0.2, &env, 0.7).unwrap();
+        let r = ResidualBound::new(&b, CurrentBound { speed: 0.2, rate: 0.01 }, &env, 0.7).unwrap();
         let t = r.terms;
         let parts = [t.inertia, t.model_error, t.current, t.uncancelled];
         assert!(parts.iter().all(|p| *p > 0.0), "{t:?}");
         assert!(r.translational <= parts.iter().sum::<f64>() * (1.0 + 1e-12), "{} vs {t:?}", r.translational);
         assert!(parts.iter().all(|p| *p <= r.translational * (1.0 + 1e-12)), "{} vs {t:?}", r.translational);
-        let exact = ResidualBound::new(&bluerov2_box(0.0), 0.2, &env, 1.0).unwrap().terms;
+        let exact = ResidualBound::new(&bluerov2_box(0.0), CurrentBound { speed: 0.2, rate: 0.0 }, &env, 1.0).unwrap().terms;
         assert_eq!((exact.inertia, exact.model_error, exact.uncancelled), (0.0, 0.0, 0.0));
         assert!(exact.current > 0.0);
     }
@@ -325,19 +343,22 @@ mod tests {
             eps in proptest::collection::vec(-1.0..1.0f64, 11),
             speed in 0.0..2.0f64, yaw_rate in 0.0..1.0f64, accel in 0.0..3.0f64, yaw_accel in 0.0..2.0f64,
             current_max in 0.0..0.5f64,
+            rate_max in prop_oneof![Just(0.0), 0.0..0.05f64],
+            rate_at in (0.0..1.0f64, -3.2..3.2f64),
             cancellation in prop_oneof![Just(1.0), Just(0.0), 0.0..1.0f64],
             fr in (0.0..1.0f64, -3.2..3.2f64, -1.0..1.0f64, 0.0..1.0f64, -3.2..3.2f64, 0.0..1.0f64, -3.2..3.2f64, -1.0..1.0f64, 0.0..1.0f64, -3.2..3.2f64),
         ) {
             let b = bluerov2_box(rel);
             let env = Envelope { speed, yaw_rate, accel, yaw_accel };
-            let bound = ResidualBound::new(&b, current_max, &env, cancellation).unwrap();
+            let bound = ResidualBound::new(&b, CurrentBound { speed: current_max, rate: rate_max }, &env, cancellation).unwrap();
+            let rate = [rate_max * rate_at.0 * rate_at.1.cos(), rate_max * rate_at.0 * rate_at.1.sin()];
             let mismatch = COEFFICIENTS.iter().zip(&eps).map(|(k, e)| (k.to_string(), rel * e)).collect();
             let plant = b.model.perturbed(&mismatch).unwrap().model();
             let (s_frac, s_dir, r_frac, a_frac, a_dir, c_frac, c_dir, ar_frac, _, psi) = fr;
             let nu = [speed * s_frac * s_dir.cos(), speed * s_frac * s_dir.sin(), yaw_rate * r_frac];
             let a = [accel * a_frac * a_dir.cos(), accel * a_frac * a_dir.sin()];
             let current = [current_max * c_frac * c_dir.cos(), current_max * c_frac * c_dir.sin()];
-            let (d, dr) = exact_residual(&b.model.model(), &plant, cancellation, psi, nu, current, a, yaw_accel * ar_frac);
+            let (d, dr) = exact_residual(&b.model.model(), &plant, cancellation, psi, nu, [current, rate], a, yaw_accel * ar_frac);
             // Slack: rounding of the two routes (forces ~1e2 N, masses ≥ 0.1 kg) only.
             let tol = 1e-9 * (1.0 + bound.translational);
             prop_assert!(d[0].hypot(d[1]) <= bound.translational + tol, "{} > {}", d[0].hypot(d[1]), bound.translational);
@@ -355,6 +376,8 @@ mod tests {
             eps in proptest::collection::vec(-1.0..1.0f64, 4),
             speed in 0.0..2.0f64, yaw_rate in 0.0..1.0f64, accel in 0.0..3.0f64,
             current_max in 0.0..0.5f64,
+            rate_max in prop_oneof![Just(0.0), 0.0..0.05f64],
+            rate_dir in -3.2..3.2f64,
             cancellation in 0.0..1.0f64,
             fr in (0.0..1.0f64, -3.2..3.2f64, -1.0..1.0f64, 0.0..1.0f64, -3.2..3.2f64, 0.0..1.0f64, -3.2..3.2f64, -3.2..3.2f64),
         ) {
@@ -366,10 +389,10 @@ mod tests {
             let b = CoefficientBox { model: VehicleParams::bluerov2(), bound: names.iter().map(|k| (k.to_string(), rel)).collect() };
             // Without turning the inertia error enters only through the commanded acceleration.
             let yaw_rate = if source == 0 { 0.0 } else { yaw_rate };
-            let current_max = if source == 2 { current_max } else { 0.0 };
+            let (current_max, rate_max) = if source == 2 { (current_max, rate_max) } else { (0.0, 0.0) };
             let cancellation = if source == 3 { cancellation } else { 1.0 };
             let env = Envelope { speed, yaw_rate, accel, yaw_accel: 0.0 };
-            let bound = ResidualBound::new(&b, current_max, &env, cancellation).unwrap();
+            let bound = ResidualBound::new(&b, CurrentBound { speed: current_max, rate: rate_max }, &env, cancellation).unwrap();
             let t = bound.terms;
             let term = [t.inertia, t.model_error, t.current, t.uncancelled][source];
             let mismatch = names.iter().zip(&eps).map(|(k, e)| (k.to_string(), rel * e)).collect();
@@ -378,7 +401,9 @@ mod tests {
             let nu = [speed * s_frac * s_dir.cos(), speed * s_frac * s_dir.sin(), yaw_rate * r_frac];
             let a = [accel * a_frac * a_dir.cos(), accel * a_frac * a_dir.sin()];
             let current = [current_max * c_frac * c_dir.cos(), current_max * c_frac * c_dir.sin()];
-            let (d, _) = exact_residual(&b.model.model(), &plant, cancellation, psi, nu, current, a, 0.0);
+            // The rate at its bound (the worst instant of a rotary current).
+            let rate = [rate_max * rate_dir.cos(), rate_max * rate_dir.sin()];
+            let (d, _) = exact_residual(&b.model.model(), &plant, cancellation, psi, nu, [current, rate], a, 0.0);
             let tol = 1e-9 * (1.0 + term);
             prop_assert!(d[0].hypot(d[1]) <= term + tol, "source {source}: {} > {term} ({t:?})", d[0].hypot(d[1]));
         }

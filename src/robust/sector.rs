@@ -153,7 +153,7 @@ mod tests {
             let (x1, y1, b1) = body(f1, d1);
             let current = [current_max * c_frac * c_dir.cos(), current_max * c_frac * c_dir.sin()];
             let a = [command.0, command.1];
-            let res = |nu: [f64; 2]| exact_residual(&b.model.model(), &plant, cancellation, psi, [nu[0], nu[1], r], current, a, command.2).0;
+            let res = |nu: [f64; 2]| exact_residual(&b.model.model(), &plant, cancellation, psi, [nu[0], nu[1], r], [current, [0.01, -0.02]], a, command.2).0;
             let (w0, w1) = (res(b0), res(b1));
             let e = [x1 - x0, y1 - y0];
             let w = [w1[0] - w0[0], w1[1] - w0[1]];

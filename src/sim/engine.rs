@@ -22,10 +22,15 @@
 //! The earth-frame command `u_i` and the heading command go through the feedback linearization
 //! of the controller's nominal model ([`super::vehicle::Model::linearizing_thrust`]); the thrust
 //! is saturated if limits are set and drives the plant's (possibly perturbed) model, in the
-//! relative-velocity form `M ν̇_r = τ − C(ν_r)ν_r − D(ν_r)ν_r`, `η̇ = R(ψ)ν_r + [V_c; 0]` for a
-//! constant irrotational current V_c. The controller measures the ground velocity and does not
-//! know the current.
+//! relative-velocity form `M ν̇_r = τ − C(ν_r)ν_r − D(ν_r)ν_r`, `η̇ = R(ψ)ν_r + [V_c(t); 0]` for a
+//! uniform irrotational current V_c(t), constant or with a rotary part (`current.rs`). The form
+//! holds for a varying current too when the vehicle is neutrally buoyant: the accelerating water
+//! pushes it with `(m + m_A) V̇_c` (Froude–Krylov plus added mass; Newman, *Marine
+//! Hydrodynamics*, MIT Press 1977, §4.13), so the water's acceleration moves the vehicle with
+//! it and the relative motion does not feel it. The controller measures the ground velocity and
+//! does not know the current.
 
+use super::current::{current_at, RotaryCurrent};
 use super::delay_profile::{DelayRealization, DelayRecorder, DelayReport, Side};
 use super::history::DelayLine;
 use super::rk4::Rk4;
@@ -203,7 +208,9 @@ struct ClosedLoop {
     plant: Model,
     heading: (f64, f64, f64),
     thrust_limit: Option<[f64; 3]>,
+    /// The current's constant part and rotary part (earth frame).
     current: [f64; 2],
+    rotary_current: Option<RotaryCurrent>,
     history: DelayLine,
     // scratch
     m_now: Vec<f64>,
@@ -286,6 +293,7 @@ impl ClosedLoop {
             heading: (s.heading.kp, s.heading.kd, s.heading.psi),
             thrust_limit: s.thrust_limit.map(|l| [l.surge, l.sway, l.yaw]),
             current: s.current,
+            rotary_current: s.rotary_current,
             history: DelayLine::new(width, snapped_steps(s.max_delay(), s.dt)),
             m_now: vec![0.0; width],
             m_del: vec![0.0; width],
@@ -352,7 +360,8 @@ impl ClosedLoop {
         for (i, v) in s.initial.iter().enumerate() {
             let (sn, cs) = v.eta[2].sin_cos();
             // The given body velocities are over ground; the state holds them relative to water.
-            let cur_body = [cs * self.current[0] + sn * self.current[1], -sn * self.current[0] + cs * self.current[1]];
+            let current = self.current_at(0.0);
+            let cur_body = [cs * current[0] + sn * current[1], -sn * current[0] + cs * current[1]];
             y[6 * i..6 * i + 6].copy_from_slice(&[v.eta[0], v.eta[1], v.eta[2], v.surge - cur_body[0], v.sway - cur_body[1], v.yaw_rate]);
         }
         let to = self.target_offset();
@@ -369,9 +378,16 @@ impl ClosedLoop {
         y
     }
 
-    /// Fills `m_now` (earth-frame positions and ground velocities, then the target) from y.
-    fn measure(&mut self, y: &[f64]) {
+    /// The current at time `t` (earth frame).
+    fn current_at(&self, t: f64) -> [f64; 2] {
+        current_at(self.current, self.rotary_current.as_ref(), t)
+    }
+
+    /// Fills `m_now` (earth-frame positions and ground velocities, then the target) from y at
+    /// time t.
+    fn measure(&mut self, t: f64, y: &[f64]) {
         let n = self.n;
+        let current = self.current_at(t);
         for i in 0..n {
             let b = 6 * i;
             let (sn, cs) = y[b + 2].sin_cos();
@@ -379,8 +395,8 @@ impl ClosedLoop {
             self.sincos[i] = (sn, cs);
             self.m_now[4 * i] = y[b];
             self.m_now[4 * i + 1] = y[b + 1];
-            self.m_now[4 * i + 2] = cs * u - sn * v + self.current[0];
-            self.m_now[4 * i + 3] = sn * u + cs * v + self.current[1];
+            self.m_now[4 * i + 2] = cs * u - sn * v + current[0];
+            self.m_now[4 * i + 3] = sn * u + cs * v + current[1];
         }
         let to = self.target_offset();
         self.m_now[4 * n..4 * n + 4].copy_from_slice(&y[to..to + 4]);
@@ -391,7 +407,7 @@ impl ClosedLoop {
     /// `After`, inside a step and at its end `Before`.
     fn deriv(&mut self, t: f64, s: f64, side: Side, y: &[f64], dy: &mut [f64]) {
         let n = self.n;
-        self.measure(y);
+        self.measure(t, y);
         if let Some(delay) = &self.delay {
             let steps = snapped_steps(delay.delay(t, side), self.dt);
             self.history.lookup(s - steps, self.dt, &mut self.m_del);
@@ -463,11 +479,12 @@ impl ClosedLoop {
         }
 
         let (hk, hd, psi_d) = self.heading;
+        let current = self.current_at(t);
         for i in 0..n {
             let b = 6 * i;
             let (sn, cs) = self.sincos[i];
             let nu_r = [y[b + 3], y[b + 4], y[b + 5]];
-            let cur_body = [cs * self.current[0] + sn * self.current[1], -sn * self.current[0] + cs * self.current[1]];
+            let cur_body = [cs * current[0] + sn * current[1], -sn * current[0] + cs * current[1]];
             let nu_measured = [nu_r[0] + cur_body[0], nu_r[1] + cur_body[1], nu_r[2]];
             let a_r = -hk * wrap_angle(y[b + 2] - psi_d) - hd * nu_r[2];
             let a = [self.u_cmd[2 * i], self.u_cmd[2 * i + 1]];
@@ -487,8 +504,8 @@ impl ClosedLoop {
             }
             self.thrust[3 * i..3 * i + 3].copy_from_slice(&tau);
             let dnu = self.plant.acceleration(nu_r, tau);
-            dy[b] = cs * nu_r[0] - sn * nu_r[1] + self.current[0];
-            dy[b + 1] = sn * nu_r[0] + cs * nu_r[1] + self.current[1];
+            dy[b] = cs * nu_r[0] - sn * nu_r[1] + current[0];
+            dy[b + 1] = sn * nu_r[0] + cs * nu_r[1] + current[1];
             dy[b + 2] = nu_r[2];
             dy[b + 3..b + 6].copy_from_slice(&dnu);
         }
@@ -639,7 +656,7 @@ impl ClosedLoop {
 fn start(scenario: &Scenario) -> Result<(ClosedLoop, Vec<f64>), SimError> {
     let mut sys = ClosedLoop::new(scenario)?;
     let y = sys.initial_state(scenario);
-    sys.measure(&y);
+    sys.measure(0.0, &y);
     sys.history.set_initial(&sys.m_now);
     Ok((sys, y))
 }
@@ -776,6 +793,7 @@ fn summarize(scenario: &Scenario, sys: &ClosedLoop, recorded: Recorded, switches
         p_prime_source: p_prime_source(scenario),
         mismatch: scenario.mismatch.clone(),
         current: scenario.current,
+        rotary_current: scenario.rotary_current,
         thrust_limit: scenario.thrust_limit,
         target_initial: [
             scenario.target.position[0],

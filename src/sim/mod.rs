@@ -16,6 +16,7 @@
 //! Entry points: [`Scenario::from_path`] + [`simulate`], or [`validate`] for a default scenario
 //! built from a graph, gains and τ. `docs/simulator.md` documents every choice.
 
+mod current;
 pub(crate) mod delay_profile;
 mod engine;
 pub(crate) mod figures;
@@ -31,6 +32,7 @@ pub(crate) mod target;
 pub(crate) mod topology;
 pub(crate) mod vehicle;
 
+pub use current::RotaryCurrent;
 pub use delay_profile::{DelayProfile, DelayRealization, DelayReport, PacketCounts, RealizedDelay, Side};
 
 pub use engine::{check_step, simulate_with_progress, Run, Trajectory};
@@ -123,8 +125,10 @@ fn default_scenario_with(graph: &Graph, gains: &Gains, law: Law, tau: f64, estim
         heading: HeadingControl::default(),
         thrust_limit: None,
         current: [0.0, 0.0],
+        rotary_current: None,
         uncertainty: Default::default(),
         current_max: 0.0,
+        current_rate_max: 0.0,
         cancellation: 1.0,
         thresholds: Thresholds::default(),
     };

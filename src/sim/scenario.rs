@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use super::current::RotaryCurrent;
 use super::delay_profile::{DelayProfile, DelaySpec};
 use super::rng::SplitMix64;
 use super::target::{AxisBasis, BasisTermSpec};
@@ -219,6 +220,10 @@ struct ScenarioFile {
     #[serde(default)]
     current_max: Option<f64>,
     #[serde(default)]
+    rotary_current: Option<RotaryCurrent>,
+    #[serde(default)]
+    current_rate_max: Option<f64>,
+    #[serde(default)]
     cancellation: Option<f64>,
     #[serde(default)]
     p_prime: Option<PPrime>,
@@ -318,14 +323,20 @@ pub struct Scenario {
     pub heading: HeadingControl,
     /// Symmetric saturation of the thrust; `None`: unlimited.
     pub thrust_limit: Option<ThrustLimit>,
-    /// Constant, irrotational current in the earth frame [m/s].
+    /// The current's constant part in the earth frame [m/s] (uniform and irrotational).
     pub current: [f64; 2],
+    /// The current's rotary part (`None`: the current is constant); [`Scenario::current_at`].
+    pub rotary_current: Option<RotaryCurrent>,
     /// What the user states about the real vehicle, for the operating-envelope certificate: a
     /// relative bound per hydrodynamic coefficient (`"all"` expanded), `true = model (1 + ε)`,
     /// `|ε| ≤ bound`. Empty: the model is exact.
     pub uncertainty: BTreeMap<String, f64>,
-    /// A bound on the current's speed [m/s] (the simulated `current`'s speed when not given).
+    /// A bound on the current's speed [m/s] (the simulated current's largest speed when not
+    /// given).
     pub current_max: f64,
+    /// A bound on the current's rate of change `‖V̇_c‖` [m/s²] (the simulated current's rate
+    /// when not given: 0 for a constant current).
+    pub current_rate_max: f64,
     /// The fraction of the modelled Coriolis and damping forces the feedback linearization
     /// cancels: 1 (the paper's law, the default) to 0 (none: PD on the kinematics with
     /// acceleration feed-forward).
@@ -342,6 +353,30 @@ pub(crate) const MAX_UNCERTAINTY: f64 = 0.9;
 /// far above the few m/s of the strongest tidal streams; beyond it the dynamics are meaningless
 /// (a current of 1e308 m/s reached the simulator's step-size check as NaN).
 const MAX_CURRENT: f64 = 10.0;
+
+/// The largest current rate of change [m/s²] a scenario states (`current_rate_max`, or a
+/// `rotary_current`'s `2π a / T`): a current reaching 10 m/s in a second is no ocean current.
+const MAX_CURRENT_RATE: f64 = 10.0;
+
+/// A stated bound on the current (`current_max`, `current_rate_max`): at least what the
+/// simulated current reaches (`simulated`, its default), at most `cap`.
+fn stated_bound(name: &str, unit: &str, given: Option<f64>, simulated: f64, cap: f64) -> Result<f64, SimError> {
+    let shown = crate::report::number;
+    if !(simulated.is_finite() && simulated <= cap) {
+        return Err(bad(format!("the simulated current reaches {} {unit} (`{name}`): at most {cap} {unit} is accepted", shown(simulated))));
+    }
+    match given {
+        Some(c) if !(c.is_finite() && c >= 0.0) => Err(bad(format!("{name} = {} must be finite and >= 0 [{unit}]", shown(c)))),
+        Some(c) if c > cap => Err(bad(format!("{name} = {} must be at most {cap} {unit}", shown(c)))),
+        Some(c) if c < simulated => Err(bad(format!(
+            "the simulated current reaches {} {unit}, above `{name}` = {} {unit} (the bound must hold for the current simulated)",
+            shown(simulated),
+            shown(c)
+        ))),
+        Some(c) => Ok(c),
+        None => Ok(simulated),
+    }
+}
 
 /// `uncertainty` with `"all"` expanded to every coefficient (explicit keys override it),
 /// validated by name.
@@ -456,21 +491,22 @@ impl Scenario {
                 }
                 c => c.unwrap_or([0.0, 0.0]),
             },
+            rotary_current: file.rotary_current.map(|r| r.validate().map(|()| r)).transpose()?,
             uncertainty: expand_uncertainty(&file.uncertainty)?,
-            current_max: {
-                let speed = file.current.map_or(0.0, |c| c[0].hypot(c[1]));
-                match file.current_max {
-                    Some(c) if c > MAX_CURRENT => {
-                        return Err(bad(format!("current_max = {} must be at most {MAX_CURRENT} m/s", crate::report::number(c))))
-                    }
-                    Some(c) if c.is_finite() && c >= speed => c,
-                    Some(c) if c.is_finite() && c >= 0.0 => {
-                        return Err(bad(format!("`current` has speed {speed} m/s, above `current_max` = {c} m/s")))
-                    }
-                    Some(c) => return Err(bad(format!("current_max = {c} must be finite and >= 0 [m/s]"))),
-                    None => speed,
-                }
-            },
+            current_max: stated_bound(
+                "current_max",
+                "m/s",
+                file.current_max,
+                file.current.map_or(0.0, |c| c[0].hypot(c[1])) + file.rotary_current.map_or(0.0, |r| r.amplitude),
+                MAX_CURRENT,
+            )?,
+            current_rate_max: stated_bound(
+                "current_rate_max",
+                "m/s²",
+                file.current_rate_max,
+                file.rotary_current.map_or(0.0, |r| r.rate()),
+                MAX_CURRENT_RATE,
+            )?,
             cancellation: match file.cancellation {
                 Some(k) if (0.0..=1.0).contains(&k) => k,
                 Some(k) => {
@@ -510,6 +546,21 @@ impl Scenario {
     pub fn channel_seeds(&self) -> (u64, u64) {
         let mut master = SplitMix64::new(self.seed);
         (master.next_u64(), master.next_u64())
+    }
+
+    /// The current at time `t` [m/s], earth frame: the constant part plus the rotary part
+    /// (src/sim/current.rs).
+    pub fn current_at(&self, t: f64) -> [f64; 2] {
+        super::current::current_at(self.current, self.rotary_current.as_ref(), t)
+    }
+
+    /// The bounds a certificate covers: the stated `current_max` and `current_rate_max`, or
+    /// the simulated current's own speed `‖current‖ + a` and rate `2π a / T` where larger
+    /// (src/sim/current.rs: both exact).
+    pub fn current_bounds(&self) -> (f64, f64) {
+        let speed = self.current[0].hypot(self.current[1]) + self.rotary_current.map_or(0.0, |r| r.amplitude);
+        let rate = self.rotary_current.map_or(0.0, |r| r.rate());
+        (self.current_max.max(speed), self.current_rate_max.max(rate))
     }
 
     /// The largest delay of the run \[s\]: what the delay line must hold.
@@ -630,6 +681,13 @@ impl Scenario {
         if !self.current.iter().all(|c| c.is_finite()) {
             return Err(bad("`current` entries must be finite"));
         }
+        if let Some(rotary) = &self.rotary_current {
+            rotary.validate()?;
+        }
+        // The stated bounds against their caps only: a scenario built in code may state less than
+        // it simulates, and the certificate then covers the larger (`Scenario::current_bounds`).
+        stated_bound("current_max", "m/s", Some(self.current_max), 0.0, MAX_CURRENT)?;
+        stated_bound("current_rate_max", "m/s²", Some(self.current_rate_max), 0.0, MAX_CURRENT_RATE)?;
         finite_pos("verdict.position", self.thresholds.position)?;
         finite_pos("verdict.velocity", self.thresholds.velocity)?;
         finite_pos("verdict.growth", self.thresholds.growth)?;

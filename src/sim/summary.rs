@@ -107,8 +107,11 @@ pub struct Summary {
     /// The plant's departures from the controller's model: mismatch fractions, current [m/s],
     /// thrust limits.
     pub mismatch: std::collections::BTreeMap<String, f64>,
-    /// The current in the earth frame [m/s].
+    /// The current in the earth frame [m/s] (its constant part).
     pub current: [f64; 2],
+    /// The current's rotary part; `None`: the current is constant.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotary_current: Option<super::RotaryCurrent>,
     /// The thrust saturation; `None`: unlimited.
     pub thrust_limit: Option<super::ThrustLimit>,
     /// The target's initial position and velocity (resolved from a seed if random).

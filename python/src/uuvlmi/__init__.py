@@ -570,7 +570,8 @@ def simulate(
         Run N simulations (1..100000) instead of one, in parallel, each drawing every
         coefficient of the scenario's ``uncertainty`` in its box (the box's corners first
         when 2^k <= N/2), the current up to ``current_max`` (the 8 directions at
-        ``current_max`` next) and the channel's seed; the envelope certificate
+        ``current_max`` next; turning currents when the scenario states
+        ``current_rate_max`` > 0) and the channel's seed; the envelope certificate
         (:func:`envelope_check`) runs beside them.
     seed : int, keyword-only
         The Monte-Carlo seed (0..2**64-1, default 0): every run's draws follow from it and
@@ -587,11 +588,12 @@ def simulate(
 
         With ``monte_carlo``, the Monte-Carlo outcome instead (``summary.json``; no
         trajectory): ``scenario``, ``runs``, ``seed``, ``uncertainty``, ``current_max``,
-        ``corner_runs``, ``direction_runs``, ``diverged``, ``ultimate_position_error``
+        ``current_rate_max``, ``corner_runs``, ``direction_runs``, ``diverged``, ``ultimate_position_error``
         (``count``, ``worst_m``, ``p95_m``, ``median_m``, ``best_m``; None when every run
         diverged), ``peak_thrust``, ``envelope`` (``certified``, ``reason``,
         ``ultimate_bound_m``, ``runs_exceeding``), ``seconds``, ``rows`` (one per run:
-        ``index``, ``kind``, ``mismatch``, ``current``, ``seed``, ``verdict``,
+        ``index``, ``kind``, ``mismatch``, ``current``, ``rotary_current`` (when the
+        run's current turns), ``seed``, ``verdict``,
         ``ultimate_position_error_m``, ``peak_thrust``).
     """
     out_dir = None if out is None else os.fspath(out)

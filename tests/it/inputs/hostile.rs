@@ -63,6 +63,38 @@ fn an_absurd_current_is_refused_by_name() {
     }
 }
 
+/// A rotary current is refused by the field at fault: an amplitude or period that is not
+/// positive, a current faster than the stated bounds, or a stated rate below the simulated one.
+#[test]
+fn a_bad_rotary_current_is_refused_by_name() {
+    let cases: [(&str, serde_json::Value, &[&str]); 5] = [
+        ("amplitude", serde_json::json!({"rotary_current": {"amplitude": -0.1, "period": 60}}), &["rotary_current.amplitude", "> 0"]),
+        ("period", serde_json::json!({"rotary_current": {"amplitude": 0.1, "period": 0}}), &["rotary_current.period", "> 0"]),
+        ("unknown", serde_json::json!({"rotary_current": {"amplitude": 0.1, "period": 60, "speed": 1}}), &["unknown field", "speed"]),
+        (
+            "speed",
+            serde_json::json!({"rotary_current": {"amplitude": 0.1, "period": 60}, "current": [0.05, 0.0], "current_max": 0.12}),
+            &["current_max", "0.15"],
+        ),
+        (
+            "rate",
+            serde_json::json!({"rotary_current": {"amplitude": 0.1, "period": 60}, "current_rate_max": 0.001}),
+            &["current_rate_max", "0.0104"],
+        ),
+    ];
+    for (tag, patch, words) in cases {
+        let scenario = ScenarioCopy::new(&format!("rotary-{tag}"), |s| {
+            for (k, v) in patch.as_object().unwrap() {
+                s[k] = v.clone();
+            }
+        });
+        let dir = std::path::PathBuf::from(temp_file(&format!("{TAG}-rotary-{tag}"), ".keep", "")).parent().unwrap().join("run");
+        let o = uuvlmi(&["simulate", "--scenario", &scenario.0, "--out", dir.to_str().unwrap()]);
+        refused(&o, words);
+        assert!(!dir.exists(), "a refused scenario writes nothing");
+    }
+}
+
 /// A search box of Kp down to 1e-300: every loop in it is numerically marginal. The search ends
 /// (it ran past ten minutes: an L2 sweep over hundreds of decades at each point, then a
 /// certificate search at every grid point) and says what it did not try or check, without

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use uuvlmi::{
     app::envelope::{check_envelope, EnvelopeRequest},
-    simulate_with_progress, Failure, RunVerdict, Scenario,
+    exact_residual, simulate_with_progress, Failure, RunVerdict, Scenario,
 };
 
 fn scenario(name: &str) -> Scenario {
@@ -343,4 +343,67 @@ fn near_formations_certificate_is_not_worse_than_measured() {
     let bound = out.ultimate_bound.unwrap().position_m;
     assert!(bound <= 0.0427, "lim sup bound {bound} m");
     assert!(out.residual_at_failure.is_none() && out.velocity_per_unit_residual.is_some_and(|g| g > 0.0));
+}
+
+#[test]
+fn a_turning_current_is_certified_and_its_residual_is_the_simulated_one() {
+    // near-formation in a 0.02 m/s current turning once in 120 s (‖V̇_c‖ = 1.05e-3 m/s²).
+    // Certified, with a bound no smaller than that of the same speed held constant (the rate
+    // is one more residual term). Second route for the rate term: the ground acceleration of a
+    // simulated run, by central differences of its recorded ground velocity, minus the
+    // acceleration the controller commanded (recomputed from the recorded thrust through the
+    // nominal model), equals `exact_residual` with `V̇_c` to the differences' error, and differs
+    // from it without `V̇_c` by the rate.
+    let mut s = scenario("near-formation-rotary-current.json");
+    let rotary = s.rotary_current.unwrap();
+    assert!((s.current_rate_max - rotary.rate()).abs() < 1e-18 && s.current_max == 0.02, "the bounds default to the simulated current's");
+    let out = certify(&s);
+    assert!(out.certified, "{:?}", out.reason);
+    let mut held = s.clone();
+    (held.rotary_current, held.current, held.current_rate_max) = (None, [0.02, 0.0], 0.0);
+    let constant = certify(&held);
+    assert!(constant.certified, "{:?}", constant.reason);
+    let (turning_bound, constant_bound) = (out.ultimate_bound.unwrap().position_m, constant.ultimate_bound.unwrap().position_m);
+    assert!(turning_bound >= constant_bound, "{turning_bound} < {constant_bound}");
+
+    s.duration = 30.0;
+    s.sample_dt = s.dt;
+    s.thrust_limit = None;
+    let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
+    let traj = &run.trajectory;
+    let time = traj.column("t").unwrap();
+    let (controller, plant) = (s.nominal.model(), s.plant.model());
+    let h = s.dt;
+    let (mut with_rate, mut without_rate) = (0.0f64, f64::INFINITY);
+    for i in 1..=s.graph.n() {
+        let col = |q: &str| traj.column(&format!("uuv{i}_{q}")).unwrap();
+        let (psi, u, v, r, vx, vy) = (col("psi"), col("u"), col("v"), col("r"), col("vx"), col("vy"));
+        let (tu, tv, tr) = (col("tau_u"), col("tau_v"), col("tau_r"));
+        // After the delay line's start-up (t > τ: the delayed reading is then smooth).
+        for k in (100..time.len() - 1).step_by(7) {
+            let t = time[k];
+            let current = s.current_at(t);
+            let o = rotary.offset(t);
+            let omega = std::f64::consts::TAU / rotary.period;
+            let rate = [-omega * o[1], omega * o[0]];
+            let (sn, cs) = psi[k].sin_cos();
+            let nu_r = [u[k], v[k], r[k]];
+            let nu = [nu_r[0] + cs * current[0] + sn * current[1], nu_r[1] - sn * current[0] + cs * current[1], nu_r[2]];
+            // The command the thrust came from (full cancellation, no saturation here).
+            let forces = controller.coriolis_plus_damping(nu);
+            let du = (tu[k] - forces[0]) / controller.m11;
+            let dv = (tv[k] - forces[1]) / controller.m22;
+            let (bu, bv) = (du - nu[2] * nu[1], dv + nu[2] * nu[0]);
+            let a = [cs * bu - sn * bv, sn * bu + cs * bv];
+            let a_r = (tr[k] - forces[2]) / controller.m33;
+            let measured = [(vx[k + 1] - vx[k - 1]) / (2.0 * h) - a[0], (vy[k + 1] - vy[k - 1]) / (2.0 * h) - a[1]];
+            let (exact, _) = exact_residual(&controller, &plant, s.cancellation, psi[k], nu, [current, rate], a, a_r);
+            let (still, _) = exact_residual(&controller, &plant, s.cancellation, psi[k], nu, [current, [0.0, 0.0]], a, a_r);
+            with_rate = with_rate.max((measured[0] - exact[0]).hypot(measured[1] - exact[1]));
+            without_rate = without_rate.min((measured[0] - still[0]).hypot(measured[1] - still[1]));
+        }
+    }
+    // Measured: 4.8e-6 m/s² with V̇_c (the differences' error), 1.04e-3 without, the rate 1.05e-3.
+    assert!(with_rate < 0.05 * rotary.rate(), "with V̇_c: {with_rate} vs the rate {}", rotary.rate());
+    assert!(without_rate > 0.5 * rotary.rate(), "without V̇_c: {without_rate} vs the rate {}", rotary.rate());
 }

@@ -105,3 +105,36 @@ fn monte_carlo_refuses_a_bad_number_of_runs() {
         }
     }
 }
+
+#[test]
+fn monte_carlo_draws_of_a_turning_current_lie_inside_both_bounds() {
+    // With `current_rate_max` the draws turn: the speed ‖c‖ + a and the rate 2π a / T stay
+    // within the stated bounds (the exact sup of each, src/sim/current.rs), the direction runs
+    // attain both, and everything else is drawn as without a rate bound.
+    let mut s = scenario(1.0, 0.2);
+    s.current_rate_max = 0.01;
+    let turning = MonteCarloRequest::new(s, 64, 3).unwrap().with_envelope(false);
+    let constant = MonteCarloRequest::new(scenario(1.0, 0.2), 64, 3).unwrap().with_envelope(false);
+    let mut rotating = 0;
+    for index in 0..64 {
+        let (draw, plain) = (turning.draw(index), constant.draw(index));
+        assert_eq!((&draw.mismatch, draw.seed, draw.kind), (&plain.mismatch, plain.seed, plain.kind), "run {index}");
+        let amplitude = draw.rotary_current.map_or(0.0, |r| r.amplitude);
+        let rate = draw.rotary_current.map_or(0.0, |r| r.rate());
+        let speed = draw.current[0].hypot(draw.current[1]) + amplitude;
+        assert!(speed <= 0.2 * (1.0 + 1e-12), "run {index}: speed {speed}");
+        assert!(rate <= 0.01, "run {index}: rate {rate}");
+        if draw.kind == DrawKind::Direction {
+            assert!((amplitude - 0.2).abs() < 1e-15 && (rate - 0.01).abs() < 1e-15, "run {index}: {draw:?}");
+            assert_eq!(draw.current, [0.0, 0.0]);
+        }
+        rotating += usize::from(draw.rotary_current.is_some());
+        // The run's current is within the bounds its scenario states (else they would grow).
+        assert_eq!(turning.scenario_of(&draw).unwrap().current_bounds(), (0.2, 0.01), "run {index}");
+    }
+    assert!(rotating >= 60, "nearly every draw turns: {rotating}");
+    let out = run_on(2, &turning);
+    let row = out.rows.iter().find(|r| r.kind == DrawKind::Direction).unwrap();
+    assert_eq!(row.rotary_current, turning.draw(row.index).rotary_current, "the row records the turning part");
+    assert_eq!(out.current_rate_max, 0.01);
+}
