@@ -836,12 +836,17 @@ fn adaptive_row(graph: &Graph, gains: &Gains, order: usize, exact: Option<f64>, 
 /// `compute` found, else computed now), or the LKF search's cap when no delay destabilizes it.
 pub(crate) fn nominal_upper(graph: &Graph, gains: &Gains, exact: Option<f64>) -> Result<(f64, &'static str), AppError> {
     Ok(match exact {
-        Some(e) => (e, "exact margin of the nominal loop"),
-        None => match nominal_exact_margin(graph, gains)?.max_tau() {
-            Some(e) => (e, "exact margin of the nominal loop"),
-            None => (LkfSettings::default().h_cap, "cap (no finite exact margin)"),
-        },
+        Some(e) => upper_bracket(Some(e)),
+        None => upper_bracket(nominal_exact_margin(graph, gains)?.max_tau()),
     })
+}
+
+/// The upper bracket a computed exact margin gives (`None`: stable for every delay, the cap).
+pub(crate) fn upper_bracket(exact: Option<f64>) -> (f64, &'static str) {
+    match exact {
+        Some(e) => (e, "exact margin of the nominal loop"),
+        None => (LkfSettings::default().h_cap, "cap (no finite exact margin)"),
+    }
 }
 
 /// The envelope row (`--methods ...,envelope --scenario S`): [`crate::app::envelope::max_envelope_tau`].

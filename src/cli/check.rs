@@ -33,7 +33,7 @@ fleets of hundreds (docs/scale.md). The exact margin is reported beside it as th
 
 envelope[:N] (N = 0..2, default 1): the adaptive loop on the real vehicle: the scenario (--scenario,
 required) states the model error (\"uncertainty\": {\"all\": 0.2} or per coefficient), the current
-(\"current_max\" in m/s) and the thrust limits (\"thrust_limit\", else the vehicle file's thrust_max);
+(\"current_max\" in m/s, \"current_rate_max\" in m/s^2 for one that changes) and the thrust limits (\"thrust_limit\", else the vehicle file's thrust_max);
 certified when an envelope of speed, yaw rate and commanded acceleration exists in which the
 residual of the real vehicle keeps the loop inside it, from the scenario's initial state, with the
 commanded thrust within its limits. Not certified names the constraint that fails (delay,

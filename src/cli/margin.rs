@@ -44,7 +44,7 @@ pub(crate) struct Args {
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,
     /// With --methods ...,envelope: the scenario stating the vehicles, model error
-    /// (uncertainty), current (current_max), thrust limits and initial state (its graph and gains
+    /// (uncertainty), current (current_max, current_rate_max), thrust limits and initial state (its graph and gains
     /// are replaced by --graph and --gains).
     #[arg(long, value_name = "S.json", conflicts_with = "graphs")]
     pub scenario: Option<PathBuf>,

@@ -35,7 +35,8 @@ pub(crate) struct Args {
     #[arg(long)]
     pub certify: bool,
     /// Run N simulations drawn from the scenario's `uncertainty` and `current_max` (corners of the
-    /// coefficient box first, then the largest current in 8 directions), in parallel; writes
+    /// coefficient box first, then the largest current in 8 directions; currents that turn when
+    /// the scenario states `current_rate_max` > 0), in parallel; writes
     /// summary.json (the distribution of the ultimate position error, per-run rows, the envelope
     /// certificate's bound when it certifies) and monte_carlo.svg (the empirical CDF) into DIR.
     #[arg(long, value_name = "N", conflicts_with_all = ["certify", "force"])]

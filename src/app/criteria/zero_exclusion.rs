@@ -4,7 +4,7 @@
 
 use crate::app::criterion::{Criterion, Designed};
 use crate::app::design::DesignRequest;
-use crate::app::margin::{nominal_upper, Method, ZERO_EXCLUSION_COVERS};
+use crate::app::margin::{upper_bracket, Method, ZERO_EXCLUSION_COVERS};
 use crate::app::AppError;
 use crate::delay::{ZeroExclusion, ZeroExclusionCertificate};
 use crate::report::{CheckReport, Condition};
@@ -88,11 +88,25 @@ fn report(c: &ZeroExclusionCertificate, exact: Option<f64>, seconds: f64) -> Che
     }
 }
 
-/// The largest proved delay at (Kp, Kv) ([`ZeroExclusion::max_delay`] below the exact margin).
-fn max_delay(graph: &Graph, kp: f64, kv: f64) -> Result<Option<f64>, AppError> {
-    let gains = Gains::pd(kp, kv);
-    let (upper, _) = nominal_upper(graph, &gains, None)?;
+/// The exact margin at (Kp, Kv) (`None`: stable for every delay): the search's upper bracket
+/// and the check's second route, computed once for both.
+fn exact_margin(graph: &Graph, kp: f64, kv: f64) -> Result<Option<f64>, AppError> {
+    Ok(crate::delay::tracking_exact_margin(graph, kp, kv)?.max_tau())
+}
+
+/// The largest proved delay at (Kp, Kv) ([`ZeroExclusion::max_delay`] below the exact margin
+/// `exact`).
+fn max_delay(graph: &Graph, kp: f64, kv: f64, exact: Option<f64>) -> Result<Option<f64>, AppError> {
+    let (upper, _) = upper_bracket(exact);
     Ok(ZeroExclusion::new(graph, kp, kv)?.max_delay(upper, &Default::default())?.tau)
+}
+
+/// The check at `tau` against a known exact margin.
+fn check_against(graph: &Graph, gains: &Gains, tau: f64, exact: Option<f64>) -> Result<CheckReport, AppError> {
+    refuse_integral(gains)?;
+    let started = std::time::Instant::now();
+    let certificate = ZeroExclusion::new(graph, gains.kp, gains.kv)?.certify(tau, &Default::default())?;
+    Ok(report(&certificate, exact, started.elapsed().as_secs_f64()))
 }
 
 impl Criterion for ZeroExclusionCriterion {
@@ -111,23 +125,20 @@ impl Criterion for ZeroExclusionCriterion {
     }
     fn check(&self, graph: &Graph, gains: &Gains, tau: f64) -> Result<CheckReport, AppError> {
         refuse_integral(gains)?;
-        let started = std::time::Instant::now();
-        let certificate = ZeroExclusion::new(graph, gains.kp, gains.kv)?.certify(tau, &Default::default())?;
-        let seconds = started.elapsed().as_secs_f64();
-        let exact = crate::delay::tracking_exact_margin(graph, gains.kp, gains.kv)?.max_tau();
-        Ok(report(&certificate, exact, seconds))
+        check_against(graph, gains, tau, exact_margin(graph, gains.kp, gains.kv)?)
     }
     fn objective_name(&self) -> &'static str {
         OBJECTIVE
     }
     fn objective(&self, graph: &Graph, kp: f64, kv: f64, _: &DesignRequest) -> Result<Option<f64>, AppError> {
-        max_delay(graph, kp, kv)
+        max_delay(graph, kp, kv, exact_margin(graph, kp, kv)?)
     }
     fn complete(&self, graph: &Graph, kp: f64, kv: f64, request: &DesignRequest) -> Result<Designed, AppError> {
         // Under a performance objective's constraint the gains were certified at the floor, which
         // may lie above the fractions of the exact margin tried: it is then tau*.
         let floor = request.certified_floor();
-        let mut tau_star = max_delay(graph, kp, kv)?;
+        let exact = exact_margin(graph, kp, kv)?;
+        let mut tau_star = max_delay(graph, kp, kv, exact)?;
         if floor > 0.0 && tau_star.is_none_or(|t| t < floor) && self.certifies_at(graph, kp, kv, floor, request)? {
             tau_star = Some(floor);
         }
@@ -143,7 +154,7 @@ impl Criterion for ZeroExclusionCriterion {
             )),
             ..Gains::pd(kp, kv)
         };
-        let certificate = self.check(graph, &gains, request.tau.min(tau_star))?;
+        let certificate = check_against(graph, &gains, request.tau.min(tau_star), exact)?;
         let certified = request.tau <= tau_star && certificate.certified;
         Ok(Designed { gains, value: tau_star, certificate, certified })
     }
