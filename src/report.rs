@@ -10,9 +10,10 @@ use nalgebra::DMatrix;
 use serde::ser::SerializeMap;
 use serde::{Serialize, Serializer};
 
-/// Kinds written as one word in reports and JSON: `name()` gives the word, and `Serialize` and
-/// `Display` write it, so they cannot disagree. `named_kinds! { Kind { Variant => "word", .. } .. }`
-/// for enums of unit variants declared beside it.
+/// Kinds written as one word in reports and JSON: `name()` gives the word (`from_name` reads it
+/// back), and `Serialize` and `Display` write it, so they cannot disagree.
+/// `named_kinds! { Kind { Variant => "word", .. } .. }` for enums of unit variants declared
+/// beside it.
 macro_rules! named_kinds {
     ($($kind:ident { $($variant:ident => $word:literal),+ $(,)? })*) => {
         $(
@@ -21,6 +22,15 @@ macro_rules! named_kinds {
                 pub fn name(self) -> &'static str {
                     match self {
                         $($kind::$variant => $word),+
+                    }
+                }
+
+                /// The kind named `word` (the inverse of `name`).
+                #[allow(dead_code)]
+                pub fn from_name(word: &str) -> Option<Self> {
+                    match word {
+                        $($word => Some($kind::$variant),)+
+                        _ => None,
                     }
                 }
             }

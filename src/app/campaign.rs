@@ -10,6 +10,12 @@
 //! run loses at most the batch in flight, and every `part-*.parquet` is whole. The rows (every
 //! column but `seconds`) do not depend on the number of threads.
 //!
+//! Another scheduler (Python's `uuvlmi.campaign` with a Dask client or an executor) runs the
+//! same campaign from its parts: [`start_campaign`] (the folder prepared, the jobs left),
+//! [`run_points`] on the workers (a batch of points by index, its rows), [`write_rows`] on the
+//! driver (one part per finished batch) and [`CampaignOutcome::new`]; [`campaign`] is the same
+//! sequence on a thread pool, so the rows are the same.
+//!
 //! Columns (one row per job): `key`, `index` (the point's position in the campaign's order),
 //! `graph` (its label: `topology N` or the file), `n`, `adjacency` and `informed` (JSON text),
 //! `kp`, `kv`, `max_tau_exact` (null when not finite), `max_tau_exact_kind` (`finite`,
@@ -198,24 +204,16 @@ pub struct CampaignRow {
     pub error: Option<String>,
 }
 
-/// Runs one point's job (a panic in it is caught and becomes the row's error).
-fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
-    let start = Instant::now();
+/// A point's row before its job runs: the inputs, `status = ok` and no outcome yet.
+fn input_row(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
     let graph = &request.plan.graphs[point.graph];
-    let adjacency = json_text(&crate::report::matrix_rows(graph.graph.adjacency()));
-    let informed = json_text(&graph.graph.informed().as_slice());
-    let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let names: Vec<&str> = request.methods.iter().map(|m| m.name()).collect();
-        let margin_request = MarginRequest::new(graph.graph.clone(), Gains::pd(point.kp, point.kv), Some(&names), None)?;
-        margin(&margin_request)
-    }));
-    let mut row = CampaignRow {
+    CampaignRow {
         key: request.keys[point.index].clone(),
         index: point.index,
         graph: graph.label.clone(),
         n: graph.graph.n(),
-        adjacency,
-        informed,
+        adjacency: json_text(&crate::report::matrix_rows(graph.graph.adjacency())),
+        informed: json_text(&graph.graph.informed().as_slice()),
         kp: point.kp,
         kv: point.kv,
         max_tau_exact: None,
@@ -226,7 +224,19 @@ fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
         status: JobStatus::Ok,
         seconds: 0.0,
         error: None,
-    };
+    }
+}
+
+/// Runs one point's job (a panic in it is caught and becomes the row's error).
+fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
+    let start = Instant::now();
+    let graph = &request.plan.graphs[point.graph];
+    let mut row = input_row(request, point);
+    let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let names: Vec<&str> = request.methods.iter().map(|m| m.name()).collect();
+        let margin_request = MarginRequest::new(graph.graph.clone(), Gains::pd(point.kp, point.kv), Some(&names), None)?;
+        margin(&margin_request)
+    }));
     match answer {
         Ok(Ok(outcome)) => {
             row.max_tau_exact = outcome.bounds.max_tau.exact.value();
@@ -247,6 +257,61 @@ fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
     }
     row.seconds = start.elapsed().as_secs_f64();
     row
+}
+
+/// The points at `indices` of the campaign's order, each checked to exist.
+fn points_at<'a>(request: &'a CampaignRequest, indices: &[usize]) -> Result<Vec<&'a CampaignPoint>, AppError> {
+    indices
+        .iter()
+        .map(|&i| {
+            request.plan.points.get(i).ok_or_else(|| AppError::invalid("index", format!("{i}: the campaign has {} points", request.len())))
+        })
+        .collect()
+}
+
+/// The thread pool of a run: `request.jobs` threads, for the jobs and for the parallel work
+/// inside each (the exact margin's sweep), so that a run takes the threads it is given.
+fn thread_pool(request: &CampaignRequest) -> Result<rayon::ThreadPool, AppError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(request.jobs)
+        .build()
+        .map_err(|e| AppError::Inconsistent(format!("cannot start {} threads: {e}", request.jobs)))
+}
+
+/// Runs the jobs of `points` on `pool`, `on_row` told after each; their rows in that order.
+fn run_on(pool: &rayon::ThreadPool, request: &CampaignRequest, points: &[&CampaignPoint], on_row: &(dyn Fn() + Sync)) -> Vec<CampaignRow> {
+    pool.install(|| {
+        points
+            .par_iter()
+            .map(|p| {
+                let row = run_point(request, p);
+                on_row();
+                row
+            })
+            .collect()
+    })
+}
+
+/// Runs the jobs of the points at `indices` (positions in the campaign's order) on
+/// `request.jobs` threads and returns their rows in that order: one batch of a campaign whose
+/// jobs are spread by another scheduler (Python's `uuvlmi.campaign` with a Dask client, whose
+/// workers ask for one thread each), the same rows as [`campaign`] writes. A job that fails is
+/// a row with its error; an index outside the campaign is an error, and nothing runs.
+pub fn run_points(request: &CampaignRequest, indices: &[usize]) -> Result<Vec<CampaignRow>, AppError> {
+    let points = points_at(request, indices)?;
+    Ok(run_on(&thread_pool(request)?, request, &points, &|| {}))
+}
+
+/// The rows of jobs that could not run (`status = error`, `message` the error, `seconds` 0):
+/// a batch lost by the scheduler that spread it, recorded as [`campaign`] records a job that
+/// failed, so that the campaign goes on and a resumed run does not retry it.
+pub fn error_rows(request: &CampaignRequest, indices: &[usize], message: &str) -> Result<Vec<CampaignRow>, AppError> {
+    let rows = points_at(request, indices)?.into_iter().map(|p| CampaignRow {
+        status: JobStatus::Error,
+        error: Some(message.to_string()),
+        ..input_row(request, p)
+    });
+    Ok(rows.collect())
 }
 
 /// The JSON text of numbers or lists of numbers (which always serialize).
@@ -359,9 +424,20 @@ fn write_record(request: &CampaignRequest) -> Result<(), AppError> {
     }
 }
 
-/// Runs the campaign's unfinished jobs, `progress` told before the first and after each.
-pub fn campaign(request: &CampaignRequest, progress: &(dyn Fn(CampaignProgress) + Sync)) -> Result<CampaignOutcome, AppError> {
-    let start = Instant::now();
+/// Where a run of a campaign starts: the next part file's number and the jobs left.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CampaignStart {
+    /// The number of the first part file this run writes.
+    pub first_part: usize,
+    /// The positions (campaign order) of the points whose rows are not in the folder yet.
+    pub todo: Vec<usize>,
+}
+
+/// Prepares the output folder for a run: removes what an interrupted write left, writes
+/// `DIR/campaign.json` (or checks that the one there is this campaign's), reads the finished
+/// keys and returns the jobs left. A folder of another campaign, or holding a row of no job of
+/// this one, is an error.
+pub fn start_campaign(request: &CampaignRequest) -> Result<CampaignStart, AppError> {
     let first_part = crate::campaign::prepare(&request.out).map_err(results_error)?;
     write_record(request)?;
     let finished = crate::campaign::read_text_column(&request.out, "key").map_err(results_error)?;
@@ -377,50 +453,86 @@ pub fn campaign(request: &CampaignRequest, progress: &(dyn Fn(CampaignProgress) 
             ),
         ));
     }
-    let todo: Vec<&CampaignPoint> = request.plan.points.iter().filter(|p| !finished.contains(&request.keys[p.index])).collect();
-    let total = request.len();
-    let mut state = CampaignProgress { total, already_done: total - todo.len(), to_run: todo.len(), done: 0 };
-    progress(state);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(request.jobs)
-        .build()
-        .map_err(|e| AppError::Inconsistent(format!("cannot start {} threads: {e}", request.jobs)))?;
-    let done = AtomicUsize::new(0);
-    let (mut ok, mut failed, mut parts_written) = (0, 0, 0);
-    for (number, chunk) in (first_part..).zip(todo.chunks(request.batch.max(1))) {
-        let rows: Vec<CampaignRow> = pool.install(|| {
-            chunk
-                .par_iter()
-                .map(|p| {
-                    let row = run_point(request, p);
-                    let done = done.fetch_add(1, Ordering::Relaxed) + 1;
-                    progress(CampaignProgress { done, ..state });
-                    row
-                })
-                .collect()
-        });
-        crate::campaign::write_part(&request.out, number, &columns(&rows)).map_err(results_error)?;
-        parts_written += 1;
-        ok += rows.iter().filter(|r| r.status == JobStatus::Ok).count();
-        failed += rows.iter().filter(|r| r.status == JobStatus::Error).count();
+    let todo = request.plan.points.iter().filter(|p| !finished.contains(&request.keys[p.index])).map(|p| p.index).collect();
+    Ok(CampaignStart { first_part, todo })
+}
+
+/// Writes `rows` (at least one) as part `number` of the output folder, under a temporary name
+/// renamed when complete. Each row's key must be the campaign's key of its index (rows made by
+/// [`run_points`] or [`error_rows`] of this campaign), else nothing is written.
+pub fn write_rows(request: &CampaignRequest, number: usize, rows: &[CampaignRow]) -> Result<PathBuf, AppError> {
+    if let Some(row) = rows.iter().find(|r| request.keys.get(r.index) != Some(&r.key)) {
+        return Err(AppError::invalid("rows", format!("the row of key {} (index {}) is not a job of this campaign", row.key, row.index)));
     }
-    state.done = done.load(Ordering::Relaxed);
-    let parts = crate::campaign::part_files(&request.out).map_err(results_error)?;
-    let seconds = start.elapsed().as_secs_f64();
-    Ok(CampaignOutcome {
-        job: request.spec.job,
-        out: request.out.display().to_string(),
-        jobs: total,
-        already_done: state.already_done,
-        ran: state.done,
-        ok,
-        failed,
-        parts_written,
-        parts: parts.iter().map(|p| p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned())).collect(),
-        threads: request.jobs,
-        seconds,
-        jobs_per_second: (state.done > 0 && seconds > 0.0).then(|| state.done as f64 / seconds),
-    })
+    crate::campaign::write_part(&request.out, number, &columns(rows)).map_err(results_error)
+}
+
+/// What a run did, counted by its driver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CampaignTally {
+    /// Jobs found finished in the folder (skipped).
+    pub already_done: usize,
+    /// Jobs run.
+    pub ran: usize,
+    /// Of those, how many succeeded.
+    pub ok: usize,
+    /// Of those, how many failed.
+    pub failed: usize,
+    /// Part files written.
+    pub parts_written: usize,
+}
+
+impl CampaignTally {
+    /// Counts `rows`, just written as one part file, into the tally.
+    pub fn add_part(&mut self, rows: &[CampaignRow]) {
+        let failed = rows.iter().filter(|r| r.status == JobStatus::Error).count();
+        self.ran += rows.len();
+        self.ok += rows.len() - failed;
+        self.failed += failed;
+        self.parts_written += 1;
+    }
+}
+
+impl CampaignOutcome {
+    /// The outcome of a run: its tally, the folder's part files now, `threads` (the threads
+    /// or workers it ran on), its wall time.
+    pub fn new(request: &CampaignRequest, tally: CampaignTally, threads: usize, seconds: f64) -> Result<Self, AppError> {
+        let parts = crate::campaign::part_files(&request.out).map_err(results_error)?;
+        Ok(CampaignOutcome {
+            job: request.spec.job,
+            out: request.out.display().to_string(),
+            jobs: request.len(),
+            already_done: tally.already_done,
+            ran: tally.ran,
+            ok: tally.ok,
+            failed: tally.failed,
+            parts_written: tally.parts_written,
+            parts: parts.iter().map(|p| p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned())).collect(),
+            threads,
+            seconds,
+            jobs_per_second: (tally.ran > 0 && seconds > 0.0).then(|| tally.ran as f64 / seconds),
+        })
+    }
+}
+
+/// Runs the campaign's unfinished jobs, `progress` told before the first and after each.
+pub fn campaign(request: &CampaignRequest, progress: &(dyn Fn(CampaignProgress) + Sync)) -> Result<CampaignOutcome, AppError> {
+    let start = Instant::now();
+    let CampaignStart { first_part, todo } = start_campaign(request)?;
+    let total = request.len();
+    let state = CampaignProgress { total, already_done: total - todo.len(), to_run: todo.len(), done: 0 };
+    progress(state);
+    let pool = thread_pool(request)?;
+    let done = AtomicUsize::new(0);
+    let mut tally = CampaignTally { already_done: state.already_done, ..CampaignTally::default() };
+    let points = points_at(request, &todo)?;
+    let on_row = || progress(CampaignProgress { done: done.fetch_add(1, Ordering::Relaxed) + 1, ..state });
+    for (number, chunk) in (first_part..).zip(points.chunks(request.batch.max(1))) {
+        let rows = run_on(&pool, request, chunk, &on_row);
+        write_rows(request, number, &rows)?;
+        tally.add_part(&rows);
+    }
+    CampaignOutcome::new(request, tally, request.jobs, start.elapsed().as_secs_f64())
 }
 
 /// Reads a campaign spec file (relative graph paths start at its folder).

@@ -5,7 +5,10 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use parquet::record::Field;
-use uuvlmi::app::campaign::{campaign, CampaignProgress, CampaignRequest, CampaignSpec, RECORD_FILE};
+use uuvlmi::app::campaign::{
+    campaign, error_rows, run_points, start_campaign, write_rows, CampaignOutcome, CampaignProgress, CampaignRequest, CampaignSpec,
+    CampaignTally, JobStatus, RECORD_FILE,
+};
 use uuvlmi::app::margin::{margin, MarginRequest};
 use uuvlmi::app::AppError;
 use uuvlmi::{connected_topologies, Gains, Graph};
@@ -213,4 +216,47 @@ fn a_zero_exclusion_campaign_certifies_below_each_exact_margin() {
     let out = super::fresh_dir("run-exact-only-nulls");
     campaign(&small_request(out.clone(), 1), &quiet).unwrap();
     assert!(read_rows(&out).iter().all(|r| r["max_tau_zero_exclusion"] == Field::Null && r["zero_exclusion_ratio"] == Field::Null));
+}
+
+#[test]
+fn batches_run_and_written_by_a_driver_are_the_campaigns_rows() {
+    // The route of a campaign spread by another scheduler (Python's `uuvlmi.campaign` with a
+    // Dask client): start, run the jobs left in batches of any order, write each batch.
+    let reference = super::fresh_dir("run-batches-reference");
+    campaign(&small_request(reference.clone(), 2), &quiet).unwrap();
+    let out = super::fresh_dir("run-batches");
+    let request = small_request(out.clone(), 1);
+    let start = start_campaign(&request).unwrap();
+    assert_eq!((start.first_part, start.todo.len()), (0, request.len()));
+    let mut tally = CampaignTally::default();
+    // Batches of 4, the last first (a cluster finishes them in any order).
+    for (number, batch) in start.todo.chunks(4).rev().enumerate() {
+        let rows = run_points(&request, batch).unwrap();
+        assert_eq!(rows.iter().map(|r| r.index).collect::<Vec<_>>(), batch);
+        write_rows(&request, number, &rows).unwrap();
+        tally.add_part(&rows);
+    }
+    assert_eq!(rows_by_key(&out), rows_by_key(&reference));
+    let outcome = CampaignOutcome::new(&request, tally, 3, 1.0).unwrap();
+    assert_eq!(
+        (outcome.jobs, outcome.ran, outcome.ok, outcome.failed, outcome.threads),
+        (request.len(), request.len(), request.len(), 0, 3)
+    );
+    assert_eq!(outcome.parts.len(), request.len().div_ceil(4));
+    // Resuming: nothing left, and the next part number follows the last.
+    let again = start_campaign(&request).unwrap();
+    assert_eq!((again.first_part, again.todo.len()), (outcome.parts.len(), 0));
+    // A batch lost by its scheduler: rows with the error, the inputs filled in.
+    let lost = error_rows(&request, &[0, 3], "worker lost").unwrap();
+    let ran = run_points(&request, &[0, 3]).unwrap();
+    for (lost, ran) in lost.iter().zip(&ran) {
+        assert_eq!((lost.status, lost.error.as_deref(), lost.max_tau_exact), (JobStatus::Error, Some("worker lost"), None));
+        assert_eq!((&lost.key, &lost.adjacency, lost.kp, lost.kv), (&ran.key, &ran.adjacency, ran.kp, ran.kv));
+    }
+    // Indices outside the campaign, and rows of another campaign, are refused.
+    assert!(matches!(run_points(&request, &[request.len()]), Err(AppError::Invalid { .. })));
+    let mut foreign = ran[0].clone();
+    foreign.key = "0".repeat(32);
+    assert!(matches!(write_rows(&request, 99, &[foreign]), Err(AppError::Invalid { .. })));
+    assert!(!out.join("part-000099.parquet").exists());
 }
