@@ -2,7 +2,8 @@
 # The Python bindings' CI: build and install the package (pip + maturin) into a fresh venv,
 # then run its tests against the release CLI binary. Run from the repository root, after
 # `cargo build --release` (the tests compare with target/release/uuvlmi, or $UUVLMI_BIN).
-# Needs python3 with venv and pip; maturin, numpy, pytest and mypy come from the package index.
+# Needs python3 with venv and pip; maturin, numpy, pytest and mypy come from the package index, and
+# so do dask, distributed and pyarrow (the `dask` extra: the campaign tests on a LocalCluster).
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
@@ -25,8 +26,8 @@ echo "== python bindings: venv in $tmp"
 python3 -m venv "$tmp/venv"
 py="$tmp/venv/bin/python"
 started=$(date +%s)
-"$py" -m pip install --quiet --disable-pip-version-check ./python pytest mypy
-echo "pip install ./python pytest mypy: $(( $(date +%s) - started )) s"
+"$py" -m pip install --quiet --disable-pip-version-check "./python[dask]" pytest mypy
+echo "pip install ./python[dask] pytest mypy: $(( $(date +%s) - started )) s"
 "$py" -c 'import uuvlmi; print("uuvlmi", uuvlmi.__version__, "from", uuvlmi.__file__)'
 
 echo "== python bindings: types (mypy $("$py" -m mypy --version | cut -d' ' -f2))"

@@ -15,11 +15,14 @@
 #![warn(missing_docs, unreachable_pub)]
 
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
+use uuvlmi::app::campaign::{self as campaigns, CampaignRequest, CampaignRow, CampaignSpec, JobStatus};
+use uuvlmi::MarginKind;
 use uuvlmi::{app::margin::{margin as delay_bounds, MarginRequest}, app::check::{check as check_gains, CheckRequest}, app::delay_system::{delay_system as delay_system_margin, DelaySystemRequest}, app::design::{DesignObjective, DesignOptions, DesignRequest}, app::design_job::DesignJob, app::monte_carlo::{self, MonteCarloRequest, MAX_RUNS}, app::performance::{performance as tracking_performance, PerformanceRequest}, app::sdp::{sdp as solve_sdp, SdpRequest}, app::simulate::{simulate as simulate_scenario, write_outputs, SimulateRequest}, app::switching::{switching, SwitchingRequest, DEFAULT_SET_ORDER}, app::switching_design::{switching_design as design_set, SwitchingDesignRequest}, app::system_performance::{system_performance as generic_performance, SystemPerformanceRequest}, app::time_varying::{parse_mu, SamplingSpec, VariationSpec}, app::AppError, DelaySystem, Gains, Graph};
 
 // `import uuvlmi._uuvlmi` runs the init function that `#[pymodule]` generates; the doc comment
@@ -31,7 +34,8 @@ mod _uuvlmi {
 
     #[pymodule_export]
     use super::{
-        adaptive_check, check, delay_system, design, envelope_check, margin, monte_carlo_json, monte_carlo_path, performance,
+        adaptive_check, campaign, campaign_error_rows, campaign_outcome, campaign_rows, campaign_start, campaign_write, check,
+        delay_system, design, envelope_check, margin, monte_carlo_json, monte_carlo_path, performance,
         robust_design, sdp, simulate_json, simulate_path, switching_design, switching_margin, system_performance,
     };
 
@@ -447,4 +451,192 @@ fn adaptive_check(
             uuvlmi::app::adaptive::AdaptiveRequest::new(graph(adjacency, informed)?, &gains(&gains_json)?, tau, order, target, w_max)?;
         to_json(&uuvlmi::app::adaptive::check_adaptive(&request)?)
     })
+}
+
+/// A campaign's request, made once per spec, base folder and output folder in this process and
+/// kept for the next call: a Dask worker runs many batches of one campaign, and the driver
+/// writes many parts, each call naming the campaign by its spec.
+fn campaign_request(spec_json: &str, base_dir: &Path, out: &Path) -> Result<Arc<CampaignRequest>, Error> {
+    type Cached = Option<((String, PathBuf, PathBuf), Arc<CampaignRequest>)>;
+    static LAST: Mutex<Cached> = Mutex::new(None);
+    let id = (spec_json.to_string(), base_dir.to_path_buf(), out.to_path_buf());
+    if let Some((cached, request)) = &*LAST.lock().unwrap_or_else(|e| e.into_inner()) {
+        if *cached == id {
+            return Ok(Arc::clone(request));
+        }
+    }
+    let spec = CampaignSpec::from_json_str(spec_json, base_dir).map_err(AppError::from)?;
+    let request = Arc::new(CampaignRequest::new(spec, out.to_path_buf(), Some(1))?);
+    *LAST.lock().unwrap_or_else(|e| e.into_inner()) = Some((id, Arc::clone(&request)));
+    Ok(request)
+}
+
+/// Runs a campaign given as JSON text (relative graph paths resolved against `base_dir`) on
+/// `jobs` threads (`None`: the machine's cores), its rows in Parquet part files under `out`,
+/// resuming what is there, as `uuvlmi campaign --json`; the outcome's JSON text.
+#[pyfunction]
+#[pyo3(signature = (spec_json, base_dir, out, jobs, /))]
+fn campaign(py: Python<'_>, spec_json: String, base_dir: PathBuf, out: PathBuf, jobs: Option<usize>) -> Result<String, Error> {
+    py.detach(|| {
+        let spec = CampaignSpec::from_json_str(&spec_json, &base_dir).map_err(AppError::from)?;
+        let request = CampaignRequest::new(spec, out, jobs)?;
+        to_json(&campaigns::campaign(&request, &|_| {})?)
+    })
+}
+
+/// Prepares `out` for a run of the campaign spread by another scheduler (writes or checks its
+/// `campaign.json`, reads the finished keys): `(jobs, first_part, batch, todo)`, `batch` the
+/// library's rows per part file and `todo` the `(index, key)` of every job left.
+#[pyfunction]
+#[pyo3(signature = (spec_json, base_dir, out, /))]
+fn campaign_start(py: Python<'_>, spec_json: String, base_dir: PathBuf, out: PathBuf) -> Result<(usize, usize, usize, Vec<(usize, String)>), Error> {
+    py.detach(|| {
+        let request = campaign_request(&spec_json, &base_dir, &out)?;
+        let start = campaigns::start_campaign(&request)?;
+        let todo = start.todo.into_iter().map(|i| (i, request.keys[i].clone())).collect();
+        Ok((request.len(), start.first_part, campaigns::DEFAULT_BATCH, todo))
+    })
+}
+
+/// The indices of a batch of `(index, key)`, each key checked against this process's plan of
+/// the campaign (a graph file that differs on a worker is an error, not wrong rows).
+fn batch_indices(request: &CampaignRequest, batch: &[(usize, String)]) -> Result<Vec<usize>, Error> {
+    batch
+        .iter()
+        .map(|(index, key)| match request.keys.get(*index) {
+            Some(k) if k == key => Ok(*index),
+            _ => Err(AppError::invalid("batch", format!("job {index} (key {key}) is not a job of this campaign here (do its graph files differ?)")).into()),
+        })
+        .collect()
+}
+
+/// Runs a batch of jobs `(index, key)` of the campaign on one thread (a worker's share, as
+/// `uuvlmi campaign --jobs 1` would); their rows as dicts, column name -> value.
+#[pyfunction]
+#[pyo3(signature = (spec_json, base_dir, out, batch, /))]
+fn campaign_rows(py: Python<'_>, spec_json: String, base_dir: PathBuf, out: PathBuf, batch: Vec<(usize, String)>) -> Result<Vec<Row>, Error> {
+    py.detach(|| {
+        let request = campaign_request(&spec_json, &base_dir, &out)?;
+        let rows = campaigns::run_points(&request, &batch_indices(&request, &batch)?)?;
+        Ok(rows.into_iter().map(Row::from).collect())
+    })
+}
+
+/// The rows of a batch that could not run (`status = error`, `message` the error), as dicts.
+#[pyfunction]
+#[pyo3(signature = (spec_json, base_dir, out, batch, message, /))]
+fn campaign_error_rows(
+    py: Python<'_>,
+    spec_json: String,
+    base_dir: PathBuf,
+    out: PathBuf,
+    batch: Vec<(usize, String)>,
+    message: String,
+) -> Result<Vec<Row>, Error> {
+    py.detach(|| {
+        let request = campaign_request(&spec_json, &base_dir, &out)?;
+        let rows = campaigns::error_rows(&request, &batch_indices(&request, &batch)?, &message)?;
+        Ok(rows.into_iter().map(Row::from).collect())
+    })
+}
+
+/// Writes rows (dicts as `campaign_rows` returns them) as part `number` of `out`, with the
+/// command line's writer; the part's path.
+#[pyfunction]
+#[pyo3(signature = (spec_json, base_dir, out, number, rows, /))]
+fn campaign_write(py: Python<'_>, spec_json: String, base_dir: PathBuf, out: PathBuf, number: usize, rows: Vec<Row>) -> Result<String, Error> {
+    py.detach(|| {
+        let request = campaign_request(&spec_json, &base_dir, &out)?;
+        let rows = rows.into_iter().map(CampaignRow::try_from).collect::<Result<Vec<_>, _>>()?;
+        Ok(campaigns::write_rows(&request, number, &rows)?.display().to_string())
+    })
+}
+
+/// The outcome of a run spread by another scheduler, as `uuvlmi campaign --json` reports it:
+/// `(already_done, ran, ok, failed, parts_written)`, the workers' threads, the wall time.
+#[pyfunction]
+#[pyo3(signature = (spec_json, base_dir, out, tally, threads, seconds, /))]
+fn campaign_outcome(
+    py: Python<'_>,
+    spec_json: String,
+    base_dir: PathBuf,
+    out: PathBuf,
+    tally: (usize, usize, usize, usize, usize),
+    threads: usize,
+    seconds: f64,
+) -> Result<String, Error> {
+    py.detach(|| {
+        let request = campaign_request(&spec_json, &base_dir, &out)?;
+        let (already_done, ran, ok, failed, parts_written) = tally;
+        let tally = campaigns::CampaignTally { already_done, ran, ok, failed, parts_written };
+        to_json(&campaigns::CampaignOutcome::new(&request, tally, threads, seconds)?)
+    })
+}
+
+/// A campaign row as Python sees it: a dict of the Parquet columns (`uuvlmi::app::campaign`
+/// documents them), floats and integers exact (no JSON text between a worker and the writer).
+#[derive(IntoPyObject, FromPyObject)]
+#[pyo3(from_item_all)]
+struct Row {
+    key: String,
+    index: usize,
+    graph: String,
+    n: usize,
+    adjacency: String,
+    informed: String,
+    kp: f64,
+    kv: f64,
+    max_tau_exact: Option<f64>,
+    max_tau_exact_kind: Option<String>,
+    crossing_omega: Option<f64>,
+    max_tau_zero_exclusion: Option<f64>,
+    zero_exclusion_ratio: Option<f64>,
+    status: String,
+    seconds: f64,
+    error: Option<String>,
+}
+
+/// `$to { .. }` from `$from`: the fields that [`Row`] and [`CampaignRow`] hold alike, moved,
+/// then `$rest` (the kinds, which a row holds as their words).
+macro_rules! row_fields {
+    ($from:ident => $to:ident { $($rest:tt)* }) => {
+        $to {
+            key: $from.key,
+            index: $from.index,
+            graph: $from.graph,
+            n: $from.n,
+            adjacency: $from.adjacency,
+            informed: $from.informed,
+            kp: $from.kp,
+            kv: $from.kv,
+            max_tau_exact: $from.max_tau_exact,
+            crossing_omega: $from.crossing_omega,
+            max_tau_zero_exclusion: $from.max_tau_zero_exclusion,
+            zero_exclusion_ratio: $from.zero_exclusion_ratio,
+            seconds: $from.seconds,
+            error: $from.error,
+            $($rest)*
+        }
+    };
+}
+
+impl From<CampaignRow> for Row {
+    fn from(r: CampaignRow) -> Self {
+        let (kind, status) = (r.max_tau_exact_kind.map(|k| k.name().to_string()), r.status.name().to_string());
+        row_fields!(r => Row { max_tau_exact_kind: kind, status })
+    }
+}
+
+impl TryFrom<Row> for CampaignRow {
+    type Error = Error;
+
+    fn try_from(r: Row) -> Result<Self, Error> {
+        let unknown = |field: &str, word: &str| Error::input(format!("rows: {field}: unknown value {word:?}"));
+        let max_tau_exact_kind = match &r.max_tau_exact_kind {
+            Some(word) => Some(MarginKind::from_name(word).ok_or_else(|| unknown("max_tau_exact_kind", word))?),
+            None => None,
+        };
+        let status = JobStatus::from_name(&r.status).ok_or_else(|| unknown("status", &r.status))?;
+        Ok(row_fields!(r => CampaignRow { max_tau_exact_kind, status }))
+    }
 }

@@ -7,6 +7,7 @@ resolves to the installed package: without its ``py.typed`` marker mypy would re
 precise enough to catch a misspelt keyword or a wrong argument type.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,11 @@ def client() -> None:
     mc = uuvlmi.simulate("examples/scenarios/real-vehicle/near-formation.json", out=Path("mc"), monte_carlo=100, seed=1)
     worst: float = mc["ultimate_position_error"]["worst_m"]
     uuvlmi.sdp("problem.dat-s", gap_tol=1e-8)
-    print(version, exact, t, worst)
+    with ThreadPoolExecutor(2) as pool:
+        summary = uuvlmi.campaign("examples/campaigns/quick.json", out=Path("out"), client=pool, batch_size=4)
+    ran: int = summary["ran"]
+    uuvlmi.campaign({"job": "margin", "fixed": {"kp": 1.5, "kv": 3}}, "out", jobs=2)
+    print(version, exact, t, worst, ran)
 
     uuvlmi.design(PATH3, [1, 0, 0], 0.1, gird=4)  # type: ignore[call-arg]
     uuvlmi.design(PATH3, [1, 0, 0], 0.1, objective="fast")  # type: ignore[arg-type]
@@ -40,4 +45,7 @@ def client() -> None:
     uuvlmi.switching_design([(PATH3, [1, 0, 0])], 0.2, objective="delay")  # type: ignore[call-arg]
     uuvlmi.check(PATH3, [1, 0, 0], {"kp": 1.5, "kv": 3}, "theorem1", tau="0.1")  # type: ignore[arg-type]
     uuvlmi.simulate("s.json", monte_carlo="100")  # type: ignore[arg-type]
+    uuvlmi.campaign("c.json", "out", jobs="2")  # type: ignore[arg-type]
+    uuvlmi.campaign("c.json", "out", None, 2)  # type: ignore[call-arg]
+    uuvlmi.campaign("c.json", "out", retry=2)  # type: ignore[call-arg]
     uuvlmi.simulate("s.json", None, True, False, 100)  # type: ignore[call-arg]

@@ -17,6 +17,7 @@ function                  command line                    returns
 :func:`delay_margin`      ``uuvlmi delay-system --json``  exact margin (+ LKF)
 :func:`system_performance` ``delay-system --performance`` decay rate, L2 gain at h
 :func:`sdp`               ``uuvlmi sdp --json``           a verified SDPA-file SDP
+:func:`campaign`          ``uuvlmi campaign --json``      Parquet rows (local or Dask)
 ========================  ==============================  ==========================
 
 Matrices and vectors may be nested lists or numpy arrays. A graph is its symmetric
@@ -38,6 +39,7 @@ Example::
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import os
@@ -64,6 +66,7 @@ __all__ = [
     "switching_margin",
     "switching_design",
     "sdp",
+    "campaign",
     "__version__",
 ]
 
@@ -959,3 +962,156 @@ def adaptive_check(
         _optional_number(w_max, "w_max"),
     )
     return _decode(text)
+
+
+# ---------------------------------------------------------------------------------------
+# Campaigns: locally (the library's runner) or spread on a Dask cluster / an Executor.
+
+_DASK_EXTRA = "pip install 'uuvlmi[dask]'"
+
+
+def _campaign_spec(spec: Mapping[str, Any] | StrPath) -> tuple[str, str]:
+    """The spec's JSON text and the absolute folder its relative graph paths start at (a
+    file's folder, or the current directory for a dict): absolute, so that a worker started
+    elsewhere finds the same files."""
+    if isinstance(spec, (str, os.PathLike)):
+        path = os.fspath(spec)
+        try:
+            with open(path, encoding="utf-8") as f:
+                text = f.read()
+        except OSError as e:
+            raise ValueError(f"spec: {path}: {e.strerror or e}") from e
+        return text, os.path.abspath(os.path.dirname(path))
+    if isinstance(spec, Mapping):
+        return _json(spec, "spec"), os.getcwd()
+    raise ValueError(f"spec: expected a dict or the path of a campaign file, got {type(spec).__name__}")
+
+
+def _campaign_batch(batch: list[tuple[int, str]], spec_json: str, base_dir: str, out: str) -> list[dict[str, Any]]:
+    """A worker's share: the jobs ``(index, key)`` of ``batch``, run by the library, their rows."""
+    return _uuvlmi.campaign_rows(spec_json, base_dir, out, batch)
+
+
+def _is_dask_client(client: object) -> bool:
+    """Whether ``client`` is a ``dask.distributed.Client`` (else a ``concurrent.futures.Executor``);
+    imports ``distributed`` only when the client is not an Executor."""
+    import concurrent.futures
+
+    if isinstance(client, concurrent.futures.Executor):
+        return False
+    try:
+        distributed = importlib.import_module("distributed")
+    except ImportError as e:
+        raise ImportError(
+            f"campaign: client={type(client).__name__} needs Dask, which is not installed: {_DASK_EXTRA} "
+            "(or pass a concurrent.futures.Executor)"
+        ) from e
+    if isinstance(client, distributed.Client):
+        return True
+    raise ValueError(f"client: expected a dask.distributed.Client or a concurrent.futures.Executor, got {type(client).__name__}")
+
+
+def campaign(
+    spec: Mapping[str, Any] | StrPath,
+    out: StrPath,
+    client: object | None = None,
+    *,
+    jobs: int | None = None,
+    batch_size: int | None = None,
+    retries: int = 3,
+) -> dict[str, Any]:
+    """Run a campaign (``uuvlmi campaign --spec S --out DIR --json``; docs/campaigns.md): every
+    point of ``spec`` as one exact-margin job, one Parquet row per job in part files under
+    ``out``, resumable (the jobs whose rows are in ``out`` are skipped).
+
+    Parameters
+    ----------
+    spec : dict or path
+        The campaign description (the JSON of a campaign file: ``job``, ``fixed``, ``axes``,
+        ``combine``), or the path of a campaign file. Relative graph paths inside a dict start
+        at the current directory, inside a file at the file's folder.
+    out : path
+        The results folder: ``campaign.json`` and ``part-*.parquet``.
+    client : dask.distributed.Client or concurrent.futures.Executor, optional
+        Where the jobs run. ``None``: here, by the library's runner on ``jobs`` threads (the
+        command line's code). A Dask client (``pip install 'uuvlmi[dask]'``) or any
+        ``concurrent.futures.Executor``: the jobs left are cut into batches, each batch run
+        by the library on a worker (``client.map``, with ``retries`` on a Dask client), and
+        this process writes each finished batch as one part file with the command line's
+        writer: the same columns and values (but ``seconds``) and the same keys.
+    jobs : int, optional, keyword-only
+        Threads of a local run (default: the machine's cores); not with ``client``.
+    batch_size : int, optional, keyword-only
+        Jobs per batch (and part file) with ``client``; default: about four batches per
+        worker thread, at most 256 jobs each.
+    retries : int, keyword-only
+        With a Dask client: how often a batch whose task raised is run again (a worker lost
+        mid-run is rescheduled by Dask regardless). A batch that still fails becomes rows with
+        ``status = "error"`` and the failure, as a failing job does; the campaign goes on.
+
+    Returns
+    -------
+    dict
+        The summary, as ``uuvlmi campaign --json``: ``jobs`` (in the campaign),
+        ``already_done`` (skipped), ``ran``, ``ok``, ``failed`` (rows with
+        ``status = "error"``), ``parts_written``, ``parts``, ``threads`` (the local threads,
+        or the cluster's worker threads), ``seconds``, ``jobs_per_second``, ``out``, ``job``.
+    """
+    spec_json, base_dir = _campaign_spec(spec)
+    if not isinstance(out, (str, os.PathLike)):
+        raise ValueError(f"out: expected a folder path, got {type(out).__name__}")
+    out_dir = os.fspath(out)
+    if client is None:
+        if batch_size is not None:
+            raise ValueError("batch_size: only with client (a local run writes the library's batches)")
+        return _decode(_uuvlmi.campaign(spec_json, base_dir, out_dir, _count(jobs, "jobs")))
+    if jobs is not None:
+        raise ValueError("jobs: only without client (the client's workers run the jobs)")
+    size = _count(batch_size, "batch_size")
+    if size == 0:
+        raise ValueError("batch_size: 0 must be at least 1")
+    tries = _integer(retries, "retries", 0, 1000)
+    return _campaign_on(client, _is_dask_client(client), spec_json, base_dir, out_dir, size, tries)
+
+
+def _campaign_on(
+    client: Any, dask: bool, spec_json: str, base_dir: str, out: str, batch_size: int | None, retries: int
+) -> dict[str, Any]:
+    """The jobs left, in batches on ``client``; each finished batch written as a part file."""
+    import concurrent.futures
+    import time
+
+    started = time.perf_counter()
+    total, first_part, library_batch, todo = _uuvlmi.campaign_start(spec_json, base_dir, out)
+    if dask:
+        threads = sum(int(w.get("nthreads", 1)) for w in client.scheduler_info()["workers"].values())
+    else:
+        threads = int(getattr(client, "_max_workers", 0) or 0)
+    size = batch_size or max(1, min(library_batch, math.ceil(len(todo) / (4 * max(threads, 1)))))
+    batches = [todo[i : i + size] for i in range(0, len(todo), size)]
+    args = (spec_json, base_dir, out)
+    if dask:
+        distributed = importlib.import_module("distributed")
+        futures = client.map(_campaign_batch, batches, *([a] * len(batches) for a in args), retries=retries, pure=False)
+        finished: Iterable[Any] = distributed.as_completed(futures)
+    else:
+        futures = [client.submit(_campaign_batch, b, *args) for b in batches]
+        finished = concurrent.futures.as_completed(futures)
+    # Each result is dropped once written (a Dask future's result stays on its worker while the
+    # future lives).
+    batch_of = {id(f): b for f, b in zip(futures, batches)}
+    del futures
+    ran = ok = failed = 0
+    for number, future in enumerate(finished, start=first_part):
+        batch = batch_of.pop(id(future))
+        try:
+            rows: list[dict[str, Any]] = future.result()
+        except Exception as e:  # a lost batch is rows with its error, not a failed campaign
+            message = f"the batch failed on the {'Dask cluster' if dask else 'executor'}: {type(e).__name__}: {e}"
+            rows = _uuvlmi.campaign_error_rows(spec_json, base_dir, out, batch, message)
+        _uuvlmi.campaign_write(spec_json, base_dir, out, number, rows)
+        errors = sum(1 for r in rows if r["status"] == "error")
+        ran, ok, failed = ran + len(rows), ok + len(rows) - errors, failed + errors
+    tally = (total - len(todo), ran, ok, failed, len(batches))
+    seconds = time.perf_counter() - started
+    return _decode(_uuvlmi.campaign_outcome(spec_json, base_dir, out, tally, threads, seconds))

@@ -2,12 +2,22 @@
 
 Every function takes its arguments positionally, as the wrapper ``uuvlmi/__init__.py`` passes
 them (plain lists of floats, JSON text for the dictionaries), and returns the ``--json`` object
-of its command as JSON text. ``mypy.stubtest uuvlmi._uuvlmi`` (python/ci.sh) checks this file
+of its command as JSON text; the campaign's batch functions (``campaign_start``, ``campaign_rows``,
+``campaign_write``, ...), which a Dask driver and its workers call, take and return rows as
+dicts, so their floats pass exactly. ``mypy.stubtest uuvlmi._uuvlmi`` (python/ci.sh) checks this file
 against the compiled module.
 """
 
+from typing import Any
+
 __all__ = [
     "adaptive_check",
+    "campaign",
+    "campaign_error_rows",
+    "campaign_outcome",
+    "campaign_rows",
+    "campaign_start",
+    "campaign_write",
     "check",
     "delay_system",
     "design",
@@ -130,4 +140,14 @@ def adaptive_check(
     scenario: str | None,
     w_max: float | None,
     /,
+) -> str: ...
+def campaign(spec_json: str, base_dir: str, out: str, jobs: int | None, /) -> str: ...
+def campaign_start(spec_json: str, base_dir: str, out: str, /) -> tuple[int, int, int, list[tuple[int, str]]]: ...
+def campaign_rows(spec_json: str, base_dir: str, out: str, batch: list[tuple[int, str]], /) -> list[dict[str, Any]]: ...
+def campaign_error_rows(
+    spec_json: str, base_dir: str, out: str, batch: list[tuple[int, str]], message: str, /
+) -> list[dict[str, Any]]: ...
+def campaign_write(spec_json: str, base_dir: str, out: str, number: int, rows: list[dict[str, Any]], /) -> str: ...
+def campaign_outcome(
+    spec_json: str, base_dir: str, out: str, tally: tuple[int, int, int, int, int], threads: int, seconds: float, /
 ) -> str: ...

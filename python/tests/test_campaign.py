@@ -1,0 +1,185 @@
+"""``uuvlmi.campaign``: locally (the library's runner, the command line's code), on a Dask
+``LocalCluster`` and on a ``concurrent.futures`` executor. Every route writes the same Parquet
+rows (read back with pyarrow, sorted by key, every column but ``seconds``) as
+``uuvlmi campaign``, and resumes the same way.
+
+The Dask tests need the optional extra (``pip install './python[dask]'``: dask, distributed,
+pyarrow) and skip with a message without it."""
+
+import json
+import subprocess
+import sys
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+import uuvlmi
+
+from test_uuvlmi import EXAMPLES, cli
+
+QUICK = EXAMPLES / "campaigns" / "quick.json"
+SKIP_NO_DASK = "needs the optional extra: pip install './python[dask]' (dask, distributed, pyarrow)"
+
+
+def parquet():
+    return pytest.importorskip("pyarrow.parquet", reason=SKIP_NO_DASK)
+
+
+def part_files(out):
+    return sorted(Path(out).glob("part-*.parquet"))
+
+
+def rows_by_key(out):
+    """The rows of every part file of ``out``, without ``seconds``, by key; and the schema,
+    which every part shares."""
+    pq = parquet()
+    files = part_files(out)
+    assert files, f"no part file in {out}"
+    schemas = {str(pq.read_schema(f)) for f in files}
+    assert len(schemas) == 1, schemas
+    rows = {}
+    for f in files:
+        for row in pq.read_table(f).to_pylist():
+            assert row.pop("seconds") >= 0
+            assert row["key"] not in rows, "each key once"
+            rows[row["key"]] = row
+    return dict(sorted(rows.items())), schemas.pop()
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """quick.json through the command line."""
+    out = tmp_path_factory.mktemp("campaign") / "cli"
+    cli("campaign", "--spec", QUICK, "--out", out, "--jobs", "2")
+    return rows_by_key(out)
+
+
+@pytest.fixture(scope="module")
+def dask_client():
+    pytest.importorskip("dask", reason=SKIP_NO_DASK)
+    distributed = pytest.importorskip("distributed", reason=SKIP_NO_DASK)
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    )
+    client = distributed.Client(cluster)
+    yield client
+    client.close()
+    cluster.close()
+
+
+def test_local_run_is_the_command_lines(tmp_path, reference):
+    summary = uuvlmi.campaign(QUICK, out=tmp_path / "py", jobs=2)
+    assert (summary["ran"], summary["already_done"], summary["failed"]) == (summary["jobs"], 0, 0)
+    assert summary["out"] == str(tmp_path / "py")
+    assert rows_by_key(tmp_path / "py") == reference
+    # The same record: the command line resumes a folder the Python run wrote.
+    again = cli("campaign", "--spec", QUICK, "--out", tmp_path / "py")
+    assert (again["ran"], again["already_done"]) == (0, summary["jobs"])
+
+
+def test_dask_rows_are_the_local_rows_and_a_second_run_runs_nothing(tmp_path, reference, dask_client):
+    out = tmp_path / "dask"
+    summary = uuvlmi.campaign(QUICK, out=out, client=dask_client)
+    assert (summary["ran"], summary["ok"], summary["failed"], summary["already_done"]) == (summary["jobs"], summary["jobs"], 0, 0)
+    assert summary["threads"] == 2 and summary["parts_written"] == len(part_files(out)) > 1
+    assert rows_by_key(out) == reference
+    parts = part_files(out)
+    again = uuvlmi.campaign(QUICK, out=out, client=dask_client)
+    assert (again["ran"], again["already_done"], again["parts_written"]) == (0, summary["jobs"], 0)
+    assert part_files(out) == parts
+
+
+def test_a_dict_spec_on_dask_resumes_a_local_run(tmp_path, dask_client):
+    # Half the points locally, then the whole campaign on the cluster: only the rest runs.
+    spec = json.loads(QUICK.read_text())
+    spec["axes"]["kp"] = [1.5, 4.0]
+    del spec["fixed"]["kp"]
+    out = tmp_path / "mixed"
+    local = {**spec, "axes": {**spec["axes"], "kp": [1.5]}}
+    first = uuvlmi.campaign(local, out=tmp_path / "first")
+    whole_local = uuvlmi.campaign(spec, out=tmp_path / "whole")
+    # A folder of another spec is refused, naming out.
+    with pytest.raises(ValueError, match="^out: .*another campaign"):
+        uuvlmi.campaign(spec, out=tmp_path / "first", client=dask_client)
+    uuvlmi.campaign(spec, out=out, client=dask_client, batch_size=first["jobs"])
+    rows, _ = rows_by_key(out)
+    # Interrupt-and-resume by hand: drop the last part, rerun.
+    last = part_files(out)[-1]
+    lost = len(parquet().read_table(last))
+    last.unlink()
+    resumed = uuvlmi.campaign(spec, out=out, client=dask_client)
+    assert (resumed["ran"], resumed["already_done"]) == (lost, whole_local["jobs"] - lost)
+    assert rows_by_key(out)[0] == rows == rows_by_key(tmp_path / "whole")[0]
+
+
+def test_a_thread_pool_executor_is_a_client_too(tmp_path, reference):
+    parquet()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        summary = uuvlmi.campaign(str(QUICK), out=tmp_path / "threads", client=pool, batch_size=3)
+    assert (summary["ran"], summary["threads"], summary["parts_written"]) == (summary["jobs"], 2, -(-summary["jobs"] // 3))
+    assert rows_by_key(tmp_path / "threads") == reference
+
+
+class FlakyExecutor(ThreadPoolExecutor):
+    """Loses its first batch: the future raises (a worker gone, retries exhausted)."""
+
+    def __init__(self):
+        super().__init__(max_workers=1)
+        self.lost = None
+
+    def submit(self, fn, /, *args, **kwargs):
+        if self.lost is None:
+            self.lost = args[0]
+            future = Future()
+            future.set_exception(RuntimeError("worker lost"))
+            return future
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_a_lost_batch_is_rows_with_its_error_and_a_failing_job_a_row_with_its_error(tmp_path):
+    parquet()
+    weak = tmp_path / "weak.json"
+    weak.write_text(json.dumps({"adjacency": [[0, 1], [1, 0]], "informed": [1e-12, 0]}))
+    good = EXAMPLES / "graphs" / "path-end.json"
+    spec = {"job": "margin", "fixed": {"kv": 3}, "axes": {"graph": {"files": [str(weak), str(good)]}, "kp": [1.5, 2, 3]}}
+    with FlakyExecutor() as pool:
+        summary = uuvlmi.campaign(spec, out=tmp_path / "out", client=pool, batch_size=2)
+    assert summary["ran"] == summary["jobs"] == 6
+    rows, _ = rows_by_key(tmp_path / "out")
+    lost = {key for _, key in pool.lost}
+    for key, row in rows.items():
+        if key in lost:
+            assert (row["status"], row["error"]) == ("error", "the batch failed on the executor: RuntimeError: worker lost")
+        elif row["graph"] == str(weak):  # refused by the exact margin itself, as in a local run
+            assert row["status"] == "error" and row["error"] and row["max_tau_exact"] is None, row
+        else:
+            assert (row["status"], row["error"]) == ("ok", None) and row["max_tau_exact"] > 0
+    assert summary["failed"] == sum(r["status"] == "error" for r in rows.values()) >= 3
+    # The rows of the batches that ran are a local run's, the failing job's error included.
+    uuvlmi.campaign(spec, out=tmp_path / "local")
+    local, _ = rows_by_key(tmp_path / "local")
+    assert {k: r for k, r in rows.items() if k not in lost} == {k: r for k, r in local.items() if k not in lost}
+
+
+def test_a_dask_client_without_dask_names_the_extra(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # `import distributed` raises ImportError
+    with pytest.raises(ImportError, match=r"pip install 'uuvlmi\[dask\]'"):
+        uuvlmi.campaign(QUICK, out=tmp_path / "x", client=object())
+
+
+def test_bad_arguments_name_themselves(tmp_path):
+    with pytest.raises(ValueError, match="^spec: .*nowhere.json"):
+        uuvlmi.campaign(tmp_path / "nowhere.json", out=tmp_path / "x")
+    with pytest.raises(ValueError, match="^jobs: only without client"):
+        uuvlmi.campaign(QUICK, out=tmp_path / "x", client=ThreadPoolExecutor(1), jobs=2)
+    with pytest.raises(ValueError, match="^batch_size: only with client"):
+        uuvlmi.campaign(QUICK, out=tmp_path / "x", batch_size=2)
+    with pytest.raises(ValueError, match="^batch_size: 0"):
+        uuvlmi.campaign(QUICK, out=tmp_path / "x", client=ThreadPoolExecutor(1), batch_size=0)
+
+
+def test_the_core_package_does_not_import_dask():
+    code = "import sys, uuvlmi; print(sorted(m for m in ('dask', 'distributed', 'pyarrow') if m in sys.modules))"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "[]"
