@@ -3,7 +3,9 @@
 # then run its tests against the release CLI binary. Run from the repository root, after
 # `cargo build --release` (the tests compare with target/release/uuvlmi, or $UUVLMI_BIN).
 # Needs python3 with venv and pip; maturin, numpy, pytest and mypy come from the package index, and
-# so do dask, distributed and pyarrow (the `dask` extra: the campaign tests on a LocalCluster).
+# so do dask, distributed and pyarrow (the `dask` extra: the campaign tests on a LocalCluster). The
+# extra adds about 15 s to the install below with pip's cache warm (33 s to fetch and install the
+# three cold) and about 10 s of tests (python/tests/test_campaign.py).
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
