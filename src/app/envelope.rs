@@ -219,7 +219,7 @@ impl EnvelopeRequest {
             (None, Some(l)) => (Some(l), "the vehicle file's thrust_max".to_string()),
             (None, None) => (None, "none stated: the thrust is bounded but not checked against a limit".to_string()),
         };
-        let heading = HeadingLoop { kp: scenario.heading.kp, kd: scenario.heading.kd };
+        let heading = HeadingLoop { kp: scenario.heading.kp, kd: scenario.heading.kd, ki: scenario.heading.ki };
         let heading_initial = scenario.initial.iter().map(|v| [wrap(v.eta[2] - scenario.heading.psi), v.yaw_rate]).collect();
         let problem = EnvelopeProblem {
             axes: [axes[0].clone(), axes[1].clone()],

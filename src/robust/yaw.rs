@@ -8,6 +8,13 @@
 //! SIAM 1994, §6.1.3), so `{V ≤ max(1, V(0))}` is invariant and every linear output `gᵀx`
 //! stays below `√(max(1, V(0)) gᵀP⁻¹g)`. The LMI is solved on a grid of α (for the smallest
 //! bound on `r`) with `x0ᵀ P x0 ≤ 1`, and the point is checked by `lmi`.
+//!
+//! With heading integral action `k_i > 0` (an extension beyond the paper: the PID autopilot of
+//! Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*, Wiley 2011, §12) the law
+//! is `a_r = −k_p ψ̃ − k_d r − k_i ∫ψ̃` and the same LMI is posed on the 3-state loop
+//! `x = (∫ψ̃, ψ̃, r)`, `A = [[0, 1, 0], [0, 0, 1], [−k_i, −k_p, −k_d]]`, `b = (0, 0, 1)`, Hurwitz
+//! iff `k_d k_p > k_i` (Routh–Hurwitz of `s³ + k_d s² + k_p s + k_i`). The integrator starts at
+//! 0, as in the simulator; `|a_r|` is bounded by the output `(k_i, k_p, k_d)·x` of the same set.
 
 use lmi::{Expr, Problem, Relation, SolverSettings, SparseMatrix};
 use nalgebra::{DMatrix, DVector};
@@ -25,6 +32,9 @@ pub struct YawBound {
     pub yaw_rate: f64,
     /// `sup |a_r|` [rad/s²], the commanded yaw acceleration.
     pub yaw_accel: f64,
+    /// `sup |∫ψ̃|` [rad s], the heading integrator (present with heading integral action).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub integral: Option<f64>,
     /// The α of the verified LMI, `V̇ ≤ −α (V − 1)` [1/s] (0 for a loop at rest).
     pub alpha: f64,
     /// The LMI margin (`YAW_MARGIN`).
@@ -39,6 +49,10 @@ impl YawBound {
             heading: self.heading.max(other.heading),
             yaw_rate: self.yaw_rate.max(other.yaw_rate),
             yaw_accel: self.yaw_accel.max(other.yaw_accel),
+            integral: match (self.integral, other.integral) {
+                (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            },
             ..self
         }
     }
@@ -51,36 +65,76 @@ pub struct HeadingLoop {
     pub kp: f64,
     /// Derivative gain `k_d` [1/s].
     pub kd: f64,
+    /// Integral gain `k_i` [1/s³] (0: the PD loop, 2 states; > 0: the PID loop, 3 states).
+    pub ki: f64,
 }
 
 impl HeadingLoop {
-    /// The invariant ellipsoid for residual `|Δ_r| ≤ residual` from the initial error `x0`:
-    /// `None` when no α of the grid gives a verified point.
+    /// The invariant ellipsoid for residual `|Δ_r| ≤ residual` from the initial error
+    /// `x0 = (ψ̃(0), r(0))` (the heading integrator, if any, starts at 0): `None` when no α of the
+    /// grid gives a verified point.
     pub fn bound(&self, residual: f64, x0: [f64; 2], solver: &SolverSettings) -> Result<Option<YawBound>, lmi::LmiError> {
+        let integral = (self.ki > 0.0).then_some(0.0);
         // With no residual and no initial error the loop stays at rest.
         if residual <= 0.0 && x0 == [0.0, 0.0] {
-            return Ok(Some(YawBound { heading: 0.0, yaw_rate: 0.0, yaw_accel: 0.0, alpha: 0.0, margin: YAW_MARGIN }));
+            return Ok(Some(YawBound { heading: 0.0, yaw_rate: 0.0, yaw_accel: 0.0, integral, alpha: 0.0, margin: YAW_MARGIN }));
         }
         // Normalize: the loop is linear, so pose it for a unit residual (or a unit initial
         // error when there is no residual) and scale the bounds back.
         let scale = if residual > 0.0 { residual } else { x0[0].hypot(x0[1]) };
-        let x0 = [x0[0] / scale, x0[1] / scale];
+        let x0: Vec<f64> = integral.into_iter().chain([x0[0] / scale, x0[1] / scale]).collect();
         // α up to the loop's decay rate scale: 2 Re(λ) for V = xᵀPx.
         let rate = self.decay_rate();
         let mut best: Option<YawBound> = None;
         for k in 1..=12 {
             let alpha = 2.0 * rate * k as f64 / 13.0;
-            if let Some(b) = self.at_alpha(alpha, x0, solver)? {
+            if let Some(b) = self.at_alpha(alpha, &x0, solver)? {
                 if best.as_ref().is_none_or(|c| b.yaw_rate < c.yaw_rate) {
                     best = Some(b);
                 }
             }
         }
-        Ok(best.map(|b| YawBound { heading: b.heading * scale, yaw_rate: b.yaw_rate * scale, yaw_accel: b.yaw_accel * scale, ..b }))
+        Ok(best.map(|b| YawBound {
+            heading: b.heading * scale,
+            yaw_rate: b.yaw_rate * scale,
+            yaw_accel: b.yaw_accel * scale,
+            integral: b.integral.map(|z| z * scale),
+            ..b
+        }))
+    }
+
+    /// The loop's state dimension: 2 (PD) or 3 (PID).
+    fn dim(&self) -> usize {
+        if self.ki > 0.0 {
+            3
+        } else {
+            2
+        }
+    }
+
+    /// `A` of `ẋ = A x + b Δ_r` (row-major), `b` the last unit vector.
+    fn matrix(&self) -> DMatrix<f64> {
+        if self.ki > 0.0 {
+            DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 1.0, -self.ki, -self.kp, -self.kd])
+        } else {
+            DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -self.kp, -self.kd])
+        }
+    }
+
+    /// The row of `−a_r` in the state: `(k_i, k_p, k_d)` or `(k_p, k_d)`.
+    fn law_row(&self) -> Vec<f64> {
+        if self.ki > 0.0 {
+            vec![self.ki, self.kp, self.kd]
+        } else {
+            vec![self.kp, self.kd]
+        }
     }
 
     /// `−max Re λ(A)`.
     fn decay_rate(&self) -> f64 {
+        if self.ki > 0.0 {
+            return -self.matrix().complex_eigenvalues().iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+        }
         let disc = self.kd * self.kd - 4.0 * self.kp;
         if disc >= 0.0 {
             (self.kd - disc.sqrt()) / 2.0
@@ -89,23 +143,26 @@ impl HeadingLoop {
         }
     }
 
-    fn at_alpha(&self, alpha: f64, x0: [f64; 2], solver: &SolverSettings) -> Result<Option<YawBound>, lmi::LmiError> {
-        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -self.kp, -self.kd]);
+    fn at_alpha(&self, alpha: f64, x0: &[f64], solver: &SolverSettings) -> Result<Option<YawBound>, lmi::LmiError> {
+        let d = self.dim();
+        let a = self.matrix();
         let mut pb = Problem::new();
-        let p = pb.symmetric("P", 2);
+        let p = pb.symmetric("P", d);
         let t = pb.scalar("t");
         let pa = p.expr().right_mul(&a)?;
         let top = pa.he()?.add(&p.expr().scale(alpha))?;
-        let pb_col = p.expr().right_mul(DMatrix::from_column_slice(2, 1, &[0.0, 1.0]))?;
+        let mut b = DMatrix::zeros(d, 1);
+        b[(d - 1, 0)] = 1.0;
+        let pb_col = p.expr().right_mul(b)?;
         let corner = Expr::scalar_constant(-alpha);
         let lmi = Expr::block(&[&[Some(&top), Some(&pb_col)], &[Some(&pb_col.transpose()), Some(&corner)]])?;
         pb.negative_definite("dV/dt + alpha V - alpha w^2", lmi, YAW_MARGIN)?;
         pb.positive_definite("P", p.expr(), YAW_MARGIN)?;
         // x0ᵀ P x0 ≤ 1: the initial error inside the level-1 set.
-        let x0m = DMatrix::from_column_slice(2, 1, &x0);
+        let x0m = DMatrix::from_column_slice(d, 1, x0);
         pb.bound("V(0) <= 1", p.expr().congruence(&x0m)?, Relation::Le, 1.0)?;
         // r² ≤ t on the set: [[P, e_r], [e_rᵀ, t]] ⪰ 0.
-        let e_r = Expr::constant(SparseMatrix::from_triplets(2, 1, [(1, 0, 1.0)]));
+        let e_r = Expr::constant(SparseMatrix::from_triplets(d, 1, [(d - 1, 0, 1.0)]));
         let corner = Expr::block(&[&[Some(&p.expr()), Some(&e_r)], &[Some(&e_r.transpose()), Some(&t.expr())]])?;
         pb.positive_definite("r bound", corner, YAW_MARGIN)?;
         pb.minimize(t.expr())?;
@@ -115,16 +172,18 @@ impl HeadingLoop {
         }
         let p_val = solution.symmetric(&p);
         let Some(chol) = nalgebra::Cholesky::new(p_val.clone()) else { return Ok(None) };
-        let x0v = DVector::from_column_slice(&x0);
+        let x0v = DVector::from_column_slice(x0);
         let level = (x0v.transpose() * &p_val * &x0v)[(0, 0)].max(1.0);
-        let peak = |g: [f64; 2]| {
-            let g = DVector::from_column_slice(&g);
+        let peak = |g: &[f64]| {
+            let g = DVector::from_column_slice(g);
             (level * g.dot(&chol.solve(&g))).sqrt()
         };
+        let unit = |k: usize| -> Vec<f64> { (0..d).map(|j| if j == k { 1.0 } else { 0.0 }).collect() };
         Ok(Some(YawBound {
-            heading: peak([1.0, 0.0]),
-            yaw_rate: peak([0.0, 1.0]),
-            yaw_accel: peak([self.kp, self.kd]),
+            heading: peak(&unit(d - 2)),
+            yaw_rate: peak(&unit(d - 1)),
+            yaw_accel: peak(&self.law_row()),
+            integral: (d == 3).then(|| peak(&unit(0))),
             alpha,
             margin: YAW_MARGIN,
         }))

@@ -2,7 +2,10 @@
 //!
 //! State, stacked: per vehicle `[x, y, ψ, u_r, v_r, r]` (ν_r is the body velocity relative to
 //! the water; it equals ν when there is no current), then the target `[p0x, p0y, v0x, v0y]`, then
-//! per vehicle the estimates `[ŵ_x; ŵ_y]` (one entry per basis function of each axis).
+//! the integrators of the consensus signal (`[z_x, z_y]` per vehicle, with integral action
+//! `ki > 0`), then those of the heading error (`∫ψ̃` per vehicle, with heading integral action
+//! `heading.ki > 0`), then per vehicle the estimates `[ŵ_x; ŵ_y]` (one entry per basis function
+//! of each axis; last, where the exact flow of the estimator's stiff part reads them).
 //!
 //! Per axis, vehicle i's tracking law is, with neighbour terms at the current time and target
 //! terms (b_i) through the delay line (superscript d: value at t − τ):
@@ -103,7 +106,7 @@ pub struct Run {
 
 /// Column names of `trajectory.csv` for n vehicles with the given basis sizes, with `tau` and
 /// `graph` at the end when the run records the channel.
-fn column_names(n: usize, nbx: usize, nby: usize, integral: bool, channel: bool) -> Vec<String> {
+fn column_names(n: usize, nbx: usize, nby: usize, integral: bool, heading_integral: bool, channel: bool) -> Vec<String> {
     let mut cols: Vec<String> = ["t", "target_x", "target_y", "target_vx", "target_vy"].iter().map(|s| s.to_string()).collect();
     for i in 1..=n {
         for q in ["x", "y", "psi", "u", "v", "r", "vx", "vy", "ex", "ey", "evx", "evy", "tau_u", "tau_v", "tau_r"] {
@@ -117,6 +120,9 @@ fn column_names(n: usize, nbx: usize, nby: usize, integral: bool, channel: bool)
         }
         if integral {
             cols.extend([format!("uuv{i}_zx"), format!("uuv{i}_zy")]);
+        }
+        if heading_integral {
+            cols.push(format!("uuv{i}_zpsi"));
         }
     }
     if channel {
@@ -201,7 +207,10 @@ struct ClosedLoop {
     /// The fraction of the modelled Coriolis and damping forces the controller cancels.
     cancellation: f64,
     plant: Model,
+    /// The heading law's `(k_p, k_d, ψ_d)`.
     heading: (f64, f64, f64),
+    /// The heading law's integral gain (0: the PD law, no heading integrator states).
+    heading_ki: f64,
     thrust_limit: Option<[f64; 3]>,
     current: [f64; 2],
     history: DelayLine,
@@ -284,6 +293,7 @@ impl ClosedLoop {
             cancellation: s.cancellation,
             plant: s.plant.model(),
             heading: (s.heading.kp, s.heading.kd, s.heading.psi),
+            heading_ki: s.heading.ki,
             thrust_limit: s.thrust_limit.map(|l| [l.surge, l.sway, l.yaw]),
             current: s.current,
             history: DelayLine::new(width, snapped_steps(s.max_delay(), s.dt)),
@@ -333,6 +343,21 @@ impl ClosedLoop {
         }
     }
 
+    /// Heading integrator states (`n` with heading integral action, one `∫ψ̃` per vehicle, after
+    /// the consensus integrators; none without).
+    fn heading_integrators(&self) -> usize {
+        if self.heading_ki > 0.0 {
+            self.n
+        } else {
+            0
+        }
+    }
+
+    /// Offset of vehicle i's heading integrator `∫ψ̃`.
+    fn zpsi_offset(&self, i: usize) -> usize {
+        6 * self.n + 4 + self.integrators() + i
+    }
+
     /// Offset of vehicle i's integrator of the consensus signal on axis `ax`.
     fn z_offset(&self, i: usize, ax: usize) -> usize {
         6 * self.n + 4 + 2 * i + ax
@@ -344,7 +369,7 @@ impl ClosedLoop {
 
     /// Offset of vehicle i's ŵ for axis `ax` (0 = x, 1 = y).
     fn w_offset(&self, i: usize, ax: usize) -> usize {
-        6 * self.n + 4 + self.integrators() + i * (self.nbx + self.nby) + if ax == 0 { 0 } else { self.nbx }
+        6 * self.n + 4 + self.integrators() + self.heading_integrators() + i * (self.nbx + self.nby) + if ax == 0 { 0 } else { self.nbx }
     }
 
     fn initial_state(&self, s: &Scenario) -> Vec<f64> {
@@ -469,11 +494,19 @@ impl ClosedLoop {
             let nu_r = [y[b + 3], y[b + 4], y[b + 5]];
             let cur_body = [cs * self.current[0] + sn * self.current[1], -sn * self.current[0] + cs * self.current[1]];
             let nu_measured = [nu_r[0] + cur_body[0], nu_r[1] + cur_body[1], nu_r[2]];
-            let a_r = -hk * wrap_angle(y[b + 2] - psi_d) - hd * nu_r[2];
+            let heading_error = wrap_angle(y[b + 2] - psi_d);
+            let mut a_r = -hk * heading_error - hd * nu_r[2];
+            if self.heading_ki > 0.0 {
+                // The PID heading law (Fossen 2011, §12): d(∫ψ̃)/dt = ψ̃, a_r −= k_i ∫ψ̃.
+                let zpsi = self.zpsi_offset(i);
+                a_r -= self.heading_ki * y[zpsi];
+                dy[zpsi] = heading_error;
+            }
             let a = [self.u_cmd[2 * i], self.u_cmd[2 * i + 1]];
             let mut tau = self.nominal.partially_linearizing_thrust((sn, cs), nu_measured, a, a_r, self.cancellation);
             if let Some(limit) = self.thrust_limit {
                 let mut clamped = false;
+                let yaw_clamped = tau[2].abs() > limit[2];
                 for k in 0..3 {
                     clamped |= tau[k].abs() > limit[k];
                     tau[k] = tau[k].clamp(-limit[k], limit[k]);
@@ -483,6 +516,11 @@ impl ClosedLoop {
                     // Control*, ISA 2006, §3.5): a saturated vehicle's integrators hold.
                     let z = self.z_offset(i, 0);
                     dy[z..z + 2].fill(0.0);
+                }
+                if yaw_clamped && self.heading_ki > 0.0 {
+                    // The same conditional integration for the heading (Åström & Hägglund 2006,
+                    // §3.5): a vehicle whose yaw thrust is clamped holds its heading integrator.
+                    dy[self.zpsi_offset(i)] = 0.0;
                 }
             }
             self.thrust[3 * i..3 * i + 3].copy_from_slice(&tau);
@@ -616,6 +654,9 @@ impl ClosedLoop {
                 let z = self.z_offset(i, 0);
                 data.extend_from_slice(&y[z..z + 2]);
             }
+            if self.heading_ki > 0.0 {
+                data.push(y[self.zpsi_offset(i)]);
+            }
         }
         if channel {
             data.extend_from_slice(&[self.delay_at(t, Side::After), self.active as f64]);
@@ -662,7 +703,7 @@ pub fn simulate_with_progress(scenario: &Scenario, progress: &mut dyn FnMut(f64)
     }
     let switches =
         scenario.topology.as_ref().map(|t| t.realize(scenario.channel_seeds().1, scenario.dt, scenario.duration)).unwrap_or_default();
-    let columns = column_names(sys.n, sys.nbx, sys.nby, sys.ki > 0.0, scenario.records_channel());
+    let columns = column_names(sys.n, sys.nbx, sys.nby, sys.ki > 0.0, sys.heading_ki > 0.0, scenario.records_channel());
     let mut recorded = run_steps(&mut sys, y, scenario, &switches, columns.len(), progress);
     let data = std::mem::take(&mut recorded.data);
     let summary = summarize(scenario, &sys, recorded, &switches, step_check);

@@ -53,7 +53,10 @@ pub struct ThrustLimit {
 }
 
 /// The heading loop (the paper is silent on it): `ṙ_cmd = −kp wrap(ψ − psi) − kd r`, fed
-/// through the same feedback linearization as the position loop.
+/// through the same feedback linearization as the position loop; with `ki > 0` (an extension
+/// beyond the paper, docs/robustness.md#the-heading-loop) the PID law
+/// `ṙ_cmd = −kp ψ̃ − kd r − ki ∫ψ̃`, `ψ̃ = wrap(ψ − psi)` (Fossen 2011, *Handbook of Marine Craft
+/// Hydrodynamics and Motion Control*, §12, PID autopilots).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HeadingControl {
@@ -63,9 +66,16 @@ pub struct HeadingControl {
     /// Derivative gain [1/s].
     #[serde(default = "default_heading_kd")]
     pub kd: f64,
+    /// Integral gain [1/s³] (0, the default: the PD law, no integrator state).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub ki: f64,
     /// Held heading \[rad\].
     #[serde(default)]
     pub psi: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn default_heading_kp() -> f64 {
@@ -77,7 +87,7 @@ fn default_heading_kd() -> f64 {
 
 impl Default for HeadingControl {
     fn default() -> Self {
-        Self { kp: default_heading_kp(), kd: default_heading_kd(), psi: 0.0 }
+        Self { kp: default_heading_kp(), kd: default_heading_kd(), ki: 0.0, psi: 0.0 }
     }
 }
 
@@ -496,7 +506,10 @@ impl Scenario {
     pub fn trajectory_shape(&self) -> (f64, usize) {
         let rows = (self.duration / self.dt) / self.sample_every() as f64 + 2.0;
         let channel = if self.records_channel() { 2 } else { 0 };
-        (rows, 5 + self.graph.n() * (15 + self.target.x.len() + self.target.y.len()) + channel)
+        // Per vehicle: the 15 state and thrust columns, the estimates, `zx`, `zy` with integral
+        // action and `zpsi` with heading integral action.
+        let integrators = if self.gains.ki.unwrap_or(0.0) > 0.0 { 2 } else { 0 } + if self.heading.ki > 0.0 { 1 } else { 0 };
+        (rows, 5 + self.graph.n() * (15 + self.target.x.len() + self.target.y.len() + integrators) + channel)
     }
 
     /// True when `trajectory.csv` carries the `tau` and `graph` columns: a `delay` profile or a
@@ -621,6 +634,18 @@ impl Scenario {
             && self.heading.psi.is_finite())
         {
             return Err(bad("`heading`: kp and kd must be finite and > 0, psi finite"));
+        }
+        let h = self.heading;
+        if !(h.ki.is_finite() && h.ki >= 0.0) {
+            return Err(bad(format!("`heading.ki` = {} must be finite and >= 0", h.ki)));
+        }
+        if h.ki > 0.0 && h.kd * h.kp <= h.ki {
+            // Routh–Hurwitz of s³ + kd s² + kp s + ki: all coefficients > 0 and kd kp > ki.
+            return Err(bad(format!(
+                "`heading.ki` = {} must be below `heading.kd` * `heading.kp` = {} (Routh–Hurwitz of s^3 + kd s^2 + kp s + ki: the PID heading loop is unstable otherwise)",
+                h.ki,
+                h.kd * h.kp
+            )));
         }
         if let Some(l) = self.thrust_limit {
             for (name, v) in [("surge", l.surge), ("sway", l.sway), ("yaw", l.yaw)] {
