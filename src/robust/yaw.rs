@@ -22,6 +22,9 @@ use serde::Serialize;
 
 /// Margin of the heading-loop LMIs (reported).
 pub(crate) const YAW_MARGIN: f64 = 1e-9;
+/// Relative increases of the bound on `r²` tried, in order, when the PID loop's optimum does
+/// not verify.
+const YAW_BACKOFFS: [f64; 3] = [1e-3, 1e-2, 1e-1];
 
 /// A verified invariant ellipsoid of the heading loop.
 #[derive(Clone, Debug, Serialize)]
@@ -80,15 +83,22 @@ impl HeadingLoop {
             return Ok(Some(YawBound { heading: 0.0, yaw_rate: 0.0, yaw_accel: 0.0, integral, alpha: 0.0, margin: YAW_MARGIN }));
         }
         // Normalize: the loop is linear, so pose it for a unit residual (or a unit initial
-        // error when there is no residual) and scale the bounds back.
-        let scale = if residual > 0.0 { residual } else { x0[0].hypot(x0[1]) };
+        // error when there is no residual) and scale the bounds back. The PID loop is posed
+        // with the larger of the two at 1 (its residual then `w ≤ 1`): an initial error far
+        // above the residual would otherwise leave the solver a badly scaled P.
+        let initial = x0[0].hypot(x0[1]);
+        let (scale, w) = match self.ki > 0.0 {
+            true => (residual.max(initial), residual.max(0.0) / residual.max(initial)),
+            false if residual > 0.0 => (residual, 1.0),
+            false => (initial, 1.0),
+        };
         let x0: Vec<f64> = integral.into_iter().chain([x0[0] / scale, x0[1] / scale]).collect();
         // α up to the loop's decay rate scale: 2 Re(λ) for V = xᵀPx.
         let rate = self.decay_rate();
         let mut best: Option<YawBound> = None;
         for k in 1..=12 {
             let alpha = 2.0 * rate * k as f64 / 13.0;
-            if let Some(b) = self.at_alpha(alpha, &x0, solver)? {
+            if let Some(b) = self.at_alpha(alpha, &x0, w, solver)? {
                 if best.as_ref().is_none_or(|c| b.yaw_rate < c.yaw_rate) {
                     best = Some(b);
                 }
@@ -121,6 +131,18 @@ impl HeadingLoop {
         }
     }
 
+    /// The diagonal `s` of the scaling `x̂ = diag(s) x` the LMI is posed in: 1 for the PD loop
+    /// (its numbers unchanged), `(k_i, k_p, k_d)` for the PID loop, whose entries are then each
+    /// term's share of `a_r` and of one scale (unscaled, a slow integrator's `∫ψ̃ ≈ Δ_r/k_i`
+    /// dwarfs the other entries and the solver stalls at the boundary of the LMI).
+    fn scaling(&self) -> Vec<f64> {
+        if self.ki > 0.0 {
+            vec![self.ki, self.kp, self.kd]
+        } else {
+            vec![1.0, 1.0]
+        }
+    }
+
     /// The row of `−a_r` in the state: `(k_i, k_p, k_d)` or `(k_p, k_d)`.
     fn law_row(&self) -> Vec<f64> {
         if self.ki > 0.0 {
@@ -143,39 +165,68 @@ impl HeadingLoop {
         }
     }
 
-    fn at_alpha(&self, alpha: f64, x0: &[f64], solver: &SolverSettings) -> Result<Option<YawBound>, lmi::LmiError> {
+    /// The set at `α` for `|Δ_r| ≤ w` from `x0`.
+    fn at_alpha(&self, alpha: f64, x0: &[f64], w: f64, solver: &SolverSettings) -> Result<Option<YawBound>, lmi::LmiError> {
         let d = self.dim();
-        let a = self.matrix();
-        let mut pb = Problem::new();
-        let p = pb.symmetric("P", d);
-        let t = pb.scalar("t");
-        let pa = p.expr().right_mul(&a)?;
-        let top = pa.he()?.add(&p.expr().scale(alpha))?;
-        let mut b = DMatrix::zeros(d, 1);
-        b[(d - 1, 0)] = 1.0;
-        let pb_col = p.expr().right_mul(b)?;
-        let corner = Expr::scalar_constant(-alpha);
-        let lmi = Expr::block(&[&[Some(&top), Some(&pb_col)], &[Some(&pb_col.transpose()), Some(&corner)]])?;
-        pb.negative_definite("dV/dt + alpha V - alpha w^2", lmi, YAW_MARGIN)?;
-        pb.positive_definite("P", p.expr(), YAW_MARGIN)?;
-        // x0ᵀ P x0 ≤ 1: the initial error inside the level-1 set.
-        let x0m = DMatrix::from_column_slice(d, 1, x0);
-        pb.bound("V(0) <= 1", p.expr().congruence(&x0m)?, Relation::Le, 1.0)?;
-        // r² ≤ t on the set: [[P, e_r], [e_rᵀ, t]] ⪰ 0.
-        let e_r = Expr::constant(SparseMatrix::from_triplets(d, 1, [(d - 1, 0, 1.0)]));
-        let corner = Expr::block(&[&[Some(&p.expr()), Some(&e_r)], &[Some(&e_r.transpose()), Some(&t.expr())]])?;
-        pb.positive_definite("r bound", corner, YAW_MARGIN)?;
-        pb.minimize(t.expr())?;
-        let solution = pb.solve(solver)?;
+        // Posed in x̂ = S x: Â = S A S⁻¹, b̂ = S b, x̂0 = S x0, and an output gᵀx = (S⁻¹g)ᵀx̂.
+        let sc = self.scaling();
+        let unscaled = self.matrix();
+        let a = DMatrix::from_fn(d, d, |i, j| sc[i] * unscaled[(i, j)] / sc[j]);
+        let x0: Vec<f64> = x0.iter().zip(&sc).map(|(x, s)| x * s).collect();
+        let unscale = |g: &[f64]| -> Vec<f64> { g.iter().zip(&sc).map(|(g, s)| g / s).collect() };
+        // The LMI, minimizing the bound t on r², or (with a cap) for any point with t ≤ cap.
+        let pose = |cap: Option<f64>| -> Result<(lmi::Solution, lmi::SymMatrixVar), lmi::LmiError> {
+            let mut pb = Problem::new();
+            let p = pb.symmetric("P", d);
+            let t = pb.scalar("t");
+            let pa = p.expr().right_mul(&a)?;
+            let top = pa.he()?.add(&p.expr().scale(alpha))?;
+            let mut b = DMatrix::zeros(d, 1);
+            b[(d - 1, 0)] = sc[d - 1] * w;
+            let pb_col = p.expr().right_mul(b)?;
+            let corner = Expr::scalar_constant(-alpha);
+            let lmi = Expr::block(&[&[Some(&top), Some(&pb_col)], &[Some(&pb_col.transpose()), Some(&corner)]])?;
+            pb.negative_definite("dV/dt + alpha V - alpha w^2", lmi, YAW_MARGIN)?;
+            pb.positive_definite("P", p.expr(), YAW_MARGIN)?;
+            // x0ᵀ P x0 ≤ 1: the initial error inside the level-1 set.
+            let x0m = DMatrix::from_column_slice(d, 1, &x0);
+            pb.bound("V(0) <= 1", p.expr().congruence(&x0m)?, Relation::Le, 1.0)?;
+            // r² ≤ t on the set: [[P, e_r], [e_rᵀ, t]] ⪰ 0.
+            let e_r = Expr::constant(SparseMatrix::from_triplets(d, 1, [(d - 1, 0, 1.0 / sc[d - 1])]));
+            let corner = Expr::block(&[&[Some(&p.expr()), Some(&e_r)], &[Some(&e_r.transpose()), Some(&t.expr())]])?;
+            pb.positive_definite("r bound", corner, YAW_MARGIN)?;
+            match cap {
+                None => pb.minimize(t.expr())?,
+                Some(cap) => {
+                    pb.bound("t <= cap", t.expr(), Relation::Le, cap)?;
+                }
+            }
+            Ok((pb.solve(solver)?, p))
+        };
+        let (mut solution, mut p) = pose(None)?;
+        if !solution.certified() && self.ki > 0.0 {
+            // The optimum sits on the LMI's boundary, where the solver's point may miss the
+            // margin: re-solve with t capped slightly above it for a well-centred point, as the
+            // adaptive certificate does (`BACKOFFS`). The PD loop keeps its single solve.
+            if let Some(t_opt) = solution.objective.filter(|t| t.is_finite() && *t > 0.0) {
+                for backoff in YAW_BACKOFFS {
+                    let (retry, q) = pose(Some(t_opt * (1.0 + backoff)))?;
+                    if retry.certified() {
+                        (solution, p) = (retry, q);
+                        break;
+                    }
+                }
+            }
+        }
         if !solution.certified() {
             return Ok(None);
         }
         let p_val = solution.symmetric(&p);
         let Some(chol) = nalgebra::Cholesky::new(p_val.clone()) else { return Ok(None) };
-        let x0v = DVector::from_column_slice(x0);
+        let x0v = DVector::from_column_slice(&x0);
         let level = (x0v.transpose() * &p_val * &x0v)[(0, 0)].max(1.0);
         let peak = |g: &[f64]| {
-            let g = DVector::from_column_slice(g);
+            let g = DVector::from_column_slice(&unscale(g));
             (level * g.dot(&chol.solve(&g))).sqrt()
         };
         let unit = |k: usize| -> Vec<f64> { (0..d).map(|j| if j == k { 1.0 } else { 0.0 }).collect() };
@@ -187,5 +238,56 @@ impl HeadingLoop {
             alpha,
             margin: YAW_MARGIN,
         }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn settings() -> SolverSettings {
+        SolverSettings::default()
+    }
+
+    #[test]
+    fn the_pid_loop_has_a_verified_set_with_an_integrator_bound() {
+        let pid = HeadingLoop { kp: 1.0, kd: 2.0, ki: 0.5 };
+        let b = pid.bound(0.2, [0.1, 0.0], &settings()).unwrap().expect("a verified set");
+        let z = b.integral.expect("the integrator's bound");
+        // The constant residual 0.2 is held by k_i ∫ψ̃ in steady state: |∫ψ̃| reaches 0.2 / k_i.
+        assert!(z >= 0.2 / 0.5, "|∫ψ̃| <= {z} below the steady value 0.4");
+        assert!(b.heading >= 0.1 && b.yaw_rate > 0.0 && b.yaw_accel >= 0.2);
+        // Without integral action there is no integrator bound.
+        let pd = HeadingLoop { ki: 0.0, ..pid };
+        assert!(pd.bound(0.2, [0.1, 0.0], &settings()).unwrap().unwrap().integral.is_none());
+    }
+
+    #[test]
+    fn the_decay_rate_is_the_cubic_s_rightmost_root() {
+        // s³ + 2s² + s + 0.5: one real root and a pair; the pair is the rightmost.
+        let pid = HeadingLoop { kp: 1.0, kd: 2.0, ki: 0.5 };
+        let rate = pid.decay_rate();
+        // Re of the pair = −(k_d + σ)/2 with σ the real root; σ ≈ −1.5652.
+        let sigma = {
+            let (mut lo, mut hi) = (-2.0f64, -1.0f64);
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                let f = |s: f64| s * s * s + 2.0 * s * s + s + 0.5;
+                if f(mid) > 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            0.5 * (lo + hi)
+        };
+        assert!((rate - (2.0 + sigma) / 2.0).abs() < 1e-9, "rate {rate}, σ {sigma}");
+    }
+
+    #[test]
+    fn an_unstable_pid_loop_has_no_set() {
+        // k_d k_p = 2 ≤ k_i: not Hurwitz (Routh–Hurwitz), so no α of the grid is positive.
+        let bad = HeadingLoop { kp: 1.0, kd: 2.0, ki: 2.5 };
+        assert!(bad.bound(0.1, [0.0, 0.0], &settings()).unwrap().is_none());
     }
 }

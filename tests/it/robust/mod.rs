@@ -2,5 +2,6 @@
 
 mod design;
 mod envelope;
+mod heading;
 mod integral;
 mod sector;
