@@ -312,13 +312,16 @@ pub fn check_envelope(request: &EnvelopeRequest) -> Result<EnvelopeOutcome, AppE
         ki: Some(a.ki).filter(|&k| k > 0.0),
         certificate,
         assumptions: request.assumptions.clone(),
-        covers: match a.ki > 0.0 {
-            false => covers(&request.assumptions.delay),
-            true => format!(
-                "{}; the law with integral action ki = {} (states Z appended to each axis)",
-                covers(&request.assumptions.delay),
-                a.ki
-            ),
+        covers: {
+            let mut text = covers(&request.assumptions.delay);
+            if a.ki > 0.0 {
+                text.push_str(&format!("; the law with integral action ki = {} (states Z appended to each axis)", a.ki));
+            }
+            let heading_ki = request.problem.heading.ki;
+            if heading_ki > 0.0 {
+                text.push_str(&format!("; the heading law with integral action heading.ki = {heading_ki} (its 3-state loop)"));
+            }
+            text
         },
         not_covered: not_covered(&request.assumptions.delay),
         scenario: request.source.clone(),

@@ -36,7 +36,7 @@ fn heading_integral_action_removes_the_steady_error_of_a_constant_yaw_moment() {
     // Measured (100 s): the PD law holds 0.2299 rad (k_p ψ̃ balances the Munk moment), the PID
     // law with ki = 0.5 ends within 1.3e-6 rad, still decaying (its slowest pole pair decays at
     // about 0.12/s with the position loop attached). Asserted: the PD error is large (> 0.2 rad)
-    // and the PID error 1000× smaller, which leaves a factor of about 170 to the measured ratio.
+    // and the PID error 1000× smaller, which leaves a factor of about 180 to the measured ratio.
     let (pd, without) = final_heading_error(&munk_formation(serde_json::json!({"kp": 1, "kd": 2}), |_| {}).unwrap());
     let (pid, with) = final_heading_error(&munk_formation(serde_json::json!({"kp": 1, "kd": 2, "ki": 0.5}), |_| {}).unwrap());
     assert!(pd > 0.2, "the PD law's steady heading error {pd} rad: no residual to remove");
