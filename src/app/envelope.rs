@@ -222,7 +222,7 @@ impl EnvelopeRequest {
             (None, Some(l)) => (Some(l), "the vehicle file's thrust_max".to_string()),
             (None, None) => (None, "none stated: the thrust is bounded but not checked against a limit".to_string()),
         };
-        let heading = HeadingLoop { kp: scenario.heading.kp, kd: scenario.heading.kd };
+        let heading = HeadingLoop { kp: scenario.heading.kp, kd: scenario.heading.kd, ki: scenario.heading.ki };
         let heading_initial = scenario.initial.iter().map(|v| [wrap(v.eta[2] - scenario.heading.psi), v.yaw_rate]).collect();
         let problem = EnvelopeProblem {
             axes: [axes[0].clone(), axes[1].clone()],
@@ -327,13 +327,16 @@ pub fn check_envelope(request: &EnvelopeRequest) -> Result<EnvelopeOutcome, AppE
         ki: Some(a.ki).filter(|&k| k > 0.0),
         certificate,
         assumptions: request.assumptions.clone(),
-        covers: match a.ki > 0.0 {
-            false => covers(&request.assumptions.delay),
-            true => format!(
-                "{}; the law with integral action ki = {} (states Z appended to each axis)",
-                covers(&request.assumptions.delay),
-                a.ki
-            ),
+        covers: {
+            let mut text = covers(&request.assumptions.delay);
+            if a.ki > 0.0 {
+                text.push_str(&format!("; the law with integral action ki = {} (states Z appended to each axis)", a.ki));
+            }
+            let heading_ki = request.problem.heading.ki;
+            if heading_ki > 0.0 {
+                text.push_str(&format!("; the heading law with integral action heading.ki = {heading_ki} (its 3-state loop)"));
+            }
+            text
         },
         not_covered: not_covered(&request.assumptions.delay),
         scenario: request.source.clone(),
