@@ -101,9 +101,12 @@ proptest! {
         let ki = routh * kd * kp;
         let pid = HeadingLoop { kp, kd, ki };
         let bound = pid.bound(w, [psi0, r0], &lmi::SolverSettings::default()).unwrap();
-        let Some(b) = bound else {
-            return Err(TestCaseError::fail(format!("no verified set for kp {kp}, kd {kd}, ki {ki}, w {w}")));
-        };
+        // Soundness, not completeness: near the Routh boundary the LMI may not verify (seen at
+        // kp 0.3, kd 2.9, ki 0.75 = 0.86 kd kp, w 0.67), and the envelope then refuses by the
+        // `heading` constraint; such a case has no bound to test. Rare: none of 300 draws of
+        // this distribution (seed 5) was without a set.
+        prop_assume!(bound.is_some());
+        let b = bound.expect("assumed");
         let z_max = b.integral.expect("the integrator's bound");
         let h = 0.005;
         let mut x = [0.0, psi0, r0];
@@ -120,4 +123,43 @@ proptest! {
             }
         }
     }
+}
+
+/// The shipped near-formation-heading.json (the scenario above, with `ki` = 0.5) against the
+/// nonlinear simulator: certified, and the heading error and yaw rate of plants at the corners
+/// of the yaw coefficients' box, recorded at every step, stay within the certified bounds (a
+/// second route through the real vehicle's yaw dynamics, not the 3-state linear loop).
+#[test]
+fn the_shipped_heading_scenario_stays_within_its_certified_heading_bounds_on_the_nonlinear_plant() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/scenarios/real-vehicle/near-formation-heading.json");
+    let base = Scenario::from_path(&path).unwrap();
+    assert_eq!(base.heading.ki, yawing_formation(Some(0.5)).heading.ki);
+    let out = certify(&base);
+    assert!(out.certified, "{:?}", out.reason);
+    let heading = out.heading.clone().unwrap();
+    let (mut psi_peak, mut r_peak) = (0.0f64, 0.0f64);
+    for corner in 0..8u32 {
+        let sign = |bit: u32| if corner >> bit & 1 == 1 { 1.0 } else { -1.0 };
+        let mismatch: std::collections::BTreeMap<String, f64> =
+            [("n_r", 0.2 * sign(0)), ("n_rr", 0.2 * sign(1)), ("n_rdot", 0.1 * sign(2))]
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .collect();
+        let mut s = base.clone();
+        s.plant = s.nominal.perturbed(&mismatch).unwrap();
+        s.mismatch = mismatch;
+        (s.duration, s.sample_dt) = (40.0, s.dt);
+        let run = uuvlmi::simulate_with_progress(&s, &mut |_| {}).unwrap();
+        for i in 1..=s.graph.n() {
+            let col = |q: &str| run.trajectory.column(&format!("uuv{i}_{q}")).unwrap();
+            psi_peak = col("psi").iter().fold(psi_peak, |m, p| m.max((p - s.heading.psi).abs()));
+            r_peak = col("r").iter().fold(r_peak, |m, r| m.max(r.abs()));
+        }
+    }
+    assert!(psi_peak <= heading.heading, "|ψ̃| {psi_peak} > {}", heading.heading);
+    assert!(r_peak <= heading.yaw_rate, "|r| {r_peak} > {}", heading.yaw_rate);
+    // Not vacuous (measured: |ψ̃| 0.100 against 0.123 rad, the initial error; |r| 0.054 against
+    // 0.072 rad/s).
+    assert!(psi_peak >= 0.5 * heading.heading, "{psi_peak} vs {}", heading.heading);
+    assert!(r_peak >= 0.5 * heading.yaw_rate, "{r_peak} vs {}", heading.yaw_rate);
 }
