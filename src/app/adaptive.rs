@@ -161,6 +161,9 @@ fn uncovered(scenario: &Scenario) -> Vec<String> {
     if scenario.current != [0.0, 0.0] {
         out.push(format!("a current {:?} m/s", scenario.current));
     }
+    if let Some(r) = &scenario.rotary_current {
+        out.push(format!("a turning current ({} m/s, one turn in {} s)", r.amplitude, r.period));
+    }
     if scenario.thrust_limit.is_some() {
         out.push("thrust limits (saturation)".to_string());
     }

@@ -193,13 +193,14 @@ impl EnvelopeRequest {
         let adaptive = AdaptiveRequest::new(graph, &gains, tau, order, Some((&scenario, source.clone())), None)?;
         let n = adaptive.graph.n();
         let target = &scenario.target;
-        // The integrators start at 0, as in the simulator.
+        // The integrators start at 0, as in the simulator. `initial` surge and sway are over
+        // ground (the simulator stores them minus the current), so the ground velocity is
+        // `R(ψ)(u, v)` whatever the current.
         let initial_axis = |ax: usize, dim: usize| -> Vec<f64> {
             let mut x = vec![0.0; dim];
             for (i, v) in scenario.initial.iter().enumerate() {
                 let (s, c) = v.eta[2].sin_cos();
-                let current = scenario.current_at(0.0);
-                let ground = [c * v.surge - s * v.sway + current[0], s * v.surge + c * v.sway + current[1]];
+                let ground = [c * v.surge - s * v.sway, s * v.surge + c * v.sway];
                 x[i] = v.eta[ax] - target.position[ax];
                 x[n + i] = ground[ax] - target.velocity[ax];
             }

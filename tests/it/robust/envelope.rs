@@ -407,3 +407,22 @@ fn a_turning_current_is_certified_and_its_residual_is_the_simulated_one() {
     assert!(with_rate < 0.05 * rotary.rate(), "with V̇_c: {with_rate} vs the rate {}", rotary.rate());
     assert!(without_rate > 0.5 * rotary.rate(), "without V̇_c: {without_rate} vs the rate {}", rotary.rate());
 }
+
+#[test]
+fn the_certified_initial_state_is_the_simulated_one_in_a_current() {
+    // `initial` surge and sway are over ground: the envelope's initial velocity error must be the
+    // simulator's at t = 0 (its recorded ground velocity minus the target's), current or not. The
+    // certificate used to add the current to them (0.08 instead of 0.1 m/s here).
+    let mut s = scenario("near-formation.json");
+    (s.current, s.current_max, s.sample_dt, s.duration) = ([0.02, -0.01], 0.03, s.dt, 1.0);
+    let request = EnvelopeRequest::new((s.clone(), "test".into()), None, None, None, None).unwrap();
+    let run = simulate_with_progress(&s, &mut |_| {}).unwrap();
+    let traj = &run.trajectory;
+    let n = s.graph.n();
+    for (i, v) in s.initial.iter().enumerate() {
+        let col = |q: &str| traj.column(&format!("uuv{}_{q}", i + 1)).unwrap()[0];
+        let (x, y) = (&request.problem.axes[0].initial, &request.problem.axes[1].initial);
+        assert!((x[n + i] - col("evx")).abs() < 1e-12 && (y[n + i] - col("evy")).abs() < 1e-12, "vehicle {i}: {v:?}");
+        assert!((x[i] - col("ex")).abs() < 1e-12 && (y[i] - col("ey")).abs() < 1e-12);
+    }
+}
