@@ -69,37 +69,7 @@ pub struct DelayCovered {
     pub deviation: f64,
 }
 
-/// The kinds of delay a scenario states (its `delay.kind`, or a constant `tau`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DelayKind {
-    /// One constant delay.
-    Constant,
-    /// Sampled packets, delayed, some lost.
-    Sampled,
-    /// Piecewise linear between random targets.
-    Random,
-    /// Switching among given values.
-    Switching,
-    /// Read from a CSV file.
-    Csv,
-}
-
-crate::report::named_kinds! {
-    DelayKind { Constant => "constant", Sampled => "sampled", Random => "random", Switching => "switching", Csv => "csv" }
-}
-
-impl DelayKind {
-    fn of(profile: &crate::sim::DelayProfile) -> DelayKind {
-        use crate::sim::DelayProfile as P;
-        match profile {
-            P::Constant { .. } => DelayKind::Constant,
-            P::Sampled { .. } => DelayKind::Sampled,
-            P::Random { .. } => DelayKind::Random,
-            P::Switching { .. } => DelayKind::Switching,
-            P::Csv { .. } => DelayKind::Csv,
-        }
-    }
-}
+pub use crate::sim::DelayKind;
 
 impl DelayCovered {
     /// The scenario's delay, or the constant `tau` when given (refused for a scenario whose
@@ -131,14 +101,7 @@ impl DelayCovered {
             ));
         }
         let reference = 0.5 * (lo + hi);
-        Ok(DelayCovered {
-            kind: DelayKind::of(profile),
-            tau_min: lo,
-            tau_max: hi,
-            law_tau: scenario.tau,
-            reference,
-            deviation: 0.5 * (hi - lo),
-        })
+        Ok(DelayCovered { kind: profile.kind(), tau_min: lo, tau_max: hi, law_tau: scenario.tau, reference, deviation: 0.5 * (hi - lo) })
     }
 
     /// What the certificate covers of the delay, in words.
@@ -224,6 +187,7 @@ impl EnvelopeRequest {
             (None, None) => (None, "none stated: the thrust is bounded but not checked against a limit".to_string()),
         };
         let heading = HeadingLoop { kp: scenario.heading.kp, kd: scenario.heading.kd, ki: scenario.heading.ki };
+        let (current_max, current_rate_max) = scenario.current_bounds();
         let heading_initial = scenario.initial.iter().map(|v| [wrap(v.eta[2] - scenario.heading.psi), v.yaw_rate]).collect();
         let problem = EnvelopeProblem {
             axes: [axes[0].clone(), axes[1].clone()],
@@ -231,8 +195,8 @@ impl EnvelopeRequest {
             decay_scale: adaptive.decay_scale(),
             target_speed,
             model: CoefficientBox { model: scenario.nominal.clone(), bound: scenario.uncertainty.clone() },
-            current_max: scenario.current_bounds().0,
-            current_rate_max: scenario.current_bounds().1,
+            current_max,
+            current_rate_max,
             heading,
             heading_initial,
             thrust,
@@ -241,8 +205,8 @@ impl EnvelopeRequest {
         };
         let assumptions = Assumptions {
             uncertainty: scenario.uncertainty.clone(),
-            current_max: scenario.current_bounds().0,
-            current_rate_max: scenario.current_bounds().1,
+            current_max,
+            current_rate_max,
             thrust_limit: thrust,
             thrust_source,
             target: adaptive.axes.iter().map(|(t, _)| t.clone()).collect(),

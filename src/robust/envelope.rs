@@ -331,27 +331,43 @@ fn least_of(sets: &[AxisBound], value: impl Fn(&AxisBound) -> f64) -> f64 {
 /// The commanded-acceleration outputs of one axis: for every vehicle and every vertex of φ's
 /// box, `φᵀŵ_i` plus the feedback row of `ė_v,i` (as [`axis_peaks`] bounds them).
 fn accel_outputs(ax: &EnvelopeAxis) -> Vec<Vec<f64>> {
+    (0..ax.axis.n).flat_map(|i| accel_rows(ax, &ax.basis, i)).collect()
+}
+
+/// The linear outputs of `u_i = φᵀŵ_i + (feedback row of ė_v,i at φ = 0) x + Σ_r B_d[n+i, r]
+/// y_r(t − τ)` outside the delayed term, one per vertex of `basis`: every column of the row
+/// outside Ŵ (E_p, E_v and, with integral action, `−K_i z_i`), and Ŵ's through φ. Their peak is
+/// at a vertex, as the output is affine in φ.
+fn accel_rows(ax: &EnvelopeAxis, basis: &BasisBox, i: usize) -> Vec<Vec<f64>> {
     let a = &ax.axis;
     let (n, m, nx) = (a.n, a.m, a.dim());
-    let mut out = Vec::new();
-    for i in 0..n {
-        for phi in ax.basis.vertices() {
+    basis
+        .vertices()
+        .into_iter()
+        .map(|phi| {
             let mut g: Vec<f64> = (0..nx).map(|j| a.a.constant[(n + i, j)]).collect();
             for (k, p) in phi.iter().enumerate() {
                 g[2 * n + i * m + k] = *p;
             }
-            out.push(g);
-        }
-    }
-    out
+            g
+        })
+        .collect()
+}
+
+/// The delayed outputs `y_r` that `u_i` reads, with their weights `|B_d[n+i, r]| > 0`.
+fn delayed_rows(ax: &EnvelopeAxis, i: usize) -> Vec<(f64, Vec<f64>)> {
+    let a = &ax.axis;
+    let (n, nx) = (a.n, a.dim());
+    (0..a.c.nrows())
+        .map(|r| (a.bd.constant[(n + i, r)].abs(), r))
+        .filter(|(weight, _)| *weight > 0.0)
+        .map(|(weight, r)| (weight, (0..nx).map(|j| a.c[(r, j)]).collect()))
+        .collect()
 }
 
 /// `sup` of every output on the sets.
 fn axis_peaks(ax: &EnvelopeAxis, free: &[TransientBound], sets: &ForcedSets) -> Option<AxisPeaks> {
-    let a = &ax.axis;
-    let (n, m, nx) = (a.n, a.m, a.dim());
-    let a0 = &a.a.constant;
-    let bd0 = &a.bd.constant;
+    let (n, nx) = (ax.axis.n, ax.axis.dim());
     let both = |g: &[f64]| -> Option<Peaks> {
         Some([
             if free.is_empty() { Some(0.0) } else { free.iter().filter_map(|f| f.peak(g)).reduce(f64::min) }?,
@@ -371,28 +387,16 @@ fn axis_peaks(ax: &EnvelopeAxis, free: &[TransientBound], sets: &ForcedSets) -> 
     for i in 0..n {
         out.position.push(both(&unit(nx, i))?);
         out.velocity.push(both(&unit(nx, n + i))?);
-        // u_i = φᵀŵ_i + (feedback row of ė_v,i at φ = 0) x + Σ_r B_d[n+i, r] y_r(t − τ): the
-        // first two are one linear output for each φ, largest at a vertex of the box (convex in φ).
+        // The commanded acceleration u_i (`accel_rows`, `delayed_rows`).
         let mut u: Peaks = [0.0; 4];
-        for phi in ax.basis.vertices() {
-            let mut g = vec![0.0; nx];
-            // Every column of the row outside Ŵ (Ŵ enters through φ): E_p, E_v and, with
-            // integral action, `−K_i z_i`.
-            g.copy_from_slice(&(0..nx).map(|j| a0[(n + i, j)]).collect::<Vec<_>>());
-            for (k, p) in phi.iter().enumerate() {
-                g[2 * n + i * m + k] = *p;
-            }
+        for g in accel_rows(ax, &ax.basis, i) {
             let v = both(&g)?;
             u = std::array::from_fn(|k| u[k].max(v[k]));
         }
         // The delayed output read is `y(t − h) + j`: its peak, and `|j_r| ≤ J̄` (unit on peak₃).
-        for r in 0..a.c.nrows() {
-            let weight = bd0[(n + i, r)].abs();
-            if weight > 0.0 {
-                let row: Vec<f64> = (0..nx).map(|j| a.c[(r, j)]).collect();
-                let y = both(&row)?;
-                u = std::array::from_fn(|k| u[k] + weight * (y[k] + if k == 3 { 1.0 } else { 0.0 }));
-            }
+        for (weight, row) in delayed_rows(ax, i) {
+            let y = both(&row)?;
+            u = std::array::from_fn(|k| u[k] + weight * (y[k] + if k == 3 { 1.0 } else { 0.0 }));
         }
         out.accel.push(u);
         out.ultimate_accel.push([0.0, u[1], u[2], u[3]]);
@@ -942,23 +946,12 @@ impl EnvelopeProblem {
 /// `sup |u_i|` on one axis of the commanded acceleration `u_i = φᵀŵ_i + (feedback row) x +
 /// Σ_r B_d[n+i, r] y_r(t − τ)` (as [`axis_peaks`]), with `peak` the set's peak of a linear output.
 fn commanded_accel_peak(ax: &EnvelopeAxis, basis: &BasisBox, i: usize, peak: impl Fn(&[f64]) -> Option<f64>) -> Option<f64> {
-    let a = &ax.axis;
-    let (n, m, nx) = (a.n, a.m, a.dim());
-    let (a0, bd0) = (&a.a.constant, &a.bd.constant);
     let mut u = 0.0f64;
-    for phi in basis.vertices() {
-        let mut g: Vec<f64> = (0..nx).map(|j| a0[(n + i, j)]).collect();
-        for (k, p) in phi.iter().enumerate() {
-            g[2 * n + i * m + k] = *p;
-        }
+    for g in accel_rows(ax, basis, i) {
         u = u.max(peak(&g)?);
     }
-    for r in 0..a.c.nrows() {
-        let weight = bd0[(n + i, r)].abs();
-        if weight > 0.0 {
-            let row: Vec<f64> = (0..nx).map(|j| a.c[(r, j)]).collect();
-            u += weight * peak(&row)?;
-        }
+    for (weight, row) in delayed_rows(ax, i) {
+        u += weight * peak(&row)?;
     }
     Some(u)
 }

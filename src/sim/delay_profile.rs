@@ -195,15 +195,34 @@ fn read_csv(path: &Path) -> Result<Vec<(f64, f64)>, SimError> {
     Ok(points)
 }
 
+/// The kinds of delay profile, as a scenario's `delay.kind` names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DelayKind {
+    /// One constant delay.
+    Constant,
+    /// Sampled packets, delayed, some lost.
+    Sampled,
+    /// Piecewise linear between random targets.
+    Random,
+    /// Switching among given values.
+    Switching,
+    /// Read from a CSV file.
+    Csv,
+}
+
+crate::report::named_kinds! {
+    DelayKind { Constant => "constant", Sampled => "sampled", Random => "random", Switching => "switching", Csv => "csv" }
+}
+
 impl DelayProfile {
-    /// The kind's name as in the file.
-    pub fn kind(&self) -> &'static str {
+    /// The profile's kind (its name as in the file: `kind().name()`).
+    pub fn kind(&self) -> DelayKind {
         match self {
-            DelayProfile::Constant { .. } => "constant",
-            DelayProfile::Sampled { .. } => "sampled",
-            DelayProfile::Random { .. } => "random",
-            DelayProfile::Switching { .. } => "switching",
-            DelayProfile::Csv { .. } => "csv",
+            DelayProfile::Constant { .. } => DelayKind::Constant,
+            DelayProfile::Sampled { .. } => DelayKind::Sampled,
+            DelayProfile::Random { .. } => DelayKind::Random,
+            DelayProfile::Switching { .. } => DelayKind::Switching,
+            DelayProfile::Csv { .. } => DelayKind::Csv,
         }
     }
 

@@ -33,7 +33,7 @@ pub(crate) mod topology;
 pub(crate) mod vehicle;
 
 pub use current::RotaryCurrent;
-pub use delay_profile::{DelayProfile, DelayRealization, DelayReport, PacketCounts, RealizedDelay, Side};
+pub use delay_profile::{DelayKind, DelayProfile, DelayRealization, DelayReport, PacketCounts, RealizedDelay, Side};
 
 pub use engine::{check_step, simulate_with_progress, Run, Trajectory};
 pub(crate) use linear_dde::simulate_observed_dde;

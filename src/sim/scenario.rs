@@ -368,6 +368,11 @@ const MAX_CURRENT: f64 = 10.0;
 /// `rotary_current`'s `2π a / T`): a current reaching 10 m/s in a second is no ocean current.
 const MAX_CURRENT_RATE: f64 = 10.0;
 
+/// The fewest integration steps per turn of a `rotary_current` (its `period` over `dt`): the
+/// fixed-step integrator (RK4) reads the current at its stage times, and a turn in fewer steps
+/// is resolved too coarsely for the recorded run to be the turning current's.
+const MIN_STEPS_PER_TURN: f64 = 20.0;
+
 /// A stated bound on the current (`current_max`, `current_rate_max`): at least what the
 /// simulated current reaches (`simulated`, its default), at most `cap`.
 fn stated_bound(name: &str, unit: &str, given: Option<f64>, simulated: f64, cap: f64) -> Result<f64, SimError> {
@@ -708,11 +713,25 @@ impl Scenario {
         }
         if let Some(rotary) = &self.rotary_current {
             rotary.validate()?;
+            if rotary.period < MIN_STEPS_PER_TURN * self.dt {
+                return Err(bad(format!(
+                    "`rotary_current.period` = {} s must be at least {MIN_STEPS_PER_TURN} steps of `dt` = {} s: the fixed-step integrator resolves a turn in no fewer steps, and a faster turn would be integrated inaccurately without a warning",
+                    crate::report::number(rotary.period),
+                    crate::report::number(self.dt)
+                )));
+            }
         }
         // The stated bounds against their caps only: a scenario built in code may state less than
         // it simulates, and the certificate then covers the larger (`Scenario::current_bounds`).
         stated_bound("current_max", "m/s", Some(self.current_max), 0.0, MAX_CURRENT)?;
         stated_bound("current_rate_max", "m/s²", Some(self.current_rate_max), 0.0, MAX_CURRENT_RATE)?;
+        let (speed, rate) = self.current_bounds();
+        if speed == 0.0 && rate > 0.0 {
+            return Err(bad(format!(
+                "`current_rate_max` = {} m/s² with no current (`current_max` = 0): a current bounded by 0 m/s cannot change; state `current_max`, or leave `current_rate_max` out",
+                crate::report::number(rate)
+            )));
+        }
         finite_pos("verdict.position", self.thresholds.position)?;
         finite_pos("verdict.velocity", self.thresholds.velocity)?;
         finite_pos("verdict.growth", self.thresholds.growth)?;

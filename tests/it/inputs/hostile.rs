@@ -64,10 +64,11 @@ fn an_absurd_current_is_refused_by_name() {
 }
 
 /// A rotary current is refused by the field at fault: an amplitude or period that is not
-/// positive, a current faster than the stated bounds, or a stated rate below the simulated one.
+/// positive, a current faster than the stated bounds, a stated rate below the simulated one, a
+/// turn too fast for the integrator's step, or a rate bound on a current bounded by 0 m/s.
 #[test]
 fn a_bad_rotary_current_is_refused_by_name() {
-    let cases: [(&str, serde_json::Value, &[&str]); 5] = [
+    let cases: [(&str, serde_json::Value, &[&str]); 7] = [
         ("amplitude", serde_json::json!({"rotary_current": {"amplitude": -0.1, "period": 60}}), &["rotary_current.amplitude", "> 0"]),
         ("period", serde_json::json!({"rotary_current": {"amplitude": 0.1, "period": 0}}), &["rotary_current.period", "> 0"]),
         ("unknown", serde_json::json!({"rotary_current": {"amplitude": 0.1, "period": 60, "speed": 1}}), &["unknown field", "speed"]),
@@ -81,6 +82,12 @@ fn a_bad_rotary_current_is_refused_by_name() {
             serde_json::json!({"rotary_current": {"amplitude": 0.1, "period": 60}, "current_rate_max": 0.001}),
             &["current_rate_max", "0.0104"],
         ),
+        (
+            "aliased",
+            serde_json::json!({"rotary_current": {"amplitude": 0.001, "period": 0.01}}),
+            &["rotary_current.period", "steps of `dt`"],
+        ),
+        ("still", serde_json::json!({"current_rate_max": 0.01}), &["current_rate_max", "no current"]),
     ];
     for (tag, patch, words) in cases {
         let scenario = ScenarioCopy::new(&format!("rotary-{tag}"), |s| {
