@@ -5,6 +5,7 @@
 //! cargo run --release --example scale_table                 # the whole table (minutes)
 //! cargo run --release --example scale_table -- --sizes 3,50 --limit 60
 //! cargo run --release --example scale_table -- --write-graphs   # examples/graphs/fleets/fleet-{50,200}.json
+//! cargo run --release --example scale_table -- --sweep 1000      # the exact sweep's counts, 3 runs
 //! ```
 //!
 //! Each (n, method) runs in a child process of this binary (`--one N METHOD`), so its peak
@@ -152,11 +153,39 @@ fn write_graphs() {
     }
 }
 
+/// The exact margin's sweep on one fleet, three runs: the median seconds, and what the sweep
+/// evaluated (eigenvalue problems, split cells, crossings).
+fn sweep(n: usize) {
+    let graph = fleet(n);
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..3 {
+        let t0 = Instant::now();
+        last = Some(uuvlmi::tracking_exact_margin(&graph, 1.5, 3.0).expect("the exact margin"));
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    let r = last.expect("three runs");
+    println!(
+        "n = {n}: median {:.3} s (runs {:?}); margin {:.9} s; {} eigenvalue problems, {} split cells, {} crossings",
+        times[1],
+        times,
+        r.max_tau().unwrap_or(f64::NAN),
+        r.sweep.evaluations,
+        r.sweep.split_cells,
+        r.crossings.len()
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.first().map(String::as_str) == Some("--one") {
         let n = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(3);
         one(n, args.get(2).map_or("exact", String::as_str));
+        return;
+    }
+    if args.first().map(String::as_str) == Some("--sweep") {
+        sweep(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000));
         return;
     }
     if args.iter().any(|a| a == "--write-graphs") {

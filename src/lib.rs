@@ -66,6 +66,7 @@ pub use delay::{
     tracking_sensitivity, windows_text, CharacteristicRoot, Crossing, CrossingCheck, CrossingDirection, DecayRate, DelayError, DelayMargin,
     DelayMarginReport, DelaySystem, ExclusionVerdict, Io, L2Gain, MarginKind, MaxZeroExclusion, RegionPoint, StabilityWindow, SweepStats,
     TriedDelay, ZeroExclusion, ZeroExclusionCertificate, ZeroExclusionSettings, DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED, ROOT_RESIDUAL,
+    ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED,
 };
 
 // The real vehicle: model error, current and thrust limits inside an operating envelope.

@@ -65,7 +65,8 @@ impl Method {
     /// Why this method refuses `graph` up front (its size limit, with the reason), or `None`.
     pub fn size_limit_error(self, graph: &Graph) -> Option<String> {
         match self {
-            Method::Exact | Method::ZeroExclusion => crate::delay::exact_margin_size_check(graph).err().map(|e| e.to_string()),
+            Method::Exact => crate::delay::exact_margin_size_check(graph).err().map(|e| e.to_string()),
+            Method::ZeroExclusion => crate::delay::zero_exclusion_size_check(graph).err().map(|e| e.to_string()),
             Method::Theorem2 => theorem2::size_check(graph).err().map(|e| e.to_string()),
             Method::BesselLegendre | Method::Adaptive | Method::Envelope => {
                 let n = graph.n();
@@ -697,8 +698,10 @@ pub(crate) const ZERO_EXCLUSION_COVERS: &str = "the nominal tracking loop (W~ = 
 /// The zero-exclusion row: the largest fraction of the exact margin (or the cap) it proves.
 fn zero_exclusion_row(graph: &Graph, gains: &Gains, exact: Option<f64>, out: &mut Bounds) -> Result<BoundRow, AppError> {
     let started = std::time::Instant::now();
+    // Its own size limit first: the upper bracket (the exact margin) costs seconds at this size.
+    let problem = crate::delay::ZeroExclusion::new(graph, gains.kp, gains.kv)?;
     let (upper, source) = nominal_upper(graph, gains, exact)?;
-    let search = crate::delay::ZeroExclusion::new(graph, gains.kp, gains.kv)?.max_delay(upper, &Default::default())?;
+    let search = problem.max_delay(upper, &Default::default())?;
     let seconds = started.elapsed().as_secs_f64();
     let top = search.tau;
     let c = &search.certificate;

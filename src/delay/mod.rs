@@ -41,8 +41,10 @@ pub(crate) use tracking::exact_margin_size_check;
 pub use tracking::{
     tracking_delay_system, tracking_exact_margin, tracking_exact_margin_checked, CrossingCheck, DENSE_CHECK_MAX_N, MAX_UNEQUAL_INFORMED,
 };
+pub(crate) use zero_exclusion::zero_exclusion_size_check;
 pub use zero_exclusion::{
     ExclusionVerdict, MaxZeroExclusion, RegionPoint, TriedDelay, ZeroExclusion, ZeroExclusionCertificate, ZeroExclusionSettings,
+    ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED,
 };
 
 /// Why a delay system or a margin computation was rejected.
@@ -222,9 +224,8 @@ pub enum DelayError {
     #[error("spectral discretization needs at least 2 Chebyshev nodes, got {0}")]
     TooFewNodes(usize),
     #[error(
-        "{informed} of the {n} vehicles are informed with unequal weights, above the limit {limit}: every \
-         frequency of the sweep then costs a {informed}x{informed} complex eigenvalue problem (measured: 100 informed took \
-         11 s, 300 did not finish in 120 s); give fewer vehicles a nonzero weight, or every vehicle the same one"
+        "{informed} of the {n} vehicles are informed with unequal weights, above the limit {limit}: {cost}; give fewer \
+         vehicles a nonzero weight, or every vehicle the same one"
     )]
     /// Too many vehicles are informed of the target with unequal weights for the n×n reduction.
     TooManyInformed {
@@ -234,6 +235,8 @@ pub enum DelayError {
         n: usize,
         /// The largest informed count accepted with unequal weights.
         limit: usize,
+        /// What the limit stands for: the method's cost, measured.
+        cost: &'static str,
     },
     /// The pinning is too weak beside the graph's other weights for the slow mode to be resolved.
     #[error(

@@ -14,10 +14,15 @@
 //! up, so no accuracy is lost there.
 //!
 //! Frequency bound: `ω² v = c (L + zB) v` with `|z| = 1`, `‖v‖ = 1` gives `ω² ≤ |c| ρ`,
-//! `ρ = λ_max(L) + max b_i`, so `ω² ≤ (Kv²ρ² + √(Kv⁴ρ⁴ + 4Kp²ρ²))/2`.
+//! `ρ ≥ λ_max(L) + max b_i`, so `ω² ≤ (Kv²ρ² + √(Kv⁴ρ⁴ + 4Kp²ρ²))/2`. With every vehicle informed
+//! with one weight ρ is that sum; otherwise `λ_max(H) + max b_i` (H = L + B ⪰ L), which spares an
+//! n×n eigenvalue problem (seconds at n = 2000).
+//!
+//! Cost per frequency at m informed vehicles: the Schur complement's `P diag(d) Pᵀ`, two real
+//! products of m²(n − m) each, and the m×m complex eigenvalue problem.
 
-use faer::c64;
-use faer::Mat;
+use faer::linalg::matmul::matmul;
+use faer::{c64, Accum, Mat, Par};
 use nalgebra::DMatrix;
 
 use super::exact::{analyze, slowest_root, MuProblem, RootsAtZero, CROSSING_RESIDUAL_TOL};
@@ -54,12 +59,17 @@ pub fn tracking_delay_system(graph: &Graph, kp: f64, kv: f64) -> Result<DelaySys
 }
 
 /// Most informed vehicles the sweep accepts when their weights differ (or not every vehicle is
-/// informed): every frequency then costs an m×m complex eigenvalue problem and an m×m×(n−m)
-/// Schur complement (m informed vehicles), and a sweep takes about a thousand frequencies.
-/// Measured (2 shared cores, release): m = n = 100 took 11 s; m = n = 300 did not finish in 120 s.
-/// With a few informed vehicles n = 2000 takes seconds; with every vehicle informed with one weight
-/// the closed form per mode has no such limit.
-pub const MAX_UNEQUAL_INFORMED: usize = 100;
+/// informed): every frequency then costs an m×m complex eigenvalue problem and the Schur
+/// complement's two m×m×(n−m) products (m informed vehicles), and a sweep takes about 500
+/// frequencies. Measured (release, 2 cores shared with other work, load average 6–7): n = 1000
+/// with m = 100 in 3.3 s, n = 2000 with m = 200 in 27 s, of which about 40 ms a frequency is the
+/// eigenvalue problem (it grows as m³). With every vehicle informed with one weight the closed
+/// form per mode has no such limit.
+pub const MAX_UNEQUAL_INFORMED: usize = 200;
+
+/// The cost behind [`MAX_UNEQUAL_INFORMED`], as the refusal states it.
+const EXACT_COST: &str = "every frequency of the exact sweep costs an m×m complex eigenvalue problem, m informed (measured: n = 2000 \
+     with m = 200 took 27 s on 2 shared cores, and the eigenvalue problem grows as m³)";
 
 /// Smallest `λ_min(H)/λ_max(H)` (`H = L + B`) the exact analysis accepts. The slow mode crosses
 /// the axis near `√(Kp λ_min(H))`, where the crossing's phase is computed to about `ε·cond(H)`, and
@@ -80,7 +90,7 @@ pub(super) struct TrackingProblem {
     /// `V`, the orthonormal eigenvectors of `L_UU = V Λ' Vᵀ` (for the witness vector).
     v_uu: Mat<f64>,
     /// `P = L_IU V`, m×(n−m).
-    pub(super) p: DMatrix<f64>,
+    pub(super) p: Mat<f64>,
     informed: Vec<usize>,
     uninformed: Vec<usize>,
     /// `b_i^{−1/2}` of the informed vehicles.
@@ -123,7 +133,7 @@ pub(crate) fn exact_margin_size_check(graph: &Graph) -> Result<bool, DelayError>
     let informed = b.iter().filter(|&&v| v > 0.0).count();
     let uniform = informed == graph.n() && b.max() == b.min();
     if !uniform && informed > MAX_UNEQUAL_INFORMED {
-        return Err(DelayError::TooManyInformed { informed, n: graph.n(), limit: MAX_UNEQUAL_INFORMED });
+        return Err(DelayError::TooManyInformed { informed, n: graph.n(), limit: MAX_UNEQUAL_INFORMED, cost: EXACT_COST });
     }
     Ok(uniform)
 }
@@ -138,13 +148,28 @@ impl TrackingProblem {
         let uninformed: Vec<usize> = (0..n).filter(|&i| b[i] == 0.0).collect();
         let uniform = exact_margin_size_check(graph)?;
         let sub = |rows: &[usize], cols: &[usize]| DMatrix::from_fn(rows.len(), cols.len(), |r, k| l[(rows[r], cols[k])]);
-        let (lambda_uu, v_uu) = symmetric_eigen(&sub(&uninformed, &uninformed), true)?;
-        let v_uu = v_uu.expect("eigenvectors requested");
+        // The two decompositions side by side (at n = 2000 each takes seconds). With every vehicle
+        // informed with one weight b, spec(H) = spec(L) + b; otherwise only H's is needed (`rho`).
+        let l_uu = sub(&uninformed, &uninformed);
+        let (uu, spectrum) = rayon::join(
+            || symmetric_eigen(&l_uu, true),
+            || if uniform { symmetric_eigen(&l, false) } else { symmetric_eigen(&graph.h(), false) },
+        );
+        let ((lambda_uu, v_uu), (spectrum, _)) = (uu?, spectrum?);
+        let v_uu = v_uu.ok_or_else(|| DelayError::Eigen("eigenvectors of L_UU were not returned".into()))?;
+        let (l_eigenvalues, h_eigenvalues) = if uniform {
+            let h = spectrum.iter().map(|l| l + b[0]).collect();
+            (Some(spectrum), h)
+        } else {
+            (None, spectrum)
+        };
         let l_iu = sub(&informed, &uninformed);
-        let p = DMatrix::from_fn(informed.len(), uninformed.len(), |r, k| (0..uninformed.len()).map(|q| l_iu[(r, q)] * v_uu[(q, k)]).sum());
-        let (l_eigenvalues, _) = symmetric_eigen(&l, false)?;
-        let (h_eigenvalues, _) = symmetric_eigen(&graph.h(), false)?;
-        let rho = l_eigenvalues.last().copied().unwrap_or(0.0) + b.max();
+        let l_iu = Mat::from_fn(l_iu.nrows(), l_iu.ncols(), |r, q| l_iu[(r, q)]);
+        let mut p = Mat::zeros(informed.len(), uninformed.len());
+        matmul(p.as_mut(), Accum::Replace, l_iu.as_ref(), v_uu.as_ref(), 1.0, Par::Seq);
+        // ρ ≥ ‖L‖₂ + max b_i: λ_max(L) when it is computed, else λ_max(H) ≥ λ_max(L) (B ⪰ 0).
+        let top = l_eigenvalues.as_ref().unwrap_or(&h_eigenvalues).last().copied().unwrap_or(0.0);
+        let rho = top + b.max();
         let (kv2r2, kp2r2) = (kv * kv * rho * rho, kp * kp * rho * rho);
         let omega_max = ((kv2r2 + (kv2r2 * kv2r2 + 4.0 * kp2r2).sqrt()) / 2.0).sqrt();
         // The slow mode s ≈ ±j√(Kp λ_min(H)) crosses the axis near that frequency; with λ_min(H)
@@ -170,7 +195,7 @@ impl TrackingProblem {
             h_range: (h_eigenvalues[0], h_eigenvalues[n - 1]),
             omega_max,
             n,
-            uniform: uniform.then(|| (b[0], l_eigenvalues)),
+            uniform: l_eigenvalues.map(|l| (b[0], l)),
             laplacian_entries,
             pinning: b.iter().copied().collect(),
             norm_sum: rho,
@@ -183,15 +208,35 @@ impl TrackingProblem {
     fn schur_complement(&self, omega: f64) -> Mat<c64> {
         let c = c64::new(self.kp, self.kv * omega);
         let w2 = omega * omega;
-        let m = self.l_ii.nrows();
-        let c2_inv_d: Vec<c64> = self.lambda_uu.iter().map(|&l| c * c / (c * l - w2)).collect();
-        Mat::from_fn(m, m, |r, q| {
-            let mut s = c * self.l_ii[(r, q)] - if r == q { w2 } else { 0.0 };
-            for (k, &d) in c2_inv_d.iter().enumerate() {
-                s -= d * (self.p[(r, k)] * self.p[(q, k)]);
+        let weights: Vec<c64> = self.lambda_uu.iter().map(|&l| c * c / (c * l - w2)).collect();
+        let mut s = self.coupling(&weights);
+        for r in 0..s.nrows() {
+            for q in 0..s.ncols() {
+                s[(r, q)] = c * self.l_ii[(r, q)] - if r == q { w2 } else { 0.0 } - s[(r, q)];
             }
-            s
-        })
+        }
+        s
+    }
+
+    /// `P diag(d) Pᵀ` (m×m) for complex weights `d`, one per uninformed mode: two real products
+    /// (the real and imaginary parts of `d`), each `P D Pᵀ` by faer's blocked matrix product,
+    /// sequential like every kernel here. This is the cost of a frequency at many informed
+    /// vehicles (m²(n − m) per part).
+    pub(super) fn coupling(&self, d: &[c64]) -> Mat<c64> {
+        let (m, u) = (self.p.nrows(), self.p.ncols());
+        let mut parts = [Mat::<f64>::zeros(m, m), Mat::<f64>::zeros(m, m)];
+        let mut scaled = Mat::<f64>::zeros(m, u);
+        for (k, part) in parts.iter_mut().enumerate() {
+            let weight = |j: usize| if k == 0 { d[j].re } else { d[j].im };
+            for j in 0..u {
+                let w = weight(j);
+                for r in 0..m {
+                    scaled[(r, j)] = self.p[(r, j)] * w;
+                }
+            }
+            matmul(part.as_mut(), Accum::Replace, scaled.as_ref(), self.p.transpose(), 1.0, Par::Seq);
+        }
+        Mat::from_fn(m, m, |r, q| c64::new(parts[0][(r, q)], parts[1][(r, q)]))
     }
 
     /// The vector the reduction predicts in the null space of `M = X + czB` at a crossing:
@@ -356,4 +401,31 @@ pub fn tracking_exact_margin(graph: &Graph, kp: f64, kv: f64) -> Result<DelayMar
 /// second route of the tests).
 pub fn tracking_exact_margin_checked(graph: &Graph, kp: f64, kv: f64, check: CrossingCheck) -> Result<DelayMarginReport, DelayError> {
     analyze(&TrackingProblem::new(graph, kp, kv, check)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `coupling` (two blocked real products) against the sum it stands for,
+    /// `Σ_k d_k p_k p_kᵀ`, on a graph with unequal informed weights.
+    #[test]
+    fn the_coupling_is_the_weighted_sum_of_the_outer_products() {
+        let n: usize = 12;
+        let adjacency: Vec<Vec<f64>> =
+            (0..n).map(|i| (0..n).map(|j| if i != j && (i + 2 * j) % 5 < 2 || i.abs_diff(j) == 1 { 1.0 } else { 0.0 }).collect()).collect();
+        let adjacency: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| adjacency[i][j].max(adjacency[j][i])).collect()).collect();
+        let informed: Vec<f64> = (0..n).map(|i| if i % 3 == 0 { 0.5 + 0.1 * i as f64 } else { 0.0 }).collect();
+        let graph = Graph::new(adjacency, informed).unwrap();
+        let problem = TrackingProblem::new(&graph, 1.5, 3.0, CrossingCheck::Witness).unwrap();
+        let (m, u) = (problem.p.nrows(), problem.p.ncols());
+        let d: Vec<c64> = (0..u).map(|k| c64::new(1.0 / (1.0 + k as f64), (k as f64 - 3.5) * 0.3)).collect();
+        let fast = problem.coupling(&d);
+        for r in 0..m {
+            for q in 0..m {
+                let sum: c64 = (0..u).map(|k| d[k] * (problem.p[(r, k)] * problem.p[(q, k)])).sum();
+                assert!((fast[(r, q)] - sum).norm() <= 1e-12 * (1.0 + sum.norm()), "({r}, {q}): {:?} vs {sum:?}", fast[(r, q)]);
+            }
+        }
+    }
 }

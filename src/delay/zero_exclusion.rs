@@ -193,17 +193,34 @@ enum ZMatrix {
     Normal(Vec<c64>),
 }
 
+/// Most informed vehicles with unequal weights zero exclusion accepts: below the exact margin's
+/// [`super::MAX_UNEQUAL_INFORMED`], since its search evaluates an m×m complex SVD tens of
+/// thousands of times (docs/scale.md: 125 s at n = 1000 with m = 100).
+pub const ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED: usize = 100;
+
+/// Refuses, before any decomposition, a graph beyond [`ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED`]
+/// (and beyond the exact analysis's own limit).
+pub(crate) fn zero_exclusion_size_check(graph: &Graph) -> Result<(), DelayError> {
+    let uniform = super::exact_margin_size_check(graph)?;
+    let informed = graph.informed().iter().filter(|&&v| v > 0.0).count();
+    if !uniform && informed > ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED {
+        let cost = "the zero-exclusion certificate's search costs tens of thousands of m×m complex SVDs, m informed (measured: n = 1000 \
+             with m = 100 took 125 s on 2 shared cores); the exact margin (`--methods exact`) accepts up to 200";
+        return Err(DelayError::TooManyInformed { informed, n: graph.n(), limit: ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED, cost });
+    }
+    Ok(())
+}
+
 impl ZeroExclusion {
-    /// The reduction of `graph`'s loop at gains (Kp, Kv) (the exact analysis's, with its size
-    /// limit [`super::MAX_UNEQUAL_INFORMED`]).
+    /// The reduction of `graph`'s loop at gains (Kp, Kv) (the exact analysis's), refused above
+    /// [`ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED`] informed vehicles with unequal weights.
     pub fn new(graph: &Graph, kp: f64, kv: f64) -> Result<Self, DelayError> {
+        zero_exclusion_size_check(graph)?;
         let problem = TrackingProblem::new(graph, kp, kv, CrossingCheck::Witness)?;
         let beta = problem.inv_sqrt_b.iter().map(|s| s * s).fold(0.0, f64::max);
         let m = problem.l_ii.nrows();
-        let gram = nalgebra::DMatrix::from_fn(m, m, |r, q| {
-            let dot: f64 = (0..problem.p.ncols()).map(|k| problem.p[(r, k)] * problem.p[(q, k)]).sum();
-            dot * problem.inv_sqrt_b[r] * problem.inv_sqrt_b[q]
-        });
+        let ppt = problem.coupling(&vec![c64::new(1.0, 0.0); problem.p.ncols()]);
+        let gram = nalgebra::DMatrix::from_fn(m, m, |r, q| ppt[(r, q)].re * problem.inv_sqrt_b[r] * problem.inv_sqrt_b[q]);
         let (gram_eigenvalues, _) = symmetric_eigen(&gram, false)?;
         // An upper bound with the eigensolver's relative error covered.
         let coupling = gram_eigenvalues.last().copied().unwrap_or(0.0).max(0.0) * (1.0 + 1e-10) + f64::MIN_POSITIVE;
@@ -232,11 +249,9 @@ impl ZeroExclusion {
         }
         let m = p.l_ii.nrows();
         let inv_d: Vec<c64> = p.lambda_uu.iter().map(|&l| (c64::new(l, 0.0) - f).inv()).collect();
+        let coupling = p.coupling(&inv_d);
         ZMatrix::Dense(Mat::from_fn(m, m, |r, q| {
-            let mut s = c64::new(p.l_ii[(r, q)], 0.0) - if r == q { f } else { c64::new(0.0, 0.0) };
-            for (k, &d) in inv_d.iter().enumerate() {
-                s -= d * (p.p[(r, k)] * p.p[(q, k)]);
-            }
+            let s = c64::new(p.l_ii[(r, q)], 0.0) - if r == q { f } else { c64::new(0.0, 0.0) } - coupling[(r, q)];
             -s * (p.inv_sqrt_b[r] * p.inv_sqrt_b[q])
         }))
     }

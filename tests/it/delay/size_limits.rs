@@ -74,6 +74,14 @@ fn library_refuses_beyond_the_limits() {
         matches!(e, DelayError::TooManyInformed { informed, limit, .. } if informed == MAX_UNEQUAL_INFORMED + 1 && limit == MAX_UNEQUAL_INFORMED),
         "{e}"
     );
+    // Zero exclusion stops earlier than the exact margin: above its own limit it is refused by
+    // name, while the exact margin still takes the graph.
+    let between: Vec<f64> = (0..=uuvlmi::ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED).map(|i| 1.0 + (i % 2) as f64).collect();
+    let between = Graph::from_json_str(&path_json(&between)).unwrap();
+    let Err(e) = uuvlmi::ZeroExclusion::new(&between, 1.5, 3.0) else { panic!("zero exclusion accepted 101 unequal informed weights") };
+    assert!(matches!(e, DelayError::TooManyInformed { limit, .. } if limit == uuvlmi::ZERO_EXCLUSION_MAX_UNEQUAL_INFORMED), "{e}");
+    assert!(uuvlmi::app::margin::Method::Exact.size_limit_error(&between).is_none());
+    assert!(uuvlmi::app::margin::Method::ZeroExclusion.size_limit_error(&between).is_some_and(|r| r.contains("--methods exact")));
     // The same size with one weight for everyone is the closed form per mode: no limit.
     let uniform = Graph::from_json_str(&path_json(&vec![2.0; MAX_UNEQUAL_INFORMED + 1])).unwrap();
     assert!(tracking_exact_margin(&uniform, 1.5, 3.0).unwrap().max_tau().is_some());
