@@ -14,16 +14,33 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs, unreachable_pub)]
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-use uuvlmi::app::campaign::{self as campaigns, CampaignRequest, CampaignRow, CampaignSpec, JobStatus};
-use uuvlmi::MarginKind;
-use uuvlmi::{app::margin::{margin as delay_bounds, MarginRequest}, app::check::{check as check_gains, CheckRequest}, app::delay_system::{delay_system as delay_system_margin, DelaySystemRequest}, app::design::{DesignObjective, DesignOptions, DesignRequest}, app::design_job::DesignJob, app::monte_carlo::{self, MonteCarloRequest, MAX_RUNS}, app::performance::{performance as tracking_performance, PerformanceRequest}, app::sdp::{sdp as solve_sdp, SdpRequest}, app::simulate::{simulate as simulate_scenario, write_outputs, SimulateRequest}, app::switching::{switching, SwitchingRequest, DEFAULT_SET_ORDER}, app::switching_design::{switching_design as design_set, SwitchingDesignRequest}, app::system_performance::{system_performance as generic_performance, SystemPerformanceRequest}, app::time_varying::{parse_mu, SamplingSpec, VariationSpec}, app::AppError, DelaySystem, Gains, Graph};
+use uuvlmi::app::campaign::{self as campaigns, CampaignRequest, CampaignRow, CampaignSpec, CampaignValue};
+use uuvlmi::{
+    app::check::{check as check_gains, CheckRequest},
+    app::delay_system::{delay_system as delay_system_margin, DelaySystemRequest},
+    app::design::{DesignObjective, DesignOptions, DesignRequest},
+    app::design_job::DesignJob,
+    app::margin::{margin as delay_bounds, MarginRequest},
+    app::monte_carlo::{self, MonteCarloRequest, MAX_RUNS},
+    app::performance::{performance as tracking_performance, PerformanceRequest},
+    app::sdp::{sdp as solve_sdp, SdpRequest},
+    app::simulate::{simulate as simulate_scenario, write_outputs, SimulateRequest},
+    app::switching::{switching, SwitchingRequest, DEFAULT_SET_ORDER},
+    app::switching_design::{switching_design as design_set, SwitchingDesignRequest},
+    app::system_performance::{system_performance as generic_performance, SystemPerformanceRequest},
+    app::time_varying::{parse_mu, SamplingSpec, VariationSpec},
+    app::AppError,
+    DelaySystem, Gains, Graph,
+};
 
 // `import uuvlmi._uuvlmi` runs the init function that `#[pymodule]` generates; the doc comment
 // is the module's `__doc__`, the functions' doc comments are theirs.
@@ -35,8 +52,8 @@ mod _uuvlmi {
     #[pymodule_export]
     use super::{
         adaptive_check, campaign, campaign_error_rows, campaign_outcome, campaign_rows, campaign_start, campaign_write, check,
-        delay_system, design, envelope_check, margin, monte_carlo_json, monte_carlo_path, performance,
-        robust_design, sdp, simulate_json, simulate_path, switching_design, switching_margin, system_performance,
+        delay_system, design, envelope_check, margin, monte_carlo_json, monte_carlo_path, performance, robust_design, sdp, simulate_json,
+        simulate_path, switching_design, switching_margin, system_performance,
     };
 
     #[pymodule_init]
@@ -489,7 +506,12 @@ fn campaign(py: Python<'_>, spec_json: String, base_dir: PathBuf, out: PathBuf, 
 /// library's rows per part file and `todo` the `(index, key)` of every job left.
 #[pyfunction]
 #[pyo3(signature = (spec_json, base_dir, out, /))]
-fn campaign_start(py: Python<'_>, spec_json: String, base_dir: PathBuf, out: PathBuf) -> Result<(usize, usize, usize, Vec<(usize, String)>), Error> {
+fn campaign_start(
+    py: Python<'_>,
+    spec_json: String,
+    base_dir: PathBuf,
+    out: PathBuf,
+) -> Result<(usize, usize, usize, Vec<(usize, String)>), Error> {
     py.detach(|| {
         let request = campaign_request(&spec_json, &base_dir, &out)?;
         let start = campaigns::start_campaign(&request)?;
@@ -505,7 +527,11 @@ fn batch_indices(request: &CampaignRequest, batch: &[(usize, String)]) -> Result
         .iter()
         .map(|(index, key)| match request.keys.get(*index) {
             Some(k) if k == key => Ok(*index),
-            _ => Err(AppError::invalid("batch", format!("job {index} (key {key}) is not a job of this campaign here (do its graph files differ?)")).into()),
+            _ => Err(AppError::invalid(
+                "batch",
+                format!("job {index} (key {key}) is not a job of this campaign here (do its graph files differ?)"),
+            )
+            .into()),
         })
         .collect()
 }
@@ -514,40 +540,59 @@ fn batch_indices(request: &CampaignRequest, batch: &[(usize, String)]) -> Result
 /// `uuvlmi campaign --jobs 1` would); their rows as dicts, column name -> value.
 #[pyfunction]
 #[pyo3(signature = (spec_json, base_dir, out, batch, /))]
-fn campaign_rows(py: Python<'_>, spec_json: String, base_dir: PathBuf, out: PathBuf, batch: Vec<(usize, String)>) -> Result<Vec<Row>, Error> {
-    py.detach(|| {
+fn campaign_rows<'py>(
+    py: Python<'py>,
+    spec_json: String,
+    base_dir: PathBuf,
+    out: PathBuf,
+    batch: Vec<(usize, String)>,
+) -> Result<Vec<Bound<'py, PyDict>>, Error> {
+    let rows = py.detach(|| {
         let request = campaign_request(&spec_json, &base_dir, &out)?;
-        let rows = campaigns::run_points(&request, &batch_indices(&request, &batch)?)?;
-        Ok(rows.into_iter().map(Row::from).collect())
-    })
+        Ok::<_, Error>(campaigns::run_points(&request, &batch_indices(&request, &batch)?)?)
+    })?;
+    rows.iter().map(|r| row_dict(py, r)).collect()
 }
 
 /// The rows of a batch that could not run (`status = error`, `message` the error), as dicts.
 #[pyfunction]
 #[pyo3(signature = (spec_json, base_dir, out, batch, message, /))]
-fn campaign_error_rows(
-    py: Python<'_>,
+fn campaign_error_rows<'py>(
+    py: Python<'py>,
     spec_json: String,
     base_dir: PathBuf,
     out: PathBuf,
     batch: Vec<(usize, String)>,
     message: String,
-) -> Result<Vec<Row>, Error> {
-    py.detach(|| {
+) -> Result<Vec<Bound<'py, PyDict>>, Error> {
+    let rows = py.detach(|| {
         let request = campaign_request(&spec_json, &base_dir, &out)?;
-        let rows = campaigns::error_rows(&request, &batch_indices(&request, &batch)?, &message)?;
-        Ok(rows.into_iter().map(Row::from).collect())
-    })
+        Ok::<_, Error>(campaigns::error_rows(&request, &batch_indices(&request, &batch)?, &message)?)
+    })?;
+    rows.iter().map(|r| row_dict(py, r)).collect()
 }
 
 /// Writes rows (dicts as `campaign_rows` returns them) as part `number` of `out`, with the
 /// command line's writer; the part's path.
 #[pyfunction]
 #[pyo3(signature = (spec_json, base_dir, out, number, rows, /))]
-fn campaign_write(py: Python<'_>, spec_json: String, base_dir: PathBuf, out: PathBuf, number: usize, rows: Vec<Row>) -> Result<String, Error> {
+fn campaign_write(
+    py: Python<'_>,
+    spec_json: String,
+    base_dir: PathBuf,
+    out: PathBuf,
+    number: usize,
+    rows: Vec<HashMap<String, Option<Cell>>>,
+) -> Result<String, Error> {
     py.detach(|| {
         let request = campaign_request(&spec_json, &base_dir, &out)?;
-        let rows = rows.into_iter().map(CampaignRow::try_from).collect::<Result<Vec<_>, _>>()?;
+        let rows = rows
+            .into_iter()
+            .map(|r| {
+                let cells = r.into_iter().map(|(name, cell)| (name, cell.map_or(CampaignValue::Text(None), CampaignValue::from))).collect();
+                CampaignRow::from_cells(&request, &cells)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(campaigns::write_rows(&request, number, &rows)?.display().to_string())
     })
 }
@@ -573,70 +618,40 @@ fn campaign_outcome(
     })
 }
 
-/// A campaign row as Python sees it: a dict of the Parquet columns (`uuvlmi::app::campaign`
-/// documents them), floats and integers exact (no JSON text between a worker and the writer).
-#[derive(IntoPyObject, FromPyObject)]
-#[pyo3(from_item_all)]
-struct Row {
-    key: String,
-    index: usize,
-    graph: String,
-    n: usize,
-    adjacency: String,
-    informed: String,
-    kp: f64,
-    kv: f64,
-    max_tau_exact: Option<f64>,
-    max_tau_exact_kind: Option<String>,
-    crossing_omega: Option<f64>,
-    max_tau_zero_exclusion: Option<f64>,
-    zero_exclusion_ratio: Option<f64>,
-    status: String,
-    seconds: f64,
-    error: Option<String>,
+/// A campaign cell as Python sees it (`None` is a null of any column): floats and integers
+/// exact, no JSON text between a worker and the writer. A `bool` is tried before an `int`,
+/// an `int` before a `float` (Python's `bool` is an `int`, and an `int` converts to a float).
+#[derive(FromPyObject)]
+enum Cell {
+    Bool(bool),
+    Int(i64),
+    Float(f64),
+    Text(String),
 }
 
-/// `$to { .. }` from `$from`: the fields that [`Row`] and [`CampaignRow`] hold alike, moved,
-/// then `$rest` (the kinds, which a row holds as their words).
-macro_rules! row_fields {
-    ($from:ident => $to:ident { $($rest:tt)* }) => {
-        $to {
-            key: $from.key,
-            index: $from.index,
-            graph: $from.graph,
-            n: $from.n,
-            adjacency: $from.adjacency,
-            informed: $from.informed,
-            kp: $from.kp,
-            kv: $from.kv,
-            max_tau_exact: $from.max_tau_exact,
-            crossing_omega: $from.crossing_omega,
-            max_tau_zero_exclusion: $from.max_tau_zero_exclusion,
-            zero_exclusion_ratio: $from.zero_exclusion_ratio,
-            seconds: $from.seconds,
-            error: $from.error,
-            $($rest)*
+impl From<Cell> for CampaignValue {
+    fn from(c: Cell) -> Self {
+        match c {
+            Cell::Bool(b) => CampaignValue::Bool(Some(b)),
+            Cell::Int(i) => CampaignValue::Int(Some(i)),
+            Cell::Float(x) => CampaignValue::Float(Some(x)),
+            Cell::Text(t) => CampaignValue::Text(Some(t)),
         }
-    };
-}
-
-impl From<CampaignRow> for Row {
-    fn from(r: CampaignRow) -> Self {
-        let (kind, status) = (r.max_tau_exact_kind.map(|k| k.name().to_string()), r.status.name().to_string());
-        row_fields!(r => Row { max_tau_exact_kind: kind, status })
     }
 }
 
-impl TryFrom<Row> for CampaignRow {
-    type Error = Error;
-
-    fn try_from(r: Row) -> Result<Self, Error> {
-        let unknown = |field: &str, word: &str| Error::input(format!("rows: {field}: unknown value {word:?}"));
-        let max_tau_exact_kind = match &r.max_tau_exact_kind {
-            Some(word) => Some(MarginKind::from_name(word).ok_or_else(|| unknown("max_tau_exact_kind", word))?),
-            None => None,
+/// A row as a dict of its Parquet columns (`uuvlmi::app::campaign` documents them per job), in
+/// the columns' order.
+fn row_dict<'py>(py: Python<'py>, row: &CampaignRow) -> Result<Bound<'py, PyDict>, Error> {
+    let dict = PyDict::new(py);
+    for cell in row.cells() {
+        let set = match cell.value {
+            CampaignValue::Float(v) => dict.set_item(cell.name, v),
+            CampaignValue::Int(v) => dict.set_item(cell.name, v),
+            CampaignValue::Bool(v) => dict.set_item(cell.name, v),
+            CampaignValue::Text(v) => dict.set_item(cell.name, v),
         };
-        let status = JobStatus::from_name(&r.status).ok_or_else(|| unknown("status", &r.status))?;
-        Ok(row_fields!(r => CampaignRow { max_tau_exact_kind, status }))
+        set.map_err(Error)?;
     }
+    Ok(dict)
 }

@@ -183,3 +183,55 @@ def test_the_core_package_does_not_import_dask():
     code = "import sys, uuvlmi; print(sorted(m for m in ('dask', 'distributed', 'pyarrow') if m in sys.modules))"
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout.strip() == "[]"
+
+
+# A small campaign of each of the other jobs: the rows of the command line, of the local
+# Python run, of a thread pool and of the Dask cluster are the same, with each job's own
+# typed columns (booleans and integers included).
+PERFORMANCE_SPEC = {
+    "job": "performance",
+    "fixed": {"kp": 1.5, "kv": 3.0, "order": 1},
+    "axes": {"graph": {"files": [str(EXAMPLES / "graphs" / "path-end.json")]}, "tau": [0.05, 0.2]},
+}
+DESIGN_SPEC = {
+    "job": "design",
+    "fixed": {"tau": 0.1, "grid": 4, "starts": 1},
+    "axes": {
+        "graph": {"random_geometric": {"vehicles": 3, "side": 1000, "range": 700, "seed": 5, "draws": 3, "informed": 1}}
+    },
+}
+
+
+@pytest.mark.parametrize("spec", [PERFORMANCE_SPEC, DESIGN_SPEC], ids=["performance", "design"])
+def test_performance_and_design_rows_are_the_same_on_every_route(tmp_path, spec):
+    pq = parquet()
+    spec_file = tmp_path / "spec.json"
+    spec_file.write_text(json.dumps(spec))
+    cli("campaign", "--spec", spec_file, "--out", tmp_path / "cli", "--jobs", "2")
+    reference, schema = rows_by_key(tmp_path / "cli")
+    local = uuvlmi.campaign(spec, out=tmp_path / "local")
+    assert (local["ran"], local["failed"]) == (len(reference), 0)
+    assert rows_by_key(tmp_path / "local") == (reference, schema)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        uuvlmi.campaign(spec, out=tmp_path / "pool", client=pool, batch_size=1)
+    assert rows_by_key(tmp_path / "pool") == (reference, schema)
+    types = {f.name: str(f.type) for f in pq.read_schema(part_files(tmp_path / "cli")[0])}
+    if spec["job"] == "performance":
+        assert (types["stable"], types["order"], types["l2_gain_exact"]) == ("bool", "int64", "double")
+        graph = json.loads((EXAMPLES / "graphs" / "path-end.json").read_text())
+        direct = [uuvlmi.performance(graph["adjacency"], graph["informed"], 1.5, 3.0, tau=t, order=1) for t in (0.05, 0.2)]
+        by_tau = {row["tau"]: row for row in reference.values()}
+        for d in direct:
+            row = by_tau[d["tau"]]
+            assert (row["l2_gain_exact"], row["decay_rate_exact"]) == (d["l2_gain"]["exact"], d["decay_rate"]["exact"])
+    else:
+        assert (types["certified"], types["grid"], types["max_tau_exact"]) == ("bool", "int64", "double")
+        for row in reference.values():
+            assert row["status"] == "ok" and row["max_tau_exact"] >= 2 * row["tau"] and row["l2_gain_exact"] > 0
+
+
+def test_a_design_campaign_on_dask_is_the_local_one(tmp_path, dask_client):
+    local = uuvlmi.campaign(DESIGN_SPEC, out=tmp_path / "local")
+    uuvlmi.campaign(DESIGN_SPEC, out=tmp_path / "dask", client=dask_client, batch_size=1)
+    assert rows_by_key(tmp_path / "dask") == rows_by_key(tmp_path / "local")
+    assert local["jobs"] >= 1

@@ -16,12 +16,31 @@
 //! driver (one part per finished batch) and [`CampaignOutcome::new`]; [`campaign`] is the same
 //! sequence on a thread pool, so the rows are the same.
 //!
-//! Columns (one row per job): `key`, `index` (the point's position in the campaign's order),
-//! `graph` (its label: `topology N` or the file), `n`, `adjacency` and `informed` (JSON text),
-//! `kp`, `kv`, `max_tau_exact` (null when not finite), `max_tau_exact_kind` (`finite`,
-//! `stable_for_all_delays`, `unstable_at_zero`), `crossing_omega`, `max_tau_zero_exclusion` and
-//! `zero_exclusion_ratio` (null unless `methods` lists `zero-exclusion`), `status` (`ok`, `error`),
-//! `seconds`, `error`.
+//! Columns: one table schema per job (one row per job), the common input columns, then the
+//! job's numeric inputs (every one, its request's default filled in when the spec does not give
+//! it; never null), then the job's outcome (each nullable: null on error, or when the job has
+//! no such value), then `status` (`ok`, `error`), `seconds` (the one column that differs between
+//! runs) and `error`. Integers are `INT64`, flags `BOOLEAN`, numbers `DOUBLE`, the rest text.
+//!
+//! - Common: `key`, `index` (the point's position in the campaign's order), `graph` (its label:
+//!   `topology N`, `random geometric seed S draw D`, or the file), `n`, `adjacency` and
+//!   `informed` (JSON text).
+//! - `margin`: inputs `kp`, `kv`; outcome `max_tau_exact` (null when not finite),
+//!   `max_tau_exact_kind` (`finite`, `stable_for_all_delays`, `unstable_at_zero`),
+//!   `crossing_omega`, `max_tau_zero_exclusion` and `zero_exclusion_ratio` (null unless
+//!   `methods` lists `zero-exclusion`).
+//! - `performance`: inputs `kp`, `kv`, `tau`, `effort_weight` (default 0), `order` (integer,
+//!   default 2); outcome `stable` (flag), `decay_rate_exact`, `decay_rate_resolution`,
+//!   `decay_rate_certified`, `decay_rate_order` (integer), `l2_gain_exact` (null when infinite),
+//!   `l2_gain_certified`, `l2_gain_order` (integer), `peak_omega`, `contradictions` (text, null
+//!   when none).
+//! - `design`: inputs `tau`, `effort_weight`, `delay_factor`, `grid`, `starts` (integers),
+//!   `phi_sq_max`, `rho1_safety`, `rho2` (the defaults of `DesignOptions`); outcome
+//!   `objective`, `criterion`, `certified` (flag), `design_kp`, `design_kv`, `design_r`,
+//!   `design_rho1` (the designed gains), `tau_star`, then the designed gains' `max_tau_exact`,
+//!   `max_tau_exact_kind` and `crossing_omega` (their exact delay margin), `l2_gain_exact`,
+//!   `l2_gain_certified`, `decay_rate_exact`, `decay_rate_certified` (their performance at τ,
+//!   objectives `l2` and `decay`), `evaluations` (integer) and `at_box_boundary` (flag).
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -31,15 +50,15 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::app::margin::{margin, MarginRequest, Method};
+use crate::app::campaign_jobs as jobs;
+use crate::app::margin::Method;
 use crate::app::AppError;
 use crate::campaign::{fnv1a_128, ColumnValues, ResultColumn};
 pub use crate::campaign::{
-    Axes, CampaignError, CampaignGraph, CampaignJob, CampaignPlan, CampaignPoint, CampaignSpec, Combine, FixedOptions, GraphAxis,
-    NumberAxis, NumberRange, ResultsError, TopologyAxis, MAX_CAMPAIGN_JOBS,
+    random_geometric_graphs, Axes, CampaignError, CampaignGraph, CampaignJob, CampaignPlan, CampaignPoint, CampaignSpec, Combine,
+    FixedOptions, GeometricDraw, GeometricGraph, GraphAxis, InformedCounts, NumberAxis, NumberRange, RandomGeometricAxis, ResultsError,
+    TopologyAxis, MAX_CAMPAIGN_JOBS, MAX_GEOMETRIC_DRAWS, MAX_GEOMETRIC_VEHICLES,
 };
-use crate::delay::MarginKind;
-use crate::{Gains, Graph};
 
 /// Jobs per Parquet part file: an interruption loses at most this many finished jobs, and a
 /// part is small enough to be written in milliseconds.
@@ -83,28 +102,30 @@ pub struct CampaignRequest {
     pub batch: usize,
 }
 
-/// The canonical inputs of a `margin` job, whose JSON is hashed into its key.
-#[derive(Serialize)]
-struct MarginKeyInputs<'a> {
-    job: CampaignJob,
-    methods: &'a [Method],
-    graph: &'a Graph,
-    kp: f64,
-    kv: f64,
-}
-
 fn point_words(plan: &CampaignPlan, p: &CampaignPoint) -> String {
-    format!("graph = {}, kp = {}, kv = {}", plan.graphs[p.graph].label, p.kp, p.kv)
+    let mut words = vec![format!("graph = {}", plan.graphs[p.graph].label)];
+    words.extend(p.inputs.iter().map(|(name, value)| format!("{name} = {value}")));
+    words.join(", ")
 }
 
 fn point_error(plan: &CampaignPlan, p: &CampaignPoint, field: &str, message: impl Into<String>) -> AppError {
     CampaignError::Point { index: p.index, inputs: point_words(plan, p), field: field.to_string(), message: message.into() }.into()
 }
 
+/// A job's error as a point's: its field and message (an error that names no field is the
+/// graph's).
+fn point_error_of(plan: &CampaignPlan, p: &CampaignPoint, e: AppError) -> AppError {
+    match e {
+        AppError::Invalid { field, message } => point_error(plan, p, &field, message),
+        AppError::Campaign(c) => AppError::Campaign(c),
+        other => point_error(plan, p, "graph", other.to_string()),
+    }
+}
+
 impl CampaignRequest {
     /// Expands and validates the campaign: the job count against [`MAX_CAMPAIGN_JOBS`] first,
-    /// then every graph, every point's gains, and that no two points have the same inputs.
-    /// `jobs`: threads (default: the machine's cores).
+    /// then every graph, every point (by building the job's own request from it), and that no
+    /// two points have the same inputs. `jobs`: threads (default: the machine's cores).
     pub fn new(spec: CampaignSpec, out: PathBuf, jobs: Option<usize>) -> Result<Self, AppError> {
         let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
         if jobs == 0 || jobs > MAX_THREADS {
@@ -112,12 +133,13 @@ impl CampaignRequest {
         }
         let plan = spec.plan()?;
         // `plan` checked the list against the campaign's; `["exact"]` when not given.
-        let methods = match spec.fixed.methods.as_deref() {
-            Some(list) => Method::parse_list(Some(list))?,
-            None => vec![Method::Exact],
+        let methods = match (spec.job, spec.fixed.methods.as_deref()) {
+            (CampaignJob::Margin, Some(list)) => Method::parse_list(Some(list))?,
+            _ => vec![Method::Exact],
         };
-        // Each graph once: the exact margin's size limit.
-        let mut graph_checked = vec![false; plan.graphs.len()];
+        // Each graph once: the exact margin's size limit (the margin job; the others' requests
+        // check their own).
+        let mut graph_checked = vec![spec.job != CampaignJob::Margin; plan.graphs.len()];
         let mut keys = Vec::with_capacity(plan.points.len());
         let mut seen: HashMap<String, usize> = HashMap::with_capacity(plan.points.len());
         for p in &plan.points {
@@ -128,12 +150,9 @@ impl CampaignRequest {
                 }
                 graph_checked[p.graph] = true;
             }
-            if let Err(e) = Gains::pd(p.kp, p.kv).validate() {
-                let field = if Gains::pd(p.kp, 1.0).validate().is_err() { "kp" } else { "kv" };
-                return Err(point_error(&plan, p, field, e.to_string()));
-            }
-            let inputs = MarginKeyInputs { job: spec.job, methods: &methods, graph: &graph.graph, kp: p.kp, kv: p.kv };
-            let text = serde_json::to_string(&inputs).map_err(|e| AppError::Inconsistent(format!("a job's key: {e}")))?;
+            let values = jobs::resolve(spec.job, p).map_err(|e| point_error_of(&plan, p, e))?;
+            let (_, text) =
+                jobs::request_and_key(&spec, &methods, &graph.graph, &values, false).map_err(|e| point_error_of(&plan, p, e))?;
             let key = fnv1a_128(text.as_bytes());
             if let Some(first) = seen.insert(key.clone(), p.index) {
                 return Err(point_error(&plan, p, "axes", format!("the same inputs as point {first}: every point must differ")));
@@ -166,36 +185,42 @@ impl CampaignRequest {
     }
 }
 
-/// One job's row.
+/// A cell's value: its column's type, `None` for null.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum CampaignValue {
+    /// A `DOUBLE` column's.
+    Float(Option<f64>),
+    /// An `INT64` column's.
+    Int(Option<i64>),
+    /// A `BOOLEAN` column's.
+    Bool(Option<bool>),
+    /// A UTF-8 text column's.
+    Text(Option<String>),
+}
+
+/// One cell of a row: its column's name and its value.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CampaignCell {
+    /// The column.
+    pub name: &'static str,
+    /// The value.
+    pub value: CampaignValue,
+}
+
+/// One job's row: the common columns, the job's inputs and its outcome (the module's
+/// documentation lists each job's columns).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CampaignRow {
     /// The job's key (32 hex digits).
     pub key: String,
     /// The point's index in the campaign's order.
     pub index: usize,
-    /// The graph's label.
-    pub graph: String,
-    /// Number of vehicles.
-    pub n: usize,
-    /// The adjacency matrix as JSON rows.
-    pub adjacency: String,
-    /// The pinning gains b_i as a JSON list.
-    pub informed: String,
-    /// Kp.
-    pub kp: f64,
-    /// Kv.
-    pub kv: f64,
-    /// The exact delay margin \[s\]; `None` when not finite (see the kind) or on error.
-    pub max_tau_exact: Option<f64>,
-    /// Why the margin is what it is; `None` on error.
-    pub max_tau_exact_kind: Option<MarginKind>,
-    /// The frequency at which the roots reach the axis \[rad/s\]; `None` when not finite.
-    pub crossing_omega: Option<f64>,
-    /// The largest delay the zero-exclusion certificate proves \[s\]; `None` when not requested,
-    /// when it proves none, or on error.
-    pub max_tau_zero_exclusion: Option<f64>,
-    /// `max_tau_zero_exclusion / max_tau_exact`; `None` without both.
-    pub zero_exclusion_ratio: Option<f64>,
+    /// The inputs: `graph`, `n`, `adjacency`, `informed`, then the job's numeric inputs (every
+    /// one, defaults filled in), never null.
+    pub inputs: Vec<CampaignCell>,
+    /// The job's outcome, each nullable (null on error).
+    pub outcome: Vec<CampaignCell>,
     /// `ok` or `error`.
     pub status: JobStatus,
     /// The job's wall time \[s\] (the one column that differs between runs).
@@ -204,58 +229,151 @@ pub struct CampaignRow {
     pub error: Option<String>,
 }
 
-/// A point's row before its job runs: the inputs, `status = ok` and no outcome yet.
-fn input_row(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
+impl CampaignRow {
+    /// Every cell in the columns' order: `key`, `index`, the inputs, the outcome, `status`,
+    /// `seconds`, `error`.
+    pub fn cells(&self) -> Vec<CampaignCell> {
+        let cell = |name, value| CampaignCell { name, value };
+        let mut out = vec![
+            cell("key", CampaignValue::Text(Some(self.key.clone()))),
+            cell("index", CampaignValue::Int(i64::try_from(self.index).ok())),
+        ];
+        out.extend(self.inputs.iter().chain(&self.outcome).cloned());
+        out.push(cell("status", CampaignValue::Text(Some(self.status.name().to_string()))));
+        out.push(cell("seconds", CampaignValue::Float(Some(self.seconds))));
+        out.push(cell("error", CampaignValue::Text(self.error.clone())));
+        out
+    }
+
+    /// The value of column `name`.
+    pub fn get(&self, name: &str) -> Option<CampaignValue> {
+        self.cells().into_iter().find(|c| c.name == name).map(|c| c.value)
+    }
+
+    /// The row of job `index` of `request` from its cells by name (as [`CampaignRow::cells`]
+    /// gives them, e.g. through Python): every column of the job's table must be there with its
+    /// type (an integer is taken for a float column), else an error naming the column.
+    pub fn from_cells(request: &CampaignRequest, cells: &HashMap<String, CampaignValue>) -> Result<CampaignRow, AppError> {
+        let field = |name: &str, why: &str| AppError::invalid("rows", format!("column `{name}`: {why}"));
+        let index = match cells.get("index") {
+            Some(CampaignValue::Int(Some(i))) => usize::try_from(*i).map_err(|_| field("index", "negative"))?,
+            _ => return Err(field("index", "missing or not an integer")),
+        };
+        let point = points_at(request, &[index])?[0];
+        let template = input_row(request, point)?;
+        let take = |c: &CampaignCell| -> Result<CampaignCell, AppError> {
+            let given = cells.get(c.name).ok_or_else(|| field(c.name, "missing"))?;
+            let value = match (&c.value, given) {
+                (CampaignValue::Float(_), CampaignValue::Int(i)) => CampaignValue::Float(i.map(|i| i as f64)),
+                (CampaignValue::Float(_), v @ CampaignValue::Float(_))
+                | (CampaignValue::Int(_), v @ CampaignValue::Int(_))
+                | (CampaignValue::Bool(_), v @ CampaignValue::Bool(_))
+                | (CampaignValue::Text(_), v @ CampaignValue::Text(_)) => v.clone(),
+                // A null, whatever the type Python saw it as.
+                (t, CampaignValue::Float(None) | CampaignValue::Int(None) | CampaignValue::Bool(None) | CampaignValue::Text(None)) => {
+                    match t {
+                        CampaignValue::Float(_) => CampaignValue::Float(None),
+                        CampaignValue::Int(_) => CampaignValue::Int(None),
+                        CampaignValue::Bool(_) => CampaignValue::Bool(None),
+                        CampaignValue::Text(_) => CampaignValue::Text(None),
+                    }
+                }
+                (_, other) => return Err(field(c.name, &format!("{other:?} is not of the column's type"))),
+            };
+            Ok(CampaignCell { name: c.name, value })
+        };
+        let text = |name: &str| match cells.get(name) {
+            Some(CampaignValue::Text(t)) => Ok(t.clone()),
+            _ => Err(field(name, "missing or not text")),
+        };
+        let status = text("status")?.ok_or_else(|| field("status", "null"))?;
+        let seconds = match cells.get("seconds") {
+            Some(CampaignValue::Float(Some(s))) => *s,
+            Some(CampaignValue::Int(Some(s))) => *s as f64,
+            _ => return Err(field("seconds", "missing or not a number")),
+        };
+        Ok(CampaignRow {
+            key: text("key")?.ok_or_else(|| field("key", "null"))?,
+            index,
+            inputs: template.inputs.iter().map(take).collect::<Result<_, _>>()?,
+            outcome: template.outcome.iter().map(take).collect::<Result<_, _>>()?,
+            status: JobStatus::from_name(&status).ok_or_else(|| field("status", &format!("unknown value {status:?}")))?,
+            seconds,
+            error: text("error")?,
+        })
+    }
+}
+
+/// A point's row before its job runs: the inputs, `status = ok` and a null outcome.
+fn input_row(request: &CampaignRequest, point: &CampaignPoint) -> Result<CampaignRow, AppError> {
     let graph = &request.plan.graphs[point.graph];
-    CampaignRow {
+    let values = jobs::resolve(request.spec.job, point)?;
+    let mut inputs = vec![
+        CampaignCell { name: "graph", value: CampaignValue::Text(Some(graph.label.clone())) },
+        CampaignCell { name: "n", value: CampaignValue::Int(i64::try_from(graph.graph.n()).ok()) },
+        CampaignCell {
+            name: "adjacency",
+            value: CampaignValue::Text(Some(json_text(&crate::report::matrix_rows(graph.graph.adjacency())))),
+        },
+        CampaignCell { name: "informed", value: CampaignValue::Text(Some(json_text(&graph.graph.informed().as_slice()))) },
+    ];
+    inputs.extend(jobs::input_cells(request.spec.job, &values));
+    Ok(CampaignRow {
         key: request.keys[point.index].clone(),
         index: point.index,
-        graph: graph.label.clone(),
-        n: graph.graph.n(),
-        adjacency: json_text(&crate::report::matrix_rows(graph.graph.adjacency())),
-        informed: json_text(&graph.graph.informed().as_slice()),
-        kp: point.kp,
-        kv: point.kv,
-        max_tau_exact: None,
-        max_tau_exact_kind: None,
-        crossing_omega: None,
-        max_tau_zero_exclusion: None,
-        zero_exclusion_ratio: None,
+        inputs,
+        outcome: jobs::outcome_cells(request.spec.job, None),
         status: JobStatus::Ok,
         seconds: 0.0,
         error: None,
-    }
+    })
 }
 
 /// Runs one point's job (a panic in it is caught and becomes the row's error).
 fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
     let start = Instant::now();
     let graph = &request.plan.graphs[point.graph];
-    let mut row = input_row(request, point);
     let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let names: Vec<&str> = request.methods.iter().map(|m| m.name()).collect();
-        let margin_request = MarginRequest::new(graph.graph.clone(), Gains::pd(point.kp, point.kv), Some(&names), None)?;
-        margin(&margin_request)
+        let mut row = input_row(request, point)?;
+        let values = jobs::resolve(request.spec.job, point)?;
+        let (job, _) = jobs::request_and_key(&request.spec, &request.methods, &graph.graph, &values, true)?;
+        let job = job.ok_or_else(|| AppError::Inconsistent("no request built".into()))?;
+        let outcome = jobs::run(job);
+        match outcome {
+            Ok(o) => row.outcome = jobs::outcome_cells(request.spec.job, Some(&o)),
+            Err(e) => {
+                row.status = JobStatus::Error;
+                row.error = Some(e.to_string());
+            }
+        }
+        Ok::<_, AppError>(row)
     }));
-    match answer {
-        Ok(Ok(outcome)) => {
-            row.max_tau_exact = outcome.bounds.max_tau.exact.value();
-            row.max_tau_exact_kind = outcome.bounds.max_tau_exact_kind;
-            row.crossing_omega = outcome.bounds.crossing_omega;
-            row.max_tau_zero_exclusion = outcome.bounds.max_tau.zero_exclusion.value();
-            row.zero_exclusion_ratio = outcome.bounds.ratio_to_exact.zero_exclusion.value();
-        }
-        Ok(Err(e)) => {
-            row.status = JobStatus::Error;
-            row.error = Some(e.to_string());
-        }
+    let mut row = match answer {
+        Ok(Ok(row)) => row,
+        Ok(Err(e)) => failed_row(request, point, e.to_string()),
         Err(panic) => {
             let message = panic.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| panic.downcast_ref::<String>().cloned());
-            row.status = JobStatus::Error;
-            row.error = Some(format!("internal error (please report it): {}", message.unwrap_or_else(|| "a panic".into())));
+            failed_row(request, point, format!("internal error (please report it): {}", message.unwrap_or_else(|| "a panic".into())))
         }
-    }
+    };
     row.seconds = start.elapsed().as_secs_f64();
+    row
+}
+
+/// The row of a job that failed before it had a row (its inputs validated up front, so the
+/// input row is there; else an empty one).
+fn failed_row(request: &CampaignRequest, point: &CampaignPoint, message: String) -> CampaignRow {
+    let mut row = input_row(request, point).unwrap_or_else(|_| CampaignRow {
+        key: request.keys[point.index].clone(),
+        index: point.index,
+        inputs: Vec::new(),
+        outcome: jobs::outcome_cells(request.spec.job, None),
+        status: JobStatus::Error,
+        seconds: 0.0,
+        error: None,
+    });
+    row.status = JobStatus::Error;
+    row.error = Some(message);
     row
 }
 
@@ -306,11 +424,7 @@ pub fn run_points(request: &CampaignRequest, indices: &[usize]) -> Result<Vec<Ca
 /// a batch lost by the scheduler that spread it, recorded as [`campaign`] records a job that
 /// failed, so that the campaign goes on and a resumed run does not retry it.
 pub fn error_rows(request: &CampaignRequest, indices: &[usize], message: &str) -> Result<Vec<CampaignRow>, AppError> {
-    let rows = points_at(request, indices)?.into_iter().map(|p| CampaignRow {
-        status: JobStatus::Error,
-        error: Some(message.to_string()),
-        ..input_row(request, p)
-    });
+    let rows = points_at(request, indices)?.into_iter().map(|p| failed_row(request, p, message.to_string()));
     Ok(rows.collect())
 }
 
@@ -319,36 +433,47 @@ fn json_text<T: Serialize + ?Sized>(value: &T) -> String {
     serde_json::to_string(value).unwrap_or_default()
 }
 
-/// The rows as Parquet columns (the order of the module's documentation).
-fn columns(rows: &[CampaignRow]) -> Vec<ResultColumn> {
-    fn text(rows: &[CampaignRow], f: impl Fn(&CampaignRow) -> Option<String>) -> ColumnValues {
-        ColumnValues::Text(rows.iter().map(f).collect())
+/// The rows (at least one, all of one job) as Parquet columns, in [`CampaignRow::cells`]'
+/// order: the inputs `REQUIRED`, the outcome and `error` `OPTIONAL`.
+fn columns(rows: &[CampaignRow]) -> Result<Vec<ResultColumn>, AppError> {
+    let Some(first) = rows.first() else { return Ok(Vec::new()) };
+    let names: Vec<&'static str> = first.cells().iter().map(|c| c.name).collect();
+    let optional: HashSet<&str> = first.outcome.iter().map(|c| c.name).chain(["error"]).collect();
+    let mut out: Vec<ResultColumn> = first
+        .cells()
+        .iter()
+        .map(|c| ResultColumn {
+            name: c.name,
+            nullable: optional.contains(c.name),
+            values: match c.value {
+                CampaignValue::Float(_) => ColumnValues::Float(Vec::with_capacity(rows.len())),
+                CampaignValue::Int(_) => ColumnValues::Int(Vec::with_capacity(rows.len())),
+                CampaignValue::Bool(_) => ColumnValues::Bool(Vec::with_capacity(rows.len())),
+                CampaignValue::Text(_) => ColumnValues::Text(Vec::with_capacity(rows.len())),
+            },
+        })
+        .collect();
+    for row in rows {
+        let cells = row.cells();
+        if cells.len() != names.len() || cells.iter().zip(&names).any(|(c, n)| c.name != *n) {
+            return Err(AppError::invalid("rows", format!("the row of index {} has other columns than the first row's", row.index)));
+        }
+        for (column, cell) in out.iter_mut().zip(cells) {
+            match (&mut column.values, cell.value) {
+                (ColumnValues::Float(v), CampaignValue::Float(x)) => v.push(x),
+                (ColumnValues::Int(v), CampaignValue::Int(x)) => v.push(x),
+                (ColumnValues::Bool(v), CampaignValue::Bool(x)) => v.push(x),
+                (ColumnValues::Text(v), CampaignValue::Text(x)) => v.push(x),
+                _ => {
+                    return Err(AppError::invalid(
+                        "rows",
+                        format!("column `{}`: the row of index {} has another type", cell.name, row.index),
+                    ))
+                }
+            }
+        }
     }
-    fn float(rows: &[CampaignRow], f: impl Fn(&CampaignRow) -> Option<f64>) -> ColumnValues {
-        ColumnValues::Float(rows.iter().map(f).collect())
-    }
-    fn int(rows: &[CampaignRow], f: impl Fn(&CampaignRow) -> usize) -> ColumnValues {
-        ColumnValues::Int(rows.iter().map(|r| i64::try_from(f(r)).ok()).collect())
-    }
-    let column = |name, nullable, values| ResultColumn { name, nullable, values };
-    vec![
-        column("key", false, text(rows, |r| Some(r.key.clone()))),
-        column("index", false, int(rows, |r| r.index)),
-        column("graph", false, text(rows, |r| Some(r.graph.clone()))),
-        column("n", false, int(rows, |r| r.n)),
-        column("adjacency", false, text(rows, |r| Some(r.adjacency.clone()))),
-        column("informed", false, text(rows, |r| Some(r.informed.clone()))),
-        column("kp", false, float(rows, |r| Some(r.kp))),
-        column("kv", false, float(rows, |r| Some(r.kv))),
-        column("max_tau_exact", true, float(rows, |r| r.max_tau_exact)),
-        column("max_tau_exact_kind", true, text(rows, |r| r.max_tau_exact_kind.map(|k| k.name().to_string()))),
-        column("crossing_omega", true, float(rows, |r| r.crossing_omega)),
-        column("max_tau_zero_exclusion", true, float(rows, |r| r.max_tau_zero_exclusion)),
-        column("zero_exclusion_ratio", true, float(rows, |r| r.zero_exclusion_ratio)),
-        column("status", false, text(rows, |r| Some(r.status.name().to_string()))),
-        column("seconds", false, float(rows, |r| Some(r.seconds))),
-        column("error", true, text(rows, |r| r.error.clone())),
-    ]
+    Ok(out)
 }
 
 /// Where a campaign stands, reported before the first job (`done = 0`) and after each.
@@ -464,7 +589,7 @@ pub fn write_rows(request: &CampaignRequest, number: usize, rows: &[CampaignRow]
     if let Some(row) = rows.iter().find(|r| request.keys.get(r.index) != Some(&r.key)) {
         return Err(AppError::invalid("rows", format!("the row of key {} (index {}) is not a job of this campaign", row.key, row.index)));
     }
-    crate::campaign::write_part(&request.out, number, &columns(rows)).map_err(results_error)
+    crate::campaign::write_part(&request.out, number, &columns(rows)?).map_err(results_error)
 }
 
 /// What a run did, counted by its driver.

@@ -24,6 +24,7 @@
 pub mod adaptive;
 pub mod adaptive_design;
 pub mod campaign;
+mod campaign_jobs;
 pub mod check;
 pub mod criteria;
 pub mod criterion;

@@ -3,15 +3,19 @@
 //! isomorphism ([`connected_topologies`]), the campaign description and its expansion to points
 //! ([`CampaignSpec`]), and the results folder of Parquet part files, each complete or absent.
 
+mod random_geometric;
 mod results;
 mod spec;
 mod topologies;
 
+pub use random_geometric::{
+    random_geometric_graphs, GeometricDraw, GeometricGraph, RandomGeometricAxis, MAX_GEOMETRIC_DRAWS, MAX_GEOMETRIC_VEHICLES,
+};
 pub use results::ResultsError;
 pub(crate) use results::{part_files, prepare, read_text_column, write_part, write_text_atomically, ColumnValues, ResultColumn};
 pub(crate) use spec::fnv1a_128;
 pub use spec::{
     Axes, CampaignError, CampaignGraph, CampaignJob, CampaignPlan, CampaignPoint, CampaignSpec, Combine, FixedOptions, GraphAxis,
-    NumberAxis, NumberRange, TopologyAxis, MAX_CAMPAIGN_JOBS,
+    InformedCounts, NumberAxis, NumberRange, TopologyAxis, MAX_CAMPAIGN_JOBS,
 };
 pub use topologies::{connected_topologies, count_graphs, TopologyError, MAX_ENUMERATED_VEHICLES};

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
-use parquet::data_type::{ByteArray, ByteArrayType, DoubleType, Int64Type};
+use parquet::data_type::{BoolType, ByteArray, ByteArrayType, DoubleType, Int64Type};
 use parquet::file::properties::WriterProperties;
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use parquet::file::writer::SerializedFileWriter;
@@ -44,6 +44,8 @@ pub(crate) enum ColumnValues {
     Float(Vec<Option<f64>>),
     /// An `INT64` column.
     Int(Vec<Option<i64>>),
+    /// A `BOOLEAN` column.
+    Bool(Vec<Option<bool>>),
     /// A UTF-8 `BYTE_ARRAY` column.
     Text(Vec<Option<String>>),
 }
@@ -53,6 +55,7 @@ impl ColumnValues {
         match self {
             ColumnValues::Float(v) => v.len(),
             ColumnValues::Int(v) => v.len(),
+            ColumnValues::Bool(v) => v.len(),
             ColumnValues::Text(v) => v.len(),
         }
     }
@@ -61,6 +64,7 @@ impl ColumnValues {
         match self {
             ColumnValues::Float(v) => v.iter().all(Option::is_some),
             ColumnValues::Int(v) => v.iter().all(Option::is_some),
+            ColumnValues::Bool(v) => v.iter().all(Option::is_some),
             ColumnValues::Text(v) => v.iter().all(Option::is_some),
         }
     }
@@ -162,6 +166,7 @@ fn schema_of(columns: &[ResultColumn], path: &Path) -> Result<Arc<Type>, Results
         let builder = match c.values {
             ColumnValues::Float(_) => Type::primitive_type_builder(c.name, PhysicalType::DOUBLE),
             ColumnValues::Int(_) => Type::primitive_type_builder(c.name, PhysicalType::INT64),
+            ColumnValues::Bool(_) => Type::primitive_type_builder(c.name, PhysicalType::BOOLEAN),
             ColumnValues::Text(_) => {
                 Type::primitive_type_builder(c.name, PhysicalType::BYTE_ARRAY).with_logical_type(Some(LogicalType::String))
             }
@@ -205,6 +210,10 @@ pub(crate) fn write_part(dir: &Path, number: usize, columns: &[ResultColumn]) ->
             ColumnValues::Int(v) => {
                 let (values, defs) = levels(v, c.nullable);
                 column.typed::<Int64Type>().write_batch(&values, defs.as_deref(), None).map_err(&pe)?;
+            }
+            ColumnValues::Bool(v) => {
+                let (values, defs) = levels(v, c.nullable);
+                column.typed::<BoolType>().write_batch(&values, defs.as_deref(), None).map_err(&pe)?;
             }
             ColumnValues::Text(v) => {
                 let (values, defs) = levels(v, c.nullable);

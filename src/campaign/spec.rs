@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::campaign::random_geometric::{random_geometric_graphs, RandomGeometricAxis};
 use crate::campaign::topologies::connected_topologies;
 use crate::model::json::JsonError;
 use crate::model::{Graph, GraphError};
@@ -30,6 +31,12 @@ pub const MAX_CAMPAIGN_JOBS: usize = 1_000_000;
 pub enum CampaignJob {
     /// The exact delay margin of the nominal loop (`uuvlmi margin --methods exact`).
     Margin,
+    /// The exact decay rate and L2 gain of the nominal loop at τ, with their certificates
+    /// (`uuvlmi performance`).
+    Performance,
+    /// Gains designed for the graph and τ (`uuvlmi design`), with the designed gains' exact
+    /// delay margin and, for the `l2` and `decay` objectives, their performance at τ.
+    Design,
 }
 
 /// How the axes make points.
@@ -44,8 +51,69 @@ pub enum Combine {
 }
 
 crate::report::named_kinds! {
-    CampaignJob { Margin => "margin" }
+    CampaignJob { Margin => "margin", Performance => "performance", Design => "design" }
     Combine { Product => "product", Zip => "zip" }
+}
+
+/// A numeric input of a job: its name (the request's field, the key in `fixed` and `axes`), and
+/// whether the job needs it (else the job's request has a default).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct NumberInput {
+    pub(crate) name: &'static str,
+    pub(crate) required: bool,
+    /// An integer field (`order`, `grid`, `starts`): every value must be a whole number ≥ 0.
+    pub(crate) integer: bool,
+}
+
+const fn required(name: &'static str) -> NumberInput {
+    NumberInput { name, required: true, integer: false }
+}
+const fn optional(name: &'static str) -> NumberInput {
+    NumberInput { name, required: false, integer: false }
+}
+const fn whole(name: &'static str) -> NumberInput {
+    NumberInput { name, required: false, integer: true }
+}
+
+const MARGIN_INPUTS: [NumberInput; 2] = [required("kp"), required("kv")];
+const PERFORMANCE_INPUTS: [NumberInput; 5] = [required("kp"), required("kv"), required("tau"), optional("effort_weight"), whole("order")];
+const DESIGN_INPUTS: [NumberInput; 8] = [
+    required("tau"),
+    optional("effort_weight"),
+    optional("delay_factor"),
+    whole("grid"),
+    whole("starts"),
+    optional("phi_sq_max"),
+    optional("rho1_safety"),
+    optional("rho2"),
+];
+
+impl CampaignJob {
+    /// The job's numeric inputs, in the order a product of axes runs them (after the graph,
+    /// the last fastest); each may be fixed or an axis.
+    pub(crate) fn inputs(self) -> &'static [NumberInput] {
+        match self {
+            CampaignJob::Margin => &MARGIN_INPUTS,
+            CampaignJob::Performance => &PERFORMANCE_INPUTS,
+            CampaignJob::Design => &DESIGN_INPUTS,
+        }
+    }
+
+    /// The job's other options (fixed only).
+    pub(crate) fn options(self) -> &'static [&'static str] {
+        match self {
+            CampaignJob::Margin => &["methods"],
+            CampaignJob::Performance => &[],
+            CampaignJob::Design => &["criterion", "kp_range", "kv_range", "search", "objective", "methods"],
+        }
+    }
+
+    /// Every field the job takes, in words (for an error).
+    fn fields_in_words(self) -> String {
+        let mut names: Vec<&str> = self.inputs().iter().map(|i| i.name).collect();
+        names.extend(self.options());
+        names.join(", ")
+    }
 }
 
 /// A numeric axis: a list of values, or `steps` evenly spaced values from `from` to `to`.
@@ -77,39 +145,109 @@ pub enum GraphAxis {
     /// Every connected topology of `vehicles` vehicles up to isomorphism, with every set of
     /// `informed` informed vehicles up to the graph's automorphisms (unit weights).
     Topologies(TopologyAxis),
+    /// Random geometric graphs: vehicles uniform in a square, linked within acoustic range,
+    /// the connected draws of a seeded sequence ([`crate::campaign::random_geometric_graphs`]).
+    RandomGeometric(RandomGeometricAxis),
     /// Every `*.json` graph file of a folder, in file-name order.
     Folder(PathBuf),
     /// The graph files listed, in order.
     Files(Vec<PathBuf>),
 }
 
-/// `{"vehicles": n, "informed": k}` of [`GraphAxis::Topologies`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// How many vehicles are informed: one count, or several (each count's sets in turn).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged, expecting = "a number of informed vehicles or a list of them")]
+pub enum InformedCounts {
+    /// One count.
+    One(usize),
+    /// Several counts, in order.
+    Many(Vec<usize>),
+}
+
+impl InformedCounts {
+    /// The counts, in order.
+    pub fn counts(&self) -> Vec<usize> {
+        match self {
+            InformedCounts::One(k) => vec![*k],
+            InformedCounts::Many(ks) => ks.clone(),
+        }
+    }
+}
+
+/// `{"vehicles": n, "informed": k}` (or `"informed": [k1, k2, …]`) of [`GraphAxis::Topologies`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TopologyAxis {
     /// The number of vehicles, 1 to [`crate::campaign::MAX_ENUMERATED_VEHICLES`].
     pub vehicles: usize,
-    /// The number of informed vehicles, 1 to `vehicles`.
-    pub informed: usize,
+    /// The number of informed vehicles, 1 to `vehicles`; a list runs every set of each size in
+    /// turn (all the sets of the first size, then the next).
+    pub informed: InformedCounts,
 }
 
-/// The job's options that do not vary.
+/// The job's inputs and options that do not vary. A numeric input (`kp`, `tau`, `grid`, …) is
+/// here or in [`Axes`]; which ones a job takes is its request's: `margin` takes `kp`, `kv`
+/// and `methods`; `performance` takes `kp`, `kv`, `tau`, `effort_weight`, `order`; `design`
+/// takes `tau` and the fields of [`crate::app::design::DesignOptions`] but `validate` and
+/// `export_sdpa`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedOptions {
     /// One graph file, when the graph is not an axis.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub graph: Option<PathBuf>,
-    /// Kp, when it is not an axis.
+    /// Kp (margin, performance).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kp: Option<f64>,
-    /// Kv, when it is not an axis.
+    /// Kv (margin, performance).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kv: Option<f64>,
-    /// The `margin` job's methods: `["exact"]` (the default) or `["exact", "zero-exclusion"]`
-    /// (also the certificate and its ratio to the exact margin).
+    /// The delay τ \[s\] (performance, design).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau: Option<f64>,
+    /// β of the output `[E_p; β u]` (performance: default 0; design: default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effort_weight: Option<f64>,
+    /// The certificates' Bessel–Legendre order (performance, 0..=3, default 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub order: Option<f64>,
+    /// The design's delay factor k (stable and certified on \[0, k τ\]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_factor: Option<f64>,
+    /// The design's grid points per axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<f64>,
+    /// The design's Nelder–Mead starts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub starts: Option<f64>,
+    /// The design's sup‖φ‖² of the target basis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi_sq_max: Option<f64>,
+    /// The design's ρ1 safety factor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rho1_safety: Option<f64>,
+    /// The design's ρ2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rho2: Option<f64>,
+    /// The methods: `margin`: `["exact"]` (the default) or `["exact", "zero-exclusion"]`; `design`:
+    /// the bounds reported for the designed gains (they must list `exact`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub methods: Option<Vec<String>>,
+    /// The design's criterion (`bessel-legendre:2`, …).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub criterion: Option<String>,
+    /// The design's Kp search range `[lo, hi]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kp_range: Option<(f64, f64)>,
+    /// The design's Kv search range `[lo, hi]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kv_range: Option<(f64, f64)>,
+    /// The design's search mode (`full`, `screened`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<String>,
+    /// The design's objective (`l2`, `decay`, `delay`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<String>,
 }
 
 /// The `methods` lists a `margin` campaign accepts, in this order.
@@ -128,6 +266,90 @@ pub struct Axes {
     /// Kv values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kv: Option<NumberAxis>,
+    /// τ values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tau: Option<NumberAxis>,
+    /// β values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effort_weight: Option<NumberAxis>,
+    /// Bessel–Legendre orders.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub order: Option<NumberAxis>,
+    /// Delay factors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay_factor: Option<NumberAxis>,
+    /// Grid sizes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid: Option<NumberAxis>,
+    /// Nelder–Mead starts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub starts: Option<NumberAxis>,
+    /// sup‖φ‖² values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phi_sq_max: Option<NumberAxis>,
+    /// ρ1 safety factors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rho1_safety: Option<NumberAxis>,
+    /// ρ2 values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rho2: Option<NumberAxis>,
+}
+
+/// Every numeric input name of any job, in the order of [`FixedOptions`] and [`Axes`].
+const NUMBER_NAMES: [&str; 11] =
+    ["kp", "kv", "tau", "effort_weight", "order", "delay_factor", "grid", "starts", "phi_sq_max", "rho1_safety", "rho2"];
+
+impl FixedOptions {
+    /// The fixed value of the numeric input `name`.
+    fn number(&self, name: &str) -> Option<f64> {
+        match name {
+            "kp" => self.kp,
+            "kv" => self.kv,
+            "tau" => self.tau,
+            "effort_weight" => self.effort_weight,
+            "order" => self.order,
+            "delay_factor" => self.delay_factor,
+            "grid" => self.grid,
+            "starts" => self.starts,
+            "phi_sq_max" => self.phi_sq_max,
+            "rho1_safety" => self.rho1_safety,
+            "rho2" => self.rho2,
+            _ => None,
+        }
+    }
+
+    /// Whether the non-numeric option `name` is given.
+    fn has_option(&self, name: &str) -> bool {
+        match name {
+            "methods" => self.methods.is_some(),
+            "criterion" => self.criterion.is_some(),
+            "kp_range" => self.kp_range.is_some(),
+            "kv_range" => self.kv_range.is_some(),
+            "search" => self.search.is_some(),
+            "objective" => self.objective.is_some(),
+            _ => false,
+        }
+    }
+}
+
+impl Axes {
+    /// The axis of the numeric input `name`.
+    fn number(&self, name: &str) -> Option<&NumberAxis> {
+        match name {
+            "kp" => self.kp.as_ref(),
+            "kv" => self.kv.as_ref(),
+            "tau" => self.tau.as_ref(),
+            "effort_weight" => self.effort_weight.as_ref(),
+            "order" => self.order.as_ref(),
+            "delay_factor" => self.delay_factor.as_ref(),
+            "grid" => self.grid.as_ref(),
+            "starts" => self.starts.as_ref(),
+            "phi_sq_max" => self.phi_sq_max.as_ref(),
+            "rho1_safety" => self.rho1_safety.as_ref(),
+            "rho2" => self.rho2.as_ref(),
+            _ => None,
+        }
+    }
 }
 
 /// A campaign description as written (`campaign.json`).
@@ -205,7 +427,7 @@ pub enum CampaignError {
     },
 }
 
-fn invalid(field: &str, message: impl Into<String>) -> CampaignError {
+pub(crate) fn invalid(field: &str, message: impl Into<String>) -> CampaignError {
     CampaignError::Invalid { field: field.to_string(), message: message.into() }
 }
 
@@ -218,17 +440,24 @@ pub struct CampaignGraph {
     pub graph: Graph,
 }
 
-/// One point of a campaign: its graph (an index into [`CampaignPlan::graphs`]) and gains.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One point of a campaign: its graph (an index into [`CampaignPlan::graphs`]) and the numeric
+/// inputs given (fixed or by an axis), in the job's order; an optional input not given takes
+/// the job's default.
+#[derive(Debug, Clone, PartialEq)]
 pub struct CampaignPoint {
     /// The point's index in the campaign's order.
     pub index: usize,
     /// Index into [`CampaignPlan::graphs`].
     pub graph: usize,
-    /// Position gain Kp.
-    pub kp: f64,
-    /// Velocity gain Kv.
-    pub kv: f64,
+    /// The numeric inputs given, `(name, value)`, in the job's order (`kp`, `kv`, `tau`, …).
+    pub inputs: Vec<(&'static str, f64)>,
+}
+
+impl CampaignPoint {
+    /// The value of the numeric input `name`, when given.
+    pub fn value(&self, name: &str) -> Option<f64> {
+        self.inputs.iter().find(|(n, _)| *n == name).map(|(_, v)| *v)
+    }
 }
 
 /// A campaign expanded: its graphs and its points, in order.
@@ -241,18 +470,46 @@ pub struct CampaignPlan {
 }
 
 /// A value given either fixed or as an axis.
-enum Input<'a, T> {
-    Fixed(T),
+enum Input<'a> {
+    Fixed(f64),
     Axis(&'a NumberAxis),
 }
 
-fn input<'a>(name: &str, fixed: Option<f64>, axis: Option<&'a NumberAxis>) -> Result<Input<'a, f64>, CampaignError> {
-    match (fixed, axis) {
-        (Some(_), Some(_)) => Err(invalid(&format!("fixed.{name}"), format!("also an axis (axes.{name}): give one of the two"))),
-        (Some(v), None) => Ok(Input::Fixed(v)),
-        (None, Some(a)) => Ok(Input::Axis(a)),
-        (None, None) => Err(invalid(name, format!("missing: give fixed.{name} or axes.{name}"))),
+/// The job's numeric inputs as given: each fixed or an axis, never both; a required one
+/// missing, or a field the job does not take, is refused naming it.
+fn inputs(spec: &CampaignSpec) -> Result<Vec<(&'static str, Input<'_>)>, CampaignError> {
+    let job = spec.job;
+    let takes = |name: &str| job.inputs().iter().any(|i| i.name == name);
+    let not_taken = |place: &str, name: &str| {
+        invalid(&format!("{place}.{name}"), format!("not an input of the {} job (it takes: {})", job.name(), job.fields_in_words()))
+    };
+    for name in NUMBER_NAMES.iter().filter(|n| !takes(n)) {
+        if spec.fixed.number(name).is_some() {
+            return Err(not_taken("fixed", name));
+        }
+        if spec.axes.number(name).is_some() {
+            return Err(not_taken("axes", name));
+        }
     }
+    for name in ["methods", "criterion", "kp_range", "kv_range", "search", "objective"] {
+        if spec.fixed.has_option(name) && !job.options().contains(&name) {
+            return Err(not_taken("fixed", name));
+        }
+    }
+    let mut out = Vec::new();
+    for i in job.inputs() {
+        let name = i.name;
+        match (spec.fixed.number(name), spec.axes.number(name)) {
+            (Some(_), Some(_)) => {
+                return Err(invalid(&format!("fixed.{name}"), format!("also an axis (axes.{name}): give one of the two")))
+            }
+            (Some(v), None) => out.push((name, Input::Fixed(v))),
+            (None, Some(a)) => out.push((name, Input::Axis(a))),
+            (None, None) if i.required => return Err(invalid(name, format!("missing: give fixed.{name} or axes.{name}"))),
+            (None, None) => {}
+        }
+    }
+    Ok(out)
 }
 
 impl NumberAxis {
@@ -324,9 +581,13 @@ impl CampaignSpec {
             (None, None) => Err(invalid("graph", "missing: give fixed.graph or axes.graph")),
             (Some(path), None) => Ok(vec![read("fixed.graph".into(), path, path.display().to_string())?]),
             (None, Some(GraphAxis::Topologies(t))) => {
-                let graphs = connected_topologies(t.vehicles, t.informed).map_err(|e| invalid("axes.graph.topologies", e.to_string()))?;
+                let graphs = topology_graphs(t)?;
                 Ok(graphs.into_iter().enumerate().map(|(i, graph)| CampaignGraph { label: format!("topology {i}"), graph }).collect())
             }
+            (None, Some(GraphAxis::RandomGeometric(r))) => Ok(random_geometric_graphs(r)?
+                .into_iter()
+                .map(|d| CampaignGraph { label: format!("random geometric seed {} draw {}", r.seed, d.draw), graph: d.graph })
+                .collect()),
             (None, Some(GraphAxis::Files(files))) if files.is_empty() => Err(invalid("axes.graph.files", "an empty list")),
             (None, Some(GraphAxis::Files(files))) => {
                 files.iter().enumerate().map(|(i, p)| read(format!("axes.graph.files[{i}]"), p, p.display().to_string())).collect()
@@ -345,28 +606,31 @@ impl CampaignSpec {
     /// The number of graphs of the axis, without reading a graph file.
     fn graph_count(&self) -> Result<usize, CampaignError> {
         match (&self.fixed.graph, &self.axes.graph) {
-            (None, Some(GraphAxis::Topologies(t))) => {
-                connected_topologies(t.vehicles, t.informed).map(|g| g.len()).map_err(|e| invalid("axes.graph.topologies", e.to_string()))
-            }
+            (None, Some(GraphAxis::Topologies(t))) => topology_graphs(t).map(|g| g.len()),
+            (None, Some(GraphAxis::RandomGeometric(r))) => random_geometric_graphs(r).map(|g| g.len()),
             (None, Some(GraphAxis::Files(files))) => Ok(files.len()),
             (None, Some(GraphAxis::Folder(folder))) => Ok(self.folder_files(folder)?.len()),
             _ => Ok(1),
         }
     }
 
-    /// Checks the job's fixed options.
+    /// Checks the job's fixed options that the spec alone can check.
     fn check_job(&self) -> Result<(), CampaignError> {
-        match self.job {
-            CampaignJob::Margin => match &self.fixed.methods {
-                Some(m) if !MARGIN_METHOD_LISTS.iter().any(|ok| m.iter().map(|s| s.trim()).eq(ok.iter().copied())) => Err(invalid(
+        match (self.job, &self.fixed.methods) {
+            (CampaignJob::Margin, Some(m)) if !MARGIN_METHOD_LISTS.iter().any(|ok| m.iter().map(|s| s.trim()).eq(ok.iter().copied())) => {
+                Err(invalid(
                     "fixed.methods",
                     format!(
                         "{m:?}: a margin campaign runs [\"exact\"] or [\"exact\", \"zero-exclusion\"] so far (the exact margin, and the \
                          zero-exclusion certificate with its ratio to it)"
                     ),
-                )),
-                _ => Ok(()),
-            },
+                ))
+            }
+            (CampaignJob::Design, Some(m)) if !m.iter().any(|s| s.trim() == "exact") => Err(invalid(
+                "fixed.methods",
+                format!("{m:?}: a design campaign's methods must list \"exact\" (the row's exact delay margin of the designed gains)"),
+            )),
+            _ => Ok(()),
         }
     }
 
@@ -374,15 +638,14 @@ impl CampaignSpec {
     /// file is read).
     pub fn job_count(&self) -> Result<usize, CampaignError> {
         self.check_job()?;
-        let kp = input("kp", self.fixed.kp, self.axes.kp.as_ref())?;
-        let kv = input("kv", self.fixed.kv, self.axes.kv.as_ref())?;
+        let inputs = inputs(self)?;
         let mut lengths: Vec<(&str, usize)> = Vec::new();
         if self.axes.graph.is_some() {
             lengths.push(("graph", self.graph_count()?));
         } else {
             self.graph_count()?;
         }
-        for (name, value) in [("kp", &kp), ("kv", &kv)] {
+        for (name, value) in &inputs {
             if let Input::Axis(a) = value {
                 lengths.push((name, a.len(&format!("axes.{name}"))?));
             }
@@ -412,28 +675,24 @@ impl CampaignSpec {
     pub fn plan(&self) -> Result<CampaignPlan, CampaignError> {
         let jobs = self.job_count()?;
         let graphs = self.graphs()?;
-        let kp = input("kp", self.fixed.kp, self.axes.kp.as_ref())?;
-        let kv = input("kv", self.fixed.kv, self.axes.kv.as_ref())?;
-        // Axis lengths in order (graph, kp, kv); fixed inputs have none.
-        let graph_len = self.axes.graph.as_ref().map(|_| graphs.len());
-        let len = |i: &Input<f64>, name: &str| match i {
-            Input::Axis(a) => a.len(&format!("axes.{name}")).map(Some),
-            Input::Fixed(_) => Ok(None),
-        };
-        let lengths = [graph_len, len(&kp, "kp")?, len(&kv, "kv")?];
-        let value = |i: &Input<f64>, k: usize| match i {
-            Input::Axis(a) => a.value(k),
-            Input::Fixed(v) => *v,
-        };
+        let inputs = inputs(self)?;
+        // Axis lengths in order (graph, then the job's inputs); fixed inputs have none.
+        let mut lengths = vec![self.axes.graph.as_ref().map(|_| graphs.len())];
+        for (name, value) in &inputs {
+            lengths.push(match value {
+                Input::Axis(a) => Some(a.len(&format!("axes.{name}"))?),
+                Input::Fixed(_) => None,
+            });
+        }
         let points = (0..jobs)
             .map(|index| {
-                let mut idx = [0usize; 3];
+                let mut idx = vec![0usize; lengths.len()];
                 match self.combine {
-                    Combine::Zip => idx = [index; 3],
+                    Combine::Zip => idx.iter_mut().for_each(|i| *i = index),
                     Combine::Product => {
                         // Mixed radix, the last axis fastest.
                         let mut rest = index;
-                        for (slot, l) in idx.iter_mut().zip(lengths).rev() {
+                        for (slot, l) in idx.iter_mut().zip(&lengths).rev() {
                             if let Some(l) = l {
                                 *slot = rest % l;
                                 rest /= l;
@@ -441,12 +700,42 @@ impl CampaignSpec {
                         }
                     }
                 }
-                let graph = if graph_len.is_some() { idx[0] } else { 0 };
-                CampaignPoint { index, graph, kp: value(&kp, idx[1]), kv: value(&kv, idx[2]) }
+                let graph = if lengths[0].is_some() { idx[0] } else { 0 };
+                let values = inputs
+                    .iter()
+                    .zip(&idx[1..])
+                    .map(|((name, value), &k)| {
+                        (
+                            *name,
+                            match value {
+                                Input::Axis(a) => a.value(k),
+                                Input::Fixed(v) => *v,
+                            },
+                        )
+                    })
+                    .collect();
+                CampaignPoint { index, graph, inputs: values }
             })
             .collect();
         Ok(CampaignPlan { graphs, points })
     }
+}
+
+/// The graphs of a topology axis: for each count of informed vehicles in turn, every connected
+/// topology with every informed set of that size up to symmetry.
+fn topology_graphs(t: &TopologyAxis) -> Result<Vec<Graph>, CampaignError> {
+    let counts = t.informed.counts();
+    if counts.is_empty() {
+        return Err(invalid("axes.graph.topologies.informed", "an empty list"));
+    }
+    let mut out = Vec::new();
+    for (i, k) in counts.iter().enumerate() {
+        if counts[..i].contains(k) {
+            return Err(invalid("axes.graph.topologies.informed", format!("{k} is listed twice")));
+        }
+        out.extend(connected_topologies(t.vehicles, *k).map_err(|e| invalid("axes.graph.topologies", e.to_string()))?);
+    }
+    Ok(out)
 }
 
 impl CampaignError {

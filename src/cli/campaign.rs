@@ -12,15 +12,20 @@ use uuvlmi::app::campaign::{campaign, read_spec, CampaignProgress, CampaignReque
 use super::Outcome;
 
 const LONG_ABOUT: &str = "\
-Runs one job (so far: the exact delay margin, `\"job\": \"margin\"`) at every point of a campaign
-description and writes one Parquet row per job under --out (docs/campaigns.md).
+Runs one job at every point of a campaign description and writes one Parquet row per job under
+--out (docs/campaigns.md). The jobs: `margin` (the exact delay margin), `performance` (the exact
+decay rate and L2 gain at tau, with their certificates) and `design` (gains designed for the
+graph and tau, with their exact margin and L2 gain).
 
-The description (JSON; unknown keys are errors): `job`; `fixed` (the inputs that do not vary:
-`graph` a file, `kp`, `kv`, `methods: [\"exact\"]`); `axes` (`kp`, `kv`: a list or {\"from\", \"to\",
-\"steps\"}; `graph`: {\"topologies\": {\"vehicles\": n, \"informed\": k}}, every connected topology of
-n <= 7 vehicles with every k informed up to symmetry, or {\"folder\": DIR}, or {\"files\": [...]});
-`combine`: \"product\" (default) or \"zip\". Every point is validated and the job count is checked
-against the bound before any job runs.
+The description (JSON; unknown keys are errors): `job`; `fixed` (the inputs that do not vary,
+under the names of the job's request: `graph` a file, `kp`, `kv`, `tau`, `effort_weight`,
+`order`, `grid`, `methods`, `criterion`, ...); `axes` (any numeric input of the job: a list or
+{\"from\", \"to\", \"steps\"}; `graph`: {\"topologies\": {\"vehicles\": n, \"informed\": k or [k1, k2]}},
+every connected topology of n <= 7 vehicles with every k informed up to symmetry, or
+{\"random_geometric\": {\"vehicles\", \"side\", \"range\", \"seed\", \"draws\", \"informed\"}}, the
+connected draws of vehicles uniform in a square linked within range, or {\"folder\": DIR}, or
+{\"files\": [...]}); `combine`: \"product\" (default) or \"zip\". Every point is validated (by the
+job's own request) and the job count is checked against the bound before any job runs.
 
 Resuming: each job has a key (a hash of its inputs); rerunning with the same --out skips the
 jobs whose rows are there. Rows are written in batches, each part renamed when complete, so an
@@ -35,7 +40,7 @@ Exit codes:
 
 #[derive(Debug, clap::Args)]
 #[command(
-    about = "A sweep of one job over topologies and gains, in parallel, results in Parquet (resumable)",
+    about = "A sweep of one job (margin, performance, design) over topologies and inputs, in parallel, results in Parquet (resumable)",
     long_about = LONG_ABOUT,
     after_help = EXIT
 )]

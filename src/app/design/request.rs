@@ -67,7 +67,7 @@ pub enum SearchMode {
 
 /// The options of a design, as the CLI's flags and Python's keywords name them; every field has
 /// a default.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DesignOptions {
     /// `theorem1`, `theorem2`, `bessel-legendre[:N]`; default: theorem1 at τ = 0, else

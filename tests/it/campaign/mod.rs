@@ -3,6 +3,7 @@
 //! rows independent of the thread count, the command line.
 
 mod cli;
+mod jobs;
 mod run;
 mod spec;
 

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use parquet::record::Field;
 use uuvlmi::app::campaign::{
     campaign, error_rows, run_points, start_campaign, write_rows, CampaignOutcome, CampaignProgress, CampaignRequest, CampaignSpec,
-    CampaignTally, JobStatus, RECORD_FILE,
+    CampaignTally, CampaignValue, JobStatus, RECORD_FILE,
 };
 use uuvlmi::app::margin::{margin, MarginRequest};
 use uuvlmi::app::AppError;
@@ -250,8 +250,11 @@ fn batches_run_and_written_by_a_driver_are_the_campaigns_rows() {
     let lost = error_rows(&request, &[0, 3], "worker lost").unwrap();
     let ran = run_points(&request, &[0, 3]).unwrap();
     for (lost, ran) in lost.iter().zip(&ran) {
-        assert_eq!((lost.status, lost.error.as_deref(), lost.max_tau_exact), (JobStatus::Error, Some("worker lost"), None));
-        assert_eq!((&lost.key, &lost.adjacency, lost.kp, lost.kv), (&ran.key, &ran.adjacency, ran.kp, ran.kv));
+        assert_eq!(
+            (lost.status, lost.error.as_deref(), lost.get("max_tau_exact")),
+            (JobStatus::Error, Some("worker lost"), Some(CampaignValue::Float(None)))
+        );
+        assert_eq!((&lost.key, &lost.inputs), (&ran.key, &ran.inputs));
     }
     // Indices outside the campaign, and rows of another campaign, are refused.
     assert!(matches!(run_points(&request, &[request.len()]), Err(AppError::Invalid { .. })));

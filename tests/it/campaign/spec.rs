@@ -45,7 +45,7 @@ fn unknown_keys_and_wrong_types_name_the_field() {
         "four",
     );
     json_field(r#"{"job": "margin", "axes": {"graph": {"random": 3}}}"#, "axes.graph", "random");
-    json_field(r#"{"job": "design"}"#, "job", "design");
+    json_field(r#"{"job": "simulate"}"#, "job", "simulate");
     json_field(r#"{"job": "margin", "combine": "cross"}"#, "combine", "cross");
 }
 
@@ -126,7 +126,7 @@ fn the_job_count_is_the_product_or_the_zip_and_is_bounded_before_any_file_is_rea
     assert_eq!(plan.points.len(), topologies * 3 * 7);
     assert!(plan.points.iter().enumerate().all(|(i, p)| p.index == i));
     // The range's ends are its values, both included.
-    let kvs: Vec<f64> = plan.points.iter().take(7).map(|p| p.kv).collect();
+    let kvs: Vec<f64> = plan.points.iter().take(7).map(|p| p.value("kv").unwrap()).collect();
     assert_eq!((kvs[0], kvs[6]), (1.0, 4.0));
     assert!(kvs.windows(2).all(|w| (w[1] - w[0] - 0.5).abs() < 1e-12), "{kvs:?}");
     let zip = spec(
@@ -134,7 +134,7 @@ fn the_job_count_is_the_product_or_the_zip_and_is_bounded_before_any_file_is_rea
     )
     .unwrap();
     assert_eq!(zip.job_count().unwrap(), 3);
-    let pairs: Vec<(f64, f64)> = zip.plan().unwrap().points.iter().map(|p| (p.kp, p.kv)).collect();
+    let pairs: Vec<(f64, f64)> = zip.plan().unwrap().points.iter().map(|p| (p.value("kp").unwrap(), p.value("kv").unwrap())).collect();
     assert_eq!(pairs, vec![(1.0, 4.0), (2.0, 5.0), (3.0, 6.0)]);
     // Over the bound: refused by the count alone, before the (missing) graph file is opened.
     let steps = (MAX_CAMPAIGN_JOBS as f64).sqrt() as usize + 1;

@@ -1,0 +1,314 @@
+//! The jobs a campaign runs (docs/campaigns.md#the-jobs), each through its own library request:
+//! a point's inputs resolved (the job's defaults filled in), validated by building that
+//! request, hashed into the job's key, run, and its outcome flattened into typed columns.
+//!
+//! - `margin`: [`MarginRequest`] (kp, kv, `methods`) → [`margin`];
+//! - `performance`: [`PerformanceRequest`] (kp, kv, tau, effort_weight, order) → [`performance`];
+//! - `design`: [`DesignRequest`] (tau and [`DesignOptions`]), routed by [`DesignJob`] to the
+//!   criterion's gains search (the objectives `l2`, `decay`, `delay`) → its [`DesignOutcome`].
+
+use serde::Serialize;
+
+use crate::app::campaign::{CampaignCell, CampaignValue};
+use crate::app::design::{DesignObjective, DesignOptions, DesignOutcome, DesignRequest, SearchMode};
+use crate::app::design_job::{DesignJob, DesignJobOutcome};
+use crate::app::margin::{margin, MarginOutcome, MarginRequest, Method};
+use crate::app::performance::{performance, PerformanceOutcome, PerformanceRequest, DEFAULT_PERFORMANCE_ORDER};
+use crate::app::AppError;
+use crate::campaign::{CampaignJob, CampaignPoint, CampaignSpec};
+use crate::{Gains, Graph};
+
+/// A point's numeric inputs, every one of the job's (defaults filled in), in the job's order.
+pub(crate) type Resolved = Vec<(&'static str, f64)>;
+
+/// The default of an optional numeric input: the job's request's own.
+fn default_of(job: CampaignJob, name: &str) -> Option<f64> {
+    let design = DesignOptions::default();
+    match (job, name) {
+        (CampaignJob::Performance, "effort_weight") => Some(0.0),
+        (CampaignJob::Performance, "order") => Some(DEFAULT_PERFORMANCE_ORDER as f64),
+        (CampaignJob::Design, "effort_weight") => Some(design.effort_weight),
+        (CampaignJob::Design, "delay_factor") => Some(design.delay_factor),
+        (CampaignJob::Design, "grid") => Some(design.grid as f64),
+        (CampaignJob::Design, "starts") => Some(design.starts as f64),
+        (CampaignJob::Design, "phi_sq_max") => Some(design.phi_sq_max),
+        (CampaignJob::Design, "rho1_safety") => Some(design.rho1_safety),
+        (CampaignJob::Design, "rho2") => Some(design.rho2),
+        _ => None,
+    }
+}
+
+/// Every numeric input of the point's job, given or defaulted; an integer input whose value is
+/// not a whole number ≥ 0 is refused naming it.
+pub(crate) fn resolve(job: CampaignJob, point: &CampaignPoint) -> Result<Resolved, AppError> {
+    job.inputs()
+        .iter()
+        .map(|input| {
+            let value = point.value(input.name).or_else(|| default_of(job, input.name));
+            let value = value.ok_or_else(|| AppError::invalid(input.name, "missing"))?;
+            if input.integer && !((0.0..=1e9).contains(&value) && value.fract() == 0.0) {
+                return Err(AppError::invalid(input.name, format!("{value}: must be a whole number >= 0")));
+            }
+            Ok((input.name, value))
+        })
+        .collect()
+}
+
+fn get(values: &Resolved, name: &str) -> f64 {
+    values.iter().find(|(n, _)| *n == name).map_or(f64::NAN, |(_, v)| *v)
+}
+
+/// The `design` job's options: the spec's fixed ones and the point's numbers.
+fn design_options(spec: &CampaignSpec, values: &Resolved) -> Result<DesignOptions, AppError> {
+    let fixed = &spec.fixed;
+    let defaults = DesignOptions::default();
+    let objective = match fixed.objective.as_deref() {
+        None => None,
+        Some(word) => {
+            let objective: DesignObjective = word.parse().map_err(|e: String| AppError::invalid("fixed.objective", e))?;
+            if matches!(objective, DesignObjective::UltimateBound | DesignObjective::Robust) {
+                return Err(AppError::invalid(
+                    "fixed.objective",
+                    format!("{word}: a design campaign runs the objectives l2, decay and delay (the gains search of a criterion)"),
+                ));
+            }
+            Some(objective)
+        }
+    };
+    let search = match fixed.search.as_deref() {
+        None => None,
+        Some("full") => Some(SearchMode::Full),
+        Some("screened") => Some(SearchMode::Screened),
+        Some(other) => return Err(AppError::invalid("fixed.search", format!("`{other}`: expected full or screened"))),
+    };
+    Ok(DesignOptions {
+        criterion: fixed.criterion.clone(),
+        kp_range: fixed.kp_range.unwrap_or(defaults.kp_range),
+        kv_range: fixed.kv_range.unwrap_or(defaults.kv_range),
+        grid: get(values, "grid") as usize,
+        starts: get(values, "starts") as usize,
+        search,
+        phi_sq_max: get(values, "phi_sq_max"),
+        rho1_safety: get(values, "rho1_safety"),
+        rho2: get(values, "rho2"),
+        methods: fixed.methods.clone(),
+        validate: false,
+        objective,
+        effort_weight: get(values, "effort_weight"),
+        delay_factor: get(values, "delay_factor"),
+        export_sdpa: None,
+    })
+}
+
+/// A point's validated request.
+#[derive(Debug)]
+pub(crate) enum JobRequest {
+    /// `margin`.
+    Margin(Box<MarginRequest>),
+    /// `performance`.
+    Performance(Box<PerformanceRequest>),
+    /// `design` (the gains search of a criterion).
+    Design(Box<DesignRequest>),
+}
+
+/// The canonical inputs of a `margin` job, whose JSON is hashed into its key.
+#[derive(Serialize)]
+struct MarginKeyInputs<'a> {
+    job: CampaignJob,
+    methods: &'a [Method],
+    graph: &'a Graph,
+    kp: f64,
+    kv: f64,
+}
+
+/// The canonical inputs of a `performance` job.
+#[derive(Serialize)]
+struct PerformanceKeyInputs<'a> {
+    job: CampaignJob,
+    graph: &'a Graph,
+    kp: f64,
+    kv: f64,
+    tau: f64,
+    effort_weight: f64,
+    order: usize,
+}
+
+/// The canonical inputs of a `design` job: the graph, τ and every option, defaults filled in.
+#[derive(Serialize)]
+struct DesignKeyInputs<'a> {
+    job: CampaignJob,
+    graph: &'a Graph,
+    tau: f64,
+    options: &'a DesignOptions,
+}
+
+/// The point's request for `job` (validated as the job's library request validates it), and
+/// the canonical JSON of its inputs (the job, its options, the graph and the numbers) that the
+/// key hashes. `methods`: the margin job's.
+pub(crate) fn request_and_key(
+    spec: &CampaignSpec,
+    methods: &[Method],
+    graph: &Graph,
+    values: &Resolved,
+    build: bool,
+) -> Result<(Option<JobRequest>, String), AppError> {
+    let (kp, kv, tau) = (get(values, "kp"), get(values, "kv"), get(values, "tau"));
+    match spec.job {
+        CampaignJob::Margin => {
+            // Checked as MarginRequest::new checks them, without cloning the graph (the graph's
+            // size limit is checked once per graph by the caller).
+            if let Err(e) = Gains::pd(kp, kv).validate() {
+                let field = if Gains::pd(kp, 1.0).validate().is_err() { "kp" } else { "kv" };
+                return Err(AppError::invalid(field, e.to_string()));
+            }
+            let key = key_text(&MarginKeyInputs { job: spec.job, methods, graph, kp, kv })?;
+            let request = match build {
+                true => {
+                    let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+                    Some(JobRequest::Margin(Box::new(MarginRequest::new(graph.clone(), Gains::pd(kp, kv), Some(&names), None)?)))
+                }
+                false => None,
+            };
+            Ok((request, key))
+        }
+        CampaignJob::Performance => {
+            let (effort_weight, order) = (get(values, "effort_weight"), get(values, "order") as usize);
+            let request = PerformanceRequest::new(graph.clone(), Gains::pd(kp, kv), tau, effort_weight, Some(order))?;
+            let key = key_text(&PerformanceKeyInputs { job: spec.job, graph, kp, kv, tau, effort_weight, order })?;
+            Ok((build.then(|| JobRequest::Performance(Box::new(request))), key))
+        }
+        CampaignJob::Design => {
+            let options = design_options(spec, values)?;
+            let request = DesignRequest::new(graph.clone(), tau, &options)?;
+            let key = key_text(&DesignKeyInputs { job: spec.job, graph, tau, options: &options })?;
+            Ok((build.then(|| JobRequest::Design(Box::new(request))), key))
+        }
+    }
+}
+
+/// The JSON text of a key's inputs (which always serialize).
+fn key_text<T: Serialize>(inputs: &T) -> Result<String, AppError> {
+    serde_json::to_string(inputs).map_err(|e| AppError::Inconsistent(format!("a job's key: {e}")))
+}
+
+/// A job's answer.
+#[derive(Debug)]
+pub(crate) enum JobOutcome {
+    /// `margin`.
+    Margin(Box<MarginOutcome>),
+    /// `performance`.
+    Performance(Box<PerformanceOutcome>),
+    /// `design`.
+    Design(Box<DesignOutcome>),
+}
+
+/// Runs the job.
+pub(crate) fn run(request: JobRequest) -> Result<JobOutcome, AppError> {
+    Ok(match request {
+        JobRequest::Margin(r) => JobOutcome::Margin(Box::new(margin(&r)?)),
+        JobRequest::Performance(r) => JobOutcome::Performance(Box::new(performance(&r)?)),
+        JobRequest::Design(r) => match DesignJob::new(*r, None, None)?.run(&|_| {})? {
+            DesignJobOutcome::Gains(o) => JobOutcome::Design(o),
+            _ => return Err(AppError::Inconsistent("a design campaign ran another search than the gains search".into())),
+        },
+    })
+}
+
+fn float(name: &'static str, value: Option<f64>) -> CampaignCell {
+    CampaignCell { name, value: CampaignValue::Float(value) }
+}
+fn int(name: &'static str, value: Option<usize>) -> CampaignCell {
+    CampaignCell { name, value: CampaignValue::Int(value.and_then(|v| i64::try_from(v).ok())) }
+}
+fn text(name: &'static str, value: Option<String>) -> CampaignCell {
+    CampaignCell { name, value: CampaignValue::Text(value) }
+}
+fn boolean(name: &'static str, value: Option<bool>) -> CampaignCell {
+    CampaignCell { name, value: CampaignValue::Bool(value) }
+}
+
+/// The job's numeric input columns (integers as `INT64`, the others `DOUBLE`).
+pub(crate) fn input_cells(job: CampaignJob, values: &Resolved) -> Vec<CampaignCell> {
+    job.inputs()
+        .iter()
+        .map(|input| {
+            let v = get(values, input.name);
+            if input.integer {
+                int(input.name, Some(v as usize))
+            } else {
+                float(input.name, Some(v))
+            }
+        })
+        .collect()
+}
+
+/// The job's outcome columns (every one nullable: null on error, or when the job has no such
+/// value); `None`: the job failed.
+pub(crate) fn outcome_cells(job: CampaignJob, outcome: Option<&JobOutcome>) -> Vec<CampaignCell> {
+    match job {
+        CampaignJob::Margin => {
+            let o = match outcome {
+                Some(JobOutcome::Margin(o)) => Some(&o.bounds),
+                _ => None,
+            };
+            vec![
+                float("max_tau_exact", o.and_then(|b| b.max_tau.exact.value())),
+                text("max_tau_exact_kind", o.and_then(|b| b.max_tau_exact_kind).map(|k| k.name().to_string())),
+                float("crossing_omega", o.and_then(|b| b.crossing_omega)),
+                float("max_tau_zero_exclusion", o.and_then(|b| b.max_tau.zero_exclusion.value())),
+                float("zero_exclusion_ratio", o.and_then(|b| b.ratio_to_exact.zero_exclusion.value())),
+            ]
+        }
+        CampaignJob::Performance => {
+            let o = match outcome {
+                Some(JobOutcome::Performance(o)) => Some(o.as_ref()),
+                _ => None,
+            };
+            performance_cells(o)
+        }
+        CampaignJob::Design => {
+            let o = match outcome {
+                Some(JobOutcome::Design(o)) => Some(o.as_ref()),
+                _ => None,
+            };
+            let gains = o.and_then(|o| o.gains.as_ref());
+            let bounds = o.map(|o| &o.bounds).filter(|_| gains.is_some());
+            let p = o.and_then(|o| o.performance.as_ref());
+            vec![
+                text("objective", o.map(|o| o.objective.name().to_string())),
+                text("criterion", o.map(|o| o.criterion.clone())),
+                boolean("certified", o.map(|o| o.certified)),
+                float("design_kp", gains.map(|g| g.kp)),
+                float("design_kv", gains.map(|g| g.kv)),
+                float("design_r", gains.and_then(|g| g.r)),
+                float("design_rho1", gains.and_then(|g| g.rho1)),
+                float("tau_star", o.and_then(|o| o.tau_star)),
+                float("max_tau_exact", bounds.and_then(|b| b.max_tau.exact.value())),
+                text("max_tau_exact_kind", bounds.and_then(|b| b.max_tau_exact_kind).map(|k| k.name().to_string())),
+                float("crossing_omega", bounds.and_then(|b| b.crossing_omega)),
+                float("l2_gain_exact", p.and_then(|p| p.l2_gain.exact)),
+                float("l2_gain_certified", p.and_then(|p| p.l2_gain.certified)),
+                float("decay_rate_exact", p.map(|p| p.decay_rate.exact)),
+                float("decay_rate_certified", p.and_then(|p| p.decay_rate.certified)),
+                int("evaluations", o.map(|o| o.search.evaluations)),
+                boolean("at_box_boundary", o.map(|o| o.search.at_box_boundary)),
+            ]
+        }
+    }
+}
+
+/// The `performance` job's outcome columns.
+fn performance_cells(o: Option<&PerformanceOutcome>) -> Vec<CampaignCell> {
+    vec![
+        boolean("stable", o.map(|o| o.stable)),
+        float("decay_rate_exact", o.map(|o| o.decay_rate.exact)),
+        float("decay_rate_resolution", o.map(|o| o.decay_rate.resolution)),
+        float("decay_rate_certified", o.and_then(|o| o.decay_rate.certified)),
+        int("decay_rate_order", o.and_then(|o| o.decay_rate.order)),
+        float("l2_gain_exact", o.and_then(|o| o.l2_gain.exact)),
+        float("l2_gain_certified", o.and_then(|o| o.l2_gain.certified)),
+        int("l2_gain_order", o.and_then(|o| o.l2_gain.order)),
+        float("peak_omega", o.and_then(|o| o.l2_gain.peak_omega)),
+        text("contradictions", o.filter(|o| !o.contradictions.is_empty()).map(|o| o.contradictions.join("; "))),
+    ]
+}

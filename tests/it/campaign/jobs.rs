@@ -1,0 +1,237 @@
+//! The `performance` and `design` jobs and the random geometric graph axis: each row against a
+//! direct call of the same job's library request, keys that differ between jobs, refusals
+//! naming the field, and the generator's links against the distances they come from.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use parquet::record::Field;
+use uuvlmi::app::campaign::{campaign, random_geometric_graphs, CampaignProgress, CampaignRequest, CampaignSpec, RandomGeometricAxis};
+use uuvlmi::app::design::{design, DesignOptions, DesignRequest};
+use uuvlmi::app::performance::{performance, PerformanceRequest};
+use uuvlmi::app::AppError;
+use uuvlmi::{connected_topologies, CampaignError, Gains, Graph};
+
+use super::{number, read_rows, text};
+
+fn examples() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/examples"))
+}
+
+fn request(text: &str, out: PathBuf, jobs: usize) -> Result<CampaignRequest, AppError> {
+    CampaignRequest::new(CampaignSpec::from_json_str(text, &examples())?, out, Some(jobs))
+}
+
+fn quiet(_: CampaignProgress) {}
+
+fn graph_of(row: &std::collections::BTreeMap<String, Field>) -> Graph {
+    let adjacency: Vec<Vec<f64>> = serde_json::from_str(&text(row, "adjacency")).unwrap();
+    let informed: Vec<f64> = serde_json::from_str(&text(row, "informed")).unwrap();
+    Graph::new(adjacency, informed).unwrap()
+}
+
+fn long(row: &std::collections::BTreeMap<String, Field>, name: &str) -> Option<i64> {
+    match &row[name] {
+        Field::Long(x) => Some(*x),
+        Field::Null => None,
+        other => panic!("{name}: not an integer: {other:?}"),
+    }
+}
+
+fn boolean(row: &std::collections::BTreeMap<String, Field>, name: &str) -> Option<bool> {
+    match &row[name] {
+        Field::Bool(x) => Some(*x),
+        Field::Null => None,
+        other => panic!("{name}: not a boolean: {other:?}"),
+    }
+}
+
+/// Every 3-vehicle topology with 1 or 2 informed, at two delays.
+const PERFORMANCE: &str = r#"{
+  "job": "performance",
+  "fixed": { "kp": 1.5, "kv": 3.0, "order": 1 },
+  "axes": { "graph": { "topologies": { "vehicles": 3, "informed": [1, 2] } }, "tau": [0.05, 0.2] }
+}"#;
+
+#[test]
+fn performance_rows_are_the_performance_job_called_directly() {
+    let out = super::fresh_dir("jobs-performance");
+    let request = request(PERFORMANCE, out.clone(), 2).unwrap();
+    let cases = connected_topologies(3, 1).unwrap().len() + connected_topologies(3, 2).unwrap().len();
+    assert_eq!(request.len(), cases * 2, "both informed counts' cases, at each delay");
+    let outcome = campaign(&request, &quiet).unwrap();
+    assert_eq!((outcome.ran, outcome.failed), (request.len(), 0));
+    let rows = read_rows(&out);
+    assert_eq!(rows.len(), request.len());
+    for row in &rows {
+        let (kp, kv, tau) = (number(row, "kp").unwrap(), number(row, "kv").unwrap(), number(row, "tau").unwrap());
+        assert_eq!((number(row, "effort_weight"), long(row, "order")), (Some(0.0), Some(1)), "defaults filled in, fixed as given");
+        let direct = performance(&PerformanceRequest::new(graph_of(row), Gains::pd(kp, kv), tau, 0.0, Some(1)).unwrap()).unwrap();
+        assert_eq!(text(row, "status"), "ok");
+        assert_eq!(boolean(row, "stable"), Some(direct.stable));
+        assert_eq!(number(row, "decay_rate_exact"), Some(direct.decay_rate.exact));
+        assert_eq!(number(row, "decay_rate_certified"), direct.decay_rate.certified);
+        assert_eq!(long(row, "decay_rate_order"), direct.decay_rate.order.map(|o| o as i64));
+        assert_eq!(number(row, "l2_gain_exact"), direct.l2_gain.exact);
+        assert_eq!(number(row, "l2_gain_certified"), direct.l2_gain.certified);
+        assert_eq!(number(row, "peak_omega"), direct.l2_gain.peak_omega);
+    }
+}
+
+/// A small design campaign: two graph files, τ = 0.1, a coarse search.
+const DESIGN: &str = r#"{
+  "job": "design",
+  "fixed": { "tau": 0.1, "grid": 4, "starts": 1 },
+  "axes": { "graph": { "files": ["graphs/path-ends.json", "graphs/triangle-one.json"] } }
+}"#;
+
+#[test]
+fn design_rows_are_the_design_job_called_directly_and_do_not_depend_on_the_threads() {
+    let (one, two) = (super::fresh_dir("jobs-design-1"), super::fresh_dir("jobs-design-2"));
+    campaign(&request(DESIGN, one.clone(), 1).unwrap(), &quiet).unwrap();
+    campaign(&request(DESIGN, two.clone(), 2).unwrap(), &quiet).unwrap();
+    let (mut a, mut b) = (read_rows(&one), read_rows(&two));
+    for r in a.iter_mut().chain(b.iter_mut()) {
+        assert!(matches!(r.remove("seconds"), Some(Field::Double(s)) if s >= 0.0));
+    }
+    assert_eq!(a, b, "the same rows on 1 and 2 threads");
+    assert_eq!(a.len(), 2);
+    let options = DesignOptions { grid: 4, starts: 1, ..DesignOptions::default() };
+    for row in &a {
+        let direct = design(&DesignRequest::new(graph_of(row), 0.1, &options).unwrap(), &|_| {}).unwrap();
+        let gains = direct.gains.as_ref().unwrap();
+        let perf = direct.performance.as_ref().unwrap();
+        assert_eq!(text(row, "status"), "ok");
+        assert_eq!((number(row, "tau"), long(row, "grid"), long(row, "starts")), (Some(0.1), Some(4), Some(1)));
+        assert_eq!(text(row, "objective"), direct.objective.name());
+        assert_eq!(text(row, "criterion"), direct.criterion);
+        assert_eq!(boolean(row, "certified"), Some(direct.certified));
+        assert_eq!((number(row, "design_kp"), number(row, "design_kv")), (Some(gains.kp), Some(gains.kv)));
+        assert_eq!(number(row, "tau_star"), direct.tau_star);
+        // The designed gains' exact margin and L2 gain at τ: the atlas's two numbers.
+        assert_eq!(number(row, "max_tau_exact"), direct.bounds.max_tau.exact.value());
+        assert!(number(row, "max_tau_exact").unwrap() >= 0.2, "the l2 objective keeps the margin >= 2 tau");
+        assert_eq!(number(row, "l2_gain_exact"), perf.l2_gain.exact);
+        assert_eq!(long(row, "evaluations"), Some(direct.search.evaluations as i64));
+    }
+}
+
+#[test]
+fn keys_differ_between_jobs_and_hash_their_options() {
+    let margin = r#"{"job": "margin", "fixed": {"kp": 1.5, "kv": 3.0}, "axes": {"graph": {"topologies": {"vehicles": 3, "informed": 1}}}}"#;
+    let perf = r#"{"job": "performance", "fixed": {"kp": 1.5, "kv": 3.0, "tau": 0.1}, "axes": {"graph": {"topologies": {"vehicles": 3, "informed": 1}}}}"#;
+    let unused = super::fresh_dir("jobs-keys");
+    let keys = |t: &str| request(t, unused.clone(), 1).unwrap().keys.into_iter().collect::<BTreeSet<_>>();
+    let (m, p) = (keys(margin), keys(perf));
+    assert_eq!(m.len(), p.len());
+    assert!(m.is_disjoint(&p), "a margin and a performance job never share a key");
+    // An option that the job takes changes the key; a default given explicitly does not.
+    assert!(p.is_disjoint(&keys(&perf.replace("\"tau\": 0.1", "\"tau\": 0.1, \"order\": 1"))));
+    assert_eq!(p, keys(&perf.replace("\"tau\": 0.1", "\"tau\": 0.1, \"effort_weight\": 0")));
+}
+
+fn refused_field(text: &str) -> String {
+    match request(text, super::fresh_dir("jobs-refused"), 1).unwrap_err() {
+        AppError::Campaign(CampaignError::Invalid { field, .. }) => field,
+        AppError::Campaign(CampaignError::Point { index, field, inputs, .. }) => format!("point {index} ({inputs}): {field}"),
+        other => panic!("{text}: expected a refusal naming a field, got {other}"),
+    }
+}
+
+#[test]
+fn the_jobs_fields_are_refused_up_front_naming_them() {
+    let graph = r#""graph": "graphs/path-end.json""#;
+    // Fields the job does not take.
+    assert_eq!(refused_field(&format!(r#"{{"job": "margin", "fixed": {{{graph}, "kp": 1, "kv": 1, "order": 2}}}}"#)), "fixed.order");
+    assert_eq!(
+        refused_field(&format!(r#"{{"job": "margin", "fixed": {{{graph}, "kp": 1, "kv": 1}}, "axes": {{"tau": [0.1]}}}}"#)),
+        "axes.tau"
+    );
+    assert_eq!(
+        refused_field(&format!(r#"{{"job": "performance", "fixed": {{{graph}, "kp": 1, "kv": 1, "tau": 0.1, "grid": 3}}}}"#)),
+        "fixed.grid"
+    );
+    assert_eq!(refused_field(&format!(r#"{{"job": "performance", "fixed": {{{graph}, "kp": 1, "kv": 1}}}}"#)), "tau");
+    assert_eq!(refused_field(&format!(r#"{{"job": "design", "fixed": {{{graph}, "tau": 0.1, "kp": 1}}}}"#)), "fixed.kp");
+    assert_eq!(
+        refused_field(&format!(r#"{{"job": "design", "fixed": {{{graph}, "tau": 0.1, "methods": ["theorem2"]}}}}"#)),
+        "fixed.methods"
+    );
+    // Points whose values the job's request refuses: the point and the field.
+    let tau = refused_field(&format!(r#"{{"job": "performance", "fixed": {{{graph}, "kp": 1, "kv": 1}}, "axes": {{"tau": [0.1, -1]}}}}"#));
+    assert!(tau.starts_with("point 1 (") && tau.ends_with("): tau") && tau.contains("tau = -1"), "{tau}");
+    let order = refused_field(&format!(
+        r#"{{"job": "performance", "fixed": {{{graph}, "kp": 1, "kv": 1, "tau": 0.1}}, "axes": {{"order": [1, 1.5]}}}}"#
+    ));
+    assert!(order.starts_with("point 1 (") && order.ends_with("): order"), "{order}");
+    let objective = refused_field(&format!(r#"{{"job": "design", "fixed": {{{graph}, "tau": 0.1, "objective": "robust"}}}}"#));
+    assert!(objective.ends_with("): fixed.objective"), "{objective}");
+    let grid = refused_field(&format!(r#"{{"job": "design", "fixed": {{{graph}, "tau": 0.1}}, "axes": {{"grid": [4, 1]}}}}"#));
+    assert!(grid.starts_with("point 1 (") && grid.ends_with("): grid"), "{grid}");
+}
+
+fn geometric(seed: u64, draws: usize) -> RandomGeometricAxis {
+    RandomGeometricAxis { vehicles: 6, side: 1000.0, range: 450.0, seed, draws, informed: 2 }
+}
+
+/// Connected, by a search from vehicle 0 over the links (not the library's components).
+fn connected(adjacency: &[Vec<f64>]) -> bool {
+    let mut seen = vec![false; adjacency.len()];
+    let mut stack = vec![0];
+    seen[0] = true;
+    while let Some(v) = stack.pop() {
+        for (w, &a) in adjacency[v].iter().enumerate() {
+            if a != 0.0 && !seen[w] {
+                seen[w] = true;
+                stack.push(w);
+            }
+        }
+    }
+    seen.iter().all(|&s| s)
+}
+
+#[test]
+fn random_geometric_links_are_the_distances_within_range_and_only_connected_draws_are_kept() {
+    let axis = geometric(11, 60);
+    let kept = random_geometric_graphs(&axis).unwrap();
+    let mut connected_draws = Vec::new();
+    for i in 0..axis.draws {
+        let d = axis.draw(i);
+        assert_eq!(d, axis.draw(i), "a draw is a function of the seed and its index");
+        assert!(d.positions.iter().flatten().all(|&x| (0.0..axis.side).contains(&x)));
+        // The links, recomputed from the positions.
+        for (a, pa) in d.positions.iter().enumerate() {
+            for (b, pb) in d.positions.iter().enumerate() {
+                let distance = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
+                let linked = a != b && distance <= axis.range;
+                assert_eq!(d.adjacency[a][b], if linked { 1.0 } else { 0.0 }, "draw {i}, vehicles {a}, {b} at {distance}");
+            }
+        }
+        // The informed vehicles: the 2 nearest the centre.
+        let to_centre = |p: &[f64; 2]| ((p[0] - 500.0).powi(2) + (p[1] - 500.0).powi(2)).sqrt();
+        let mut by_distance: Vec<usize> = (0..axis.vehicles).collect();
+        by_distance.sort_by(|&a, &b| to_centre(&d.positions[a]).partial_cmp(&to_centre(&d.positions[b])).unwrap());
+        let informed: BTreeSet<usize> = (0..axis.vehicles).filter(|&v| d.informed[v] == 1.0).collect();
+        assert_eq!(informed, by_distance[..2].iter().copied().collect());
+        if connected(&d.adjacency) {
+            connected_draws.push(i);
+        }
+    }
+    let kept_draws: Vec<usize> = kept.iter().map(|g| g.draw).collect();
+    assert_eq!(kept_draws, connected_draws, "the connected draws, in order");
+    assert!(!kept.is_empty() && kept.len() < axis.draws, "this range keeps some draws and drops others");
+    // Deterministic by seed: the same axis again, and another seed gives other draws.
+    assert_eq!(random_geometric_graphs(&axis).unwrap(), kept);
+    assert_ne!(geometric(12, 1).draw(0).positions, axis.draw(0).positions);
+    // A campaign over the axis has one point per kept draw, labelled by its draw.
+    let spec = r#"{"job": "margin", "fixed": {"kp": 1.5, "kv": 3}, "axes": {"graph": {"random_geometric":
+        {"vehicles": 6, "side": 1000, "range": 450, "seed": 11, "draws": 60, "informed": 2}}}}"#;
+    let plan = CampaignSpec::from_json_str(spec, Path::new(".")).unwrap().plan().unwrap();
+    assert_eq!(plan.points.len(), kept.len());
+    assert!(plan.graphs.iter().zip(&kept).all(|(g, k)| g.graph == k.graph && g.label.ends_with(&format!("draw {}", k.draw))));
+    // No connected draw: refused, naming the axis.
+    let sparse = RandomGeometricAxis { range: 1.0, draws: 3, ..axis };
+    assert!(
+        matches!(random_geometric_graphs(&sparse), Err(CampaignError::Invalid { field, .. }) if field == "axes.graph.random_geometric")
+    );
+}
