@@ -34,7 +34,7 @@ mod _uuvlmi {
 
     #[pymodule_export]
     use super::{
-        adaptive_check, campaign, campaign_error_rows, campaign_outcome, campaign_rows, campaign_start, campaign_write, check,
+        adaptive_check, campaign, campaign_error_rows, campaign_outcome, campaign_report, campaign_rows, campaign_start, campaign_write, check,
         delay_system, design, envelope_check, margin, monte_carlo_json, monte_carlo_path, performance,
         robust_design, sdp, simulate_json, simulate_path, switching_design, switching_margin, system_performance,
     };
@@ -570,6 +570,29 @@ fn campaign_outcome(
         let (already_done, ran, ok, failed, parts_written) = tally;
         let tally = campaigns::CampaignTally { already_done, ran, ok, failed, parts_written };
         to_json(&campaigns::CampaignOutcome::new(&request, tally, threads, seconds)?)
+    })
+}
+
+/// A campaign's results folder read back (`uuvlmi campaign report DIR --json`): the summary, the
+/// worst rows and, with `figures`, the figures written there; the outcome's JSON text.
+#[pyfunction]
+#[pyo3(signature = (dir, figures, worst, by, largest, metric, cdf, axes, /))]
+#[allow(clippy::too_many_arguments)]
+fn campaign_report(
+    py: Python<'_>,
+    dir: PathBuf,
+    figures: Option<PathBuf>,
+    worst: Option<usize>,
+    by: Option<String>,
+    largest: bool,
+    metric: Option<String>,
+    cdf: Option<String>,
+    axes: Option<(String, String)>,
+) -> Result<String, Error> {
+    py.detach(|| {
+        let order = if largest { campaigns::RankOrder::Largest } else { campaigns::RankOrder::Smallest };
+        let options = campaigns::ReportOptions { figures, worst, by, order, metric, cdf, axes };
+        to_json(&campaigns::report_campaign(&campaigns::CampaignReportRequest::new(dir, options)?)?)
     })
 }
 

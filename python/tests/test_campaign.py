@@ -183,3 +183,25 @@ def test_the_core_package_does_not_import_dask():
     code = "import sys, uuvlmi; print(sorted(m for m in ('dask', 'distributed', 'pyarrow') if m in sys.modules))"
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout.strip() == "[]"
+
+
+def test_campaign_report_is_the_command_lines_json(tmp_path):
+    """``uuvlmi.campaign_report``: the dict of ``uuvlmi campaign report DIR --json``, the
+    figures written; a column that does not exist is a ValueError naming the keyword."""
+    out = tmp_path / "results"
+    uuvlmi.campaign(QUICK, out=out, jobs=1)
+    figures = tmp_path / "figures"
+    report = uuvlmi.campaign_report(out, figures, worst=3)
+    assert report == cli("campaign", "report", out, "--out", figures, "--worst", "3")
+    assert report["metric"] == "max_tau_exact"
+    assert report["rows"] == uuvlmi.campaign(QUICK, out=out)["jobs"]
+    assert [f["kind"] for f in report["figures"]] == ["atlas", "cdf"]
+    assert [s["kind"] for s in report["skipped"]] == ["heat_map"]
+    for f in report["figures"]:
+        assert Path(f["path"]).is_file()
+    largest = uuvlmi.campaign_report(out, by="crossing_omega", largest=True, worst=1)
+    assert largest["worst"]["order"] == "largest"
+    with pytest.raises(ValueError, match=r"by: `nope`: no such column.*max_tau_exact"):
+        uuvlmi.campaign_report(out, by="nope")
+    with pytest.raises(ValueError, match="dir: "):
+        uuvlmi.campaign_report(tmp_path / "absent")

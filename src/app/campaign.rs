@@ -41,6 +41,13 @@ pub use crate::campaign::{
 use crate::delay::MarginKind;
 use crate::{Gains, Graph};
 
+// Reading a results folder back (`uuvlmi campaign report`): src/app/campaign_report.rs.
+pub use crate::app::campaign_report::{
+    report_campaign, CampaignReport, CampaignReportRequest, ColumnKind, ColumnSummary, FigureKind, RankOrder, ReportCell, ReportFigure,
+    ReportOptions, SkippedFigure, WorstRows, ATLAS_COLUMNS, DEFAULT_WORST, LABEL_COLUMN, MAX_ATLAS_CELLS, MAX_HEAT_MAP_SIDE, MAX_WORST,
+    NOT_METRICS, STATUS_COLUMN,
+};
+
 /// Jobs per Parquet part file: an interruption loses at most this many finished jobs, and a
 /// part is small enough to be written in milliseconds.
 pub const DEFAULT_BATCH: usize = 256;

@@ -17,6 +17,7 @@
 //! | generic delay system | [`delay_system::DelaySystemRequest`] | [`delay_system::delay_system`] | [`delay_system::DelaySystemOutcome`] |
 //! | its performance at one delay | [`system_performance::SystemPerformanceRequest`] | [`system_performance::system_performance`] | [`system_performance::SystemPerformanceOutcome`] |
 //! | a sweep of a job over many cases (`campaign`) | [`campaign::CampaignRequest`] | [`campaign::campaign`] | [`campaign::CampaignOutcome`] |
+//! | a campaign's results read back (`campaign report`) | [`campaign::CampaignReportRequest`] | [`campaign::report_campaign`] | [`campaign::CampaignReport`] |
 //!
 //! Certification criteria (Theorem 1, Theorem 2, Bessel–Legendre) implement one trait,
 //! [`criterion::Criterion`], and are registered in one place, [`criterion::parse`].
@@ -24,6 +25,7 @@
 pub mod adaptive;
 pub mod adaptive_design;
 pub mod campaign;
+mod campaign_report;
 pub mod check;
 pub mod criteria;
 pub mod criterion;

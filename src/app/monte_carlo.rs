@@ -27,7 +27,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::app::AppError;
-use crate::sim::figures::{curves_figure, Curve};
+use crate::sim::figures::{curves_figure, empirical_cdf, Curve};
 use crate::sim::rng::SplitMix64;
 use crate::sim::{self, RotaryCurrent, RunVerdict, Scenario, SimError};
 
@@ -484,12 +484,7 @@ pub fn write_outputs(outcome: &mut MonteCarloOutcome, dir: &Path, with_figures: 
 fn cdf_figure(outcome: &MonteCarloOutcome, path: &Path) -> Result<PathBuf, AppError> {
     let mut v = outcome.ultimate_errors();
     v.sort_by(f64::total_cmp);
-    let n = v.len().max(1) as f64;
-    let mut points = vec![(v.first().copied().unwrap_or(0.0), 0.0)];
-    for (i, x) in v.iter().enumerate() {
-        points.push((*x, i as f64 / n));
-        points.push((*x, (i + 1) as f64 / n));
-    }
+    let points = empirical_cdf(&v);
     let mut curves =
         vec![Curve { label: format!("{} runs ({} diverged, not shown)", outcome.runs, outcome.diverged), points, markers_only: false }];
     if let Some(b) = outcome.envelope.ultimate_bound_m {

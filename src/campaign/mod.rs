@@ -1,12 +1,16 @@
 //! Campaigns: sweeps of one job over many cases (docs/campaigns.md). The building blocks the
 //! runner of [`crate::app::campaign`] composes: every topology of a small team up to
 //! isomorphism ([`connected_topologies`]), the campaign description and its expansion to points
-//! ([`CampaignSpec`]), and the results folder of Parquet part files, each complete or absent.
+//! ([`CampaignSpec`]), the results folder of Parquet part files, each complete or absent, read
+//! back whole for a report with its figures.
 
+mod figures;
 mod results;
 mod spec;
+mod table;
 mod topologies;
 
+pub(crate) use figures::{atlas_figure, heat_map_figure, short, write_atomically, AtlasCell, HeatMap};
 pub use results::ResultsError;
 pub(crate) use results::{part_files, prepare, read_text_column, write_part, write_text_atomically, ColumnValues, ResultColumn};
 pub(crate) use spec::fnv1a_128;
@@ -14,4 +18,5 @@ pub use spec::{
     Axes, CampaignError, CampaignGraph, CampaignJob, CampaignPlan, CampaignPoint, CampaignSpec, Combine, FixedOptions, GraphAxis,
     NumberAxis, NumberRange, TopologyAxis, MAX_CAMPAIGN_JOBS,
 };
+pub(crate) use table::{read_table, ResultsTable};
 pub use topologies::{connected_topologies, count_graphs, TopologyError, MAX_ENUMERATED_VEHICLES};

@@ -4,6 +4,9 @@
 //!
 //! Exit 0 when the campaign ran (jobs that failed are rows with their error), 2 on errors (an
 //! invalid spec or point, more jobs than the bound, an unwritable folder): nothing runs then.
+//!
+//! `uuvlmi campaign report DIR ...` reads a results folder back (its own module,
+//! `campaign_report.rs`): a subcommand beside the flags, which it does not take.
 
 use std::path::PathBuf;
 
@@ -24,7 +27,11 @@ against the bound before any job runs.
 
 Resuming: each job has a key (a hash of its inputs); rerunning with the same --out skips the
 jobs whose rows are there. Rows are written in batches, each part renamed when complete, so an
-interrupted run loses at most the batch in flight.";
+interrupted run loses at most the batch in flight.
+
+Reading the results: `uuvlmi campaign report DIR [--out FIG_DIR] [--json]` summarizes a
+results folder (rows by status, min / median / max of each numeric column, the worst rows) and
+draws its figures (atlas, heat map, CDF); `uuvlmi campaign report --help` says more.";
 
 const EXIT: &str = "\
 Exit codes:
@@ -35,17 +42,22 @@ Exit codes:
 
 #[derive(Debug, clap::Args)]
 #[command(
-    about = "A sweep of one job over topologies and gains, in parallel, results in Parquet (resumable)",
+    about = "A sweep of one job over topologies and gains, in parallel, results in Parquet (resumable); `campaign report DIR` reads them back",
     long_about = LONG_ABOUT,
-    after_help = EXIT
+    after_help = EXIT,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
 )]
 pub(crate) struct Args {
+    /// `report DIR`: read a results folder back instead of running a campaign.
+    #[command(subcommand)]
+    pub command: Option<Command>,
     /// The campaign description (JSON); relative graph paths start at its folder.
-    #[arg(long, value_name = "campaign.json")]
-    pub spec: PathBuf,
+    #[arg(long, value_name = "campaign.json", required = true)]
+    pub spec: Option<PathBuf>,
     /// The results folder: DIR/campaign.json (the spec and version) and DIR/part-*.parquet.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
+    #[arg(long, value_name = "DIR", required = true)]
+    pub out: Option<PathBuf>,
     /// Threads (default: the machine's cores). The rows do not depend on it.
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
@@ -54,11 +66,24 @@ pub(crate) struct Args {
     pub json: bool,
 }
 
+/// What `campaign` does instead of running one.
+#[derive(Debug, clap::Subcommand)]
+pub(crate) enum Command {
+    // `report` documents itself (the defaults, the figures, exit codes) in cli/campaign_report.rs.
+    Report(super::campaign_report::Args),
+}
+
 pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
-    let spec = read_spec(&args.spec)?;
-    let request = CampaignRequest::new(spec, args.out.clone(), args.jobs).map_err(super::flag_error)?;
+    let (spec, out_dir) = match (&args.command, &args.spec, &args.out) {
+        (Some(Command::Report(report)), _, _) => return super::campaign_report::run(report),
+        (None, Some(spec), Some(out)) => (spec, out),
+        // clap requires both without a subcommand.
+        _ => anyhow::bail!("--spec and --out are required"),
+    };
+    let spec = read_spec(spec)?;
+    let request = CampaignRequest::new(spec, out_dir.clone(), args.jobs).map_err(super::flag_error)?;
     let bar = super::progress_bar(0, "campaign {bar:40} {pos}/{len} jobs, {per_sec}, ETA {eta} ({elapsed})", args.json);
-    let out = args.out.display().to_string();
+    let out = out_dir.display().to_string();
     // A signal (cli/interrupt.rs): every part file is whole (written, then renamed); say how to go on.
     let resume = format!("the finished parts in {out} are kept; rerun the same command to resume");
     super::interrupt::on_interrupt(move || Some(resume.clone()));

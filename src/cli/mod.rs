@@ -3,6 +3,7 @@
 //! Nothing here computes; everything here is parsing, progress display and printing.
 
 pub(crate) mod campaign;
+pub(crate) mod campaign_report;
 pub(crate) mod check;
 pub(crate) mod delay_system;
 pub(crate) mod design;

@@ -4,6 +4,7 @@
 mod adaptive;
 mod adaptive_design;
 mod campaign;
+mod campaign_report;
 mod check;
 mod delay_system;
 mod design;

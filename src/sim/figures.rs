@@ -213,6 +213,18 @@ pub fn bound_figure(run: &Run, bounds: &[f64], path: &Path, title: &str) -> Resu
     Ok(path.to_path_buf())
 }
 
+/// The empirical CDF of `sorted` (ascending) as a staircase to draw: from `(first, 0)`, up by
+/// `1/n` at each value. Its step points `(x_i, (i+1)/n)` are every second point.
+pub(crate) fn empirical_cdf(sorted: &[f64]) -> Vec<(f64, f64)> {
+    let n = sorted.len().max(1) as f64;
+    let mut points = vec![(sorted.first().copied().unwrap_or(0.0), 0.0)];
+    for (i, x) in sorted.iter().enumerate() {
+        points.push((*x, i as f64 / n));
+        points.push((*x, (i + 1) as f64 / n));
+    }
+    points
+}
+
 /// One curve of [`curves_figure`]: a line through its points, or markers only.
 #[derive(Debug, Clone)]
 pub struct Curve {

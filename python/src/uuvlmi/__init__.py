@@ -67,6 +67,7 @@ __all__ = [
     "switching_design",
     "sdp",
     "campaign",
+    "campaign_report",
     "__version__",
 ]
 
@@ -1117,3 +1118,62 @@ def _campaign_on(
     tally = (total - len(todo), ran, ok, failed, len(batches))
     seconds = time.perf_counter() - started
     return _decode(_uuvlmi.campaign_outcome(spec_json, base_dir, out, tally, threads, seconds))
+
+
+def campaign_report(
+    out_dir: StrPath,
+    figures: StrPath | None = None,
+    *,
+    worst: int | None = None,
+    by: str | None = None,
+    largest: bool = False,
+    metric: str | None = None,
+    cdf: str | None = None,
+    axes: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Read a campaign's results folder back (``uuvlmi campaign report DIR --json``;
+    docs/campaigns.md#campaign-report): every complete part file, whatever columns its job
+    wrote, summarized, its worst rows, and with ``figures`` an atlas, a heat map and a CDF.
+
+    Parameters
+    ----------
+    out_dir : path
+        The results folder (``campaign(spec, out=DIR)``, ``uuvlmi campaign --out DIR``).
+    figures : path, optional
+        The folder to write the SVG figures into (created if missing); ``None``: no figures.
+    worst : int, optional, keyword-only
+        How many worst rows to list (default 10; 0: none).
+    by : str, optional, keyword-only
+        The column to rank them by (default: the metric).
+    largest : bool, keyword-only
+        The worst are the largest values (errors, times), not the smallest (margins).
+    metric : str, optional, keyword-only
+        The figures' colour (default: ``by``, else the first floating-point column that is not
+        an input of the campaign nor ``seconds``: ``max_tau_exact`` for the margin job).
+    cdf : str, optional, keyword-only
+        The CDF's column (default: the metric).
+    axes : (str, str), optional, keyword-only
+        The heat map's x and y columns (default: the first two swept numeric inputs).
+
+    Returns
+    -------
+    dict
+        The report, as ``uuvlmi campaign report --json``: ``rows``, ``parts``, ``statuses``,
+        ``columns`` (``name``, ``kind``, ``values``, ``nulls``, ``min``, ``median``, ``max``,
+        ``distinct``), ``metric``, ``inputs``, ``swept``, ``worst`` (``by``, ``order``,
+        ``ranked``, ``unranked``, ``columns``, ``rows``, ``positions``), ``figures`` (``kind``,
+        ``path``, ``column``, ``axes``, ``cells``, ``rows``), ``skipped`` (``kind``,
+        ``reason``), ``notes``.
+    """
+    if not isinstance(out_dir, (str, os.PathLike)):
+        raise ValueError(f"out_dir: expected a folder path, got {type(out_dir).__name__}")
+    figures_dir = None if figures is None else os.fspath(figures)
+    pair: tuple[str, str] | None = None
+    if axes is not None:
+        if isinstance(axes, str) or len(axes) != 2:
+            raise ValueError(f"axes: expected two column names (x, y), got {axes!r}")
+        pair = (str(axes[0]), str(axes[1]))
+    text = _uuvlmi.campaign_report(
+        os.fspath(out_dir), figures_dir, _count(worst, "worst"), by, bool(largest), metric, cdf, pair
+    )
+    return _decode(text)

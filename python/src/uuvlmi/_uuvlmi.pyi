@@ -15,6 +15,7 @@ __all__ = [
     "campaign",
     "campaign_error_rows",
     "campaign_outcome",
+    "campaign_report",
     "campaign_rows",
     "campaign_start",
     "campaign_write",
@@ -150,4 +151,15 @@ def campaign_error_rows(
 def campaign_write(spec_json: str, base_dir: str, out: str, number: int, rows: list[dict[str, Any]], /) -> str: ...
 def campaign_outcome(
     spec_json: str, base_dir: str, out: str, tally: tuple[int, int, int, int, int], threads: int, seconds: float, /
+) -> str: ...
+def campaign_report(
+    dir: str,
+    figures: str | None,
+    worst: int | None,
+    by: str | None,
+    largest: bool,
+    metric: str | None,
+    cdf: str | None,
+    axes: tuple[str, str] | None,
+    /,
 ) -> str: ...

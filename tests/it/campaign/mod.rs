@@ -1,8 +1,10 @@
 //! Campaigns (`src/campaign/`, `src/app/campaign.rs`): the description's validation and job
 //! count, and local runs: Parquet rows read back against the library's own answers, resuming,
-//! rows independent of the thread count, the command line.
+//! rows independent of the thread count, the command line; reading a results folder back
+//! (`campaign report`).
 
 mod cli;
+mod report;
 mod run;
 mod spec;
 
