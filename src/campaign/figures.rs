@@ -271,13 +271,13 @@ pub(crate) fn heat_map_figure(path: &Path, title: &str, metric: &str, map: &Heat
             .margin(12)
             .x_label_area_size(44)
             .y_label_area_size(64)
-            .build_cartesian_2d((0..nx).into_segmented(), (0..ny).into_segmented())
+            .build_cartesian_2d((0..nx - 1).into_segmented(), (0..ny - 1).into_segmented())
             .map_err(err)?;
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_labels(nx + 1)
-            .y_labels(ny + 1)
+            .x_labels(nx)
+            .y_labels(ny)
             .x_label_formatter(&x_label)
             .y_label_formatter(&y_label)
             .x_desc(map.axes.0.as_str())
@@ -285,10 +285,12 @@ pub(crate) fn heat_map_figure(path: &Path, title: &str, metric: &str, map: &Heat
             .draw()
             .map_err(err)?;
         let range = span(map.cells.iter().filter_map(|c| c.2));
-        let exact = SegmentValue::Exact;
-        chart
-            .draw_series(map.cells.iter().map(|&(i, j, v)| cell_polygon(exact(i), exact(j), exact(i + 1), exact(j + 1), shade(v, range))))
-            .map_err(err)?;
+        // Segment i spans Exact(i) to Exact(i + 1); the last one ends at Last.
+        let edge = |i: usize, n: usize| if i < n { SegmentValue::Exact(i) } else { SegmentValue::Last };
+        let polygon = |&(i, j, v): &(usize, usize, Option<f64>)| {
+            cell_polygon(edge(i, nx), edge(j, ny), edge(i + 1, nx), edge(j + 1, ny), shade(v, range))
+        };
+        chart.draw_series(map.cells.iter().map(polygon)).map_err(err)?;
         colour_bar(&bar.margin(40, 0, 0, 0), path, range, metric, map.cells.iter().any(|c| c.2.is_none()))?;
         root.present().map_err(err)?;
     }

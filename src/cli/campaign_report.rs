@@ -66,7 +66,7 @@ pub(crate) struct Args {
     #[arg(long, value_name = "COLUMN")]
     pub cdf: Option<String>,
     /// The heat map's two axes, x then y (default: the first two swept numeric inputs).
-    #[arg(long, value_name = "X,Y", value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_name = "X,Y", value_delimiter = ',')]
     pub axes: Option<Vec<String>>,
 }
 
