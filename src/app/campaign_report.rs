@@ -24,7 +24,8 @@ use serde::Serialize;
 
 use crate::app::AppError;
 use crate::campaign::{
-    atlas_figure, heat_map_figure, read_table, write_atomically, AtlasCell, CampaignError, ColumnValues, HeatMap, ResultsTable,
+    atlas_figure, figure_error, heat_map_figure, read_table, write_atomically, AtlasCell, CampaignError, ColumnValues, HeatMap,
+    ResultsTable,
 };
 use crate::sim::figures::{curves_figure, empirical_cdf, Curve};
 
@@ -617,10 +618,7 @@ impl Figures<'_> {
         };
         let file = format!("cdf-{}.svg", file_part(name));
         self.write(figure, &file, |path| {
-            curves_figure(path, &title, (name, "fraction of rows"), &[curve]).map(|_| ()).map_err(|e| crate::campaign::ResultsError::Io {
-                path: path.display().to_string(),
-                source: std::io::Error::other(e.to_string()),
-            })
+            curves_figure(path, &title, (name, "fraction of rows"), &[curve]).map(|_| ()).map_err(|e| figure_error(path, e))
         })
     }
 }

@@ -23,7 +23,8 @@ const BAR_STEPS: usize = 64;
 
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 
-fn figure_error(path: &Path, e: impl std::fmt::Display) -> ResultsError {
+/// A figure that could not be drawn at `path`, as an I/O error of the file.
+pub(crate) fn figure_error(path: &Path, e: impl std::fmt::Display) -> ResultsError {
     ResultsError::Io { path: path.display().to_string(), source: std::io::Error::other(format!("cannot draw: {e}")) }
 }
 

@@ -10,7 +10,7 @@ mod spec;
 mod table;
 mod topologies;
 
-pub(crate) use figures::{atlas_figure, heat_map_figure, short, write_atomically, AtlasCell, HeatMap};
+pub(crate) use figures::{atlas_figure, figure_error, heat_map_figure, short, write_atomically, AtlasCell, HeatMap};
 pub use results::ResultsError;
 pub(crate) use results::{part_files, prepare, read_text_column, write_part, write_text_atomically, ColumnValues, ResultColumn};
 pub(crate) use spec::fnv1a_128;
