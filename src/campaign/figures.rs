@@ -63,8 +63,8 @@ const VIRIDIS: [(u8, u8, u8); 9] = [
 ];
 
 /// The colour of `value` on the scale `lo..=hi` (viridis: dark is low), grey for none.
-fn shade(value: Option<f64>, (lo, hi): (f64, f64)) -> RGBColor {
-    let Some(v) = value else { return NO_VALUE };
+fn shade(value: Option<f64>, range: Option<(f64, f64)>) -> RGBColor {
+    let (Some(v), Some((lo, hi))) = (value, range) else { return NO_VALUE };
     let f = if hi > lo { ((v - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
     let at = f * (VIRIDIS.len() - 1) as f64;
     let k = (at.floor() as usize).min(VIRIDIS.len() - 2);
@@ -84,14 +84,10 @@ fn ink(c: RGBColor) -> RGBColor {
     }
 }
 
-/// The smallest and largest value (`(0, 1)` when there is none).
-fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
+/// The smallest and largest value (`None` when there is none).
+fn span(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    if lo.is_finite() {
-        (lo, hi)
-    } else {
-        (0.0, 1.0)
-    }
+    lo.is_finite().then_some((lo, hi))
 }
 
 /// A number for a label: 4 significant digits.
@@ -109,15 +105,21 @@ pub(crate) fn short(x: f64) -> String {
     }
 }
 
-/// A vertical colour bar over `lo..=hi` in `area`, labelled `label`, with a grey swatch for
-/// cells without a value when `missing`.
-fn colour_bar(area: &Area, path: &Path, (lo, hi): (f64, f64), label: &str, missing: bool) -> Result<(), ResultsError> {
+/// A vertical colour bar over `range` in `area` (none without a value), labelled `label`, with
+/// a grey swatch for cells without a value when `missing`.
+fn colour_bar(area: &Area, path: &Path, range: Option<(f64, f64)>, label: &str, missing: bool) -> Result<(), ResultsError> {
     let h = i32::try_from(area.dim_in_pixel().1).unwrap_or(0);
     let (top, bottom, left) = (30, h - if missing { 70 } else { 40 }, 10);
     let width = 22;
     let err = |e| figure_error(path, e);
     let font = ("sans-serif", 13).into_font();
     area.draw(&Text::new(label.to_string(), (left, 8), font.clone())).map_err(err)?;
+    let Some((lo, hi)) = range else {
+        let style = TextStyle::from(font).pos(Pos::new(HPos::Left, VPos::Center));
+        area.draw(&Rectangle::new([(left, top), (left + width, top + 16)], NO_VALUE.filled())).map_err(err)?;
+        area.draw(&Text::new("no value", (left + width + 7, top + 8), style)).map_err(err)?;
+        return Ok(());
+    };
     let height = f64::from((bottom - top).max(1));
     for k in 0..BAR_STEPS {
         let f0 = k as f64 / BAR_STEPS as f64;
@@ -125,7 +127,7 @@ fn colour_bar(area: &Area, path: &Path, (lo, hi): (f64, f64), label: &str, missi
         let y0 = bottom - (f0 * height).round() as i32;
         let y1 = bottom - (f1 * height).round() as i32;
         let value = lo + (f0 + f1) / 2.0 * (hi - lo);
-        area.draw(&Rectangle::new([(left, y1), (left + width, y0)], shade(Some(value), (lo, hi)).filled())).map_err(err)?;
+        area.draw(&Rectangle::new([(left, y1), (left + width, y0)], shade(Some(value), range).filled())).map_err(err)?;
     }
     area.draw(&Rectangle::new([(left, top), (left + width, bottom)], BLACK.stroke_width(1))).map_err(err)?;
     let ticks = if hi > lo { 5 } else { 1 };
@@ -197,7 +199,7 @@ pub(crate) fn atlas_figure(path: &Path, title: &str, metric: &str, cells: &[Atla
     Ok(())
 }
 
-fn draw_atlas_cell(area: &Area, path: &Path, cell: &AtlasCell, range: (f64, f64), side: u32) -> Result<(), ResultsError> {
+fn draw_atlas_cell(area: &Area, path: &Path, cell: &AtlasCell, range: Option<(f64, f64)>, side: u32) -> Result<(), ResultsError> {
     let err = |e| figure_error(path, e);
     let s = i32::try_from(side).unwrap_or(56);
     let colour = shade(cell.value, range);

@@ -237,6 +237,11 @@ fn a_figure_that_cannot_be_drawn_is_skipped_with_its_reason() {
         report(&dir, ReportOptions { figures: Some(dir.join("f2")), metric: Some("max_tau_zero_exclusion".into()), ..Default::default() })
             .unwrap();
     assert!(zero.skipped.iter().any(|s| s.kind == FigureKind::Cdf && s.reason.contains("no finite value")), "{:?}", zero.skipped);
+    // Its atlas is still drawn, every cell grey ("no value").
+    let atlas = zero.figures.iter().find(|f| f.kind == FigureKind::Atlas).unwrap();
+    assert_eq!((atlas.cells, atlas.rows), (out.rows, 0));
+    let svg = svg_elements(&std::fs::read_to_string(&atlas.path).unwrap());
+    assert_eq!(svg.get("polygon"), Some(&out.rows));
 }
 
 #[test]
