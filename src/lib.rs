@@ -71,8 +71,9 @@ pub use delay::{
 
 // The real vehicle: model error, current and thrust limits inside an operating envelope.
 pub use robust::{
-    exact_residual, CoefficientBox, CurrentBound, Envelope, EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem,
-    EnvelopeReport, Failure, HeadingLoop, ResidualBound, ResidualTerms, SectorBound, SectorReport, Thrust, UltimateEnvelope, YawBound,
+    exact_residual, BoundarySampler, CoefficientBox, CurrentBound, Envelope, EnvelopeAxis, EnvelopeBound, EnvelopeCertificate,
+    EnvelopeProblem, EnvelopeReport, Failure, HeadingLoop, InitialBall, InitialSet, ResidualBound, ResidualTerms, SectorBound,
+    SectorReport, Thrust, UltimateEnvelope, YawBound,
 };
 
 // Falsification (simulation, no solver).

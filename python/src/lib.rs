@@ -30,7 +30,7 @@ use uuvlmi::{
     app::design::{DesignObjective, DesignOptions, DesignRequest},
     app::design_job::DesignJob,
     app::margin::{margin as delay_bounds, MarginRequest},
-    app::monte_carlo::{self, MonteCarloRequest, MAX_RUNS},
+    app::monte_carlo::{self, InitialStates, MonteCarloRequest, MAX_RUNS},
     app::performance::{performance as tracking_performance, PerformanceRequest},
     app::sdp::{sdp as solve_sdp, SdpRequest},
     app::simulate::{simulate as simulate_scenario, write_outputs, SimulateRequest},
@@ -256,6 +256,12 @@ fn run_count(runs: i64) -> Result<usize, Error> {
     usize::try_from(runs).map_err(|_| AppError::invalid("monte_carlo", format!("{runs} runs: must be in 1..={MAX_RUNS}")).into())
 }
 
+/// `--initial-states`'s word as the library takes it (an unknown word names `initial_states`).
+fn initial_states_of(word: &str) -> Result<InitialStates, Error> {
+    InitialStates::from_name(word)
+        .ok_or_else(|| AppError::invalid("initial_states", format!("{word:?}: expected \"scenario\" or \"boundary\"")).into())
+}
+
 /// `simulate --monte-carlo N --seed K` on a request: the runs, then with `out` (a folder or
 /// `None`) `summary.json` and (with `figures`) `monte_carlo.svg` there; the outcome's JSON text.
 fn run_monte_carlo(request: &MonteCarloRequest, out: Option<&Path>, figures: bool) -> Result<String, Error> {
@@ -271,7 +277,8 @@ fn run_monte_carlo(request: &MonteCarloRequest, out: Option<&Path>, figures: boo
 /// --monte-carlo N --seed K --json`; with `out`, also writes `summary.json` and (with
 /// `figures`) `monte_carlo.svg` there. The outcome's JSON text.
 #[pyfunction]
-#[pyo3(signature = (scenario_json, base_dir, runs, seed, out, figures, /))]
+#[pyo3(signature = (scenario_json, base_dir, runs, seed, out, figures, initial_states, /))]
+#[allow(clippy::too_many_arguments)]
 fn monte_carlo_json(
     py: Python<'_>,
     scenario_json: String,
@@ -280,10 +287,11 @@ fn monte_carlo_json(
     seed: u64,
     out: Option<PathBuf>,
     figures: bool,
+    initial_states: String,
 ) -> Result<String, Error> {
     py.detach(|| {
         let scenario = uuvlmi::Scenario::from_json_str(&scenario_json, &base_dir).map_err(AppError::from)?;
-        let request = MonteCarloRequest::new(scenario, run_count(runs)?, seed)?;
+        let request = MonteCarloRequest::new(scenario, run_count(runs)?, seed)?.initial_states(initial_states_of(&initial_states)?)?;
         run_monte_carlo(&request, out.as_deref(), figures)
     })
 }
@@ -291,10 +299,18 @@ fn monte_carlo_json(
 /// Monte-Carlo runs of a scenario file (its relative paths resolve against its folder; the
 /// outcome's `scenario` is the path as given); as `monte_carlo_json`.
 #[pyfunction]
-#[pyo3(signature = (path, runs, seed, out, figures, /))]
-fn monte_carlo_path(py: Python<'_>, path: PathBuf, runs: i64, seed: u64, out: Option<PathBuf>, figures: bool) -> Result<String, Error> {
+#[pyo3(signature = (path, runs, seed, out, figures, initial_states, /))]
+fn monte_carlo_path(
+    py: Python<'_>,
+    path: PathBuf,
+    runs: i64,
+    seed: u64,
+    out: Option<PathBuf>,
+    figures: bool,
+    initial_states: String,
+) -> Result<String, Error> {
     py.detach(|| {
-        let request = MonteCarloRequest::from_path(&path, run_count(runs)?, seed)?;
+        let request = MonteCarloRequest::from_path(&path, run_count(runs)?, seed)?.initial_states(initial_states_of(&initial_states)?)?;
         run_monte_carlo(&request, out.as_deref(), figures)
     })
 }

@@ -522,12 +522,34 @@ def test_simulate_monte_carlo_is_reproducible_by_seed(tmp_path):
         ({"monte_carlo": 2, "seed": 2**64}, "seed"),
         ({"monte_carlo": 2, "seed": "7"}, "seed"),
         ({"monte_carlo": 2, "force": True}, "force"),
+        ({"initial_states": "boundary"}, "initial_states"),
+        ({"monte_carlo": 2, "initial_states": "edge"}, "initial_states"),
+        ({"monte_carlo": 2, "initial_states": 1}, "initial_states"),
     ],
     ids=lambda x: str(x),
 )
 def test_simulate_monte_carlo_bad_arguments_name_the_field(kwargs, field):
     with pytest.raises(ValueError, match=f"^{field}: "):
         uuvlmi.simulate(NEAR_FORMATION, **kwargs)
+
+
+def test_simulate_monte_carlo_from_the_certified_boundary_matches_cli(tmp_path):
+    # Runs drawn on the boundary of the certified set of initial states, as the binary draws
+    # them; every one inside the certified envelope (the soundness the suite checks in Rust).
+    ref = cli("simulate", "--scenario", NEAR_FORMATION, "--monte-carlo", 3, "--seed", 5, "--initial-states", "boundary", "--out", tmp_path)
+    py = uuvlmi.simulate(NEAR_FORMATION, monte_carlo=3, seed=5, initial_states="boundary")
+    assert py["rows"] == ref["rows"] and py["initial_states"] == "boundary"
+    for row in py["rows"]:
+        assert abs(row["initial"]["level"] - 1.0) < 1e-8
+        assert row["peak_position_error_m"] <= py["envelope"]["position_error_max_m"]
+    assert py["envelope"]["runs_outside_envelope"] == 0
+
+
+def test_simulate_monte_carlo_from_the_boundary_needs_a_certificate():
+    scenario = load(NEAR_FORMATION)
+    scenario.update(duration=10, tau=0.0)
+    with pytest.raises(ValueError, match="^initial_states: boundary: no envelope certificate"):
+        uuvlmi.simulate(scenario, monte_carlo=2, initial_states="boundary")
 
 
 def test_simulate_monte_carlo_errors_are_the_librarys(tmp_path):

@@ -118,6 +118,39 @@ impl DelayCovered {
     }
 }
 
+/// The scenario's initial errors on axis `ax` (0 north, 1 east), `[E_p; E_v]` padded with zeros
+/// to `dim`: the estimates and integrators start at 0, as in the simulator. `initial` surge and
+/// sway are over ground (the simulator stores them minus the current), so the ground velocity
+/// is `R(ψ)(u, v)` whatever the current.
+pub(crate) fn initial_errors(scenario: &Scenario, ax: usize, dim: usize) -> Vec<f64> {
+    let (n, target) = (scenario.initial.len(), &scenario.target);
+    let mut x = vec![0.0; dim.max(2 * n)];
+    for (i, v) in scenario.initial.iter().enumerate() {
+        let (s, c) = v.eta[2].sin_cos();
+        let ground = [c * v.surge - s * v.sway, s * v.surge + c * v.sway];
+        x[i] = v.eta[ax] - target.position[ax];
+        x[n + i] = ground[ax] - target.velocity[ax];
+    }
+    x
+}
+
+/// Places the initial errors `[E_p; E_v]` of both axes (the first `2n` entries of each; the
+/// rest, the estimates and integrators, start at 0) into the scenario's vehicles: positions
+/// `p0(0) + E_p,i` and ground velocities `v0(0) + E_v,i`, in body axes at each vehicle's own
+/// heading. Headings and yaw rates are kept. The inverse of the mapping the certificate reads.
+pub fn place_initial_errors(scenario: &mut Scenario, errors: [&[f64]; 2]) {
+    let (n, target) = (scenario.initial.len(), scenario.target.clone());
+    for (i, v) in scenario.initial.iter_mut().enumerate() {
+        let at = |ax: usize, k: usize| errors[ax].get(k).copied().unwrap_or(0.0);
+        v.eta[0] = target.position[0] + at(0, i);
+        v.eta[1] = target.position[1] + at(1, i);
+        let ground = [target.velocity[0] + at(0, n + i), target.velocity[1] + at(1, n + i)];
+        let (s, c) = v.eta[2].sin_cos();
+        v.surge = c * ground[0] + s * ground[1];
+        v.sway = -s * ground[0] + c * ground[1];
+    }
+}
+
 /// `wrap(a)` into `[−π, π)`.
 fn wrap(a: f64) -> f64 {
     use std::f64::consts::PI;
@@ -154,21 +187,7 @@ impl EnvelopeRequest {
         let gains = gains.unwrap_or_else(|| scenario.gains.clone());
         let tau = delay.law_tau;
         let adaptive = AdaptiveRequest::new(graph, &gains, tau, order, Some((&scenario, source.clone())), None)?;
-        let n = adaptive.graph.n();
-        let target = &scenario.target;
-        // The integrators start at 0, as in the simulator. `initial` surge and sway are over
-        // ground (the simulator stores them minus the current), so the ground velocity is
-        // `R(ψ)(u, v)` whatever the current.
-        let initial_axis = |ax: usize, dim: usize| -> Vec<f64> {
-            let mut x = vec![0.0; dim];
-            for (i, v) in scenario.initial.iter().enumerate() {
-                let (s, c) = v.eta[2].sin_cos();
-                let ground = [c * v.surge - s * v.sway, s * v.surge + c * v.sway];
-                x[i] = v.eta[ax] - target.position[ax];
-                x[n + i] = ground[ax] - target.velocity[ax];
-            }
-            x
-        };
+        let initial_axis = |ax: usize, dim: usize| initial_errors(&scenario, ax, dim);
         let axes: Vec<EnvelopeAxis> = adaptive
             .axes
             .iter()

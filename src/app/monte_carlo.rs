@@ -16,6 +16,11 @@
 //!   starting from their direction (both bounds attained at every instant). Without a rate
 //!   bound the draws are those of a constant current, number for number.
 //!
+//! - with [`InitialStates::Boundary`], the translational initial state: a direction uniform on
+//!   the sphere of the `[E_p; E_v]` errors (both axes), scaled onto the boundary of the set of
+//!   initial states the envelope certificate covers ([`crate::robust::InitialSet`]), from a
+//!   stream of its own so the other draws stay as they are.
+//!
 //! Only each run's summary numbers are kept (no trajectory files; the trajectory is sampled at
 //! the horizon only), so memory stays bounded by the rows.
 
@@ -26,7 +31,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::app::envelope::EnvelopeOutcome;
 use crate::app::AppError;
+use crate::robust::{BoundarySampler, InitialSet};
 use crate::sim::figures::{curves_figure, empirical_cdf, Curve};
 use crate::sim::rng::SplitMix64;
 use crate::sim::{self, RotaryCurrent, RunVerdict, Scenario, SimError};
@@ -65,10 +72,45 @@ pub struct Draw {
     pub seed: u64,
 }
 
+/// Where the runs start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InitialStates {
+    /// The scenario's own initial state (every run).
+    #[default]
+    Scenario,
+    /// Drawn on the boundary of the set of initial states the envelope certificate covers
+    /// (docs/robustness.md#the-initial-states-it-covers): the hardest states it claims.
+    Boundary,
+}
+
+crate::report::named_kinds! {
+    InitialStates { Scenario => "scenario", Boundary => "boundary" }
+}
+
+/// States drawn on the boundary sit this fraction inside it (rounding of the level).
+pub const BOUNDARY_INSET: f64 = 1e-9;
+
+/// A run's initial state when it was drawn ([`InitialStates::Boundary`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct InitialDraw {
+    /// The certificate's level of the drawn state (`≤ 1` covered; `1 − 2·`[`BOUNDARY_INSET`] by
+    /// construction), recomputed from the state placed in the scenario.
+    pub level: f64,
+    /// Max over vehicles of `‖p_i(0) − p0(0)‖` \[m\], as the simulator measured it.
+    pub position_error_m: f64,
+    /// Max over vehicles of `‖v_i(0) − v0(0)‖` [m/s], as the simulator measured it.
+    pub velocity_error_m_s: f64,
+}
+
 /// A rotary current of speed `amplitude` turning at the rate `rate` (> 0) [m/s²] from the
-/// direction `phase` \[rad\]: its period is the smallest whose `2π a / T` does not exceed `rate`.
-fn turning(amplitude: f64, rate: f64, phase: f64) -> RotaryCurrent {
-    let mut rotary = RotaryCurrent { amplitude, period: std::f64::consts::TAU * amplitude / rate, phase_deg: phase.to_degrees() };
+/// direction `phase` \[rad\]: its period is the smallest whose `2π a / T` does not exceed `rate`,
+/// and at least the shortest turn the simulator integrates at `dt` (`MIN_STEPS_PER_TURN`
+/// steps; a small amplitude at a high rate would turn faster, and be refused): the rate is then
+/// below the drawn one, still within the bound.
+fn turning(amplitude: f64, rate: f64, phase: f64, dt: f64) -> RotaryCurrent {
+    let shortest = crate::sim::MIN_STEPS_PER_TURN * dt;
+    let period = (std::f64::consts::TAU * amplitude / rate).max(shortest);
+    let mut rotary = RotaryCurrent { amplitude, period, phase_deg: phase.to_degrees() };
     while rotary.rate() > rate {
         rotary.period = rotary.period.next_up();
     }
@@ -88,6 +130,8 @@ pub struct MonteCarloRequest {
     pub source: String,
     /// Also run the envelope certificate (default); `false` skips it (reported as skipped).
     pub with_envelope: bool,
+    /// Where the runs start (default: the scenario's initial state).
+    pub initial_states: InitialStates,
 }
 
 impl MonteCarloRequest {
@@ -96,7 +140,14 @@ impl MonteCarloRequest {
         if !(1..=MAX_RUNS).contains(&runs) {
             return Err(AppError::invalid("monte_carlo", format!("{runs} runs: must be in 1..={MAX_RUNS}")));
         }
-        Ok(MonteCarloRequest { scenario, runs, seed, source: "the scenario".into(), with_envelope: true })
+        Ok(MonteCarloRequest {
+            scenario,
+            runs,
+            seed,
+            source: "the scenario".into(),
+            with_envelope: true,
+            initial_states: InitialStates::Scenario,
+        })
     }
 
     /// The scenario file at `path` (its relative paths resolved against its folder), named by
@@ -110,9 +161,22 @@ impl MonteCarloRequest {
         MonteCarloRequest { source: source.into(), ..self }
     }
 
-    /// Runs the envelope certificate beside the runs (`true`, the default) or not.
+    /// Runs the envelope certificate beside the runs (`true`, the default) or not; without it
+    /// the runs start from the scenario's initial state.
     pub fn with_envelope(self, with_envelope: bool) -> Self {
-        MonteCarloRequest { with_envelope, ..self }
+        let initial_states = if with_envelope { self.initial_states } else { InitialStates::Scenario };
+        MonteCarloRequest { with_envelope, initial_states, ..self }
+    }
+
+    /// Where the runs start ([`InitialStates`]); `boundary` needs the envelope certificate.
+    pub fn initial_states(self, initial_states: InitialStates) -> Result<Self, AppError> {
+        if initial_states == InitialStates::Boundary && !self.with_envelope {
+            return Err(AppError::invalid(
+                "initial_states",
+                "boundary: the states are drawn from the envelope certificate, which is skipped",
+            ));
+        }
+        Ok(MonteCarloRequest { initial_states, ..self })
     }
 
     /// The uncertain coefficients and their bounds (bound > 0), in name order.
@@ -166,13 +230,34 @@ impl MonteCarloRequest {
             // Drawn after every draw of a constant current, so that those stay as they were.
             let (fraction, rate, phase) = (rng.uniform(0.0, 1.0), rng.uniform(0.0, rate_max), rng.uniform(0.0, std::f64::consts::TAU));
             let (constant, rotary) = match kind {
-                DrawKind::Direction => (0.0, Some(turning(c_max, rate_max, angle))),
-                _ if fraction * speed > 0.0 && rate > 0.0 => ((1.0 - fraction) * speed, Some(turning(fraction * speed, rate, phase))),
+                DrawKind::Direction => (0.0, Some(turning(c_max, rate_max, angle, self.scenario.dt))),
+                _ if fraction * speed > 0.0 && rate > 0.0 => {
+                    ((1.0 - fraction) * speed, Some(turning(fraction * speed, rate, phase, self.scenario.dt)))
+                }
                 _ => (speed, None),
             };
             return Draw { kind, mismatch, current: [constant * angle.cos(), constant * angle.sin()], rotary_current: rotary, seed };
         }
         Draw { kind, mismatch, current: [speed * angle.cos(), speed * angle.sin()], rotary_current: None, seed }
+    }
+
+    /// Run `index`'s initial errors on the boundary of the certified set (per axis
+    /// `[E_p; E_v; 0…]`): a point uniform on the unit sphere of the `2n` errors of both axes
+    /// (normalized Gaussian draws, from a stream of its own) mapped onto the boundary by
+    /// [`BoundarySampler::point`], then [`BOUNDARY_INSET`] inside.
+    pub fn boundary_state(&self, index: usize, sampler: &BoundarySampler) -> Option<[Vec<f64>; 2]> {
+        let stream = self.seed ^ (index as u64).wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let mut rng = SplitMix64::new(SplitMix64::new(stream ^ 0xB0DA_2B0D_A2B0_DA2B).next_u64());
+        let n = self.scenario.initial.len();
+        let mut gaussian = || {
+            let (u1, u2) = (1.0 - rng.next_unit(), rng.next_unit());
+            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        };
+        let u = [(); 2].map(|_| (0..2 * n).map(|_| gaussian()).collect::<Vec<f64>>());
+        let norm = u.iter().flatten().map(|v| v * v).sum::<f64>().sqrt();
+        let u = u.map(|v| v.into_iter().map(|e| e / norm).collect());
+        let scale = 1.0 - BOUNDARY_INSET;
+        sampler.point(u).map(|x| x.map(|v| v.into_iter().map(|e| e * scale).collect()))
     }
 
     /// The scenario of run `index` (its draw applied; trajectory sampled at the horizon only).
@@ -214,6 +299,9 @@ pub struct RunRow {
     pub peak_position_error_m: f64,
     /// Max over vehicles and time of the velocity error \[m/s\].
     pub peak_velocity_error_m_s: f64,
+    /// The drawn initial state ([`InitialStates::Boundary`]); absent: the scenario's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial: Option<InitialDraw>,
 }
 
 /// The distribution of the ultimate position error over the runs that did not diverge.
@@ -286,6 +374,9 @@ pub struct MonteCarloOutcome {
     /// The scenario's bound on the current's rate of change [m/s²] (0: the runs' currents are
     /// constant).
     pub current_rate_max: f64,
+    /// Where the runs started: `scenario` (its initial state) or `boundary` (drawn on the
+    /// boundary of the certified set of initial states; each row's `initial`).
+    pub initial_states: InitialStates,
     /// Runs at the corners of the uncertainty box ([`MonteCarloRequest::corners`]).
     pub corner_runs: usize,
     /// Runs at `current_max` in the 8 directions ([`MonteCarloRequest::directions`]).
@@ -319,9 +410,21 @@ impl MonteCarloOutcome {
     }
 }
 
-fn run_one(request: &MonteCarloRequest, index: usize) -> Result<RunRow, AppError> {
+fn run_one(request: &MonteCarloRequest, index: usize, set: Option<&(InitialSet, BoundarySampler)>) -> Result<RunRow, AppError> {
+    use crate::app::envelope::{initial_errors, place_initial_errors};
     let draw = request.draw(index);
-    let scenario = request.scenario_of(&draw)?;
+    let mut scenario = request.scenario_of(&draw)?;
+    if let Some((_, sampler)) = set {
+        let x = request.boundary_state(index, sampler).ok_or_else(|| {
+            AppError::invalid("initial_states", "boundary: no direction of the initial errors reaches the certified set's boundary")
+        })?;
+        place_initial_errors(&mut scenario, [&x[0], &x[1]]);
+    }
+    // The level of the state as placed (the round trip through the scenario is the check).
+    let level = set.map(|(set, _)| {
+        let [dx, dy] = set.dims();
+        set.level([&initial_errors(&scenario, 0, dx), &initial_errors(&scenario, 1, dy)])
+    });
     let run = sim::simulate_with_progress(&scenario, &mut |_| {})?;
     let s = run.summary;
     let mut peak = [0.0f64; 3];
@@ -330,6 +433,7 @@ fn run_one(request: &MonteCarloRequest, index: usize) -> Result<RunRow, AppError
             *p = p.max(t);
         }
     }
+    let largest = |f: fn(&crate::sim::VehicleSummary) -> f64| s.vehicles.iter().map(f).fold(0.0, f64::max);
     Ok(RunRow {
         index,
         kind: draw.kind,
@@ -340,13 +444,30 @@ fn run_one(request: &MonteCarloRequest, index: usize) -> Result<RunRow, AppError
         verdict: s.verdict,
         ultimate_position_error_m: s.ultimate_position_bound,
         peak_thrust: peak,
-        peak_position_error_m: s.vehicles.iter().map(|v| v.peak_position_error).fold(0.0, f64::max),
-        peak_velocity_error_m_s: s.vehicles.iter().map(|v| v.peak_velocity_error).fold(0.0, f64::max),
+        peak_position_error_m: largest(|v| v.peak_position_error),
+        peak_velocity_error_m_s: largest(|v| v.peak_velocity_error),
+        initial: level.map(|level| InitialDraw {
+            level,
+            position_error_m: largest(|v| v.initial_position_error),
+            velocity_error_m_s: largest(|v| v.initial_velocity_error),
+        }),
     })
 }
 
-fn envelope(request: &MonteCarloRequest) -> EnvelopeComparison {
+/// The envelope certificate of the scenario, or why there is none (skipped, not applicable,
+/// failed).
+fn certify(request: &MonteCarloRequest) -> Result<EnvelopeOutcome, String> {
     use crate::app::envelope::{check_envelope, EnvelopeRequest};
+    if !request.with_envelope {
+        return Err("skipped".into());
+    }
+    let env = EnvelopeRequest::new((request.scenario.clone(), request.source.clone()), None, None, None, None)
+        .map_err(|e| format!("not applicable: {e}"))?;
+    check_envelope(&env).map_err(|e| format!("failed: {e}"))
+}
+
+/// The certified envelope the runs are compared with (counts filled in later).
+fn comparison(certificate: &Result<EnvelopeOutcome, String>) -> EnvelopeComparison {
     let not = |reason: String| EnvelopeComparison {
         certified: false,
         reason: Some(reason),
@@ -357,14 +478,7 @@ fn envelope(request: &MonteCarloRequest) -> EnvelopeComparison {
         thrust_max: None,
         runs_outside_envelope: None,
     };
-    if !request.with_envelope {
-        return not("skipped".into());
-    }
-    let env = match EnvelopeRequest::new((request.scenario.clone(), request.source.clone()), None, None, None, None) {
-        Ok(r) => r,
-        Err(e) => return not(format!("not applicable: {e}")),
-    };
-    match check_envelope(&env) {
+    match certificate {
         Ok(out) if out.certificate.certified => {
             let e = out.certificate.envelope.as_ref();
             EnvelopeComparison {
@@ -378,31 +492,54 @@ fn envelope(request: &MonteCarloRequest) -> EnvelopeComparison {
                 runs_outside_envelope: None,
             }
         }
-        Ok(out) => not(out.certificate.reason.unwrap_or_else(|| "not certified".into())),
-        Err(e) => not(format!("failed: {e}")),
+        Ok(out) => not(out.certificate.reason.clone().unwrap_or_else(|| "not certified".into())),
+        Err(reason) => not(reason.clone()),
+    }
+}
+
+/// The set of initial states the boundary draws need, or an error naming `initial_states`.
+fn covered_set(certificate: &Result<EnvelopeOutcome, String>) -> Result<InitialSet, AppError> {
+    let refuse = |why: String| AppError::invalid("initial_states", format!("boundary: {why}"));
+    match certificate {
+        Ok(out) if out.certificate.certified => out.certificate.initial_set.clone().ok_or_else(|| {
+            refuse("the envelope is certified by the sector certificate, whose set of initial states is not drawn from".into())
+        }),
+        Ok(out) => Err(refuse(format!(
+            "the scenario's envelope is not certified ({}), so no set of initial states is covered",
+            out.certificate.reason.as_deref().unwrap_or("not certified")
+        ))),
+        Err(reason) => Err(refuse(format!("no envelope certificate ({reason})"))),
     }
 }
 
 /// Runs the N simulations (in parallel, on rayon's current pool) and the envelope certificate;
-/// `progress` receives the number of runs done (from any thread).
+/// `progress` receives the number of runs done (from any thread). With
+/// [`InitialStates::Boundary`] the certificate comes first (the runs start on its set).
 pub fn monte_carlo(request: &MonteCarloRequest, progress: &(dyn Fn(usize) + Sync)) -> Result<MonteCarloOutcome, AppError> {
     let t0 = std::time::Instant::now();
     let done = AtomicUsize::new(0);
-    let (envelope, rows) = rayon::join(
-        || envelope(request),
-        || {
-            (0..request.runs)
-                .into_par_iter()
-                .map(|i| {
-                    let row = run_one(request, i);
-                    progress(done.fetch_add(1, Ordering::Relaxed) + 1);
-                    row
-                })
-                .collect::<Result<Vec<RunRow>, AppError>>()
-        },
-    );
+    let runs = |set: Option<&(InitialSet, BoundarySampler)>| {
+        (0..request.runs)
+            .into_par_iter()
+            .map(|i| {
+                let row = run_one(request, i, set);
+                progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+                row
+            })
+            .collect::<Result<Vec<RunRow>, AppError>>()
+    };
+    let (certificate, rows) = match request.initial_states {
+        InitialStates::Scenario => rayon::join(|| certify(request), || runs(None)),
+        InitialStates::Boundary => {
+            let certificate = certify(request);
+            let set = covered_set(&certificate)?;
+            let sampler = set.sampler(request.scenario.initial.len());
+            let rows = runs(Some(&(set, sampler)));
+            (certificate, rows)
+        }
+    };
     let rows = rows?;
-    let mut envelope = envelope;
+    let mut envelope = comparison(&certificate);
     let diverged = rows.iter().filter(|r| r.verdict == RunVerdict::Diverged).count();
     let mut peak_thrust = [0.0f64; 3];
     for r in &rows {
@@ -432,6 +569,7 @@ pub fn monte_carlo(request: &MonteCarloRequest, progress: &(dyn Fn(usize) + Sync
         uncertainty: request.scenario.uncertainty.clone(),
         current_max: request.scenario.current_max,
         current_rate_max: request.scenario.current_rate_max,
+        initial_states: request.initial_states,
         corner_runs: request.corners(),
         direction_runs: request.directions(),
         diverged,

@@ -19,7 +19,7 @@ use serde::Serialize;
 
 use crate::app::design::{DesignObjective, DesignRequest, SearchReport};
 use crate::app::envelope::{check_envelope, EnvelopeOutcome, EnvelopeRequest};
-use crate::app::monte_carlo::{monte_carlo, MonteCarloOutcome, MonteCarloRequest};
+use crate::app::monte_carlo::{monte_carlo, InitialStates, MonteCarloOutcome, MonteCarloRequest};
 use crate::app::AppError;
 use crate::search::{self, Progress, SearchBox, SearchSettings};
 use crate::sim::Scenario;
@@ -34,6 +34,10 @@ pub const REL_TOL: f64 = 2e-2;
 /// Monte-Carlo runs of `--validate` (the box's corners first, then currents at the bound in 8
 /// directions, then random draws: [`crate::app::monte_carlo`]).
 pub const VALIDATION_RUNS: usize = 32;
+/// Further `--validate` runs from initial states on the boundary of the set the design's
+/// certificate covers (the same draws of plant and current as the first runs of
+/// [`VALIDATION_RUNS`], docs/robustness.md#the-initial-states-it-covers).
+pub const BOUNDARY_VALIDATION_RUNS: usize = 16;
 
 /// A validated `design --objective robust` request.
 #[derive(Debug, Clone)]
@@ -135,6 +139,10 @@ pub struct RobustDesignOutcome {
     /// The Monte-Carlo runs of the designed gains (`--validate`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub validation: Option<MonteCarloOutcome>,
+    /// The `--validate` runs from initial states on the boundary of the certified set
+    /// ([`BOUNDARY_VALIDATION_RUNS`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub boundary_validation: Option<MonteCarloOutcome>,
     /// Remarks: nothing certified in the box, the scenario's gains kept, the box boundary, the
     /// validation.
     pub notes: Vec<String>,
@@ -218,17 +226,23 @@ pub fn design_robust(request: &RobustDesignRequest, progress: &(dyn Fn(Progress)
             scenario.graph = request.graph.clone();
             scenario.gains = gains.clone();
             scenario.tau = request.tau;
-            let mc = MonteCarloRequest::new(scenario, runs, 0)?.source(request.scenario.1.clone());
+            let mc = MonteCarloRequest::new(scenario.clone(), runs, 0)?.source(request.scenario.1.clone());
             let out = monte_carlo(&mc, &|_| {})?;
-            notes.push(validation_note(&out));
-            Some(out)
+            notes.push(validation_note(&out, "from the scenario's initial state"));
+            let edge = MonteCarloRequest::new(scenario, BOUNDARY_VALIDATION_RUNS, 0)?
+                .source(request.scenario.1.clone())
+                .initial_states(InitialStates::Boundary)?;
+            let edge = monte_carlo(&edge, &|_| {})?;
+            notes.push(validation_note(&edge, "from the boundary of the certified set of initial states"));
+            (Some(out), Some(edge))
         }
         Some(_) => {
             notes.push("--validate: nothing certified, so nothing validated".to_string());
-            None
+            (None, None)
         }
-        None => None,
+        None => (None, None),
     };
+    let (validation, boundary_validation) = validation;
     if !certified {
         notes.push("not certified: no gains file is written".to_string());
     }
@@ -243,13 +257,15 @@ pub fn design_robust(request: &RobustDesignRequest, progress: &(dyn Fn(Progress)
         search: report,
         failures,
         validation,
+        boundary_validation,
         notes,
         design_seconds: t0.elapsed().as_secs_f64(),
     })
 }
 
-fn validation_note(out: &MonteCarloOutcome) -> String {
+fn validation_note(out: &MonteCarloOutcome, start: &str) -> String {
     let worst = out.ultimate_position_error.as_ref().map_or("none".to_string(), |d| format!("{:.4} m", d.worst_m));
     let exceeding = out.envelope.runs_exceeding.map_or(String::new(), |k| format!(", {k} above the certified bound"));
-    format!("--validate: {} Monte-Carlo runs, {} diverged, worst lim sup |e_p| {worst}{exceeding}", out.runs, out.diverged)
+    let outside = out.envelope.runs_outside_envelope.map_or(String::new(), |k| format!(", {k} outside the certified envelope"));
+    format!("--validate: {} Monte-Carlo runs {start}, {} diverged, worst lim sup |e_p| {worst}{exceeding}{outside}", out.runs, out.diverged)
 }

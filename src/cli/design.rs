@@ -84,7 +84,8 @@ pub(crate) struct Args {
     /// With --out: write the best gains found even when the requested tau is not certified.
     #[arg(long, requires = "out")]
     pub out_anyway: bool,
-    /// Also simulate the designed gains on the default scenario (and measure l2/decay designs).
+    /// Also simulate the designed gains on the default scenario (and measure l2/decay designs;
+    /// with --objective robust: Monte-Carlo runs of the scenario, see --objective).
     #[arg(long)]
     pub validate: bool,
     /// l2 (default for tau > 0: minimize the L2 gain from the acceleration mismatch to [E_p; B u]
@@ -94,7 +95,8 @@ pub(crate) struct Args {
     /// robust (needs --scenario): Kp, Kv minimizing the envelope certificate's ultimate position
     /// bound on the scenario's real vehicles (model error, current, thrust limits), subject to
     /// the certificate holding from its initial state (check --criterion envelope's JSON, with
-    /// gains; --validate adds a 32-run Monte-Carlo of the designed gains).
+    /// gains; --validate adds a 32-run Monte-Carlo of the designed gains from the scenario's
+    /// initial state and 16 runs from the boundary of the set of initial states it certifies).
     #[arg(long, value_parser = str::parse::<DesignObjective>)]
     pub objective: Option<DesignObjective>,
     /// ultimate-bound: the target model from this scenario (default: Example 2's target).

@@ -8,6 +8,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use uuvlmi::app::monte_carlo::InitialStates;
 use uuvlmi::app::simulate::{remove_partial_outputs, simulate, write_outputs, SimulateRequest};
 
 use super::Outcome;
@@ -44,6 +45,16 @@ pub(crate) struct Args {
     /// The Monte-Carlo seed (every run's draws follow from it and the run's index).
     #[arg(long, default_value_t = 0, requires = "monte_carlo")]
     pub seed: u64,
+    /// Where the Monte-Carlo runs start: `scenario` (its initial state, the default) or
+    /// `boundary`: each run's position and velocity errors drawn on the boundary of the set of
+    /// initial states the envelope certificate covers (the hardest states it claims; refused
+    /// when the scenario is not certified). Headings and yaw rates stay the scenario's.
+    #[arg(long, value_name = "FROM", default_value = "scenario", value_parser = parse_initial_states, requires = "monte_carlo")]
+    pub initial_states: InitialStates,
+}
+
+fn parse_initial_states(word: &str) -> Result<InitialStates, String> {
+    InitialStates::from_name(word).ok_or_else(|| format!("{word}: expected scenario or boundary"))
 }
 
 pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
@@ -87,7 +98,9 @@ pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {
 fn run_monte_carlo(args: &Args, n: usize) -> anyhow::Result<Outcome> {
     use uuvlmi::app::monte_carlo::{monte_carlo, write_outputs, MonteCarloRequest};
     let started = Instant::now();
-    let request = MonteCarloRequest::from_path(&args.scenario, n, args.seed).map_err(super::flag_error)?;
+    let request = MonteCarloRequest::from_path(&args.scenario, n, args.seed)
+        .and_then(|r| r.initial_states(args.initial_states))
+        .map_err(super::flag_error)?;
     let bar = super::progress_bar(n as u64, "monte-carlo {bar:40} {pos}/{len} runs ({elapsed} / ~{duration})", args.json);
     let mut outcome = monte_carlo(&request, &|done| {
         if let Some(bar) = &bar {

@@ -61,6 +61,13 @@ impl Render for EnvelopeOutcome {
                 let _ = writeln!(out, "  delayed channels' jitter |y(t - tau(t)) - y(t - h)| <= {j:.4}");
             }
         }
+        if let Some(b) = &c.initial_ball {
+            let _ = writeln!(
+                out,
+                "  also from any initial errors with |E_p| <= {:.4} m (at the target's velocity) or |E_v| <= {:.4} m/s (at its position), stacked over vehicles and axes",
+                b.position_m, b.velocity_m_s
+            );
+        }
         if let Some(u) = &c.ultimate {
             let e = &u.envelope;
             let _ = writeln!(

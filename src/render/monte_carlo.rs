@@ -27,6 +27,17 @@ impl Render for MonteCarloOutcome {
             self.direction_runs,
             self.diverged
         );
+        if self.initial_states == crate::app::monte_carlo::InitialStates::Boundary {
+            let largest = |f: fn(&crate::app::monte_carlo::InitialDraw) -> f64| {
+                self.rows.iter().filter_map(|r| r.initial.as_ref()).map(f).fold(0.0, f64::max)
+            };
+            let _ = write!(
+                out,
+                ", each from initial errors on the boundary of the certified set (up to {:.3} m, {:.3} m/s)",
+                largest(|d| d.position_error_m),
+                largest(|d| d.velocity_error_m_s)
+            );
+        }
         match &self.ultimate_position_error {
             Some(d) => {
                 let _ = write!(

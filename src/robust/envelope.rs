@@ -228,6 +228,188 @@ pub struct EnvelopeCertificate {
     /// Per axis: the target part's and the unit residual's certificates.
     #[serde(skip)]
     pub axes: Vec<[AxisBound; 2]>,
+    /// Every initial state the certificate covers, not only the scenario's
+    /// (docs/robustness.md#the-initial-states-it-covers): present when the bounded-input
+    /// certificate holds.
+    #[serde(skip)]
+    pub initial_set: Option<InitialSet>,
+    /// The largest balls of initial errors covered besides the scenario's initial state
+    /// ([`InitialBall`]), present with `initial_set`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_ball: Option<InitialBall>,
+}
+
+/// The initial states a certified envelope covers. The free response enters the bounds only
+/// through its sets `{V ≤ 1}` with `V(0) ≤ 1` at the scenario's initial state (held before
+/// `t = 0`), so any other initial state with `V(0) ≤ 1` on every one of those sets (on both axes)
+/// has the same or smaller free-response peaks, the same forced parts, hence the same envelope,
+/// thrust and ultimate bound. `V(0)` is a quadratic form of the state, so the covered set is an
+/// intersection of ellipsoids per axis (degenerate in the estimates and integrators, which start
+/// at 0 like the scenario's).
+#[derive(Clone, Debug)]
+pub struct InitialSet {
+    /// Per axis, the free-response sets through the scenario's initial state; empty: that axis
+    /// starts at rest and only the zero state is covered on it.
+    free: [Vec<TransientBound>; 2],
+    /// Per axis, the length of the state `[E_p; E_v; Ŵ]` its sets read.
+    dims: [usize; 2],
+}
+
+impl InitialSet {
+    /// Per axis, the length of the state `[E_p; E_v; Ŵ]` [`InitialSet::level`] reads.
+    pub fn dims(&self) -> [usize; 2] {
+        self.dims
+    }
+
+    /// The level of an initial state (per axis `[E_p; E_v; Ŵ]`, the estimates and integrators
+    /// at 0): the largest `V(0)` over the sets, `≤ 1` covered, `1` on the boundary. An axis
+    /// without a set has level 0 at 0 and `∞` elsewhere.
+    pub fn level(&self, initial: [&[f64]; 2]) -> f64 {
+        let mut level: f64 = 0.0;
+        for (sets, x) in self.free.iter().zip(initial) {
+            if sets.is_empty() {
+                if x.iter().any(|v| *v != 0.0) {
+                    return f64::INFINITY;
+                }
+                continue;
+            }
+            for set in sets {
+                level = level.max(set.level(x));
+            }
+        }
+        level
+    }
+
+    /// The state along `direction` on the boundary (level 1): `direction / √level(direction)`,
+    /// since each level is a quadratic form. An axis that starts at rest keeps the zero state;
+    /// `None` when nothing of the direction is left or its level is not finite and positive.
+    pub fn on_boundary(&self, direction: [Vec<f64>; 2]) -> Option<[Vec<f64>; 2]> {
+        let mut d = direction;
+        for (sets, x) in self.free.iter().zip(d.iter_mut()) {
+            if sets.is_empty() {
+                x.iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+        let level = self.level([&d[0], &d[1]]);
+        if !(level.is_finite() && level > 0.0) {
+            return None;
+        }
+        let s = level.sqrt().recip();
+        d.iter_mut().for_each(|x| x.iter_mut().for_each(|v| *v *= s));
+        Some(d)
+    }
+
+    /// Whether an axis starts at rest (only the zero state covered on it).
+    pub fn at_rest(&self, axis: usize) -> bool {
+        self.free.get(axis).is_none_or(|s| s.is_empty())
+    }
+
+    /// Per set of `axis`, `V(0)` as a quadratic form `M` of the first `k` entries of the state
+    /// (the rest at 0): `V(0) = xᵀ M x`, recovered from [`InitialSet::level`] by polarization.
+    pub fn forms(&self, axis: usize, k: usize) -> Vec<nalgebra::DMatrix<f64>> {
+        let dim = self.dims[axis];
+        let k = k.min(dim);
+        let level = |set: &TransientBound, x: &[f64]| set.level(x);
+        let basis = |i: usize, j: Option<usize>| {
+            let mut x = vec![0.0; dim];
+            x[i] = 1.0;
+            if let Some(j) = j {
+                x[j] += 1.0;
+            }
+            x
+        };
+        self.free[axis]
+            .iter()
+            .map(|set| {
+                let diag: Vec<f64> = (0..k).map(|i| level(set, &basis(i, None))).collect();
+                nalgebra::DMatrix::from_fn(k, k, |i, j| match i == j {
+                    true => diag[i],
+                    false => 0.5 * (level(set, &basis(i, Some(j))) - diag[i] - diag[j]),
+                })
+            })
+            .collect()
+    }
+
+    /// Draws boundary points for `n` vehicles ([`BoundarySampler`]).
+    pub fn sampler(&self, n: usize) -> BoundarySampler {
+        let whiten = [0, 1].map(|axis| {
+            let form = self.forms(axis, 2 * n).into_iter().next()?;
+            let l = nalgebra::Cholesky::new(form)?.l();
+            l.transpose().try_inverse()
+        });
+        BoundarySampler { set: self.clone(), whiten, errors: 2 * n }
+    }
+
+    /// The largest ball of initial errors it covers, for `n` vehicles
+    /// ([`InitialBall`]): from the largest eigenvalue of every set's form on the positions
+    /// (velocities at 0) and on the velocities (positions at 0).
+    pub fn ball(&self, n: usize) -> InitialBall {
+        let radius = |range: std::ops::Range<usize>| {
+            let mut largest: f64 = 0.0;
+            for axis in 0..2 {
+                if self.at_rest(axis) {
+                    return 0.0;
+                }
+                for m in self.forms(axis, 2 * n) {
+                    let block = m.view((range.start, range.start), (range.len(), range.len())).clone_owned();
+                    largest = largest.max(block.symmetric_eigenvalues().max());
+                }
+            }
+            if largest > 0.0 {
+                largest.sqrt().recip()
+            } else {
+                f64::INFINITY
+            }
+        };
+        InitialBall { position_m: radius(0..n), velocity_m_s: radius(n..2 * n) }
+    }
+}
+
+/// Points on the boundary of an [`InitialSet`] from points of the unit sphere
+/// ([`InitialSet::sampler`]).
+#[derive(Clone, Debug)]
+pub struct BoundarySampler {
+    set: InitialSet,
+    /// Per axis, `L⁻ᵀ` of the Cholesky factor `M = L Lᵀ` of its first set's form on the `2n`
+    /// errors; `None`: the axis at rest, or a form that is not positive definite (then the point
+    /// is taken along the sphere's direction itself).
+    whiten: [Option<nalgebra::DMatrix<f64>>; 2],
+    /// The errors per axis: `2n`.
+    errors: usize,
+}
+
+impl BoundarySampler {
+    /// The boundary point for `u` (per axis the `2n` errors, stacked with the other axis's on
+    /// the unit sphere): per axis `x = L⁻ᵀ u`, which has level 1 on the first set (so a `u`
+    /// uniform on the sphere spreads over that ellipsoid's whole boundary, its long axes too),
+    /// then scaled radially onto the boundary of the intersection of all sets
+    /// ([`InitialSet::on_boundary`]). `None` as `on_boundary`.
+    pub fn point(&self, u: [Vec<f64>; 2]) -> Option<[Vec<f64>; 2]> {
+        let dims = self.set.dims;
+        let mut direction = [vec![0.0; dims[0]], vec![0.0; dims[1]]];
+        for axis in 0..2 {
+            let k = self.errors.min(dims[axis]).min(u[axis].len());
+            let ua = nalgebra::DVector::from_column_slice(&u[axis][..k]);
+            let xa = match &self.whiten[axis] {
+                Some(w) if w.nrows() == k => w * ua,
+                _ => ua,
+            };
+            direction[axis][..k].copy_from_slice(xa.as_slice());
+        }
+        self.set.on_boundary(direction)
+    }
+}
+
+/// The largest balls of initial errors an envelope certificate covers besides its scenario's
+/// own initial state ([`InitialSet`]). Each is for the errors stacked over the vehicles and both
+/// axes, the other kind at 0; a fleet whose every vehicle is within `r / √n` of the target is
+/// inside the ball of radius `r`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct InitialBall {
+    /// Every initial state with `‖E_p‖ ≤ position_m` and `E_v = 0` is covered \[m\].
+    pub position_m: f64,
+    /// Every initial state with `‖E_v‖ ≤ velocity_m_s` and `E_p = 0` is covered [m/s].
+    pub velocity_m_s: f64,
 }
 
 /// What the sector certificate used at its fixed point.
@@ -245,6 +427,16 @@ pub struct SectorReport {
 }
 
 impl EnvelopeCertificate {
+    /// With the initial states it covers, the free-response sets it used, when it holds.
+    fn covering(self, free: &[Vec<TransientBound>], dims: [usize; 2], n: usize) -> Self {
+        let initial_set = match (self.certified, free) {
+            (true, [x, y]) => Some(InitialSet { free: [x.clone(), y.clone()], dims }),
+            _ => None,
+        };
+        let initial_ball = initial_set.as_ref().map(|s| s.ball(n));
+        EnvelopeCertificate { initial_set, initial_ball, ..self }
+    }
+
     fn failed(failure: Failure, reason: String, iterations: usize, axes: Vec<[AxisBound; 2]>) -> Self {
         EnvelopeCertificate {
             certified: false,
@@ -262,6 +454,8 @@ impl EnvelopeCertificate {
             sector_refusal: None,
             accel_sized_sets: false,
             axes,
+            initial_set: None,
+            initial_ball: None,
         }
     }
 }
@@ -461,6 +655,11 @@ fn norm_of(x: &[f64], n: usize, offset: usize, y: &[f64]) -> f64 {
 }
 
 impl EnvelopeProblem {
+    /// Per axis, the length of the state `[E_p; E_v; Ŵ]`.
+    fn dims(&self) -> [usize; 2] {
+        [self.axes[0].axis.dim(), self.axes[1].axis.dim()]
+    }
+
     /// The stated current bounds the residual is bounded for.
     fn current(&self) -> CurrentBound {
         CurrentBound { speed: self.current_max, rate: self.current_rate_max }
@@ -531,7 +730,7 @@ impl EnvelopeProblem {
             .zip(&jitter_sets)
             .map(|([t, r], j)| ForcedSets { target: vec![t.clone()], residual: vec![r.clone()], jitter: j.iter().cloned().collect() })
             .collect();
-        let first = self.fixed_point(&sets, &free, axes.clone(), solver)?;
+        let first = self.fixed_point(&sets, &free, axes.clone(), solver)?.covering(&free, self.dims(), self.axes[0].axis.n);
         // A failure at the first iteration does not depend on the accelerations (that envelope
         // starts with none, and no jitter): sets sized for them cannot close it.
         let accel_bound = first.failed == Some(Failure::Thrust) || (first.failed == Some(Failure::Envelope) && first.iterations > 1);
@@ -556,7 +755,7 @@ impl EnvelopeProblem {
                 s.jitter.extend(sized(InputBounds::unit_jitter())?);
             }
         }
-        let second = self.fixed_point(&sets, &free, axes, solver)?;
+        let second = self.fixed_point(&sets, &free, axes, solver)?.covering(&free, self.dims(), self.axes[0].axis.n);
         Ok(EnvelopeCertificate { accel_sized_sets: true, ..second })
     }
 
@@ -766,6 +965,8 @@ impl EnvelopeProblem {
             sector_refusal: None,
             accel_sized_sets: false,
             axes,
+            initial_set: None,
+            initial_ball: None,
         }
     }
 }
@@ -922,6 +1123,8 @@ impl EnvelopeProblem {
                     sector_refusal: None,
                     accel_sized_sets: false,
                     axes: vec![],
+                    initial_set: None,
+                    initial_ball: None,
                 }));
             }
             trace.push(format!(

@@ -9,7 +9,8 @@ mod sector;
 mod yaw;
 
 pub use envelope::{
-    EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, SectorReport, Thrust, UltimateEnvelope,
+    BoundarySampler, EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, EnvelopeReport, Failure, InitialBall, InitialSet,
+    SectorReport, Thrust, UltimateEnvelope,
 };
 pub use residual::{exact_residual, CoefficientBox, CurrentBound, Envelope, ResidualBound, ResidualTerms};
 pub use sector::SectorBound;

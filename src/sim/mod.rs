@@ -25,6 +25,7 @@ mod linear_dde;
 mod rk4;
 pub(crate) mod rng;
 mod scenario;
+pub(crate) use scenario::MIN_STEPS_PER_TURN;
 mod step_check;
 mod stiff;
 mod summary;

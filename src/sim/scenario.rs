@@ -371,7 +371,7 @@ const MAX_CURRENT_RATE: f64 = 10.0;
 /// The fewest integration steps per turn of a `rotary_current` (its `period` over `dt`): the
 /// fixed-step integrator (RK4) reads the current at its stage times, and a turn in fewer steps
 /// is resolved too coarsely for the recorded run to be the turning current's.
-const MIN_STEPS_PER_TURN: f64 = 20.0;
+pub(crate) const MIN_STEPS_PER_TURN: f64 = 20.0;
 
 /// A stated bound on the current (`current_max`, `current_rate_max`): at least what the
 /// simulated current reaches (`simulated`, its default), at most `cap`.

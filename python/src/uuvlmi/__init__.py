@@ -547,6 +547,7 @@ def simulate(
     *,
     monte_carlo: int | None = None,
     seed: int = 0,
+    initial_states: str = "scenario",
 ) -> dict[str, Any]:
     """Run one closed-loop scenario (``uuvlmi simulate --json``), or with ``monte_carlo=N``
     N runs drawn from what it states about the real vehicle (``uuvlmi simulate --monte-carlo N
@@ -581,6 +582,13 @@ def simulate(
         The Monte-Carlo seed (0..2**64-1, default 0): every run's draws follow from it and
         the run's index, whatever the number of threads. Only with ``monte_carlo``: a
         nonzero seed without it raises ``ValueError`` naming ``seed``.
+    initial_states : str, keyword-only
+        Where the Monte-Carlo runs start (``--initial-states``): ``"scenario"`` (its initial
+        state, the default) or ``"boundary"``: each run's position and velocity errors drawn
+        on the boundary of the set of initial states the envelope certificate covers (each
+        row then has ``initial``: ``level``, ``position_error_m``, ``velocity_error_m_s``);
+        ``ValueError`` naming ``initial_states`` when the scenario is not certified. Only with
+        ``monte_carlo``.
 
     Returns
     -------
@@ -601,18 +609,24 @@ def simulate(
         ``ultimate_position_error_m``, ``peak_thrust``).
     """
     out_dir = None if out is None else os.fspath(out)
+    if not isinstance(initial_states, str):
+        raise ValueError(f"initial_states: expected \"scenario\" or \"boundary\", got {type(initial_states).__name__}")
     if monte_carlo is None:
         if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed != 0:
             raise ValueError(f"seed: {seed!r} needs monte_carlo (it seeds the Monte-Carlo draws)")
+        if initial_states != "scenario":
+            raise ValueError(f"initial_states: {initial_states!r} needs monte_carlo (it places the Monte-Carlo runs)")
     else:
         if force:
             raise ValueError("force: does not apply with monte_carlo (its runs keep no trajectory)")
         runs = _integer(monte_carlo, "monte_carlo", -(2**63), 2**63 - 1)
         seed_k = _integer(seed, "seed", 0, 2**64 - 1)
         if isinstance(scenario, (str, os.PathLike)):
-            text = _uuvlmi.monte_carlo_path(os.fspath(scenario), runs, seed_k, out_dir, bool(figures))
+            text = _uuvlmi.monte_carlo_path(os.fspath(scenario), runs, seed_k, out_dir, bool(figures), initial_states)
         elif isinstance(scenario, Mapping):
-            text = _uuvlmi.monte_carlo_json(_json(scenario, "scenario"), os.getcwd(), runs, seed_k, out_dir, bool(figures))
+            text = _uuvlmi.monte_carlo_json(
+                _json(scenario, "scenario"), os.getcwd(), runs, seed_k, out_dir, bool(figures), initial_states
+            )
         else:
             raise ValueError(f"scenario: expected a dict or the path of a scenario file, got {type(scenario).__name__}")
         return _decode(text)

@@ -85,7 +85,7 @@ def simulate_json(
 def simulate_path(path: str, out: str | None, figures: bool, force: bool, /) -> tuple[str, list[str], bytes, int]: ...
 
 # ``simulate --monte-carlo N --seed K --json``: runs in 1..=100000 (else ValueError naming
-# monte_carlo), seed in 0..2**64.
+# monte_carlo), seed in 0..2**64, initial_states "scenario" or "boundary".
 def monte_carlo_json(
     scenario_json: str,
     base_dir: str,
@@ -93,9 +93,10 @@ def monte_carlo_json(
     seed: int,
     out: str | None,
     figures: bool,
+    initial_states: str,
     /,
 ) -> str: ...
-def monte_carlo_path(path: str, runs: int, seed: int, out: str | None, figures: bool, /) -> str: ...
+def monte_carlo_path(path: str, runs: int, seed: int, out: str | None, figures: bool, initial_states: str, /) -> str: ...
 def delay_system(
     a: list[list[float]],
     ad: list[list[float]],

@@ -116,6 +116,12 @@ impl TransientBound {
         Ok(found.map(|values| TransientBound { multiplier: scale, values }))
     }
 
+    /// `V(0)` of the initial state `x0` (real units) on this set: `≤ 1` is covered by its peaks
+    /// (docs/robustness.md#the-initial-states-it-covers).
+    pub(crate) fn level(&self, x0: &[f64]) -> f64 {
+        self.values.initial_level(x0, self.multiplier)
+    }
+
     /// `sup gᵀx` [real units] of the free response.
     pub(crate) fn peak(&self, g: &[f64]) -> Option<f64> {
         self.values.peak(g, 1.0, self.multiplier)

@@ -46,6 +46,19 @@ fn the_robust_design_is_recertified_from_its_gains_file_and_its_runs_stay_below_
     let worst = m["ultimate_position_error"]["worst_m"].as_f64().unwrap();
     assert!(worst <= bound, "{worst} > {bound}");
     assert!(m["corner_runs"].as_u64().unwrap() >= 16, "the 2^4 corners of the damping box are run");
+    assert_eq!(m["envelope"]["runs_outside_envelope"], 0, "{m}");
+    // Fourth route: from initial states on the boundary of the set the certificate covers.
+    let edge = &v["boundary_validation"];
+    assert_eq!(edge["initial_states"], "boundary", "{edge}");
+    assert_eq!(edge["runs"], 16, "{edge}");
+    assert_eq!(
+        (&edge["diverged"], &edge["envelope"]["runs_exceeding"], &edge["envelope"]["runs_outside_envelope"]),
+        (&0.into(), &0.into(), &0.into()),
+        "{edge}"
+    );
+    for row in edge["rows"].as_array().unwrap() {
+        assert!((row["initial"]["level"].as_f64().unwrap() - 1.0).abs() < 1e-8, "{row}");
+    }
 }
 
 #[test]

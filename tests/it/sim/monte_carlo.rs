@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use uuvlmi::{
-    app::monte_carlo::{monte_carlo, DrawKind, MonteCarloOutcome, MonteCarloRequest},
+    app::monte_carlo::{monte_carlo, DrawKind, InitialStates, MonteCarloOutcome, MonteCarloRequest, BOUNDARY_INSET},
     app::AppError,
     RunVerdict, Scenario,
 };
@@ -137,4 +137,113 @@ fn monte_carlo_draws_of_a_turning_current_lie_inside_both_bounds() {
     let row = out.rows.iter().find(|r| r.kind == DrawKind::Direction).unwrap();
     assert_eq!(row.rotary_current, turning.draw(row.index).rotary_current, "the row records the turning part");
     assert_eq!(out.current_rate_max, 0.01);
+}
+
+#[test]
+fn monte_carlo_draws_of_a_turning_current_pass_the_simulators_own_check() {
+    // A small rotary part at a high drawn rate would turn in fewer steps of `dt` than the
+    // simulator integrates (and refuses): the draw lengthens the period instead. The second
+    // route is the scenario's own validation, which every run's scenario must pass.
+    let mut s = scenario(1.0, 0.02);
+    s.current_rate_max = 1e-3;
+    let request = MonteCarloRequest::new(s, 4000, 2).unwrap().with_envelope(false);
+    for index in 0..request.runs {
+        let draw = request.draw(index);
+        let run = request.scenario_of(&draw).unwrap();
+        run.validate().unwrap_or_else(|e| panic!("run {index}: {e} ({draw:?})"));
+        if let Some(r) = draw.rotary_current {
+            assert!(r.rate() <= 1e-3 && r.period >= 20.0 * run.dt * (1.0 - 1e-12), "run {index}: {r:?}");
+        }
+    }
+}
+
+#[test]
+fn monte_carlo_from_the_certified_boundary_stays_inside_the_envelope() {
+    // Initial states drawn on the boundary of the set of initial states the certificate covers
+    // (every covered state, not only the scenario's): the simulated plants of the box never
+    // leave the certified envelope nor exceed the ultimate bound; the level of each state, as
+    // the simulator's scenario holds it, is 1 (the draw's scaling, recomputed); the rows do not
+    // depend on the thread count.
+    let path = real_vehicle("near-formation.json");
+    let request =
+        MonteCarloRequest::new(Scenario::from_path(&path).unwrap(), 12, 4).unwrap().initial_states(InitialStates::Boundary).unwrap();
+    let out = run_on(2, &request);
+    assert_eq!(out.initial_states, InitialStates::Boundary);
+    assert!(out.envelope.certified);
+    assert_eq!((out.diverged, out.envelope.runs_exceeding, out.envelope.runs_outside_envelope), (0, Some(0), Some(0)));
+    let (p, v) = (out.envelope.position_error_max_m.unwrap(), out.envelope.velocity_error_max_m_s.unwrap());
+    let mut moved = 0;
+    for row in &out.rows {
+        let drawn = row.initial.expect("a drawn initial state");
+        assert!((drawn.level - 1.0).abs() <= 3.0 * BOUNDARY_INSET, "run {}: level {}", row.index, drawn.level);
+        assert!(drawn.position_error_m <= p && drawn.velocity_error_m_s <= v, "{row:?}");
+        moved += usize::from((drawn.position_error_m - 0.18867962264113208).abs() > 1e-3);
+    }
+    assert!(moved >= 10, "the draws are not the scenario's own state ({moved} moved)");
+    assert_eq!(run_on(1, &request).rows, out.rows);
+}
+
+#[test]
+fn the_certified_initial_set_holds_its_own_state_and_its_ball() {
+    use uuvlmi::app::envelope::{check_envelope, EnvelopeRequest};
+    let path = real_vehicle("near-formation.json");
+    let request = EnvelopeRequest::new((Scenario::from_path(&path).unwrap(), "near-formation".into()), None, None, None, None).unwrap();
+    let out = check_envelope(&request).unwrap();
+    let set = out.certificate.initial_set.clone().expect("certified: the covered set");
+    let [x, y] = &request.problem.axes;
+    // The scenario's own initial state is covered (V(0) <= 1 was a constraint of its sets).
+    assert!(set.level([&x.initial, &y.initial]) <= 1.0 + 1e-7, "{}", set.level([&x.initial, &y.initial]));
+    // The ball: covered inside, and tight along the form's top eigenvector on the positions.
+    let n = x.axis.n;
+    let ball = out.certificate.initial_ball.expect("with the set");
+    assert_eq!(set.ball(n), ball);
+    let mut worst = (0.0, 0, nalgebra::DVector::zeros(n));
+    for axis in 0..2 {
+        for m in set.forms(axis, 2 * n) {
+            let e = m.view((0, 0), (n, n)).clone_owned().symmetric_eigen();
+            let k = e.eigenvalues.imax();
+            if e.eigenvalues[k] > worst.0 {
+                worst = (e.eigenvalues[k], axis, e.eigenvectors.column(k).clone_owned());
+            }
+        }
+    }
+    let state = |r: f64| {
+        let mut s = [vec![0.0; set.dims()[0]], vec![0.0; set.dims()[1]]];
+        for (si, wi) in s[worst.1].iter_mut().zip(worst.2.iter()) {
+            *si = r * wi;
+        }
+        s
+    };
+    let (inside, outside) = (state(0.999 * ball.position_m), state(1.001 * ball.position_m));
+    assert!(set.level([&inside[0], &inside[1]]) <= 1.0 && set.level([&outside[0], &outside[1]]) > 1.0);
+    // Forms against the level they were recovered from, at a random state (polarization).
+    let probe: Vec<f64> = (0..set.dims()[0]).map(|k| if k < 2 * n { ((k * 7 % 5) as f64 - 2.0) * 0.01 } else { 0.0 }).collect();
+    let zero = vec![0.0; set.dims()[1]];
+    let from_forms = set
+        .forms(0, 2 * n)
+        .iter()
+        .map(|m| {
+            let v = nalgebra::DVector::from_column_slice(&probe[..2 * n]);
+            (v.transpose() * m * &v)[(0, 0)]
+        })
+        .fold(0.0, f64::max);
+    assert!((from_forms - set.level([&probe, &zero])).abs() <= 1e-9 * from_forms.max(1.0));
+    assert!(ball.position_m > 0.0 && ball.position_m <= 0.18867962264113208 * 3f64.sqrt(), "{ball:?}");
+}
+
+#[test]
+fn monte_carlo_from_the_boundary_needs_a_certified_envelope() {
+    // At tau = 0 the envelope certificate does not apply; without it nothing is drawn from.
+    let mut s = scenario(1.0, 0.0);
+    s.tau = 0.0;
+    let request = MonteCarloRequest::new(s, 2, 0).unwrap().initial_states(InitialStates::Boundary).unwrap();
+    match monte_carlo(&request, &|_| {}) {
+        Err(AppError::Invalid { field, message }) => {
+            assert_eq!(field, "initial_states");
+            assert!(message.starts_with("boundary: no envelope certificate"), "{message}");
+        }
+        other => panic!("drawn without a certificate: {other:?}"),
+    }
+    let skipped = MonteCarloRequest::new(scenario(1.0, 0.0), 2, 0).unwrap().with_envelope(false);
+    assert!(matches!(skipped.initial_states(InitialStates::Boundary), Err(AppError::Invalid { field, .. }) if field == "initial_states"));
 }

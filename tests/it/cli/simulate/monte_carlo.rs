@@ -80,5 +80,12 @@ fn monte_carlo_bad_n_and_flags_exit_2_named() {
         assert_eq!(code, 2, "{flag}: {stderr}");
         assert!(stderr.contains(flag) && stderr.contains("--monte-carlo"), "{stderr}");
     }
+    // --initial-states: a word of its own, and only with --monte-carlo.
+    let (code, _, stderr) = run(&["simulate", "--scenario", &scenario, "--monte-carlo", "2", "--initial-states", "edge", "--out", dir]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--initial-states") && stderr.contains("expected scenario or boundary"), "{stderr}");
+    let (code, _, stderr) = run(&["simulate", "--scenario", &scenario, "--initial-states", "boundary", "--out", dir]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--monte-carlo"), "{stderr}");
     assert!(!out.exists(), "nothing written for a refused run");
 }
