@@ -88,9 +88,9 @@ pub use sim::rng::SplitMix64;
 pub use sim::vehicle::Model as VehicleModel;
 pub use sim::{
     check_step, default_scenario, simulate, simulate_linear_dde, simulate_switched_dde, simulate_with_progress, validate, AxisBasis,
-    BasisKind, BasisTerm, DelayKind, DelayProfile, DelayRealization, DelayReport, Estimator, HeadingControl, Law, LinearDdeRun, PPrime,
-    PacketCounts, RealizedDelay, RotaryCurrent, Run, RunVerdict, Scenario, Side, SimError, StepCheck, Summary, Switching, TargetSetup,
-    Thresholds, ThrustLimit, Topology, TopologyReport, Trajectory, VehicleInitial, VehicleParams, VehicleSummary,
+    BasisKind, BasisTerm, DelayKind, DelayProfile, DelayRealization, DelayReport, Estimator, HeadingControl, InitialErrors, Law,
+    LinearDdeRun, PPrime, PacketCounts, RealizedDelay, RotaryCurrent, Run, RunVerdict, Scenario, Side, SimError, StepCheck, Summary,
+    Switching, TargetSetup, Thresholds, ThrustLimit, Topology, TopologyReport, Trajectory, VehicleInitial, VehicleParams, VehicleSummary,
 };
 
 // The generic gain search.

@@ -259,7 +259,7 @@ fn run_count(runs: i64) -> Result<usize, Error> {
 /// `--initial-states`'s word as the library takes it (an unknown word names `initial_states`).
 fn initial_states_of(word: &str) -> Result<InitialStates, Error> {
     InitialStates::from_name(word)
-        .ok_or_else(|| AppError::invalid("initial_states", format!("{word:?}: expected \"scenario\" or \"boundary\"")).into())
+        .ok_or_else(|| AppError::invalid("initial_states", format!("{word:?}: expected \"scenario\", \"boundary\" or \"region\"")).into())
 }
 
 /// `simulate --monte-carlo N --seed K` on a request: the runs, then with `out` (a folder or

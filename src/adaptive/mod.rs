@@ -15,5 +15,5 @@ pub use certificate::{
     best_bound, bound_at_alpha, bound_at_alpha_in, check_stability, check_stability_in, transfer_bound, AxisBound, BoundOptions, Form,
     InputBounds, StabilityCheck, Verification,
 };
-pub(crate) use certificate::{bound_at_alpha_like, TransientBound};
+pub(crate) use certificate::{bound_at_alpha_like, Start, TransientBound};
 pub use system::{Affine, AugmentedAxis, BasisBox, UpdateLaw};

@@ -10,7 +10,7 @@ use serde::Serialize;
 use super::adaptive::{AdaptiveRequest, AxisTarget};
 use super::AppError;
 use crate::robust::{CoefficientBox, EnvelopeAxis, EnvelopeBound, EnvelopeCertificate, EnvelopeProblem, Failure, HeadingLoop};
-use crate::sim::{Estimator, Law, Scenario, ThrustLimit};
+use crate::sim::{Estimator, InitialErrors, Law, Scenario, ThrustLimit};
 use crate::{Gains, Graph};
 
 /// A validated envelope request.
@@ -49,6 +49,10 @@ pub struct Assumptions {
     pub cancellation: f64,
     /// The delays covered.
     pub delay: DelayCovered,
+    /// The stated bounds on every vehicle's initial errors the certificate covers; absent: the
+    /// scenario's own initial state.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub initial_errors: Option<InitialErrors>,
 }
 
 /// The delays the certificate covers: one constant `τ`, or every `τ(t)` in `[tau_min, tau_max]`
@@ -151,6 +155,33 @@ pub fn place_initial_errors(scenario: &mut Scenario, errors: [&[f64]; 2]) {
     }
 }
 
+/// The scenario's `initial_errors` as the certificate takes them (`[position, velocity]` per
+/// vehicle), refused naming the field when a vehicle of `initial` lies outside: the certificate
+/// must cover the run the scenario simulates.
+fn stated_initial_errors(scenario: &Scenario) -> Result<Option<[f64; 2]>, AppError> {
+    let Some(e) = scenario.initial_errors else { return Ok(None) };
+    let n = scenario.initial.len();
+    let (x, y) = (initial_errors(scenario, 0, 2 * n), initial_errors(scenario, 1, 2 * n));
+    for i in 0..n {
+        let (p, v) = (x[i].hypot(y[i]), x[n + i].hypot(y[n + i]));
+        let slack = |b: f64| b * (1.0 + 1e-12);
+        if p > slack(e.position_m) || v > slack(e.velocity_m_s) {
+            return Err(AppError::invalid(
+                "initial_errors",
+                format!(
+                    "vehicle {} starts {} m and {} m/s from the target, outside position_m = {} m, velocity_m_s = {} m/s: the certificate must cover the run the scenario simulates",
+                    i + 1,
+                    crate::report::number(p),
+                    crate::report::number(v),
+                    crate::report::number(e.position_m),
+                    crate::report::number(e.velocity_m_s)
+                ),
+            ));
+        }
+    }
+    Ok(Some([e.position_m, e.velocity_m_s]))
+}
+
 /// `wrap(a)` into `[−π, π)`.
 fn wrap(a: f64) -> f64 {
     use std::f64::consts::PI;
@@ -221,6 +252,7 @@ impl EnvelopeRequest {
             thrust,
             cancellation: scenario.cancellation,
             delay_deviation: delay.deviation,
+            initial_errors: stated_initial_errors(&scenario)?,
         };
         let assumptions = Assumptions {
             uncertainty: scenario.uncertainty.clone(),
@@ -232,6 +264,7 @@ impl EnvelopeRequest {
             target_speed_m_s: target_speed,
             cancellation: scenario.cancellation,
             delay,
+            initial_errors: scenario.initial_errors,
         };
         Ok(EnvelopeRequest { adaptive, problem, assumptions, source })
     }
@@ -277,12 +310,20 @@ pub(crate) fn current_words(speed: f64, rate: f64) -> String {
     }
 }
 
-/// What a positive answer covers, around the delay's words.
-fn covers(delay: &DelayCovered) -> String {
+/// What a positive answer covers, around the delay's words and the initial states.
+fn covers(delay: &DelayCovered, initial: Option<InitialErrors>) -> String {
+    let start = match initial {
+        None => "the scenario's initial state (held before t = 0)".to_string(),
+        Some(e) => format!(
+            "every initial state with each vehicle within {} m and {} m/s of the target, the headings and yaw rates the scenario's (held before t = 0)",
+            crate::report::number(e.position_m),
+            crate::report::number(e.velocity_m_s)
+        ),
+    };
     format!(
         "the paper's adaptive loop (53) on the 3-DOF vehicles: law (29) and update law (37) through the controller's nominal \
 feedback linearization, every plant whose coefficients lie in the stated box, every uniform current up to current_max changing \
-at most current_rate_max (a constant one when 0), the heading loop, {}, the scenario's initial state (held before t = 0): the state stays in the envelope, the commanded thrust \
+at most current_rate_max (a constant one when 0), the heading loop, {}, {start}: the state stays in the envelope, the commanded thrust \
 within the limits, and the errors converge to the ultimate bound",
         delay.covers()
     )
@@ -312,7 +353,7 @@ pub fn check_envelope(request: &EnvelopeRequest) -> Result<EnvelopeOutcome, AppE
         certificate,
         assumptions: request.assumptions.clone(),
         covers: {
-            let mut text = covers(&request.assumptions.delay);
+            let mut text = covers(&request.assumptions.delay, request.assumptions.initial_errors);
             if a.ki > 0.0 {
                 text.push_str(&format!("; the law with integral action ki = {} (states Z appended to each axis)", a.ki));
             }

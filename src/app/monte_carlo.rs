@@ -81,10 +81,14 @@ pub enum InitialStates {
     /// Drawn on the boundary of the set of initial states the envelope certificate covers
     /// (docs/robustness.md#the-initial-states-it-covers): the hardest states it claims.
     Boundary,
+    /// Every vehicle at the scenario's stated `initial_errors` (its position error at
+    /// `position_m`, its velocity error at `velocity_m_s`), each in a uniform direction: the
+    /// extreme points of the stated region.
+    Region,
 }
 
 crate::report::named_kinds! {
-    InitialStates { Scenario => "scenario", Boundary => "boundary" }
+    InitialStates { Scenario => "scenario", Boundary => "boundary", Region => "region" }
 }
 
 /// States drawn on the boundary sit this fraction inside it (rounding of the level).
@@ -94,7 +98,8 @@ pub const BOUNDARY_INSET: f64 = 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct InitialDraw {
     /// The certificate's level of the drawn state (`≤ 1` covered; `1 − 2·`[`BOUNDARY_INSET`] by
-    /// construction), recomputed from the state placed in the scenario.
+    /// construction on the boundary, at most 1 in the stated region), recomputed from the state
+    /// placed in the scenario.
     pub level: f64,
     /// Max over vehicles of `‖p_i(0) − p0(0)‖` \[m\], as the simulator measured it.
     pub position_error_m: f64,
@@ -170,10 +175,16 @@ impl MonteCarloRequest {
 
     /// Where the runs start ([`InitialStates`]); `boundary` needs the envelope certificate.
     pub fn initial_states(self, initial_states: InitialStates) -> Result<Self, AppError> {
-        if initial_states == InitialStates::Boundary && !self.with_envelope {
+        if initial_states != InitialStates::Scenario && !self.with_envelope {
             return Err(AppError::invalid(
                 "initial_states",
-                "boundary: the states are drawn from the envelope certificate, which is skipped",
+                format!("{initial_states}: the runs are compared with the envelope certificate, which is skipped"),
+            ));
+        }
+        if initial_states == InitialStates::Region && self.scenario.initial_errors.is_none() {
+            return Err(AppError::invalid(
+                "initial_states",
+                "region: the scenario states no `initial_errors` (the per-vehicle bounds the runs would start at)",
             ));
         }
         Ok(MonteCarloRequest { initial_states, ..self })
@@ -258,6 +269,26 @@ impl MonteCarloRequest {
         let u = u.map(|v| v.into_iter().map(|e| e / norm).collect());
         let scale = 1.0 - BOUNDARY_INSET;
         sampler.point(u).map(|x| x.map(|v| v.into_iter().map(|e| e * scale).collect()))
+    }
+
+    /// Run `index`'s initial errors at the extreme points of the stated region (per axis
+    /// `[E_p; E_v]`): every vehicle's position error of norm `position_m` and velocity error of
+    /// norm `velocity_m_s`, each in a uniform direction, from a stream of its own. `None` without
+    /// `initial_errors`.
+    pub fn region_state(&self, index: usize) -> Option<[Vec<f64>; 2]> {
+        let e = self.scenario.initial_errors?;
+        let stream = self.seed ^ (index as u64).wrapping_add(1).wrapping_mul(0xA24B_AED4_963E_E407);
+        let mut rng = SplitMix64::new(SplitMix64::new(stream ^ 0x5EED_0F0E_5EED_0F0E).next_u64());
+        let n = self.scenario.initial.len();
+        let mut x = [vec![0.0; 2 * n], vec![0.0; 2 * n]];
+        for (offset, radius) in [(0, e.position_m), (n, e.velocity_m_s)] {
+            for i in 0..n {
+                let angle = rng.uniform(0.0, std::f64::consts::TAU);
+                x[0][offset + i] = radius * angle.cos();
+                x[1][offset + i] = radius * angle.sin();
+            }
+        }
+        Some(x)
     }
 
     /// The scenario of run `index` (its draw applied; trajectory sampled at the horizon only).
@@ -415,7 +446,11 @@ fn run_one(request: &MonteCarloRequest, index: usize, set: Option<&(InitialSet, 
     let draw = request.draw(index);
     let mut scenario = request.scenario_of(&draw)?;
     if let Some((_, sampler)) = set {
-        let x = request.boundary_state(index, sampler).ok_or_else(|| {
+        let x = match request.initial_states {
+            InitialStates::Region => request.region_state(index),
+            _ => request.boundary_state(index, sampler),
+        };
+        let x = x.ok_or_else(|| {
             AppError::invalid("initial_states", "boundary: no direction of the initial errors reaches the certified set's boundary")
         })?;
         place_initial_errors(&mut scenario, [&x[0], &x[1]]);
@@ -530,7 +565,7 @@ pub fn monte_carlo(request: &MonteCarloRequest, progress: &(dyn Fn(usize) + Sync
     };
     let (certificate, rows) = match request.initial_states {
         InitialStates::Scenario => rayon::join(|| certify(request), || runs(None)),
-        InitialStates::Boundary => {
+        InitialStates::Boundary | InitialStates::Region => {
             let certificate = certify(request);
             let set = covered_set(&certificate)?;
             let sampler = set.sampler(request.scenario.initial.len());

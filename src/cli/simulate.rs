@@ -48,13 +48,14 @@ pub(crate) struct Args {
     /// Where the Monte-Carlo runs start: `scenario` (its initial state, the default) or
     /// `boundary`: each run's position and velocity errors drawn on the boundary of the set of
     /// initial states the envelope certificate covers (the hardest states it claims; refused
-    /// when the scenario is not certified). Headings and yaw rates stay the scenario's.
+    /// when the scenario is not certified), or `region`: every vehicle at the scenario's
+    /// `initial_errors` bounds, in random directions. Headings and yaw rates stay the scenario's.
     #[arg(long, value_name = "FROM", default_value = "scenario", value_parser = parse_initial_states, requires = "monte_carlo")]
     pub initial_states: InitialStates,
 }
 
 fn parse_initial_states(word: &str) -> Result<InitialStates, String> {
-    InitialStates::from_name(word).ok_or_else(|| format!("{word}: expected scenario or boundary"))
+    InitialStates::from_name(word).ok_or_else(|| format!("{word}: expected scenario, boundary or region"))
 }
 
 pub(crate) fn run(args: &Args) -> anyhow::Result<Outcome> {

@@ -27,13 +27,17 @@ impl Render for MonteCarloOutcome {
             self.direction_runs,
             self.diverged
         );
-        if self.initial_states == crate::app::monte_carlo::InitialStates::Boundary {
+        if let Some(words) = match self.initial_states {
+            crate::app::monte_carlo::InitialStates::Scenario => None,
+            crate::app::monte_carlo::InitialStates::Boundary => Some("on the boundary of the certified set"),
+            crate::app::monte_carlo::InitialStates::Region => Some("at the stated initial_errors"),
+        } {
             let largest = |f: fn(&crate::app::monte_carlo::InitialDraw) -> f64| {
                 self.rows.iter().filter_map(|r| r.initial.as_ref()).map(f).fold(0.0, f64::max)
             };
             let _ = write!(
                 out,
-                ", each from initial errors on the boundary of the certified set (up to {:.3} m, {:.3} m/s)",
+                ", each from initial errors {words} (up to {:.3} m, {:.3} m/s)",
                 largest(|d| d.position_error_m),
                 largest(|d| d.velocity_error_m_s)
             );

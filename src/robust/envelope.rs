@@ -29,7 +29,7 @@ use serde::Serialize;
 use super::residual::{commanded_thrust, max_or_nan, CoefficientBox, CurrentBound, Envelope, ResidualBound};
 use super::sector::SectorBound;
 use super::yaw::{HeadingLoop, YawBound};
-use crate::adaptive::{best_bound, AugmentedAxis, AxisBound, BasisBox, InputBounds, TransientBound};
+use crate::adaptive::{best_bound, AugmentedAxis, AxisBound, BasisBox, InputBounds, Start, TransientBound};
 use crate::lkf::LkfError;
 use crate::sim::ThrustLimit;
 
@@ -88,6 +88,10 @@ pub struct EnvelopeProblem {
     /// time-varying delay strays from it (0: the delay is the constant `h`). The delayed output
     /// is then `y(t − h) + j(t)` with `|j_r(t)| ≤ deviation · sup |ẏ_r|` (docs/robustness.md#a-time-varying-delay).
     pub delay_deviation: f64,
+    /// Per vehicle, bounds `[position, velocity]` on the initial errors the certificate covers,
+    /// beyond the axes' `initial` states, which lie inside (docs/robustness.md#a-stated-region-of-initial-errors);
+    /// `None`: those states only.
+    pub initial_errors: Option<[f64; 2]>,
 }
 
 /// Which constraint a not-certified envelope fails.
@@ -655,6 +659,31 @@ fn norm_of(x: &[f64], n: usize, offset: usize, y: &[f64]) -> f64 {
 }
 
 impl EnvelopeProblem {
+    /// The initial states an axis's free-response sets pass through: its `initial` state, or
+    /// with `initial_errors` the ball of the stacked errors on this axis (each vehicle's error
+    /// on one axis is at most its norm, so the `n` of them have norm at most `√n` times the bound).
+    fn start<'a>(&self, ax: &'a EnvelopeAxis) -> Start<'a> {
+        match self.initial_errors {
+            None => Start::Point(&ax.initial),
+            Some([position, velocity]) => {
+                let root_n = (ax.axis.n as f64).sqrt();
+                Start::Ball { n: ax.axis.n, position: root_n * position, velocity: root_n * velocity }
+            }
+        }
+    }
+
+    /// The largest initial position and velocity errors of a vehicle the certificate starts from:
+    /// the stated bounds, or the axes' `initial` states.
+    fn initial_errors(&self) -> [f64; 2] {
+        let n = self.axes[0].axis.n;
+        let (x, y) = (&self.axes[0].initial, &self.axes[1].initial);
+        let own = [norm_of(x, n, 0, y), norm_of(x, n, n, y)];
+        match self.initial_errors {
+            None => own,
+            Some([p, v]) => [p.max(own[0]), v.max(own[1])],
+        }
+    }
+
     /// Per axis, the length of the state `[E_p; E_v; Ŵ]`.
     fn dims(&self) -> [usize; 2] {
         [self.axes[0].axis.dim(), self.axes[1].axis.dim()]
@@ -713,11 +742,11 @@ impl EnvelopeProblem {
             let n = ax.axis.n;
             let nx = ax.axis.dim();
             let velocities: Vec<Vec<f64>> = (0..n).map(|i| unit(nx, n + i)).collect();
-            if ax.initial.iter().all(|v| *v == 0.0) {
+            if self.initial_errors.is_none() && ax.initial.iter().all(|v| *v == 0.0) {
                 free.push(vec![]);
                 continue;
             }
-            match TransientBound::new(&ax.axis, &ax.basis, self.order, &ax.initial, &velocities, solver)? {
+            match TransientBound::through(&ax.axis, &ax.basis, self.order, self.start(ax), &velocities, solver)? {
                 Some(b) => free.push(vec![b]),
                 None => {
                     let reason = "no verified invariant set of the unforced delayed loop through the initial state".to_string();
@@ -742,7 +771,7 @@ impl EnvelopeProblem {
         for ((ax, s), f) in self.axes.iter().zip(&mut sets).zip(&mut free) {
             let outputs = accel_outputs(ax);
             if !f.is_empty() {
-                f.extend(TransientBound::new(&ax.axis, &ax.basis, self.order, &ax.initial, &outputs, solver)?);
+                f.extend(TransientBound::through(&ax.axis, &ax.basis, self.order, self.start(ax), &outputs, solver)?);
             }
             let sized = |inputs: InputBounds| {
                 AxisBound::best_for_outputs(&ax.axis, &ax.basis, inputs, &outputs, self.order, self.decay_scale, solver)
@@ -773,9 +802,7 @@ impl EnvelopeProblem {
             return Ok(EnvelopeCertificate::failed(Failure::Delay, reason, 0, axes));
         };
         let peaks = [px, py];
-        let n = self.axes[0].axis.n;
-        let initial_velocity_error = norm_of(&self.axes[0].initial, n, n, &self.axes[1].initial);
-        let initial_position_error = norm_of(&self.axes[0].initial, n, 0, &self.axes[1].initial);
+        let [initial_position_error, initial_velocity_error] = self.initial_errors();
         let max_r0 = self.heading_initial.iter().map(|h| h[1].abs()).fold(0.0, f64::max);
         let mut env = Envelope { speed: self.target_speed + initial_velocity_error, yaw_rate: max_r0, accel: 0.0, yaw_accel: 0.0 };
         let mut jitter = 0.0;
@@ -1004,6 +1031,9 @@ impl EnvelopeProblem {
         let [x, y] = &self.axes;
         if self.delay_deviation > 0.0 {
             return Ok(Err("the sector certificate covers a constant delay; this delay varies".to_string()));
+        }
+        if self.initial_errors.is_some() {
+            return Ok(Err("the sector certificate covers the scenario's own initial state; initial_errors states a region".to_string()));
         }
         if x.axis != y.axis {
             return Ok(Err("the two axes' loops differ: the sector certificate needs one loop for both".to_string()));

@@ -40,7 +40,7 @@ pub use engine::{check_step, simulate_with_progress, Run, Trajectory};
 pub(crate) use linear_dde::simulate_observed_dde;
 pub use linear_dde::{simulate_linear_dde, simulate_switched_dde, LinearDdeRun};
 pub(crate) use scenario::DEFAULT_SAMPLE_DT;
-pub use scenario::{Estimator, HeadingControl, Law, PPrime, Scenario, TargetSetup, Thresholds, ThrustLimit, VehicleInitial};
+pub use scenario::{Estimator, HeadingControl, InitialErrors, Law, PPrime, Scenario, TargetSetup, Thresholds, ThrustLimit, VehicleInitial};
 pub(crate) use step_check::rk4_amplification;
 pub use summary::{RunVerdict, Summary, VehicleSummary};
 pub use target::{AxisBasis, BasisKind, BasisTerm};
@@ -131,6 +131,7 @@ fn default_scenario_with(graph: &Graph, gains: &Gains, law: Law, tau: f64, estim
         current_max: 0.0,
         current_rate_max: 0.0,
         cancellation: 1.0,
+        initial_errors: None,
         thresholds: Thresholds::default(),
     };
     scenario.validate()?;

@@ -53,6 +53,27 @@ pub struct ThrustLimit {
     pub yaw: f64,
 }
 
+/// Bounds on every vehicle's initial errors, for the envelope certificate: it then covers every
+/// initial state with `‖p_i(0) − p0(0)‖ ≤ position_m` and `‖v_i(0) − v0(0)‖ ≤ velocity_m_s` for
+/// every vehicle (the headings and yaw rates as in `initial`), not only the scenario's own
+/// (docs/robustness.md#a-stated-region-of-initial-errors). The simulator runs `initial`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialErrors {
+    /// Per vehicle, `‖p_i(0) − p0(0)‖ ≤ position_m` \[m\].
+    #[serde(default)]
+    pub position_m: f64,
+    /// Per vehicle, `‖v_i(0) − v0(0)‖ ≤ velocity_m_s` (ground velocity) [m/s].
+    #[serde(default)]
+    pub velocity_m_s: f64,
+}
+
+/// Largest stated initial errors: a position error above this [m] (or a velocity error above
+/// [`MAX_INITIAL_VELOCITY_ERROR`]) is no formation problem a UUV certificate addresses.
+pub(crate) const MAX_INITIAL_POSITION_ERROR: f64 = 1e4;
+/// See [`MAX_INITIAL_POSITION_ERROR`] [m/s].
+pub(crate) const MAX_INITIAL_VELOCITY_ERROR: f64 = 100.0;
+
 /// The heading loop (the paper is silent on it): `ṙ_cmd = −kp wrap(ψ − psi) − kd r`, fed
 /// through the same feedback linearization as the position loop; with `ki > 0` (an extension
 /// beyond the paper, docs/robustness.md#the-heading-loop) the PID law
@@ -236,6 +257,8 @@ struct ScenarioFile {
     #[serde(default)]
     cancellation: Option<f64>,
     #[serde(default)]
+    initial_errors: Option<InitialErrors>,
+    #[serde(default)]
     p_prime: Option<PPrime>,
     #[serde(default)]
     heading: Option<HeadingControl>,
@@ -351,6 +374,9 @@ pub struct Scenario {
     /// cancels: 1 (the paper's law, the default) to 0 (none: PD on the kinematics with
     /// acceleration feed-forward).
     pub cancellation: f64,
+    /// Bounds on every vehicle's initial errors the envelope certificate covers
+    /// ([`InitialErrors`]); `None`: the scenario's own initial state only.
+    pub initial_errors: Option<InitialErrors>,
     /// The thresholds of the run's verdict.
     pub thresholds: Thresholds,
 }
@@ -522,6 +548,7 @@ impl Scenario {
                 file.rotary_current.map_or(0.0, |r| r.rate()),
                 MAX_CURRENT_RATE,
             )?,
+            initial_errors: file.initial_errors,
             cancellation: match file.cancellation {
                 Some(k) if (0.0..=1.0).contains(&k) => k,
                 Some(k) => {
@@ -731,6 +758,20 @@ impl Scenario {
                 "`current_rate_max` = {} m/s² with no current (`current_max` = 0): a current bounded by 0 m/s cannot change; state `current_max`, or leave `current_rate_max` out",
                 crate::report::number(rate)
             )));
+        }
+        if let Some(e) = self.initial_errors {
+            for (name, v, cap) in
+                [("position_m", e.position_m, MAX_INITIAL_POSITION_ERROR), ("velocity_m_s", e.velocity_m_s, MAX_INITIAL_VELOCITY_ERROR)]
+            {
+                if !(v.is_finite() && (0.0..=cap).contains(&v)) {
+                    return Err(bad(format!("`initial_errors.{name}` = {} must be in [0, {cap}]", crate::report::number(v))));
+                }
+            }
+            if e.position_m == 0.0 && e.velocity_m_s == 0.0 {
+                return Err(bad(
+                    "`initial_errors`: state `position_m` or `velocity_m_s` (> 0); both 0 is the formation at rest, which `initial` states",
+                ));
+            }
         }
         finite_pos("verdict.position", self.thresholds.position)?;
         finite_pos("verdict.velocity", self.thresholds.velocity)?;

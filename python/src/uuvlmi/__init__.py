@@ -586,9 +586,10 @@ def simulate(
         Where the Monte-Carlo runs start (``--initial-states``): ``"scenario"`` (its initial
         state, the default) or ``"boundary"``: each run's position and velocity errors drawn
         on the boundary of the set of initial states the envelope certificate covers (each
-        row then has ``initial``: ``level``, ``position_error_m``, ``velocity_error_m_s``);
-        ``ValueError`` naming ``initial_states`` when the scenario is not certified. Only with
-        ``monte_carlo``.
+        row then has ``initial``: ``level``, ``position_error_m``, ``velocity_error_m_s``), or
+        ``"region"``: every vehicle at the scenario's ``initial_errors`` bounds in random
+        directions; ``ValueError`` naming ``initial_states`` when the scenario is not certified
+        (or, for ``"region"``, states no ``initial_errors``). Only with ``monte_carlo``.
 
     Returns
     -------
@@ -610,7 +611,7 @@ def simulate(
     """
     out_dir = None if out is None else os.fspath(out)
     if not isinstance(initial_states, str):
-        raise ValueError(f"initial_states: expected \"scenario\" or \"boundary\", got {type(initial_states).__name__}")
+        raise ValueError(f"initial_states: expected \"scenario\", \"boundary\" or \"region\", got {type(initial_states).__name__}")
     if monte_carlo is None:
         if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed != 0:
             raise ValueError(f"seed: {seed!r} needs monte_carlo (it seeds the Monte-Carlo draws)")

@@ -50,7 +50,7 @@ pub(crate) use solve::bound_at_alpha_like;
 pub use solve::{bound_at_alpha, bound_at_alpha_in, transfer_bound, BoundOptions};
 pub use stability::{check_stability, check_stability_in, StabilityCheck};
 
-pub(crate) use transient::TransientBound;
+pub(crate) use transient::{Start, TransientBound};
 
 /// Margin ε of the robust stability LMIs (homogeneous, so ε only fixes the scale).
 pub(crate) const STABILITY_MARGIN: f64 = 1e-3;

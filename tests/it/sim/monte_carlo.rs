@@ -247,3 +247,66 @@ fn monte_carlo_from_the_boundary_needs_a_certified_envelope() {
     let skipped = MonteCarloRequest::new(scenario(1.0, 0.0), 2, 0).unwrap().with_envelope(false);
     assert!(matches!(skipped.initial_states(InitialStates::Boundary), Err(AppError::Invalid { field, .. }) if field == "initial_states"));
 }
+
+#[test]
+fn a_stated_region_of_initial_errors_is_covered_and_its_extreme_points_stay_inside() {
+    use uuvlmi::app::envelope::{check_envelope, EnvelopeRequest};
+    // near-formation-region.json: every vehicle within 0.19 m and 0.1 m/s of the target.
+    let path = real_vehicle("near-formation-region.json");
+    let scenario = Scenario::from_path(&path).unwrap();
+    let stated = scenario.initial_errors.expect("the scenario states initial_errors");
+    let request = EnvelopeRequest::new((scenario.clone(), "near-formation-region".into()), None, None, None, None).unwrap();
+    let out = check_envelope(&request).unwrap();
+    assert!(out.certificate.certified, "{:?}", out.certificate.reason);
+    let envelope = out.certificate.envelope.clone().unwrap();
+    assert_eq!((envelope.initial_position_error_m, envelope.initial_velocity_error_m_s), (stated.position_m, stated.velocity_m_s));
+    // Second route, geometric: the balls recovered from the sets' forms hold the stacked region.
+    let (set, ball) = (out.certificate.initial_set.clone().unwrap(), out.certificate.initial_ball.unwrap());
+    let root_n = (scenario.initial.len() as f64).sqrt();
+    assert!(ball.position_m >= root_n * stated.position_m * (1.0 - 1e-9), "{ball:?}");
+    assert!(ball.velocity_m_s >= root_n * stated.velocity_m_s * (1.0 - 1e-9), "{ball:?}");
+    // The region's extreme points are inside the set.
+    let mc = MonteCarloRequest::new(scenario, 6, 3).unwrap().initial_states(InitialStates::Region).unwrap();
+    let dims = set.dims();
+    for index in 0..500 {
+        let x = mc.region_state(index).unwrap();
+        let pad = |v: &Vec<f64>, d: usize| v.iter().copied().chain(std::iter::repeat(0.0)).take(d).collect::<Vec<f64>>();
+        let level = set.level([&pad(&x[0], dims[0]), &pad(&x[1], dims[1])]);
+        assert!(level <= 1.0, "draw {index}: level {level}");
+    }
+    // Third route, simulation: the plants of the box from those points stay in the envelope.
+    let runs = run_on(2, &mc);
+    assert_eq!((runs.diverged, runs.envelope.runs_exceeding, runs.envelope.runs_outside_envelope), (0, Some(0), Some(0)));
+    for row in &runs.rows {
+        let drawn = row.initial.unwrap();
+        assert!(drawn.level <= 1.0, "{row:?}");
+        // Every vehicle starts at the stated bounds, as the simulator measures it.
+        assert!((drawn.position_error_m - stated.position_m).abs() < 1e-12, "{row:?}");
+        assert!((drawn.velocity_error_m_s - stated.velocity_m_s).abs() < 1e-12, "{row:?}");
+    }
+}
+
+#[test]
+fn initial_errors_are_validated_and_must_hold_the_scenarios_own_state() {
+    use uuvlmi::app::envelope::EnvelopeRequest;
+    let base = Scenario::from_path(real_vehicle("near-formation-region.json")).unwrap();
+    // The scenario's vehicles start up to 0.1887 m away: a smaller bound is refused by name.
+    let mut tight = base.clone();
+    tight.initial_errors.as_mut().unwrap().position_m = 0.1;
+    match EnvelopeRequest::new((tight, "tight".into()), None, None, None, None) {
+        Err(AppError::Invalid { field, message }) => {
+            assert!(field == "initial_errors" && message.contains("vehicle"), "{field}: {message}")
+        }
+        other => panic!("accepted: {other:?}"),
+    }
+    for (p, v) in [(0.0, 0.0), (-0.1, 0.1), (f64::NAN, 0.1), (0.2, 1e3)] {
+        let mut bad = base.clone();
+        bad.initial_errors = Some(uuvlmi::InitialErrors { position_m: p, velocity_m_s: v });
+        let e = bad.validate().expect_err("refused");
+        assert!(e.to_string().contains("initial_errors"), "{p}, {v}: {e}");
+    }
+    // The region mode needs the stated bounds.
+    let plain = Scenario::from_path(real_vehicle("near-formation.json")).unwrap();
+    let refused = MonteCarloRequest::new(plain, 2, 0).unwrap().initial_states(InitialStates::Region);
+    assert!(matches!(refused, Err(AppError::Invalid { field, .. }) if field == "initial_states"));
+}

@@ -83,7 +83,7 @@ fn monte_carlo_bad_n_and_flags_exit_2_named() {
     // --initial-states: a word of its own, and only with --monte-carlo.
     let (code, _, stderr) = run(&["simulate", "--scenario", &scenario, "--monte-carlo", "2", "--initial-states", "edge", "--out", dir]);
     assert_eq!(code, 2, "{stderr}");
-    assert!(stderr.contains("--initial-states") && stderr.contains("expected scenario or boundary"), "{stderr}");
+    assert!(stderr.contains("--initial-states") && stderr.contains("expected scenario, boundary or region"), "{stderr}");
     let (code, _, stderr) = run(&["simulate", "--scenario", &scenario, "--initial-states", "boundary", "--out", dir]);
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("--monte-carlo"), "{stderr}");
