@@ -14,7 +14,7 @@
 use serde::Serialize;
 
 use crate::app::AppError;
-use crate::delay::{tracking_decay_rate, tracking_l2_gain, CharacteristicRoot, MAX_PERFORMANCE_VEHICLES};
+use crate::delay::{tracking_decay_rate, tracking_l2_gain, CharacteristicRoot, PerformanceRoute};
 use crate::lkf::{BesselLegendre, CertifiedL2};
 use crate::lkf::{DelayRoute, LkfError, LkfSettings, LkfSystem};
 use crate::varying::{certified_decay_rate_at, l2_gain_at};
@@ -43,7 +43,8 @@ pub const DEFAULT_PERFORMANCE_ORDER: usize = 2;
 
 impl PerformanceRequest {
     /// Validates the request: `order` defaults to [`DEFAULT_PERFORMANCE_ORDER`]; refuses integral
-    /// action, τ < 0, β outside \[0, 10⁶\] and more than `MAX_PERFORMANCE_VEHICLES` vehicles.
+    /// action, τ < 0 and β outside \[0, 10⁶\]. (Above 40 vehicles the modal route runs; its own
+    /// limits are refused by the analysis, naming them.)
     pub fn new(graph: Graph, gains: Gains, tau: f64, effort_weight: f64, order: Option<usize>) -> Result<Self, AppError> {
         let order = order.unwrap_or(DEFAULT_PERFORMANCE_ORDER);
         if order > 3 {
@@ -56,16 +57,6 @@ impl PerformanceRequest {
         }
         if !(effort_weight.is_finite() && (0.0..=1e6).contains(&effort_weight)) {
             return Err(AppError::invalid("effort_weight", format!("effort weight = {effort_weight} must be in [0, 1e6]")));
-        }
-        if graph.n() > MAX_PERFORMANCE_VEHICLES {
-            return Err(AppError::invalid(
-                "graph",
-                format!(
-                    "{} vehicles: the exact performance analysis takes at most {MAX_PERFORMANCE_VEHICLES} \
-                     (its discretized generator is a dense 2n(N+1) matrix)",
-                    graph.n()
-                ),
-            ));
         }
         Ok(PerformanceRequest { graph, gains, tau, effort_weight, order, export_sdpa: None })
     }
@@ -97,6 +88,9 @@ pub struct DecayRateReport {
     pub rightmost_roots: Vec<CharacteristicRoot>,
     /// Chebyshev nodes of the two discretizations whose rightmost roots agreed.
     pub nodes: [usize; 2],
+    /// `dense` (n×n matrices, n ≤ 40) or `modal` (the Schur complement onto the informed
+    /// vehicles, above): the same exact quantities.
+    pub exact_route: PerformanceRoute,
 }
 
 /// The nominal loop's L2 gain from w to `[E_p; β u]` at τ: exact, and certified from above.
@@ -275,6 +269,14 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
          det(s^2 I + (Kp + Kv s)(L + B e^(-s tau))) to a relative residual of {:.0e}",
         crate::delay::ROOT_RESIDUAL
     )];
+    if decay.route == PerformanceRoute::Modal {
+        notes.push(
+            "modal route (n > 40): Newton and the sweep through the m x m Schur complement onto the informed vehicles and the \
+             eigenvectors of L_UU; roots confirmed by a witness vector (an upper bound on sigma_min(T)), sigma_max G(jw) by Lanczos \
+             proved to 1e-9 by an inertia count"
+                .into(),
+        );
+    }
     match verdict.unresolved_note(&decay, "loop", "tau", tau) {
         Some(note) => notes.push(note),
         None if !stable => notes
@@ -328,6 +330,7 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
             solves: decay_certificate.map_or(0, |c| c.solves),
             rightmost_roots: decay.rightmost_roots,
             nodes: decay.nodes,
+            exact_route: decay.route,
         },
         l2_gain: L2GainReport {
             exact: gain.exact,

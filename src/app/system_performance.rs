@@ -212,6 +212,7 @@ pub fn system_performance(request: &SystemPerformanceRequest) -> Result<SystemPe
             solves: decay_certificate.map_or(0, |c| c.solves),
             rightmost_roots: decay.rightmost_roots,
             nodes: decay.nodes,
+            exact_route: decay.route,
         },
         l2_gain,
         notes,

@@ -19,6 +19,7 @@
 
 mod exact;
 pub(crate) mod linalg;
+mod modal;
 mod performance;
 mod spectral;
 mod system;
@@ -29,9 +30,10 @@ pub use exact::{
     exact_delay_margin, windows_text, Crossing, CrossingDirection, DelayMargin, DelayMarginReport, MarginKind, StabilityWindow, SweepStats,
 };
 
+pub use modal::MAX_MODAL_GENERATOR;
 pub use performance::{
-    decay_rate, l2_gain, tracking_decay_rate, tracking_l2_gain, tracking_l2_gain_of_stable_loop, tracking_response, tracking_sensitivity,
-    CharacteristicRoot, DecayRate, L2Gain, ROOT_RESIDUAL,
+    decay_rate, l2_gain, tracking_decay_rate, tracking_decay_rate_by, tracking_l2_gain, tracking_l2_gain_of_stable_loop, tracking_response,
+    tracking_sensitivity, CharacteristicRoot, DecayRate, L2Gain, PerformanceRoute, ROOT_RESIDUAL,
 };
 pub(crate) use performance::{FEEDTHROUGH_SLACK, MAX_PERFORMANCE_STATES, MAX_PERFORMANCE_VEHICLES};
 pub use spectral::{rightmost_roots, spectral_abscissa};
@@ -216,6 +218,25 @@ pub enum DelayError {
         limit: usize,
         /// The delay `h`, in s.
         tau: f64,
+    },
+    #[error(
+        "the exact performance analysis of {n} vehicles with {informed} informed needs a Chebyshev generator of {size} rows, \
+         above the limit {limit}: {cost}, a dense eigenvalue problem of O(size^3) (measured: MEASURED); \
+         give fewer vehicles a nonzero weight or a shorter tau; the exact delay margin (margin --methods exact) \
+         scales to 2000 vehicles"
+    )]
+    /// The modal route's factored Chebyshev generator would be too large.
+    ModalGeneratorTooLarge {
+        /// The vehicle count.
+        n: usize,
+        /// The informed vehicles (nonzero pinning weight).
+        informed: usize,
+        /// The finer generator's size (rows = columns), `2n + 1.5 N m`.
+        size: usize,
+        /// The largest size accepted.
+        limit: usize,
+        /// What the limit stands for.
+        cost: &'static str,
     },
     /// The control-effort weight β of the L2 gain is negative or not finite.
     #[error("effort weight beta = {0} must be finite and >= 0")]

@@ -36,7 +36,10 @@ use nalgebra::DMatrix;
 use num_complex::Complex64 as C;
 use serde::Serialize;
 
+use rayon::prelude::*;
+
 use super::linalg::spectral_norm;
+use super::modal::ModalLoop;
 use super::spectral::rightmost_roots_factored;
 use super::{rightmost_roots, tracking_delay_system, DelayError, DelaySystem};
 use crate::Graph;
@@ -45,9 +48,36 @@ use crate::Graph;
 /// exact margin are).
 pub const ROOT_RESIDUAL: f64 = 1e-8;
 
-/// Most vehicles the exact performance analysis takes: the discretized generator is
-/// `2n(N + 1)` square and dense, and the L2 sweep inverts `T(jω)` at ~10³ frequencies.
+/// Most vehicles of the dense route ([`PerformanceRoute::Dense`]): the L2 sweep inverts the
+/// n×n `T(jω)` and takes the SVD of the 2n×n `G(jω)` at ~10³ frequencies. Above it the modal
+/// route runs ([`PerformanceRoute::Modal`], its own limit `MAX_MODAL_GENERATOR`).
 pub(crate) const MAX_PERFORMANCE_VEHICLES: usize = 40;
+
+crate::report::named_kinds! {
+    PerformanceRoute { Dense => "dense", Modal => "modal" }
+}
+
+/// How the tracking loop's exact decay rate and L2 gain are computed (the same quantities).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PerformanceRoute {
+    /// n×n matrices: Newton with `T⁻¹`, `σ_min(T)` by SVD, `σ_max G(jω)` by SVD (n ≤ 40).
+    Dense,
+    /// Through the m×m Schur complement onto the informed vehicles and the modes of `L_UU`
+    /// (docs/performance.md#the-modal-route-large-fleets): a witness bound on `σ_min(T)`,
+    /// `σ_max G(jω)` by Lanczos proved by an inertia count.
+    Modal,
+}
+
+impl PerformanceRoute {
+    /// The route `tracking_decay_rate` takes for `n` vehicles: dense up to 40, modal above.
+    pub fn for_vehicles(n: usize) -> Self {
+        if n <= MAX_PERFORMANCE_VEHICLES {
+            PerformanceRoute::Dense
+        } else {
+            PerformanceRoute::Modal
+        }
+    }
+}
 
 /// How many of the rightmost roots are refined and reported.
 const REPORTED_ROOTS: usize = 6;
@@ -78,6 +108,8 @@ pub struct DecayRate {
     pub rightmost_roots: Vec<CharacteristicRoot>,
     /// Chebyshev nodes of the two discretizations that agreed.
     pub nodes: [usize; 2],
+    /// How the roots were refined and confirmed (`dense` for a generic system).
+    pub route: PerformanceRoute,
     /// Every eigenvalue of the finer discretization (they place the L2 sweep's grid).
     #[serde(skip)]
     pub candidates: Vec<C>,
@@ -123,7 +155,7 @@ pub struct L2Gain {
 
 /// A characteristic matrix `T(s)` (`det T(s) = 0` at the characteristic roots), what the root
 /// refinement and the L2 sweep need of a system.
-trait Characteristic {
+pub(super) trait Characteristic {
     fn t(&self, s: C) -> DMatrix<C>;
     fn t_prime(&self, s: C) -> DMatrix<C>;
     /// The scale `σ_min(T(s))` is measured against (the size of the terms of `T(s)`).
@@ -182,24 +214,29 @@ trait Characteristic {
 }
 
 /// The tracking loop's data for evaluating `T(s)`.
-struct TrackingLoop {
+pub(super) struct TrackingLoop {
     l: DMatrix<f64>,
     b: Vec<f64>,
     kp: f64,
     kv: f64,
-    tau: f64,
-    rho: f64,
+    pub(super) tau: f64,
+    pub(super) rho: f64,
     /// The 2n-state loop (its generator gives the candidate roots).
     system: DelaySystem,
 }
 
 impl TrackingLoop {
     fn new(graph: &Graph, kp: f64, kv: f64, tau: f64) -> Result<Self, DelayError> {
-        if !(tau.is_finite() && tau >= 0.0) {
-            return Err(DelayError::InvalidDelay(tau));
-        }
         if graph.n() > MAX_PERFORMANCE_VEHICLES {
             return Err(DelayError::TooManyVehicles { n: graph.n(), limit: MAX_PERFORMANCE_VEHICLES });
+        }
+        Self::unlimited(graph, kp, kv, tau)
+    }
+
+    /// [`TrackingLoop::new`] without the dense route's vehicle limit (for the modal route).
+    pub(super) fn unlimited(graph: &Graph, kp: f64, kv: f64, tau: f64) -> Result<Self, DelayError> {
+        if !(tau.is_finite() && tau >= 0.0) {
+            return Err(DelayError::InvalidDelay(tau));
         }
         let l = graph.laplacian();
         let b: Vec<f64> = graph.informed().iter().copied().collect();
@@ -306,7 +343,7 @@ fn reach(kp: f64, kv: f64, rho: f64) -> f64 {
 }
 
 /// Chebyshev nodes resolving roots up to [`reach`]: `N ≳ 20 + 2τ|s|`.
-fn spectral_nodes(kp: f64, kv: f64, tau: f64, rho: f64) -> usize {
+pub(super) fn spectral_nodes(kp: f64, kv: f64, tau: f64, rho: f64) -> usize {
     (24.0 + 2.0 * tau * reach(kp, kv, rho)).ceil().min(MAX_NODES) as usize
 }
 
@@ -348,6 +385,7 @@ fn decay_rate_of(
     fallback: Option<&dyn Characteristic>,
     n1: usize,
     scale: f64,
+    route: PerformanceRoute,
 ) -> Result<DecayRate, DelayError> {
     let n2 = n1 + n1 / 2;
     // The coarse discretization only has to reproduce the rightmost root.
@@ -370,7 +408,7 @@ fn decay_rate_of(
     }
     let rightmost_roots = fine.iter().filter(|r| r.im >= -1e-12).take(REPORTED_ROOTS).copied().collect();
     let resolution = resolution(scale);
-    Ok(DecayRate { exact: -b.re, rightmost_roots, nodes: [n1, n2], candidates, resolution })
+    Ok(DecayRate { exact: -b.re, rightmost_roots, nodes: [n1, n2], route, candidates, resolution })
 }
 
 /// A candidate of the fine discretization, also in the coarse one (to 10⁻⁶ relative: an
@@ -385,10 +423,30 @@ fn unconfirmed_right_of(rightmost: &CharacteristicRoot, fine: &[C], coarse: &[C]
 /// The exact decay rate of the nominal tracking loop at delay τ (module docs). Roots that the
 /// n×n matrix cannot confirm (where `Kp + Kv s` nearly vanishes, e.g. `Kp ≪ Kv`: a cluster
 /// of roots near `−Kp/Kv`, one per mode) are confirmed on the 2n-state first-order form.
+/// The route is [`PerformanceRoute::for_vehicles`]: dense up to 40 vehicles, modal above.
 pub fn tracking_decay_rate(graph: &Graph, kp: f64, kv: f64, tau: f64) -> Result<DecayRate, DelayError> {
-    let problem = TrackingLoop::new(graph, kp, kv, tau)?;
-    let first_order = GenericLoop::new(&problem.system, tau)?;
-    decay_rate_of(&problem, Some(&first_order), spectral_nodes(kp, kv, tau, problem.rho), reach(kp, kv, problem.rho))
+    tracking_decay_rate_by(graph, kp, kv, tau, PerformanceRoute::for_vehicles(graph.n()))
+}
+
+/// [`tracking_decay_rate`] by the given route (the two are each other's check in the tests).
+/// The first-order fallback of the dense route exists where its 2n states fit
+/// (`MAX_PERFORMANCE_STATES`); the modal route has none (a root `T(s)` cannot confirm is not
+/// reported, and if it is the rightmost the rate is refused).
+pub fn tracking_decay_rate_by(graph: &Graph, kp: f64, kv: f64, tau: f64, route: PerformanceRoute) -> Result<DecayRate, DelayError> {
+    match route {
+        PerformanceRoute::Dense => {
+            let problem = TrackingLoop::new(graph, kp, kv, tau)?;
+            let first_order =
+                if problem.system.dim() <= MAX_PERFORMANCE_STATES { Some(GenericLoop::new(&problem.system, tau)?) } else { None };
+            let fallback = first_order.as_ref().map(|f| f as &dyn Characteristic);
+            decay_rate_of(&problem, fallback, spectral_nodes(kp, kv, tau, problem.rho), reach(kp, kv, problem.rho), route)
+        }
+        PerformanceRoute::Modal => {
+            let problem = ModalLoop::new(graph, kp, kv, tau)?;
+            let rho = problem.dense.rho;
+            decay_rate_of(&problem, None, spectral_nodes(kp, kv, tau, rho), reach(kp, kv, rho), route)
+        }
+    }
 }
 
 /// `T(jω)⁻¹`: the frequency response from `w` to `E_p` at ω (for Bode plots and tests).
@@ -464,7 +522,10 @@ pub fn tracking_l2_gain(graph: &Graph, kp: f64, kv: f64, tau: f64, beta: f64, de
     if decay.exact <= 0.0 || !decay.resolved() {
         return Ok(L2Gain { exact: None, peak_omega: None, effort_weight: beta, omega_bound: None, evaluations: 0 });
     }
-    tracking_sweep(&TrackingLoop::new(graph, kp, kv, tau)?, beta, &decay.candidates)
+    match decay.route {
+        PerformanceRoute::Dense => tracking_sweep(&TrackingLoop::new(graph, kp, kv, tau)?, beta, &decay.candidates),
+        PerformanceRoute::Modal => modal_sweep(&ModalLoop::new(graph, kp, kv, tau)?, beta, &decay.candidates),
+    }
 }
 
 /// [`tracking_l2_gain`] for a loop the caller knows to be exponentially stable at τ (e.g. from
@@ -473,7 +534,20 @@ pub fn tracking_l2_gain_of_stable_loop(graph: &Graph, kp: f64, kv: f64, tau: f64
     if !(beta.is_finite() && beta >= 0.0) {
         return Err(DelayError::InvalidWeight(beta));
     }
+    if PerformanceRoute::for_vehicles(graph.n()) == PerformanceRoute::Modal {
+        let problem = ModalLoop::new(graph, kp, kv, tau)?;
+        let hints = stable_hints(&problem.dense)?;
+        return modal_sweep(&problem, beta, &hints);
+    }
     let problem = TrackingLoop::new(graph, kp, kv, tau)?;
+    let hints = stable_hints(&problem)?;
+    tracking_sweep(&problem, beta, &hints)
+}
+
+/// The candidates placing the sweep's grid for a loop known to be stable, refused when the
+/// rightmost is within the resolution of the axis.
+fn stable_hints(problem: &TrackingLoop) -> Result<Vec<C>, DelayError> {
+    let (kp, kv, tau) = (problem.kp, problem.kv, problem.tau);
     let nodes = spectral_nodes(kp, kv, tau, problem.rho);
     let hints = problem.candidates(nodes)?;
     // A root within the resolution of the axis (Kp near 0): the gain is not resolved, and its
@@ -483,27 +557,79 @@ pub fn tracking_l2_gain_of_stable_loop(graph: &Graph, kp: f64, kv: f64, tau: f64
     if abscissa > -resolution {
         return Err(DelayError::RateNotResolved { abscissa, resolution });
     }
-    tracking_sweep(&problem, beta, &hints)
+    Ok(hints)
 }
 
 fn tracking_sweep(problem: &TrackingLoop, beta: f64, hints: &[C]) -> Result<L2Gain, DelayError> {
     let f = |omega: f64| problem.response_norm(omega, beta);
     let bound = |omega: f64| problem.response_bound(omega, beta);
-    let (gain, peak_omega, top, evaluations) = sweep(&f, &bound, 0.0, 0.0, hints)?;
+    let (gain, peak_omega, top, evaluations) = sweep(&f, &bound, 0.0, 0.0, hints, Grid::Windows)?;
     Ok(L2Gain { exact: Some(gain), peak_omega: Some(peak_omega), effort_weight: beta, omega_bound: Some(top), evaluations })
+}
+
+/// The modal route's sweep: the same bound and level, `σ_max G(jω)` from the modal
+/// factorization, on the merged grid.
+fn modal_sweep(problem: &ModalLoop, beta: f64, hints: &[C]) -> Result<L2Gain, DelayError> {
+    let f = |omega: f64| problem.response_norm(omega, beta);
+    let bound = |omega: f64| problem.dense.response_bound(omega, beta);
+    let (gain, peak_omega, top, evaluations) = sweep(&f, &bound, 0.0, 0.0, hints, Grid::Merged)?;
+    Ok(L2Gain { exact: Some(gain), peak_omega: Some(peak_omega), effort_weight: beta, omega_bound: Some(top), evaluations })
+}
+
+/// How [`sweep`] places its frequencies below `ω_bound`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Grid {
+    /// The logarithmic grid plus, for every candidate root s, the 33 points `Im s + k|Re s|/4`,
+    /// `|k| ≤ 16` (module docs).
+    Windows,
+    /// One increasing grid whose every gap is at most the smallest spacing the logarithmic grid
+    /// and every root's window ask for at that frequency: nowhere coarser than
+    /// [`Grid::Windows`], without its thousands of points when hundreds of windows overlap.
+    Merged,
+}
+
+/// The [`Grid::Merged`] frequencies on `[0, top]`: `points` logarithmic steps over `decades`
+/// below `top`, and spacing `|Re s|/4` over `Im s ± 4|Re s|` for every hint.
+fn merged_grid(top: f64, decades: f64, points: usize, hints: &[C]) -> Vec<f64> {
+    let ratio = 10f64.powf(decades / points as f64) - 1.0;
+    let bottom = top * 10f64.powf(-decades);
+    let mut windows: Vec<(f64, f64, f64)> = hints
+        .iter()
+        .filter(|s| s.im >= 0.0 && s.im <= top && s.re < 0.0 && -s.re <= top)
+        .map(|s| ((s.im + 4.0 * s.re).max(0.0), (s.im - 4.0 * s.re).min(top), -0.25 * s.re))
+        .collect();
+    windows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut grid = vec![0.0];
+    let mut omega: f64 = 0.0;
+    while omega < top {
+        let mut step = if omega < bottom { bottom - omega } else { omega * ratio };
+        for &(lo, hi, h) in &windows {
+            if lo > omega {
+                step = step.min(lo - omega);
+                break;
+            }
+            if hi >= omega {
+                step = step.min(h);
+            }
+        }
+        omega = (omega + step.max(top * 1e-15)).min(top);
+        grid.push(omega);
+    }
+    grid
 }
 
 /// The sweep of the module docs: `f(ω) = σ_max G(jω)`, `bound(ω)` a proven bound on it
 /// (infinite, then decreasing), `floor` a level the gain is known to reach (‖D‖, approached as
 /// ω → ∞), `low` a frequency the logarithmic grid must reach down to (0: six decades below the
-/// top); `hints` (approximate characteristic roots) place extra points. Returns
-/// `(gain, peak ω, ω_bound, evaluations)`.
+/// top); `hints` (approximate characteristic roots) place extra points by the rule `grid`. The
+/// grid's values are computed in parallel. Returns `(gain, peak ω, ω_bound, evaluations)`.
 fn sweep(
-    f: &dyn Fn(f64) -> Result<f64, DelayError>,
+    f: &(dyn Fn(f64) -> Result<f64, DelayError> + Sync),
     bound: &dyn Fn(f64) -> f64,
     floor: f64,
     low: f64,
     hints: &[C],
+    rule: Grid,
 ) -> Result<(f64, f64, f64, usize), DelayError> {
     let at_zero = f(0.0)?;
     let mut level = if floor > 0.0 { at_zero.max(floor * (1.0 + FEEDTHROUGH_SLACK)) } else { at_zero };
@@ -521,16 +647,22 @@ fn sweep(
     }
     let decades = if low > 0.0 && low < top * 1e-6 { (top / low).log10() } else { 6.0 };
     let points = (400.0 * decades / 6.0).ceil() as usize;
-    let mut grid: Vec<f64> = (0..=points).map(|k| top * 10f64.powf(decades * (k as f64 / points as f64 - 1.0))).collect();
-    grid.push(0.0);
-    for s in hints {
-        if s.im >= 0.0 && s.im <= top && s.re < 0.0 && -s.re <= top {
-            grid.extend((-16..=16).map(|k| s.im + 0.25 * k as f64 * s.re.abs()).filter(|&w| (0.0..=top).contains(&w)));
+    let grid = match rule {
+        Grid::Windows => {
+            let mut grid: Vec<f64> = (0..=points).map(|k| top * 10f64.powf(decades * (k as f64 / points as f64 - 1.0))).collect();
+            grid.push(0.0);
+            for s in hints {
+                if s.im >= 0.0 && s.im <= top && s.re < 0.0 && -s.re <= top {
+                    grid.extend((-16..=16).map(|k| s.im + 0.25 * k as f64 * s.re.abs()).filter(|&w| (0.0..=top).contains(&w)));
+                }
+            }
+            grid.sort_by(f64::total_cmp);
+            grid.dedup();
+            grid
         }
-    }
-    grid.sort_by(f64::total_cmp);
-    grid.dedup();
-    let values = grid.iter().map(|&w| f(w)).collect::<Result<Vec<f64>, DelayError>>()?;
+        Grid::Merged => merged_grid(top, decades, points, hints),
+    };
+    let values = grid.par_iter().map(|&w| f(w)).collect::<Result<Vec<f64>, DelayError>>()?;
     let mut evaluations = grid.len();
     let (mut peak_omega, mut gain) = (0.0, at_zero);
     for k in 0..grid.len() {
@@ -660,7 +792,7 @@ fn low_rank_factors(ad: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
 pub fn decay_rate(system: &DelaySystem, tau: f64) -> Result<DecayRate, DelayError> {
     let problem = GenericLoop::new(system, tau)?;
     let scale = system.a.norm() + system.ad.norm();
-    decay_rate_of(&problem, None, problem.nodes(), scale)
+    decay_rate_of(&problem, None, problem.nodes(), scale, PerformanceRoute::Dense)
 }
 
 /// The exact L2 gain (H∞ norm) of `C(sI − A − A_d e^{−sh})⁻¹B_w + D` at `h = tau`, `None` when
@@ -684,7 +816,7 @@ pub fn l2_gain(system: &DelaySystem, tau: f64, decay: &DecayRate) -> Result<Opti
     // the top far out.
     let slowest = decay.rightmost_roots.iter().map(|root| C::new(root.re, root.im).norm()).fold(f64::INFINITY, f64::min);
     let low = 1e-4 * slowest.min(if tau > 0.0 { 1.0 / tau } else { f64::INFINITY }).min(r.max(1e-12));
-    let (gain, peak_omega, top, evaluations) = sweep(&f, &bound, norm_d, low, &decay.candidates)?;
+    let (gain, peak_omega, top, evaluations) = sweep(&f, &bound, norm_d, low, &decay.candidates, Grid::Windows)?;
     Ok(Some(L2Gain { exact: Some(gain), peak_omega: Some(peak_omega), effort_weight: 0.0, omega_bound: Some(top), evaluations }))
 }
 

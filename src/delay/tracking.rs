@@ -88,11 +88,11 @@ pub(super) struct TrackingProblem {
     /// Eigenvalues λ' of `L_UU` (uninformed block; positive definite for a connected graph).
     pub(super) lambda_uu: Vec<f64>,
     /// `V`, the orthonormal eigenvectors of `L_UU = V Λ' Vᵀ` (for the witness vector).
-    v_uu: Mat<f64>,
+    pub(super) v_uu: Mat<f64>,
     /// `P = L_IU V`, m×(n−m).
     pub(super) p: Mat<f64>,
-    informed: Vec<usize>,
-    uninformed: Vec<usize>,
+    pub(super) informed: Vec<usize>,
+    pub(super) uninformed: Vec<usize>,
     /// `b_i^{−1/2}` of the informed vehicles.
     pub(super) inv_sqrt_b: Vec<f64>,
     /// `(λ_min(H), λ_max(H))`, H = L + B: the loop at τ = 0 has modes s² + Kv λ s + Kp λ.
@@ -102,7 +102,7 @@ pub(super) struct TrackingProblem {
     pub(super) uniform: Option<(f64, Vec<f64>)>,
     /// The nonzero entries `(i, j, L_ij)` of L and the b_i, for the characteristic matrix
     /// `−ω²I + c(L + zB)` applied to a witness vector.
-    laplacian_entries: Vec<(usize, usize, f64)>,
+    pub(super) laplacian_entries: Vec<(usize, usize, f64)>,
     pub(super) pinning: Vec<f64>,
     /// `‖L‖₂ + ‖B‖₂`.
     pub(super) norm_sum: f64,
