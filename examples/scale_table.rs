@@ -6,6 +6,7 @@
 //! cargo run --release --example scale_table -- --sizes 3,50 --limit 60
 //! cargo run --release --example scale_table -- --write-graphs   # examples/graphs/fleets/fleet-{50,200}.json
 //! cargo run --release --example scale_table -- --sweep 1000      # the exact sweep's counts, 3 runs
+//! cargo run --release --example scale_table -- --performance 200  # exact decay rate and L2 gain, 3 runs
 //! ```
 //!
 //! Each (n, method) runs in a child process of this binary (`--one N METHOD`), so its peak
@@ -177,6 +178,45 @@ fn sweep(n: usize) {
     );
 }
 
+/// The exact decay rate and L2 gain (β = 0 and 1) at τ = 0.1 on one fleet, three runs each: the
+/// median seconds of each part, the route and what it computed.
+fn performance(n: usize) {
+    let graph = fleet(n);
+    let median = |mut t: Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    };
+    let (mut decay_times, mut gain_times) = (Vec::new(), vec![Vec::new(), Vec::new()]);
+    let mut last = None;
+    for _ in 0..3 {
+        let t0 = Instant::now();
+        let decay = uuvlmi::tracking_decay_rate(&graph, 1.5, 3.0, 0.1).expect("the exact decay rate");
+        decay_times.push(t0.elapsed().as_secs_f64());
+        let mut gains = Vec::new();
+        for (k, beta) in [0.0, 1.0].into_iter().enumerate() {
+            let t0 = Instant::now();
+            gains.push(uuvlmi::tracking_l2_gain(&graph, 1.5, 3.0, 0.1, beta, &decay).expect("the exact L2 gain"));
+            gain_times[k].push(t0.elapsed().as_secs_f64());
+        }
+        last = Some((decay, gains));
+    }
+    let (decay, gains) = last.expect("three runs");
+    let (d, g0, g1) = (median(decay_times), median(gain_times[0].clone()), median(gain_times[1].clone()));
+    println!(
+        "n = {n} ({} informed), route {}: decay rate {:.9} in {d:.3} s (nodes {:?}); L2 gain beta = 0 {:.9} in {g0:.3} s ({} frequencies), \
+         beta = 1 {:.9} in {g1:.3} s ({} frequencies); medians of 3, decay + gain(beta = 0) {:.3} s",
+        graph.informed().iter().filter(|&&b| b > 0.0).count(),
+        decay.route,
+        decay.exact,
+        decay.nodes,
+        gains[0].exact.unwrap_or(f64::INFINITY),
+        gains[0].evaluations,
+        gains[1].exact.unwrap_or(f64::INFINITY),
+        gains[1].evaluations,
+        d + g0
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.first().map(String::as_str) == Some("--one") {
@@ -186,6 +226,10 @@ fn main() {
     }
     if args.first().map(String::as_str) == Some("--sweep") {
         sweep(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000));
+        return;
+    }
+    if args.first().map(String::as_str) == Some("--performance") {
+        performance(args.get(1).and_then(|s| s.parse().ok()).unwrap_or(200));
         return;
     }
     if args.iter().any(|a| a == "--write-graphs") {

@@ -23,12 +23,16 @@
 //!   `Y = [ΔᴴF, W̄]` (n×2m) and `C⁻¹ = [[−FᴴF, Sᴴ], [S, 0]]`. By Haynsworth's inertia additivity
 //!   applied to `[[Σ² − λ, Y], [Yᴴ, −C⁻¹]]` both ways, the number of eigenvalues of `G'ᴴG'`
 //!   above λ (λ ∉ spec Σ²) is `#{Σ²_j > λ} + π(E(λ)) − m`, `E(λ) = −C⁻¹ − Yᴴ(Σ² − λ)⁻¹Y`
-//!   (2m×2m Hermitian; `π(−C⁻¹) = m` since S is nonsingular). `σ_max(G(jω))²` is the largest
-//!   Ritz value θ of Lanczos on `G'ᴴG'` (a Rayleigh quotient: `θ ≤ σ_max²`), accepted only when
-//!   that count is 0 at `θ(1 + 10⁻¹²)` (or 10⁻¹¹, 10⁻¹⁰, 10⁻⁹): then
-//!   `θ ≤ σ_max² ≤ θ(1 + 10⁻⁹)`, proved up to the rounding of the 2m×2m eigenvalues (an
-//!   eigenvalue of E within 10³ε‖E‖ of 0 decides nothing). Otherwise the count is bisected
-//!   from θ upward, and its proven upper end returned.
+//!   (2m×2m Hermitian; `π(−C⁻¹) = m` since S is nonsingular). `σ_max(G(jω))²` is taken as the
+//!   Rayleigh quotient ρ of the Lanczos vector u (`ρ ≤ σ_max²`), with `r = ‖G'ᴴG'u − ρu‖`; it is
+//!   accepted when `r ≤ 10⁻⁹ρ` and the count proves exactly one eigenvalue in
+//!   `(ρ(1 − δ), ρ(1 + δ)]` and none above, for a δ > r/ρ: by Krylov–Bogoliubov an eigenvalue
+//!   lies within r of ρ, so it is that one, the largest, and `ρ ≤ σ_max² ≤ ρ + r`. A count is
+//!   used only when every eigenvalue of E is farther from 0 than an a-priori bound on the
+//!   rounding of its entries (Weyl). Otherwise (a multiple largest eigenvalue, counts not
+//!   decided) the count is bisected upward from ρ and the upper end returned; an undecided
+//!   count is then taken as "above", so the value stays an upper bound, proved where the
+//!   counts decided.
 //!
 //! Cost per frequency at n vehicles, m informed: `S` (two real m×m×(n − m) products), a few
 //! dozen Lanczos steps of O(nm) each, and the count (O(nm²) and a 2m×2m eigenvalue problem).
@@ -50,7 +54,8 @@ use crate::Graph;
 pub const MAX_MODAL_GENERATOR: usize = 2400;
 
 /// The cost behind [`MAX_MODAL_GENERATOR`], as the refusal states it.
-pub(super) const MODAL_COST: &str = "the decay rate's candidates are the eigenvalues of two dense Chebyshev generators of the 2n-state loop";
+pub(super) const MODAL_COST: &str =
+    "the decay rate's candidates are the eigenvalues of two dense Chebyshev generators of the 2n-state loop";
 
 /// The tracking loop with its modal reduction (module docs).
 pub(super) struct ModalLoop {
@@ -70,7 +75,13 @@ impl ModalLoop {
         let nodes = spectral_nodes(kp, kv, tau, dense.rho);
         let size = 2 * graph.n() + (nodes + nodes / 2) * m;
         if tau > 0.0 && size > MAX_MODAL_GENERATOR {
-            return Err(DelayError::ModalGeneratorTooLarge { n: graph.n(), informed: m, size, limit: MAX_MODAL_GENERATOR, cost: MODAL_COST });
+            return Err(DelayError::ModalGeneratorTooLarge {
+                n: graph.n(),
+                informed: m,
+                size,
+                limit: MAX_MODAL_GENERATOR,
+                cost: MODAL_COST,
+            });
         }
         let modes = TrackingProblem::new(graph, kp, kv, CrossingCheck::Witness)?;
         let b_i = modes.informed.iter().map(|&i| b[i]).collect();
@@ -99,13 +110,8 @@ impl ModalLoop {
     fn schur_prime(&self, s: C, dinv: &[C]) -> DMatrix<C> {
         let (kv, tau) = (self.modes.kv, self.dense.tau);
         let (c, z) = (self.c(s), (-s * tau).exp());
-        let weights: Vec<C> = self
-            .modes
-            .lambda_uu
-            .iter()
-            .zip(dinv)
-            .map(|(&l, &di)| (c * kv * 2.0 - c * c * (s * 2.0 + kv * l) * di) * di)
-            .collect();
+        let weights: Vec<C> =
+            self.modes.lambda_uu.iter().zip(dinv).map(|(&l, &di)| (c * kv * 2.0 - c * c * (s * 2.0 + kv * l) * di) * di).collect();
         let coupling = self.modes.coupling(&weights);
         let m = self.b_i.len();
         DMatrix::from_fn(m, m, |r, q| {
@@ -143,9 +149,8 @@ impl ModalLoop {
         if !self.b_i.is_empty() && schur.iter().all(|v| v.is_finite()) {
             let faer_s = faer::Mat::from_fn(schur.nrows(), schur.ncols(), |r, q| schur[(r, q)]);
             let x_i = smallest_right_singular_vector(faer_s.as_ref())?;
-            let modes: Vec<C> = (0..dinv.len())
-                .map(|k| -c * dinv[k] * x_i.iter().enumerate().map(|(r, &x)| x * self.modes.p[(r, k)]).sum::<C>())
-                .collect();
+            let modes: Vec<C> =
+                (0..dinv.len()).map(|k| -c * dinv[k] * x_i.iter().enumerate().map(|(r, &x)| x * self.modes.p[(r, k)]).sum::<C>()).collect();
             let mut x = self.from_modes(&modes);
             for (r, &i) in self.modes.informed.iter().enumerate() {
                 x[i] = x_i[r];
@@ -222,6 +227,10 @@ impl Characteristic for ModalLoop {
     }
 }
 
+/// The relative half-widths δ tried, in order, to isolate the largest eigenvalue of `G'ᴴG'`
+/// around the Lanczos value ρ (exactly one eigenvalue in `(ρ(1 − δ), ρ(1 + δ)]`, none above).
+const ISOLATION: [f64; 4] = [1e-6, 1e-3, 0.1, 0.5];
+
 /// One frequency's factored response (module docs); vectors in the basis `Q`: the m informed
 /// vehicles first, then the n − m modes of `L_UU`.
 struct Frequency {
@@ -231,11 +240,16 @@ struct Frequency {
     dinv: Vec<C>,
     /// `−cD⁻¹Pᵀ` (n − m)×m: the lower block of W.
     wu: DMatrix<C>,
-    schur: DMatrix<C>,
     lu: nalgebra::LU<C, nalgebra::Dyn, nalgebra::Dyn>,
     lu_adjoint: nalgebra::LU<C, nalgebra::Dyn, nalgebra::Dyn>,
     /// `Σ² = diag(ΔᴴΔ)`.
     sigma2: Vec<f64>,
+    /// `Y = [ΔᴴF, W̄]`, n×2m.
+    y: faer::Mat<C>,
+    /// `−C⁻¹ = [[FᴴF, −Sᴴ], [−S, 0]]`, 2m×2m.
+    constant: DMatrix<C>,
+    /// The size of `−C⁻¹`'s terms (for the rounding bound of the count).
+    constant_size: f64,
 }
 
 impl Frequency {
@@ -253,23 +267,55 @@ impl Frequency {
             return Err(DelayError::SingularOnAxis { omega });
         }
         let s2 = s * s;
-        let sigma2 = (0..m).map(|_| beta * beta).chain(dinv.iter().map(|&d| d.norm_sqr() + beta * beta * (s2 * d - 1.0).norm_sqr())).collect();
-        Ok(Frequency { m, beta, s2, dinv, wu, schur, lu, lu_adjoint, sigma2 })
+        let sigma2: Vec<f64> =
+            (0..m).map(|_| beta * beta).chain(dinv.iter().map(|&d| d.norm_sqr() + beta * beta * (s2 * d - 1.0).norm_sqr())).collect();
+        let n = sigma2.len();
+        let w = |j: usize, r: usize| {
+            if j < m {
+                if j == r {
+                    C::new(1.0, 0.0)
+                } else {
+                    ZERO
+                }
+            } else {
+                wu[(j - m, r)]
+            }
+        };
+        let lift = 1.0 + beta * beta * s2.norm_sqr();
+        // ΔᴴF = diag(g) W: g_j = conj(E₀_jj)(1 + β²|s²|²) − β²s².
+        let g = |j: usize| if j < m { -s2 * beta * beta } else { dinv[j - m].conj() * lift - s2 * beta * beta };
+        let y = faer::Mat::from_fn(n, 2 * m, |j, r| if r < m { g(j) * w(j, r) } else { w(j, r - m).conj() });
+        let wtw = DMatrix::<C>::identity(m, m) + wu.adjoint() * &wu;
+        let constant = DMatrix::from_fn(2 * m, 2 * m, |r, q| match (r < m, q < m) {
+            (true, true) => wtw[(r, q)] * lift,
+            (true, false) => -schur[(q - m, r)].conj(),
+            (false, true) => -schur[(r - m, q)],
+            (false, false) => ZERO,
+        });
+        let constant_size = wtw.norm() * lift + 2.0 * schur.norm();
+        Ok(Frequency { m, beta, s2, dinv, wu, lu, lu_adjoint, sigma2, y, constant, constant_size })
     }
 
     /// `(QᵀTQ)⁻¹ x = E₀x + W S⁻¹ Wᵀx`, or its adjoint `E₀ᴴx + W̄ S⁻ᴴ Wᴴx`.
     fn t_inverse(&self, x: &[C], adjoint: bool) -> Vec<C> {
         let m = self.m;
         let conj = |v: C| if adjoint { v.conj() } else { v };
+        let u = self.dinv.len();
         let mut y = DVector::from_fn(m, |r, _| x[r]);
-        for k in 0..self.dinv.len() {
-            for r in 0..m {
-                y[r] += conj(self.wu[(k, r)]) * x[m + k];
+        for r in 0..m {
+            let column = self.wu.column(r);
+            y[r] += (0..u).map(|k| conj(column[k]) * x[m + k]).sum::<C>();
+        }
+        let r = if adjoint { self.lu_adjoint.solve(&y) } else { self.lu.solve(&y) }
+            .unwrap_or_else(|| DVector::from_element(m, C::new(f64::NAN, 0.0)));
+        let mut out: Vec<C> = r.iter().copied().collect();
+        out.extend((0..u).map(|k| conj(self.dinv[k]) * x[m + k]));
+        for q in 0..m {
+            let column = self.wu.column(q);
+            for k in 0..u {
+                out[m + k] += conj(column[k]) * r[q];
             }
         }
-        let r = if adjoint { self.lu_adjoint.solve(&y) } else { self.lu.solve(&y) }.unwrap_or_else(|| DVector::from_element(m, C::new(f64::NAN, 0.0)));
-        let mut out: Vec<C> = r.iter().copied().collect();
-        out.extend((0..self.dinv.len()).map(|k| conj(self.dinv[k]) * x[m + k] + (0..m).map(|q| conj(self.wu[(k, q)]) * r[q]).sum::<C>()));
         out
     }
 
@@ -285,32 +331,31 @@ impl Frequency {
     /// not decided in floating point (λ within 10⁻⁹ of a `Σ²_j`, or an eigenvalue of `E(λ)`
     /// within 10³ε‖E‖ of 0).
     fn count_above(&self, lambda: f64) -> Option<usize> {
-        let (m, beta) = (self.m, self.beta);
+        let m = self.m;
         if self.sigma2.iter().any(|&s| (s - lambda).abs() <= 1e-9 * lambda.abs().max(f64::MIN_POSITIVE)) {
             return None;
         }
         let n = self.sigma2.len();
-        let w = |j: usize, r: usize| if j < m { if j == r { C::new(1.0, 0.0) } else { ZERO } } else { self.wu[(j - m, r)] };
-        let lift = 1.0 + beta * beta * self.s2.norm_sqr();
-        // ΔᴴF = diag(g) W: g_j = conj(E₀_jj)(1 + β²|s²|²) − β²s².
-        let g = |j: usize| if j < m { -self.s2 * beta * beta } else { self.dinv[j - m].conj() * lift - self.s2 * beta * beta };
-        let y = DMatrix::from_fn(n, 2 * m, |j, r| if r < m { g(j) * w(j, r) } else { w(j, r - m).conj() });
-        let scaled = DMatrix::from_fn(n, 2 * m, |j, r| y[(j, r)] * (1.0 / (self.sigma2[j] - lambda)));
-        let middle = y.adjoint() * scaled;
-        let wtw = DMatrix::from_fn(m, m, |r, q| w(r, q).conj()) + self.wu.adjoint() * &self.wu;
-        let e = DMatrix::from_fn(2 * m, 2 * m, |r, q| {
-            let constant = match (r < m, q < m) {
-                (true, true) => wtw[(r, q)] * lift,
-                (true, false) => -self.schur[(q - m, r)].conj(),
-                (false, true) => -self.schur[(r - m, q)],
-                (false, false) => ZERO,
-            };
-            constant - middle[(r, q)]
-        });
+        let h: Vec<f64> = self.sigma2.iter().map(|&s| 1.0 / (s - lambda)).collect();
+        let scaled = faer::Mat::from_fn(n, 2 * m, |j, r| self.y[(j, r)] * h[j]);
+        let mut middle = faer::Mat::<C>::zeros(2 * m, 2 * m);
+        faer::linalg::matmul::matmul(
+            middle.as_mut(),
+            faer::Accum::Replace,
+            self.y.adjoint(),
+            scaled.as_ref(),
+            C::new(1.0, 0.0),
+            faer::Par::Seq,
+        );
+        let e = DMatrix::from_fn(2 * m, 2 * m, |r, q| self.constant[(r, q)] - middle[(r, q)]);
         let hermitian = (&e + e.adjoint()) * C::new(0.5, 0.0);
         let eigenvalues = hermitian.symmetric_eigenvalues();
         let top = eigenvalues.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        if !top.is_finite() || eigenvalues.iter().any(|v| v.abs() <= 1e3 * f64::EPSILON * top) {
+        // A bound on the rounding of E's entries (sums of n products of the terms' sizes), and
+        // so (Weyl) of its eigenvalues: an eigenvalue within it of 0 has no known sign.
+        let terms: f64 = (0..n).map(|j| (0..2 * m).map(|r| self.y[(j, r)].norm_sqr()).sum::<f64>() * h[j].abs()).sum();
+        let rounding = 16.0 * (n + 2 * m) as f64 * f64::EPSILON * (self.constant_size + terms) + 1e3 * f64::EPSILON * top;
+        if !top.is_finite() || eigenvalues.iter().any(|v| v.abs() <= rounding) {
             return None;
         }
         let positive = eigenvalues.iter().filter(|&&v| v > 0.0).count();
@@ -318,17 +363,18 @@ impl Frequency {
         (above + positive).checked_sub(m)
     }
 
-    /// The largest Ritz value of Lanczos (full reorthogonalization) on `G'ᴴG'`.
-    fn lanczos(&self) -> f64 {
+    /// The largest Ritz value of Lanczos (full reorthogonalization) on `G'ᴴG'` and its Ritz
+    /// vector; stops when the recurrence's residual estimate falls below 10⁻¹² of the value.
+    fn lanczos(&self) -> (f64, Vec<C>) {
         let n = self.sigma2.len();
-        let steps = n.min(60);
+        let steps = n.min(80);
         let norm = |v: &[C]| v.iter().map(|e| e.norm_sqr()).sum::<f64>().sqrt();
         let mut v: Vec<C> = (0..n).map(|j| C::new(1.0 + 0.1 * (j % 7) as f64, 0.05 * (j % 3) as f64)).collect();
         let first = norm(&v);
         v.iter_mut().for_each(|e| *e /= first);
         let mut basis: Vec<Vec<C>> = vec![v];
         let (mut alpha, mut beta) = (Vec::<f64>::new(), Vec::<f64>::new());
-        let mut theta = 0.0;
+        let mut top = (0.0, vec![1.0]);
         for j in 0..steps {
             let mut w = self.gram(&basis[j]);
             let a: C = basis[j].iter().zip(&w).map(|(b, x)| b.conj() * x).sum();
@@ -340,49 +386,45 @@ impl Frequency {
                 }
             }
             let next = norm(&w);
-            let k = alpha.len();
-            // The tridiagonal's eigenvalues every fifth step (they cost k³).
-            let last = j + 1 == steps || !next.is_finite() || next <= 1e-300;
-            if k % 5 != 0 && !last {
-                beta.push(next);
-                w.iter_mut().for_each(|e| *e /= next);
-                basis.push(w);
-                continue;
-            }
-            let tri = DMatrix::from_fn(k, k, |r, q| {
-                if r == q {
-                    alpha[r]
-                } else if r.abs_diff(q) == 1 {
-                    beta[r.min(q)]
-                } else {
-                    0.0
-                }
-            });
-            let eigen = nalgebra::SymmetricEigen::new(tri);
-            let (top, &value) = eigen.eigenvalues.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).expect("k >= 1");
-            theta = value;
-            let residual = next * eigen.eigenvectors[(k - 1, top)].abs();
-            if last || residual <= 1e-14 * value.abs() {
+            top = tridiagonal_top(&alpha, &beta);
+            let estimate = next * top.1.last().map_or(0.0, |y| y.abs());
+            if j + 1 == steps || !next.is_finite() || next <= 1e-300 || estimate <= 1e-12 * top.0.abs() {
                 break;
             }
             beta.push(next);
             w.iter_mut().for_each(|e| *e /= next);
             basis.push(w);
         }
-        theta
+        let ritz = (0..n).map(|i| basis.iter().zip(&top.1).map(|(v, &y)| v[i] * y).sum()).collect();
+        (top.0, ritz)
     }
 
-    /// `σ_max(G(jω))`: the Lanczos value when the count proves it to 10⁻⁹ relative, else the
-    /// proven upper end of a bisection of the count.
+    /// `σ_max(G(jω))`: the Rayleigh quotient ρ of the Lanczos vector u when the counts prove
+    /// exactly one eigenvalue in `(ρ(1 − δ), ρ(1 + δ)]` and none above (δ from [`ISOLATION`]),
+    /// and `r = ‖G'ᴴG'u − ρu‖ ≤ 10⁻⁹ρ < δρ` (then, by Krylov–Bogoliubov, that eigenvalue is within r of ρ,
+    /// and it is the largest: `ρ ≤ σ_max² ≤ ρ + r`); otherwise the proven upper end of a
+    /// bisection of the count from ρ.
     fn sigma_max(&self) -> Result<f64, DelayError> {
-        let theta = self.lanczos();
-        if !theta.is_finite() {
+        let (_, mut u) = self.lanczos();
+        let norm = |v: &[C]| v.iter().map(|e| e.norm_sqr()).sum::<f64>().sqrt();
+        let length = norm(&u);
+        u.iter_mut().for_each(|e| *e /= length);
+        let au = self.gram(&u);
+        let rho: f64 = u.iter().zip(&au).map(|(a, b)| (a.conj() * b).re).sum();
+        let residual = norm(&au.iter().zip(&u).map(|(&a, &b)| a - b * rho).collect::<Vec<C>>());
+        if !(rho.is_finite() && residual.is_finite()) {
             return Err(DelayError::Eigen("Lanczos on the modal response returned a non-finite value".into()));
         }
         let floor = f64::MIN_POSITIVE.sqrt();
-        for rel in [1e-12, 1e-11, 1e-10, 1e-9] {
-            if self.count_above(theta.max(floor) * (1.0 + rel)) == Some(0) {
-                return Ok(theta.max(0.0).sqrt());
+        let theta = rho.max(floor);
+        // δ only has to isolate the eigenvalue; the accuracy is r's. A wider δ keeps the counts
+        // away from the roots of det E(λ), where their signs drown in rounding.
+        if residual <= 1e-9 * theta {
+            for delta in ISOLATION {
+                let (below, above) = (self.count_above(theta * (1.0 - delta)), self.count_above(theta * (1.0 + delta)));
+                if below == Some(1) && above == Some(0) {
+                    return Ok(theta.sqrt());
+                }
             }
         }
         let (mut lo, mut hi) = (theta.max(floor), theta.max(floor) * 2.0);
@@ -411,4 +453,67 @@ impl ModalLoop {
     pub(super) fn response_norm(&self, omega: f64, beta: f64) -> Result<f64, DelayError> {
         Frequency::new(self, omega, beta)?.sigma_max()
     }
+}
+
+/// The largest eigenvalue of the symmetric tridiagonal matrix with diagonal `alpha` and
+/// off-diagonal `beta` (Sturm-count bisection), and its unit eigenvector (inverse iteration with
+/// a shift just above it, where `T − σI` is negative definite and the elimination stable).
+fn tridiagonal_top(alpha: &[f64], beta: &[f64]) -> (f64, Vec<f64>) {
+    let k = alpha.len();
+    let off = |i: usize| if i < beta.len() { beta[i].abs() } else { 0.0 };
+    let radius = (0..k).map(|i| alpha[i].abs() + off(i) + if i > 0 { off(i - 1) } else { 0.0 }).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    // Eigenvalues below x.
+    let below = |x: f64| {
+        let mut q = 1.0;
+        let mut count = 0;
+        for i in 0..k {
+            let b2 = if i > 0 { beta[i - 1] * beta[i - 1] } else { 0.0 };
+            q = alpha[i] - x - if i > 0 { b2 / q } else { 0.0 };
+            if q == 0.0 {
+                q = -f64::EPSILON * radius;
+            }
+            if q < 0.0 {
+                count += 1;
+            }
+        }
+        count
+    };
+    let (mut lo, mut hi) = (-radius, radius);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if below(mid) == k {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+        if hi - lo <= 2.0 * f64::EPSILON * hi.abs().max(lo.abs()) {
+            break;
+        }
+    }
+    let theta = hi;
+    let shift = theta + 1e-12 * radius;
+    let mut y = vec![1.0; k];
+    for _ in 0..3 {
+        // (T − σI) x = y by elimination (Thomas), T − σI negative definite.
+        let (mut diag, mut rhs) = (vec![0.0; k], y.clone());
+        for i in 0..k {
+            diag[i] = alpha[i] - shift;
+            if i > 0 {
+                let factor = beta[i - 1] / diag[i - 1];
+                diag[i] -= factor * beta[i - 1];
+                rhs[i] -= factor * rhs[i - 1];
+            }
+        }
+        let mut x = vec![0.0; k];
+        for i in (0..k).rev() {
+            let upper = if i + 1 < k { beta[i] * x[i + 1] } else { 0.0 };
+            x[i] = (rhs[i] - upper) / diag[i];
+        }
+        let length = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(length.is_finite() && length > 0.0) {
+            break;
+        }
+        y = x.iter().map(|v| v / length).collect();
+    }
+    (theta, y)
 }
