@@ -69,19 +69,25 @@ const ZERO: C = C::new(0.0, 0.0);
 
 impl ModalLoop {
     pub(super) fn new(graph: &Graph, kp: f64, kv: f64, tau: f64) -> Result<Self, DelayError> {
-        let dense = TrackingLoop::unlimited(graph, kp, kv, tau)?;
         let b = graph.informed();
         let m = b.iter().filter(|&&v| v > 0.0).count();
+        let refusal = |size: usize| DelayError::ModalGeneratorTooLarge {
+            n: graph.n(),
+            informed: m,
+            size,
+            limit: MAX_MODAL_GENERATOR,
+            cost: MODAL_COST,
+        };
+        // Before any decomposition, with the fewest nodes (24); then with the loop's own.
+        let fewest = 2 * graph.n() + 36 * m;
+        if tau > 0.0 && fewest > MAX_MODAL_GENERATOR {
+            return Err(refusal(fewest));
+        }
+        let dense = TrackingLoop::unlimited(graph, kp, kv, tau)?;
         let nodes = spectral_nodes(kp, kv, tau, dense.rho);
         let size = 2 * graph.n() + (nodes + nodes / 2) * m;
         if tau > 0.0 && size > MAX_MODAL_GENERATOR {
-            return Err(DelayError::ModalGeneratorTooLarge {
-                n: graph.n(),
-                informed: m,
-                size,
-                limit: MAX_MODAL_GENERATOR,
-                cost: MODAL_COST,
-            });
+            return Err(refusal(size));
         }
         let modes = TrackingProblem::new(graph, kp, kv, CrossingCheck::Witness)?;
         let b_i = modes.informed.iter().map(|&i| b[i]).collect();
