@@ -137,7 +137,7 @@ impl ModalLoop {
     }
 
     /// `V y` scattered onto the uninformed vehicles of an n-vector (the informed entries zero).
-    fn from_modes(&self, y: &[C]) -> Vec<C> {
+    fn scatter_modes(&self, y: &[C]) -> Vec<C> {
         let mut x = vec![ZERO; self.modes.n];
         for (q, &u) in self.modes.uninformed.iter().enumerate() {
             x[u] = y.iter().enumerate().map(|(k, &yk)| yk * self.modes.v_uu[(q, k)]).sum();
@@ -157,7 +157,7 @@ impl ModalLoop {
             let x_i = smallest_right_singular_vector(faer_s.as_ref())?;
             let modes: Vec<C> =
                 (0..dinv.len()).map(|k| -c * dinv[k] * x_i.iter().enumerate().map(|(r, &x)| x * self.modes.p[(r, k)]).sum::<C>()).collect();
-            let mut x = self.from_modes(&modes);
+            let mut x = self.scatter_modes(&modes);
             for (r, &i) in self.modes.informed.iter().enumerate() {
                 x[i] = x_i[r];
             }
