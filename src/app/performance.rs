@@ -273,7 +273,7 @@ pub fn performance(request: &PerformanceRequest) -> Result<PerformanceOutcome, A
         notes.push(
             "modal route (n > 40): Newton and the sweep through the m x m Schur complement onto the informed vehicles and the \
              eigenvectors of L_UU; roots confirmed by a witness vector (an upper bound on sigma_min(T)), sigma_max G(jw) by Lanczos \
-             proved to 1e-9 by an inertia count"
+             proved to 1e-9 by an inertia count (where the largest eigenvalue is multiple, a proved upper bound)"
                 .into(),
         );
     }
