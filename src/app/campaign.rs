@@ -41,6 +41,10 @@
 //!   `max_tau_exact_kind` and `crossing_omega` (their exact delay margin), `l2_gain_exact`,
 //!   `l2_gain_certified`, `decay_rate_exact`, `decay_rate_certified` (their performance at τ,
 //!   objectives `l2` and `decay`), `evaluations` (integer) and `at_box_boundary` (flag).
+//! - `check`: inputs `kp`, `kv`, `tau` (default 0); outcome `certified` (flag), `criterion`,
+//!   `max_condition_eig` (the worst condition's largest eigenvalue, "≺ 0" form),
+//!   `worst_condition`, `conditions` and `conditions_failed` (integers), `solver_status`,
+//!   `solver_iterations` (integer), `certificate_scalars` (JSON text).
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};

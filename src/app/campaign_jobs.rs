@@ -5,17 +5,20 @@
 //! - `margin`: [`MarginRequest`] (kp, kv, `methods`) → [`margin`];
 //! - `performance`: [`PerformanceRequest`] (kp, kv, tau, effort_weight, order) → [`performance`];
 //! - `design`: [`DesignRequest`] (tau and [`DesignOptions`]), routed by [`DesignJob`] to the
-//!   criterion's gains search (the objectives `l2`, `decay`, `delay`) → its [`DesignOutcome`].
+//!   criterion's gains search (the objectives `l2`, `decay`, `delay`) → its [`DesignOutcome`];
+//! - `check`: [`CheckRequest`] (kp, kv, tau, `criterion`) → [`check`]'s [`CheckReport`].
 
 use serde::Serialize;
 
 use crate::app::campaign::{CampaignCell, CampaignValue};
+use crate::app::check::{check, CheckRequest};
 use crate::app::design::{DesignObjective, DesignOptions, DesignOutcome, DesignRequest, SearchMode};
 use crate::app::design_job::{DesignJob, DesignJobOutcome};
 use crate::app::margin::{margin, MarginOutcome, MarginRequest, Method};
 use crate::app::performance::{performance, PerformanceOutcome, PerformanceRequest, DEFAULT_PERFORMANCE_ORDER};
 use crate::app::AppError;
 use crate::campaign::{CampaignJob, CampaignPoint, CampaignSpec};
+use crate::report::CheckReport;
 use crate::{Gains, Graph};
 
 /// A point's numeric inputs, every one of the job's (defaults filled in), in the job's order.
@@ -34,6 +37,8 @@ fn default_of(job: CampaignJob, name: &str) -> Option<f64> {
         (CampaignJob::Design, "phi_sq_max") => Some(design.phi_sq_max),
         (CampaignJob::Design, "rho1_safety") => Some(design.rho1_safety),
         (CampaignJob::Design, "rho2") => Some(design.rho2),
+        // Theorem 1's delay; the delay criteria refuse it, naming `tau`.
+        (CampaignJob::Check, "tau") => Some(0.0),
         _ => None,
     }
 }
@@ -109,6 +114,8 @@ pub(crate) enum JobRequest {
     Performance(Box<PerformanceRequest>),
     /// `design` (the gains search of a criterion).
     Design(Box<DesignRequest>),
+    /// `check`.
+    Check(Box<CheckRequest>),
 }
 
 /// The canonical inputs of a `margin` job, whose JSON is hashed into its key.
@@ -142,6 +149,38 @@ struct DesignKeyInputs<'a> {
     options: &'a DesignOptions,
 }
 
+/// The canonical inputs of a `check` job: the criterion by its full name (`bessel-legendre`
+/// is `bessel-legendre:2`), the graph and the numbers.
+#[derive(Serialize)]
+struct CheckKeyInputs<'a> {
+    job: CampaignJob,
+    criterion: String,
+    graph: &'a Graph,
+    kp: f64,
+    kv: f64,
+    tau: f64,
+}
+
+/// The PD gains (Kp, Kv), validated as the requests validate them, an error naming `kp` or `kv`.
+fn pd_gains(kp: f64, kv: f64) -> Result<Gains, AppError> {
+    let gains = Gains::pd(kp, kv);
+    if let Err(e) = gains.validate() {
+        let field = if Gains::pd(kp, 1.0).validate().is_err() { "kp" } else { "kv" };
+        return Err(AppError::invalid(field, e.to_string()));
+    }
+    Ok(gains)
+}
+
+/// The `check` job's request, as `uuvlmi check` builds it ([`CheckRequest::new`]: the same
+/// criterion parsing), its errors about the criterion naming `fixed.criterion`.
+fn check_request(spec: &CampaignSpec, graph: &Graph, kp: f64, kv: f64, tau: f64) -> Result<CheckRequest, AppError> {
+    let criterion = spec.fixed.criterion.as_deref().unwrap_or_default();
+    CheckRequest::new(graph.clone(), pd_gains(kp, kv)?, criterion, Some(tau)).map_err(|e| match e {
+        AppError::Invalid { field, message } if field == "criterion" => AppError::invalid("fixed.criterion", message),
+        other => other,
+    })
+}
+
 /// The point's request for `job` (validated as the job's library request validates it), and
 /// the canonical JSON of its inputs (the job, its options, the graph and the numbers) that the
 /// key hashes. `methods`: the margin job's.
@@ -157,10 +196,7 @@ pub(crate) fn request_and_key(
         CampaignJob::Margin => {
             // Checked as MarginRequest::new checks them, without cloning the graph (the graph's
             // size limit is checked once per graph by the caller).
-            if let Err(e) = Gains::pd(kp, kv).validate() {
-                let field = if Gains::pd(kp, 1.0).validate().is_err() { "kp" } else { "kv" };
-                return Err(AppError::invalid(field, e.to_string()));
-            }
+            pd_gains(kp, kv)?;
             let key = key_text(&MarginKeyInputs { job: spec.job, methods, graph, kp, kv })?;
             let request = match build {
                 true => {
@@ -183,6 +219,11 @@ pub(crate) fn request_and_key(
             let key = key_text(&DesignKeyInputs { job: spec.job, graph, tau, options: &options })?;
             Ok((build.then(|| JobRequest::Design(Box::new(request))), key))
         }
+        CampaignJob::Check => {
+            let request = check_request(spec, graph, kp, kv, tau)?;
+            let key = key_text(&CheckKeyInputs { job: spec.job, criterion: request.criterion.name(), graph, kp, kv, tau })?;
+            Ok((build.then(|| JobRequest::Check(Box::new(request))), key))
+        }
     }
 }
 
@@ -200,6 +241,8 @@ pub(crate) enum JobOutcome {
     Performance(Box<PerformanceOutcome>),
     /// `design`.
     Design(Box<DesignOutcome>),
+    /// `check`.
+    Check(Box<CheckReport>),
 }
 
 /// Runs the job.
@@ -211,6 +254,7 @@ pub(crate) fn run(request: JobRequest) -> Result<JobOutcome, AppError> {
             DesignJobOutcome::Gains(o) => JobOutcome::Design(o),
             _ => return Err(AppError::Inconsistent("a design campaign ran another search than the gains search".into())),
         },
+        JobRequest::Check(r) => JobOutcome::Check(Box::new(check(&r)?)),
     })
 }
 
@@ -294,7 +338,38 @@ pub(crate) fn outcome_cells(job: CampaignJob, outcome: Option<&JobOutcome>) -> V
                 boolean("at_box_boundary", o.map(|o| o.search.at_box_boundary)),
             ]
         }
+        CampaignJob::Check => check_cells(match outcome {
+            Some(JobOutcome::Check(o)) => Some(o.as_ref()),
+            _ => None,
+        }),
     }
+}
+
+/// The `check` job's outcome columns: the verdict, the criterion, the worst condition (its
+/// largest eigenvalue in the "≺ 0" form: the slack, negative when satisfied), how many
+/// conditions failed, the solver, and the certificate's scalars as JSON text.
+fn check_cells(o: Option<&CheckReport>) -> Vec<CampaignCell> {
+    let worst = o.and_then(|o| o.conditions.iter().max_by(|a, b| a.max_eig.total_cmp(&b.max_eig)));
+    let scalars = o.map(|o| {
+        let entries: std::collections::BTreeMap<&str, Option<f64>> = o
+            .certificate
+            .names()
+            .filter(|n| matches!(o.certificate.get(n), Some(crate::report::Value::Scalar(_))))
+            .map(|n| (n, o.certificate.scalar(n)))
+            .collect();
+        serde_json::to_string(&entries).unwrap_or_default()
+    });
+    vec![
+        boolean("certified", o.map(|o| o.certified)),
+        text("criterion", o.map(|o| o.criterion.clone())),
+        float("max_condition_eig", worst.map(|c| c.max_eig)),
+        text("worst_condition", worst.map(|c| c.name.clone())),
+        int("conditions", o.map(|o| o.conditions.len())),
+        int("conditions_failed", o.map(|o| o.conditions.iter().filter(|c| !c.satisfied).count())),
+        text("solver_status", o.and_then(|o| o.solver.as_ref()).map(|s| s.status.clone())),
+        int("solver_iterations", o.and_then(|o| o.solver.as_ref()).map(|s| s.iterations as usize)),
+        text("certificate_scalars", scalars),
+    ]
 }
 
 /// The `performance` job's outcome columns.

@@ -37,6 +37,8 @@ pub enum CampaignJob {
     /// Gains designed for the graph and τ (`uuvlmi design`), with the designed gains' exact
     /// delay margin and, for the `l2` and `decay` objectives, their performance at τ.
     Design,
+    /// Given gains certified at τ by one criterion (`uuvlmi check --criterion C`).
+    Check,
 }
 
 /// How the axes make points.
@@ -51,7 +53,7 @@ pub enum Combine {
 }
 
 crate::report::named_kinds! {
-    CampaignJob { Margin => "margin", Performance => "performance", Design => "design" }
+    CampaignJob { Margin => "margin", Performance => "performance", Design => "design", Check => "check" }
     Combine { Product => "product", Zip => "zip" }
 }
 
@@ -77,6 +79,7 @@ const fn whole(name: &'static str) -> NumberInput {
 
 const MARGIN_INPUTS: [NumberInput; 2] = [required("kp"), required("kv")];
 const PERFORMANCE_INPUTS: [NumberInput; 5] = [required("kp"), required("kv"), required("tau"), optional("effort_weight"), whole("order")];
+const CHECK_INPUTS: [NumberInput; 3] = [required("kp"), required("kv"), optional("tau")];
 const DESIGN_INPUTS: [NumberInput; 8] = [
     required("tau"),
     optional("effort_weight"),
@@ -96,6 +99,7 @@ impl CampaignJob {
             CampaignJob::Margin => &MARGIN_INPUTS,
             CampaignJob::Performance => &PERFORMANCE_INPUTS,
             CampaignJob::Design => &DESIGN_INPUTS,
+            CampaignJob::Check => &CHECK_INPUTS,
         }
     }
 
@@ -105,6 +109,7 @@ impl CampaignJob {
             CampaignJob::Margin => &["methods"],
             CampaignJob::Performance => &[],
             CampaignJob::Design => &["criterion", "kp_range", "kv_range", "search", "objective", "methods"],
+            CampaignJob::Check => &["criterion"],
         }
     }
 
@@ -189,7 +194,7 @@ pub struct TopologyAxis {
 /// here or in [`Axes`]; which ones a job takes is its request's: `margin` takes `kp`, `kv`
 /// and `methods`; `performance` takes `kp`, `kv`, `tau`, `effort_weight`, `order`; `design`
 /// takes `tau` and the fields of [`crate::app::design::DesignOptions`] but `validate` and
-/// `export_sdpa`.
+/// `export_sdpa`; `check` takes `kp`, `kv`, `tau` and `criterion`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedOptions {
@@ -233,7 +238,9 @@ pub struct FixedOptions {
     /// the bounds reported for the designed gains (they must list `exact`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub methods: Option<Vec<String>>,
-    /// The design's criterion (`bessel-legendre:2`, …).
+    /// The criterion: the design's (`bessel-legendre:2`, …), or the one a `check` campaign
+    /// certifies with (required there: `theorem1`, `theorem2`, `bessel-legendre[:N]`,
+    /// `zero-exclusion`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub criterion: Option<String>,
     /// The design's Kp search range `[lo, hi]`.
@@ -629,6 +636,10 @@ impl CampaignSpec {
             (CampaignJob::Design, Some(m)) if !m.iter().any(|s| s.trim() == "exact") => Err(invalid(
                 "fixed.methods",
                 format!("{m:?}: a design campaign's methods must list \"exact\" (the row's exact delay margin of the designed gains)"),
+            )),
+            (CampaignJob::Check, _) if self.fixed.criterion.is_none() => Err(invalid(
+                "fixed.criterion",
+                "missing: a check campaign certifies with one criterion (theorem1, theorem2, bessel-legendre[:N], zero-exclusion)",
             )),
             _ => Ok(()),
         }

@@ -235,3 +235,81 @@ fn random_geometric_links_are_the_distances_within_range_and_only_connected_draw
         matches!(random_geometric_graphs(&sparse), Err(CampaignError::Invalid { field, .. }) if field == "axes.graph.random_geometric")
     );
 }
+
+/// A check campaign: order-1 Bessel–Legendre on two graphs, two Kp, one delay inside every
+/// margin and one beyond some.
+const CHECK: &str = r#"{
+  "job": "check",
+  "fixed": { "criterion": "bessel-legendre:1", "kv": 3.0 },
+  "axes": { "graph": { "files": ["graphs/path-end.json", "graphs/triangle-one.json"] }, "kp": [1.5, 4.0], "tau": [0.1, 1.2] }
+}"#;
+
+#[test]
+fn check_rows_are_the_check_job_called_directly_below_the_exact_margin_and_do_not_depend_on_the_threads() {
+    use uuvlmi::app::check::{check, CheckRequest};
+    use uuvlmi::app::margin::{margin, MarginRequest};
+    let (one, two) = (super::fresh_dir("jobs-check-1"), super::fresh_dir("jobs-check-2"));
+    campaign(&request(CHECK, one.clone(), 1).unwrap(), &quiet).unwrap();
+    campaign(&request(CHECK, two.clone(), 2).unwrap(), &quiet).unwrap();
+    let (mut a, mut b) = (read_rows(&one), read_rows(&two));
+    for r in a.iter_mut().chain(b.iter_mut()) {
+        assert!(matches!(r.remove("seconds"), Some(Field::Double(s)) if s >= 0.0));
+    }
+    assert_eq!(a, b, "the same rows on 1 and 2 threads");
+    assert_eq!(a.len(), 8);
+    let (mut certified, mut refused) = (0, 0);
+    for row in &a {
+        let (kp, kv, tau) = (number(row, "kp").unwrap(), number(row, "kv").unwrap(), number(row, "tau").unwrap());
+        let direct = check(&CheckRequest::new(graph_of(row), Gains::pd(kp, kv), "bessel-legendre:1", Some(tau)).unwrap()).unwrap();
+        assert_eq!(text(row, "status"), "ok");
+        assert_eq!(text(row, "criterion"), "bessel-legendre:1");
+        assert_eq!(boolean(row, "certified"), Some(direct.certified));
+        // The largest eigenvalue over the conditions (none when no point was returned).
+        let worst = direct.conditions.iter().map(|c| c.max_eig).reduce(f64::max);
+        assert_eq!(number(row, "max_condition_eig"), worst);
+        assert_eq!(long(row, "conditions"), Some(direct.conditions.len() as i64));
+        let failed = direct.conditions.iter().filter(|c| !c.satisfied).count() as i64;
+        assert_eq!(long(row, "conditions_failed"), Some(failed));
+        let scalars: serde_json::Value = serde_json::from_str(&text(row, "certificate_scalars")).unwrap();
+        assert_eq!(scalars["order"], serde_json::json!(1.0));
+        // The second route: a certificate at tau needs tau below the exact delay margin.
+        let exact = margin(&MarginRequest::new(graph_of(row), Gains::pd(kp, kv), Some(&["exact"]), None).unwrap()).unwrap();
+        let limit = exact.bounds.max_tau.exact.value().unwrap();
+        if boolean(row, "certified").unwrap() {
+            assert!(tau < limit, "certified at {tau} above the exact margin {limit}");
+            assert_eq!((failed, worst.is_some_and(|w| w < 0.0)), (0, true));
+            certified += 1;
+        } else {
+            refused += 1;
+        }
+        if tau > limit {
+            assert_eq!(boolean(row, "certified"), Some(false), "beyond the exact margin {limit}");
+        }
+    }
+    assert!(certified > 0 && refused > 0, "{certified} certified, {refused} not");
+}
+
+#[test]
+fn the_check_jobs_criterion_and_delay_are_refused_up_front_naming_them() {
+    let graph = r#""graph": "graphs/path-end.json""#;
+    let missing = refused_field(&format!(r#"{{"job": "check", "fixed": {{{graph}, "kp": 1, "kv": 1}}}}"#));
+    assert_eq!(missing, "fixed.criterion");
+    let unknown = refused_field(&format!(r#"{{"job": "check", "fixed": {{{graph}, "kp": 1, "kv": 1, "criterion": "theorem9"}}}}"#));
+    assert!(unknown.starts_with("point 0 (") && unknown.ends_with("): fixed.criterion"), "{unknown}");
+    let adaptive = refused_field(&format!(r#"{{"job": "check", "fixed": {{{graph}, "kp": 1, "kv": 1, "criterion": "adaptive"}}}}"#));
+    assert!(adaptive.ends_with("): fixed.criterion"), "{adaptive}");
+    // Theorem 1 is the delay-free theorem: tau = 0 (the default) passes, tau = 0.1 is refused.
+    let tau = refused_field(&format!(
+        r#"{{"job": "check", "fixed": {{{graph}, "kp": 1, "kv": 1, "criterion": "theorem1"}}, "axes": {{"tau": [0, 0.1]}}}}"#
+    ));
+    assert!(tau.starts_with("point 1 (") && tau.ends_with("): tau"), "{tau}");
+    // The delay criteria need tau > 0: the default 0 is refused, naming tau.
+    let zero = refused_field(&format!(r#"{{"job": "check", "fixed": {{{graph}, "kp": 1, "kv": 1, "criterion": "theorem2"}}}}"#));
+    assert!(zero.ends_with("): tau"), "{zero}");
+    let order =
+        refused_field(&format!(r#"{{"job": "check", "fixed": {{{graph}, "kp": 1, "kv": 1, "criterion": "theorem1", "order": 2}}}}"#));
+    assert_eq!(order, "fixed.order");
+    let kv =
+        refused_field(&format!(r#"{{"job": "check", "fixed": {{{graph}, "kp": 1, "criterion": "theorem1"}}, "axes": {{"kv": [1, -1]}}}}"#));
+    assert!(kv.starts_with("point 1 (") && kv.ends_with("): kv"), "{kv}");
+}
