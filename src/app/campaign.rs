@@ -45,6 +45,12 @@
 //!   `max_condition_eig` (the worst condition's largest eigenvalue, "≺ 0" form),
 //!   `worst_condition`, `conditions` and `conditions_failed` (integers), `solver_status`,
 //!   `solver_iterations` (integer), `certificate_scalars` (JSON text).
+//! - `delay-system` (no graph: the common columns are `key`, `index`, `system`, `n`): inputs
+//!   `tau`, `order` (integer, default 2); outcome `max_tau_exact`, `max_tau_exact_kind`,
+//!   `crossing_omega`, `stable_at_zero` (flag), `abscissa_at_zero`, `crossings`,
+//!   `stability_windows` (integers), `exact_stable` (flag), `window_start`, `window_end`,
+//!   `certified` (flag), `certified_order` (integer), `verdict`, `worst_margin`, `route`,
+//!   `contradictions`.
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -111,25 +117,39 @@ pub struct CampaignRequest {
     pub jobs: usize,
     /// Jobs per part file ([`DEFAULT_BATCH`]).
     pub batch: usize,
+    /// What the points are about besides their numbers (the job's own file, loaded once).
+    subject: jobs::Subject,
 }
 
-fn point_words(plan: &CampaignPlan, p: &CampaignPoint) -> String {
-    let mut words = vec![format!("graph = {}", plan.graphs[p.graph].label)];
-    words.extend(p.inputs.iter().map(|(name, value)| format!("{name} = {value}")));
-    words.join(", ")
+/// A campaign's plan and the job's own file: what a point's error describes.
+struct Described<'a> {
+    plan: &'a CampaignPlan,
+    subject: &'a jobs::Subject,
 }
 
-fn point_error(plan: &CampaignPlan, p: &CampaignPoint, field: &str, message: impl Into<String>) -> AppError {
-    CampaignError::Point { index: p.index, inputs: point_words(plan, p), field: field.to_string(), message: message.into() }.into()
-}
+impl Described<'_> {
+    fn words(&self, p: &CampaignPoint) -> String {
+        let first = match self.subject.words() {
+            Some(words) => words,
+            None => format!("graph = {}", self.plan.graphs.get(p.graph).map_or("?", |g| g.label.as_str())),
+        };
+        let mut words = vec![first];
+        words.extend(p.inputs.iter().map(|(name, value)| format!("{name} = {value}")));
+        words.join(", ")
+    }
 
-/// A job's error as a point's: its field and message (an error that names no field is the
-/// graph's).
-fn point_error_of(plan: &CampaignPlan, p: &CampaignPoint, e: AppError) -> AppError {
-    match e {
-        AppError::Invalid { field, message } => point_error(plan, p, &field, message),
-        AppError::Campaign(c) => AppError::Campaign(c),
-        other => point_error(plan, p, "graph", other.to_string()),
+    fn error(&self, p: &CampaignPoint, field: &str, message: impl Into<String>) -> AppError {
+        CampaignError::Point { index: p.index, inputs: self.words(p), field: field.to_string(), message: message.into() }.into()
+    }
+
+    /// A job's error as a point's: its field and message (an error that names no field is the
+    /// graph's, or the job's own file's).
+    fn error_of(&self, p: &CampaignPoint, e: AppError) -> AppError {
+        match e {
+            AppError::Invalid { field, message } => self.error(p, &field, message),
+            AppError::Campaign(c) => AppError::Campaign(c),
+            other => self.error(p, self.subject.field(), other.to_string()),
+        }
     }
 }
 
@@ -143,6 +163,8 @@ impl CampaignRequest {
             return Err(AppError::invalid("jobs", format!("{jobs}: must be in 1..={MAX_THREADS}")));
         }
         let plan = spec.plan()?;
+        let subject = jobs::Subject::load(&spec)?;
+        let described = Described { plan: &plan, subject: &subject };
         // `plan` checked the list against the campaign's; `["exact"]` when not given.
         let methods = match (spec.job, spec.fixed.methods.as_deref()) {
             (CampaignJob::Margin, Some(list)) => Method::parse_list(Some(list))?,
@@ -154,23 +176,23 @@ impl CampaignRequest {
         let mut keys = Vec::with_capacity(plan.points.len());
         let mut seen: HashMap<String, usize> = HashMap::with_capacity(plan.points.len());
         for p in &plan.points {
-            let graph = &plan.graphs[p.graph];
-            if !graph_checked[p.graph] {
-                if let Some(reason) = Method::Exact.size_limit_error(&graph.graph) {
-                    return Err(point_error(&plan, p, "graph", reason));
+            let graph = plan.graphs.get(p.graph).map(|g| &g.graph);
+            if let (Some(graph), false) = (graph, graph_checked.get(p.graph).copied().unwrap_or(true)) {
+                if let Some(reason) = Method::Exact.size_limit_error(graph) {
+                    return Err(described.error(p, "graph", reason));
                 }
                 graph_checked[p.graph] = true;
             }
-            let values = jobs::resolve(spec.job, p).map_err(|e| point_error_of(&plan, p, e))?;
+            let values = jobs::resolve(spec.job, &subject, p).map_err(|e| described.error_of(p, e))?;
             let (_, text) =
-                jobs::request_and_key(&spec, &methods, &graph.graph, &values, false).map_err(|e| point_error_of(&plan, p, e))?;
+                jobs::request_and_key(&spec, &methods, &subject, graph, &values, false).map_err(|e| described.error_of(p, e))?;
             let key = fnv1a_128(text.as_bytes());
             if let Some(first) = seen.insert(key.clone(), p.index) {
-                return Err(point_error(&plan, p, "axes", format!("the same inputs as point {first}: every point must differ")));
+                return Err(described.error(p, "axes", format!("the same inputs as point {first}: every point must differ")));
             }
             keys.push(key);
         }
-        Ok(CampaignRequest { spec, plan, keys, methods, out, jobs, batch: DEFAULT_BATCH })
+        Ok(CampaignRequest { spec, plan, keys, methods, out, jobs, batch: DEFAULT_BATCH, subject })
     }
 
     /// The number of jobs.
@@ -315,11 +337,9 @@ impl CampaignRow {
     }
 }
 
-/// A point's row before its job runs: the inputs, `status = ok` and a null outcome.
-fn input_row(request: &CampaignRequest, point: &CampaignPoint) -> Result<CampaignRow, AppError> {
-    let graph = &request.plan.graphs[point.graph];
-    let values = jobs::resolve(request.spec.job, point)?;
-    let mut inputs = vec![
+/// The common input columns of a graph: its label, `n`, `adjacency` and `informed`.
+fn graph_cells(graph: &CampaignGraph) -> Vec<CampaignCell> {
+    vec![
         CampaignCell { name: "graph", value: CampaignValue::Text(Some(graph.label.clone())) },
         CampaignCell { name: "n", value: CampaignValue::Int(i64::try_from(graph.graph.n()).ok()) },
         CampaignCell {
@@ -327,7 +347,18 @@ fn input_row(request: &CampaignRequest, point: &CampaignPoint) -> Result<Campaig
             value: CampaignValue::Text(Some(json_text(&crate::report::matrix_rows(graph.graph.adjacency())))),
         },
         CampaignCell { name: "informed", value: CampaignValue::Text(Some(json_text(&graph.graph.informed().as_slice()))) },
-    ];
+    ]
+}
+
+/// A point's row before its job runs: the inputs, `status = ok` and a null outcome.
+fn input_row(request: &CampaignRequest, point: &CampaignPoint) -> Result<CampaignRow, AppError> {
+    let values = jobs::resolve(request.spec.job, &request.subject, point)?;
+    let mut inputs = match request.subject.cells() {
+        Some(cells) => cells,
+        None => {
+            graph_cells(request.plan.graphs.get(point.graph).ok_or_else(|| AppError::Inconsistent("a point without its graph".into()))?)
+        }
+    };
     inputs.extend(jobs::input_cells(request.spec.job, &values));
     Ok(CampaignRow {
         key: request.keys[point.index].clone(),
@@ -343,11 +374,11 @@ fn input_row(request: &CampaignRequest, point: &CampaignPoint) -> Result<Campaig
 /// Runs one point's job (a panic in it is caught and becomes the row's error).
 fn run_point(request: &CampaignRequest, point: &CampaignPoint) -> CampaignRow {
     let start = Instant::now();
-    let graph = &request.plan.graphs[point.graph];
+    let graph = request.plan.graphs.get(point.graph).map(|g| &g.graph);
     let answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let mut row = input_row(request, point)?;
-        let values = jobs::resolve(request.spec.job, point)?;
-        let (job, _) = jobs::request_and_key(&request.spec, &request.methods, &graph.graph, &values, true)?;
+        let values = jobs::resolve(request.spec.job, &request.subject, point)?;
+        let (job, _) = jobs::request_and_key(&request.spec, &request.methods, &request.subject, graph, &values, true)?;
         let job = job.ok_or_else(|| AppError::Inconsistent("no request built".into()))?;
         let outcome = jobs::run(job);
         match outcome {

@@ -6,20 +6,87 @@
 //! - `performance`: [`PerformanceRequest`] (kp, kv, tau, effort_weight, order) → [`performance`];
 //! - `design`: [`DesignRequest`] (tau and [`DesignOptions`]), routed by [`DesignJob`] to the
 //!   criterion's gains search (the objectives `l2`, `decay`, `delay`) → its [`DesignOutcome`];
-//! - `check`: [`CheckRequest`] (kp, kv, tau, `criterion`) → [`check`]'s [`CheckReport`].
+//! - `check`: [`CheckRequest`] (kp, kv, tau, `criterion`) → [`check`]'s [`CheckReport`];
+//! - `delay-system`: [`DelaySystemRequest`] (the system of `fixed.system`, order, tau) →
+//!   [`delay_system`]'s [`DelaySystemOutcome`] (the exact analysis and the verdicts at tau).
 
 use serde::Serialize;
 
 use crate::app::campaign::{CampaignCell, CampaignValue};
 use crate::app::check::{check, CheckRequest};
+use crate::app::delay_system::{delay_system, DelaySystemOutcome, DelaySystemRequest};
 use crate::app::design::{DesignObjective, DesignOptions, DesignOutcome, DesignRequest, SearchMode};
 use crate::app::design_job::{DesignJob, DesignJobOutcome};
 use crate::app::margin::{margin, MarginOutcome, MarginRequest, Method};
 use crate::app::performance::{performance, PerformanceOutcome, PerformanceRequest, DEFAULT_PERFORMANCE_ORDER};
 use crate::app::AppError;
-use crate::campaign::{CampaignJob, CampaignPoint, CampaignSpec};
+use crate::campaign::{fnv1a_128, CampaignError, CampaignJob, CampaignPoint, CampaignSpec, JobSubject};
+use crate::delay::DelaySystem;
 use crate::report::CheckReport;
 use crate::{Gains, Graph};
+
+/// What a campaign's points are about besides their numbers, loaded once per campaign: graphs
+/// (the plan's), or the one file of a job that takes no graph.
+#[derive(Debug, Clone)]
+pub(crate) enum Subject {
+    /// Each point's graph, from the plan.
+    Graphs,
+    /// `fixed.system`: the delay system, its path as written, and the FNV-1a hash of its text
+    /// (what the keys hash, so an edited file makes other jobs).
+    System { label: String, system: DelaySystem, digest: String },
+}
+
+/// The spec's field `field` refused (a campaign error, as the spec's own).
+fn refused(field: &str, message: String) -> AppError {
+    AppError::Campaign(CampaignError::Invalid { field: field.to_string(), message })
+}
+
+/// A file the job reads once (`fixed.system`): its text, an error naming `field`.
+fn read_fixed(spec: &CampaignSpec, field: &str, path: &std::path::Path) -> Result<String, AppError> {
+    let full = spec.base.join(path);
+    crate::model::json::read_bounded(&full, crate::model::json::MAX_INPUT_BYTES)
+        .map_err(|e| refused(field, format!("{}: {e}", full.display())))
+}
+
+impl Subject {
+    /// Reads the job's own file, if it has one (relative paths start at the spec's folder).
+    pub(crate) fn load(spec: &CampaignSpec) -> Result<Subject, AppError> {
+        match (spec.job.subject(), &spec.fixed.system) {
+            (JobSubject::Graph, _) => Ok(Subject::Graphs),
+            (JobSubject::System, None) => Err(refused("fixed.system", "missing".into())),
+            (JobSubject::System, Some(path)) => {
+                let text = read_fixed(spec, "fixed.system", path)?;
+                let system = DelaySystem::from_json_str(&text).map_err(|e| refused("fixed.system", format!("{}: {e}", path.display())))?;
+                Ok(Subject::System { label: path.display().to_string(), system, digest: fnv1a_128(text.as_bytes()) })
+            }
+        }
+    }
+
+    /// The common input columns of a job without a graph (`system`: the file as written, `n`:
+    /// the state dimension); `None` for graphs.
+    pub(crate) fn cells(&self) -> Option<Vec<CampaignCell>> {
+        match self {
+            Subject::Graphs => None,
+            Subject::System { label, system, .. } => Some(vec![text("system", Some(label.clone())), int("n", Some(system.dim()))]),
+        }
+    }
+
+    /// The field an error of the subject names: `graph`, or the job's own file.
+    pub(crate) fn field(&self) -> &'static str {
+        match self {
+            Subject::Graphs => "graph",
+            Subject::System { .. } => "fixed.system",
+        }
+    }
+
+    /// The subject in words, for a point's error (`None` for graphs).
+    pub(crate) fn words(&self) -> Option<String> {
+        match self {
+            Subject::Graphs => None,
+            Subject::System { label, .. } => Some(format!("system = {label}")),
+        }
+    }
+}
 
 /// A point's numeric inputs, every one of the job's (defaults filled in), in the job's order.
 pub(crate) type Resolved = Vec<(&'static str, f64)>;
@@ -39,13 +106,14 @@ fn default_of(job: CampaignJob, name: &str) -> Option<f64> {
         (CampaignJob::Design, "rho2") => Some(design.rho2),
         // Theorem 1's delay; the delay criteria refuse it, naming `tau`.
         (CampaignJob::Check, "tau") => Some(0.0),
+        (CampaignJob::DelaySystem, "order") => Some(crate::app::criterion::DEFAULT_CRITERION_ORDER as f64),
         _ => None,
     }
 }
 
 /// Every numeric input of the point's job, given or defaulted; an integer input whose value is
 /// not a whole number ≥ 0 is refused naming it.
-pub(crate) fn resolve(job: CampaignJob, point: &CampaignPoint) -> Result<Resolved, AppError> {
+pub(crate) fn resolve(job: CampaignJob, _subject: &Subject, point: &CampaignPoint) -> Result<Resolved, AppError> {
     job.inputs()
         .iter()
         .map(|input| {
@@ -116,6 +184,8 @@ pub(crate) enum JobRequest {
     Design(Box<DesignRequest>),
     /// `check`.
     Check(Box<CheckRequest>),
+    /// `delay-system`.
+    DelaySystem(Box<DelaySystemRequest>),
 }
 
 /// The canonical inputs of a `margin` job, whose JSON is hashed into its key.
@@ -181,17 +251,40 @@ fn check_request(spec: &CampaignSpec, graph: &Graph, kp: f64, kv: f64, tau: f64)
     })
 }
 
+/// The canonical inputs of a `delay-system` job: the system file's hash and the numbers.
+#[derive(Serialize)]
+struct DelaySystemKeyInputs<'a> {
+    job: CampaignJob,
+    system: &'a str,
+    tau: f64,
+    order: usize,
+}
+
+/// The `delay-system` job's request, as `uuvlmi delay-system --order N --tau T` builds it
+/// (the CLI's defaults of `--lkf-margin` and `--rel-tol`).
+fn delay_system_request(system: &DelaySystem, order: usize, tau: f64) -> Result<DelaySystemRequest, AppError> {
+    DelaySystemRequest::new(system.clone(), Some(order), None, None)?.with_tau(Some(tau))
+}
+
 /// The point's request for `job` (validated as the job's library request validates it), and
 /// the canonical JSON of its inputs (the job, its options, the graph and the numbers) that the
 /// key hashes. `methods`: the margin job's.
 pub(crate) fn request_and_key(
     spec: &CampaignSpec,
     methods: &[Method],
-    graph: &Graph,
+    subject: &Subject,
+    graph: Option<&Graph>,
     values: &Resolved,
     build: bool,
 ) -> Result<(Option<JobRequest>, String), AppError> {
     let (kp, kv, tau) = (get(values, "kp"), get(values, "kv"), get(values, "tau"));
+    if let Subject::System { system, digest, .. } = subject {
+        let order = get(values, "order") as usize;
+        let request = delay_system_request(system, order, tau)?;
+        let key = key_text(&DelaySystemKeyInputs { job: spec.job, system: digest, tau, order })?;
+        return Ok((build.then(|| JobRequest::DelaySystem(Box::new(request))), key));
+    }
+    let graph = graph.ok_or_else(|| AppError::Inconsistent(format!("a {} job without a graph", spec.job.name())))?;
     match spec.job {
         CampaignJob::Margin => {
             // Checked as MarginRequest::new checks them, without cloning the graph (the graph's
@@ -224,7 +317,13 @@ pub(crate) fn request_and_key(
             let key = key_text(&CheckKeyInputs { job: spec.job, criterion: request.criterion.name(), graph, kp, kv, tau })?;
             Ok((build.then(|| JobRequest::Check(Box::new(request))), key))
         }
+        CampaignJob::DelaySystem => Err(AppError::Inconsistent("a delay-system job without its system".into())),
     }
+}
+
+/// A kind's JSON word (its serde form without the quotes).
+fn json_word<T: Serialize>(kind: &T) -> String {
+    serde_json::to_string(kind).unwrap_or_default().trim_matches('"').to_string()
 }
 
 /// The JSON text of a key's inputs (which always serialize).
@@ -243,6 +342,8 @@ pub(crate) enum JobOutcome {
     Design(Box<DesignOutcome>),
     /// `check`.
     Check(Box<CheckReport>),
+    /// `delay-system`.
+    DelaySystem(Box<DelaySystemOutcome>),
 }
 
 /// Runs the job.
@@ -255,6 +356,7 @@ pub(crate) fn run(request: JobRequest) -> Result<JobOutcome, AppError> {
             _ => return Err(AppError::Inconsistent("a design campaign ran another search than the gains search".into())),
         },
         JobRequest::Check(r) => JobOutcome::Check(Box::new(check(&r)?)),
+        JobRequest::DelaySystem(r) => JobOutcome::DelaySystem(Box::new(delay_system(&r)?)),
     })
 }
 
@@ -342,7 +444,40 @@ pub(crate) fn outcome_cells(job: CampaignJob, outcome: Option<&JobOutcome>) -> V
             Some(JobOutcome::Check(o)) => Some(o.as_ref()),
             _ => None,
         }),
+        CampaignJob::DelaySystem => delay_system_cells(match outcome {
+            Some(JobOutcome::DelaySystem(o)) => Some(o.as_ref()),
+            _ => None,
+        }),
     }
+}
+
+/// The `delay-system` job's outcome columns: the exact analysis (margin, its kind, the
+/// crossing frequency, stability and abscissa at 0, crossings and windows counted), the exact
+/// verdict at τ and its window, and the Bessel–Legendre verdicts there (the highest order's,
+/// and the lowest order that certifies τ).
+fn delay_system_cells(o: Option<&DelaySystemOutcome>) -> Vec<CampaignCell> {
+    let exact = o.map(|o| &o.exact);
+    let at = o.and_then(|o| o.at_tau.as_ref());
+    let window = at.and_then(|a| a.window);
+    let highest = at.and_then(|a| a.bessel_legendre.last());
+    vec![
+        float("max_tau_exact", exact.and_then(|e| e.max_tau())),
+        text("max_tau_exact_kind", exact.map(|e| e.margin.kind().name().to_string())),
+        float("crossing_omega", exact.and_then(|e| e.crossing_omega())),
+        boolean("stable_at_zero", exact.map(|e| e.stable_at_zero)),
+        float("abscissa_at_zero", exact.map(|e| e.abscissa_at_zero)),
+        int("crossings", exact.map(|e| e.crossings.len())),
+        int("stability_windows", exact.map(|e| e.stability_windows.len())),
+        boolean("exact_stable", at.and_then(|a| a.exact_stable)),
+        float("window_start", window.map(|w| w.start)),
+        float("window_end", window.and_then(|w| w.end)),
+        boolean("certified", highest.map(|v| v.certified)),
+        int("certified_order", at.and_then(|a| a.bessel_legendre.iter().find(|v| v.certified)).map(|v| v.order)),
+        text("verdict", highest.map(|v| v.verdict.clone())),
+        float("worst_margin", highest.and_then(|v| v.worst_margin)),
+        text("route", highest.map(|v| json_word(&v.route))),
+        text("contradictions", o.filter(|o| !o.contradictions.is_empty()).map(|o| o.contradictions.join("; "))),
+    ]
 }
 
 /// The `check` job's outcome columns: the verdict, the criterion, the worst condition (its

@@ -17,7 +17,7 @@ pub use random_geometric::{
 };
 pub use results::ResultsError;
 pub(crate) use results::{part_files, prepare, read_text_column, write_part, write_text_atomically, ColumnValues, ResultColumn};
-pub(crate) use spec::fnv1a_128;
+pub(crate) use spec::{fnv1a_128, JobSubject};
 pub use spec::{
     Axes, CampaignError, CampaignGraph, CampaignJob, CampaignPlan, CampaignPoint, CampaignSpec, Combine, FixedOptions, GraphAxis,
     InformedCounts, NumberAxis, NumberRange, TopologyAxis, MAX_CAMPAIGN_JOBS,

@@ -39,6 +39,20 @@ pub enum CampaignJob {
     Design,
     /// Given gains certified at τ by one criterion (`uuvlmi check --criterion C`).
     Check,
+    /// A generic delay system's exact analysis and Bessel–Legendre verdicts at τ
+    /// (`uuvlmi delay-system --system F --order N --tau T`).
+    #[serde(rename = "delay-system")]
+    DelaySystem,
+}
+
+/// What a job's points are about: a graph (`fixed.graph` or `axes.graph`), or one file of
+/// another kind fixed for the whole campaign.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum JobSubject {
+    /// A graph per point.
+    Graph,
+    /// The delay system of `fixed.system`.
+    System,
 }
 
 /// How the axes make points.
@@ -53,7 +67,7 @@ pub enum Combine {
 }
 
 crate::report::named_kinds! {
-    CampaignJob { Margin => "margin", Performance => "performance", Design => "design", Check => "check" }
+    CampaignJob { Margin => "margin", Performance => "performance", Design => "design", Check => "check", DelaySystem => "delay-system" }
     Combine { Product => "product", Zip => "zip" }
 }
 
@@ -80,6 +94,7 @@ const fn whole(name: &'static str) -> NumberInput {
 const MARGIN_INPUTS: [NumberInput; 2] = [required("kp"), required("kv")];
 const PERFORMANCE_INPUTS: [NumberInput; 5] = [required("kp"), required("kv"), required("tau"), optional("effort_weight"), whole("order")];
 const CHECK_INPUTS: [NumberInput; 3] = [required("kp"), required("kv"), optional("tau")];
+const DELAY_SYSTEM_INPUTS: [NumberInput; 2] = [required("tau"), whole("order")];
 const DESIGN_INPUTS: [NumberInput; 8] = [
     required("tau"),
     optional("effort_weight"),
@@ -100,6 +115,7 @@ impl CampaignJob {
             CampaignJob::Performance => &PERFORMANCE_INPUTS,
             CampaignJob::Design => &DESIGN_INPUTS,
             CampaignJob::Check => &CHECK_INPUTS,
+            CampaignJob::DelaySystem => &DELAY_SYSTEM_INPUTS,
         }
     }
 
@@ -110,6 +126,15 @@ impl CampaignJob {
             CampaignJob::Performance => &[],
             CampaignJob::Design => &["criterion", "kp_range", "kv_range", "search", "objective", "methods"],
             CampaignJob::Check => &["criterion"],
+            CampaignJob::DelaySystem => &["system"],
+        }
+    }
+
+    /// What the job's points are about.
+    pub(crate) fn subject(self) -> JobSubject {
+        match self {
+            CampaignJob::DelaySystem => JobSubject::System,
+            _ => JobSubject::Graph,
         }
     }
 
@@ -255,6 +280,9 @@ pub struct FixedOptions {
     /// The design's objective (`l2`, `decay`, `delay`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub objective: Option<String>,
+    /// The `delay-system` job's system file (`{"a": …, "ad": …}`, as `--system`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<PathBuf>,
 }
 
 /// The `methods` lists a `margin` campaign accepts, in this order.
@@ -302,6 +330,9 @@ pub struct Axes {
     pub rho2: Option<NumberAxis>,
 }
 
+/// Every other option of any job, in the order of [`FixedOptions`].
+const OPTION_NAMES: [&str; 7] = ["methods", "criterion", "kp_range", "kv_range", "search", "objective", "system"];
+
 /// Every numeric input name of any job, in the order of [`FixedOptions`] and [`Axes`].
 const NUMBER_NAMES: [&str; 11] =
     ["kp", "kv", "tau", "effort_weight", "order", "delay_factor", "grid", "starts", "phi_sq_max", "rho1_safety", "rho2"];
@@ -334,6 +365,7 @@ impl FixedOptions {
             "kv_range" => self.kv_range.is_some(),
             "search" => self.search.is_some(),
             "objective" => self.objective.is_some(),
+            "system" => self.system.is_some(),
             _ => false,
         }
     }
@@ -498,7 +530,7 @@ fn inputs(spec: &CampaignSpec) -> Result<Vec<(&'static str, Input<'_>)>, Campaig
             return Err(not_taken("axes", name));
         }
     }
-    for name in ["methods", "criterion", "kp_range", "kv_range", "search", "objective"] {
+    for name in OPTION_NAMES {
         if spec.fixed.has_option(name) && !job.options().contains(&name) {
             return Err(not_taken("fixed", name));
         }
@@ -583,6 +615,9 @@ impl CampaignSpec {
             let graph = Graph::from_path(self.base.join(path)).map_err(|source| CampaignError::Graph { field, source })?;
             Ok(CampaignGraph { label, graph })
         };
+        if self.job.subject() != JobSubject::Graph {
+            return self.no_graph().map(|()| Vec::new());
+        }
         match (&self.fixed.graph, &self.axes.graph) {
             (Some(_), Some(_)) => Err(invalid("fixed.graph", "also an axis (axes.graph): give one of the two")),
             (None, None) => Err(invalid("graph", "missing: give fixed.graph or axes.graph")),
@@ -610,8 +645,30 @@ impl CampaignSpec {
         }
     }
 
+    /// A job whose points are not about a graph takes none: `fixed.graph` and `axes.graph` are
+    /// refused naming them, and the job's own file is required.
+    fn no_graph(&self) -> Result<(), CampaignError> {
+        let why = format!("not an input of the {} job (it takes: {})", self.job.name(), self.job.fields_in_words());
+        if self.fixed.graph.is_some() {
+            return Err(invalid("fixed.graph", why));
+        }
+        if self.axes.graph.is_some() {
+            return Err(invalid("axes.graph", why));
+        }
+        match self.job.subject() {
+            JobSubject::System if self.fixed.system.is_none() => Err(invalid(
+                "fixed.system",
+                "missing: the delay system's file ({\"a\": [[...]], \"ad\": [[...]]}, as delay-system --system)",
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// The number of graphs of the axis, without reading a graph file.
     fn graph_count(&self) -> Result<usize, CampaignError> {
+        if self.job.subject() != JobSubject::Graph {
+            return self.no_graph().map(|()| 1);
+        }
         match (&self.fixed.graph, &self.axes.graph) {
             (None, Some(GraphAxis::Topologies(t))) => topology_graphs(t).map(|g| g.len()),
             (None, Some(GraphAxis::RandomGeometric(r))) => random_geometric_graphs(r).map(|g| g.len()),

@@ -313,3 +313,73 @@ fn the_check_jobs_criterion_and_delay_are_refused_up_front_naming_them() {
         refused_field(&format!(r#"{{"job": "check", "fixed": {{{graph}, "kp": 1, "criterion": "theorem1"}}, "axes": {{"kv": [1, -1]}}}}"#));
     assert!(kv.starts_with("point 1 (") && kv.ends_with("): kv"), "{kv}");
 }
+
+/// A delay-system campaign: the textbook system (exact margin 6.17258, Gu, Kharitonov & Chen,
+/// Stability of Time-Delay Systems, 2003) at delays inside and beyond its margin, orders 0 and 1.
+const DELAY_SYSTEM: &str = r#"{
+  "job": "delay-system",
+  "fixed": { "system": "systems/textbook.json" },
+  "axes": { "order": [0, 1], "tau": [1.0, 4.0, 7.0] }
+}"#;
+
+#[test]
+fn delay_system_rows_are_the_delay_system_job_called_directly_and_match_the_published_margin() {
+    use uuvlmi::app::delay_system::{delay_system, DelaySystemRequest};
+    use uuvlmi::DelaySystem;
+    let (one, two) = (super::fresh_dir("jobs-delay-system-1"), super::fresh_dir("jobs-delay-system-2"));
+    campaign(&request(DELAY_SYSTEM, one.clone(), 1).unwrap(), &quiet).unwrap();
+    campaign(&request(DELAY_SYSTEM, two.clone(), 2).unwrap(), &quiet).unwrap();
+    let (mut a, mut b) = (read_rows(&one), read_rows(&two));
+    for r in a.iter_mut().chain(b.iter_mut()) {
+        assert!(matches!(r.remove("seconds"), Some(Field::Double(s)) if s >= 0.0));
+    }
+    assert_eq!(a, b, "the same rows on 1 and 2 threads");
+    assert_eq!(a.len(), 6);
+    let system = DelaySystem::from_path(examples().join("systems/textbook.json")).unwrap();
+    let mut certified = 0;
+    for row in &a {
+        assert!(!row.contains_key("adjacency"), "no graph columns for a delay system");
+        assert_eq!((text(row, "system"), long(row, "n")), ("systems/textbook.json".to_string(), Some(2)));
+        let (tau, order) = (number(row, "tau").unwrap(), long(row, "order").unwrap() as usize);
+        let direct =
+            delay_system(&DelaySystemRequest::new(system.clone(), Some(order), None, None).unwrap().with_tau(Some(tau)).unwrap()).unwrap();
+        let at = direct.at_tau.as_ref().unwrap();
+        assert_eq!(text(row, "status"), "ok");
+        assert_eq!(number(row, "max_tau_exact"), direct.max_tau.exact);
+        // The second route: the published margin.
+        assert!((number(row, "max_tau_exact").unwrap() - 6.17258).abs() < 1e-5, "{:?}", number(row, "max_tau_exact"));
+        assert_eq!(boolean(row, "exact_stable"), Some(tau < 6.17258));
+        assert_eq!(boolean(row, "certified"), Some(at.bessel_legendre.last().unwrap().certified));
+        assert_eq!(number(row, "worst_margin"), at.bessel_legendre.last().unwrap().worst_margin);
+        if boolean(row, "certified").unwrap() {
+            assert!(tau < 6.17258);
+            assert!(long(row, "certified_order").unwrap() <= order as i64);
+            certified += 1;
+        }
+        assert_eq!(row["contradictions"], Field::Null);
+    }
+    assert!(certified >= 2, "the small delays are certified");
+}
+
+#[test]
+fn the_delay_system_jobs_fields_are_refused_up_front_naming_them() {
+    let system = r#""system": "systems/textbook.json""#;
+    assert_eq!(refused_field(r#"{"job": "delay-system", "fixed": {"tau": 1}}"#), "fixed.system");
+    assert_eq!(refused_field(&format!(r#"{{"job": "delay-system", "fixed": {{{system}}}}}"#)), "tau");
+    assert_eq!(
+        refused_field(&format!(r#"{{"job": "delay-system", "fixed": {{{system}, "tau": 1, "graph": "graphs/path-end.json"}}}}"#)),
+        "fixed.graph"
+    );
+    assert_eq!(refused_field(&format!(r#"{{"job": "delay-system", "fixed": {{{system}, "tau": 1, "kp": 1}}}}"#)), "fixed.kp");
+    assert_eq!(
+        refused_field(
+            r#"{"job": "margin", "fixed": {"graph": "graphs/path-end.json", "kp": 1, "kv": 1, "system": "systems/textbook.json"}}"#
+        ),
+        "fixed.system"
+    );
+    assert_eq!(refused_field(r#"{"job": "delay-system", "fixed": {"system": "systems/nope.json", "tau": 1}}"#), "fixed.system");
+    let order = refused_field(&format!(r#"{{"job": "delay-system", "fixed": {{{system}, "tau": 1}}, "axes": {{"order": [1, 4]}}}}"#));
+    assert!(order.starts_with("point 1 (system = systems/textbook.json") && order.ends_with("): order"), "{order}");
+    let tau = refused_field(&format!(r#"{{"job": "delay-system", "fixed": {{{system}}}, "axes": {{"tau": [1, -1]}}}}"#));
+    assert!(tau.starts_with("point 1 (") && tau.ends_with("): tau"), "{tau}");
+}
