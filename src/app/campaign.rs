@@ -51,6 +51,11 @@
 //!   `stability_windows` (integers), `exact_stable` (flag), `window_start`, `window_end`,
 //!   `certified` (flag), `certified_order` (integer), `verdict`, `worst_margin`, `route`,
 //!   `contradictions`.
+//! - `simulate` (the scenario's graph): inputs `kp`, `kv`, `tau` (the scenario's by default),
+//!   `seed`, `draw` (integers, default 0); outcome `verdict`, `ultimate_position_error_m`,
+//!   `peak_position_error_m`, `peak_velocity_error_m_s`, `peak_thrust_surge`, `peak_thrust_sway`,
+//!   `peak_thrust_yaw`, `mismatch` (JSON text), `current_x`, `current_y`, `rotary_current` (JSON
+//!   text), `channel_seed` (text).
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -162,8 +167,10 @@ impl CampaignRequest {
         if jobs == 0 || jobs > MAX_THREADS {
             return Err(AppError::invalid("jobs", format!("{jobs}: must be in 1..={MAX_THREADS}")));
         }
-        let plan = spec.plan()?;
+        let mut plan = spec.plan()?;
         let subject = jobs::Subject::load(&spec)?;
+        // A scenario's graph is the points' one graph (`plan` has none for that job).
+        plan.graphs.extend(subject.graph());
         let described = Described { plan: &plan, subject: &subject };
         // `plan` checked the list against the campaign's; `["exact"]` when not given.
         let methods = match (spec.job, spec.fixed.methods.as_deref()) {

@@ -8,7 +8,9 @@
 //!   criterion's gains search (the objectives `l2`, `decay`, `delay`) → its [`DesignOutcome`];
 //! - `check`: [`CheckRequest`] (kp, kv, tau, `criterion`) → [`check`]'s [`CheckReport`];
 //! - `delay-system`: [`DelaySystemRequest`] (the system of `fixed.system`, order, tau) →
-//!   [`delay_system`]'s [`DelaySystemOutcome`] (the exact analysis and the verdicts at tau).
+//!   [`delay_system`]'s [`DelaySystemOutcome`] (the exact analysis and the verdicts at tau);
+//! - `simulate`: the scenario of `fixed.scenario` with Kp, Kv, tau replaced ([`with_loop`]) and
+//!   draw i of seed K ([`random_draw`]) → [`run_draw`]'s [`RunRow`], the Monte-Carlo run's row.
 
 use serde::Serialize;
 
@@ -18,11 +20,14 @@ use crate::app::delay_system::{delay_system, DelaySystemOutcome, DelaySystemRequ
 use crate::app::design::{DesignObjective, DesignOptions, DesignOutcome, DesignRequest, SearchMode};
 use crate::app::design_job::{DesignJob, DesignJobOutcome};
 use crate::app::margin::{margin, MarginOutcome, MarginRequest, Method};
+use crate::app::monte_carlo::{random_draw, run_draw, Draw, RunRow};
 use crate::app::performance::{performance, PerformanceOutcome, PerformanceRequest, DEFAULT_PERFORMANCE_ORDER};
+use crate::app::simulate::with_loop;
 use crate::app::AppError;
 use crate::campaign::{fnv1a_128, CampaignError, CampaignJob, CampaignPoint, CampaignSpec, JobSubject};
 use crate::delay::DelaySystem;
 use crate::report::CheckReport;
+use crate::sim::Scenario;
 use crate::{Gains, Graph};
 
 /// What a campaign's points are about besides their numbers, loaded once per campaign: graphs
@@ -34,6 +39,9 @@ pub(crate) enum Subject {
     /// `fixed.system`: the delay system, its path as written, and the FNV-1a hash of its text
     /// (what the keys hash, so an edited file makes other jobs).
     System { label: String, system: DelaySystem, digest: String },
+    /// `fixed.scenario`: the scenario (its graph is the points'), its path as written, and the
+    /// FNV-1a hash of its text.
+    Scenario { label: String, scenario: Box<Scenario>, digest: String },
 }
 
 /// The spec's field `field` refused (a campaign error, as the spec's own).
@@ -51,7 +59,12 @@ fn read_fixed(spec: &CampaignSpec, field: &str, path: &std::path::Path) -> Resul
 impl Subject {
     /// Reads the job's own file, if it has one (relative paths start at the spec's folder).
     pub(crate) fn load(spec: &CampaignSpec) -> Result<Subject, AppError> {
-        match (spec.job.subject(), &spec.fixed.system) {
+        let path = match spec.job.subject() {
+            JobSubject::Graph => None,
+            JobSubject::System => spec.fixed.system.as_ref(),
+            JobSubject::Scenario => spec.fixed.scenario.as_ref(),
+        };
+        match (spec.job.subject(), path) {
             (JobSubject::Graph, _) => Ok(Subject::Graphs),
             (JobSubject::System, None) => Err(refused("fixed.system", "missing".into())),
             (JobSubject::System, Some(path)) => {
@@ -59,6 +72,28 @@ impl Subject {
                 let system = DelaySystem::from_json_str(&text).map_err(|e| refused("fixed.system", format!("{}: {e}", path.display())))?;
                 Ok(Subject::System { label: path.display().to_string(), system, digest: fnv1a_128(text.as_bytes()) })
             }
+            (JobSubject::Scenario, None) => Err(refused("fixed.scenario", "missing".into())),
+            (JobSubject::Scenario, Some(path)) => {
+                let text = read_fixed(spec, "fixed.scenario", path)?;
+                let base = spec.base.join(path);
+                let scenario = Scenario::from_json_str(&text, base.parent().unwrap_or(std::path::Path::new(".")))
+                    .map_err(|e| refused("fixed.scenario", format!("{}: {e}", path.display())))?;
+                Ok(Subject::Scenario {
+                    label: path.display().to_string(),
+                    scenario: Box::new(scenario),
+                    digest: fnv1a_128(text.as_bytes()),
+                })
+            }
+        }
+    }
+
+    /// The scenario's graph, labelled by the scenario's path: the points' one graph.
+    pub(crate) fn graph(&self) -> Option<crate::app::campaign::CampaignGraph> {
+        match self {
+            Subject::Scenario { label, scenario, .. } => {
+                Some(crate::app::campaign::CampaignGraph { label: label.clone(), graph: scenario.graph.clone() })
+            }
+            _ => None,
         }
     }
 
@@ -66,7 +101,7 @@ impl Subject {
     /// the state dimension); `None` for graphs.
     pub(crate) fn cells(&self) -> Option<Vec<CampaignCell>> {
         match self {
-            Subject::Graphs => None,
+            Subject::Graphs | Subject::Scenario { .. } => None,
             Subject::System { label, system, .. } => Some(vec![text("system", Some(label.clone())), int("n", Some(system.dim()))]),
         }
     }
@@ -76,6 +111,7 @@ impl Subject {
         match self {
             Subject::Graphs => "graph",
             Subject::System { .. } => "fixed.system",
+            Subject::Scenario { .. } => "fixed.scenario",
         }
     }
 
@@ -84,6 +120,7 @@ impl Subject {
         match self {
             Subject::Graphs => None,
             Subject::System { label, .. } => Some(format!("system = {label}")),
+            Subject::Scenario { label, .. } => Some(format!("scenario = {label}")),
         }
     }
 }
@@ -106,18 +143,31 @@ fn default_of(job: CampaignJob, name: &str) -> Option<f64> {
         (CampaignJob::Design, "rho2") => Some(design.rho2),
         // Theorem 1's delay; the delay criteria refuse it, naming `tau`.
         (CampaignJob::Check, "tau") => Some(0.0),
+        // `simulate --monte-carlo`'s seed, and its first run.
+        (CampaignJob::Simulate, "seed" | "draw") => Some(0.0),
         (CampaignJob::DelaySystem, "order") => Some(crate::app::criterion::DEFAULT_CRITERION_ORDER as f64),
+        _ => None,
+    }
+}
+
+/// The `simulate` job's defaults of Kp, Kv and τ: the scenario's own.
+fn scenario_default(subject: &Subject, name: &str) -> Option<f64> {
+    let Subject::Scenario { scenario, .. } = subject else { return None };
+    match name {
+        "kp" => Some(scenario.gains.kp),
+        "kv" => Some(scenario.gains.kv),
+        "tau" => Some(scenario.tau),
         _ => None,
     }
 }
 
 /// Every numeric input of the point's job, given or defaulted; an integer input whose value is
 /// not a whole number ≥ 0 is refused naming it.
-pub(crate) fn resolve(job: CampaignJob, _subject: &Subject, point: &CampaignPoint) -> Result<Resolved, AppError> {
+pub(crate) fn resolve(job: CampaignJob, subject: &Subject, point: &CampaignPoint) -> Result<Resolved, AppError> {
     job.inputs()
         .iter()
         .map(|input| {
-            let value = point.value(input.name).or_else(|| default_of(job, input.name));
+            let value = point.value(input.name).or_else(|| scenario_default(subject, input.name)).or_else(|| default_of(job, input.name));
             let value = value.ok_or_else(|| AppError::invalid(input.name, "missing"))?;
             if input.integer && !((0.0..=1e9).contains(&value) && value.fract() == 0.0) {
                 return Err(AppError::invalid(input.name, format!("{value}: must be a whole number >= 0")));
@@ -186,6 +236,8 @@ pub(crate) enum JobRequest {
     Check(Box<CheckRequest>),
     /// `delay-system`.
     DelaySystem(Box<DelaySystemRequest>),
+    /// `simulate`: the scenario with the point's loop, the draw and its index.
+    Simulate(Box<(Scenario, Draw, usize)>),
 }
 
 /// The canonical inputs of a `margin` job, whose JSON is hashed into its key.
@@ -266,6 +318,18 @@ fn delay_system_request(system: &DelaySystem, order: usize, tau: f64) -> Result<
     DelaySystemRequest::new(system.clone(), Some(order), None, None)?.with_tau(Some(tau))
 }
 
+/// The canonical inputs of a `simulate` job: the scenario file's hash and the numbers.
+#[derive(Serialize)]
+struct SimulateKeyInputs<'a> {
+    job: CampaignJob,
+    scenario: &'a str,
+    kp: f64,
+    kv: f64,
+    tau: f64,
+    seed: u64,
+    draw: usize,
+}
+
 /// The point's request for `job` (validated as the job's library request validates it), and
 /// the canonical JSON of its inputs (the job, its options, the graph and the numbers) that the
 /// key hashes. `methods`: the margin job's.
@@ -283,6 +347,16 @@ pub(crate) fn request_and_key(
         let request = delay_system_request(system, order, tau)?;
         let key = key_text(&DelaySystemKeyInputs { job: spec.job, system: digest, tau, order })?;
         return Ok((build.then(|| JobRequest::DelaySystem(Box::new(request))), key));
+    }
+    if let Subject::Scenario { scenario, digest, .. } = subject {
+        let (seed, draw) = (get(values, "seed") as u64, get(values, "draw") as usize);
+        let scenario = with_loop(scenario, kp, kv, tau)?;
+        let key = key_text(&SimulateKeyInputs { job: spec.job, scenario: digest, kp, kv, tau, seed, draw })?;
+        let request = build.then(|| {
+            let d = random_draw(&scenario, seed, draw);
+            JobRequest::Simulate(Box::new((scenario, d, draw)))
+        });
+        return Ok((request, key));
     }
     let graph = graph.ok_or_else(|| AppError::Inconsistent(format!("a {} job without a graph", spec.job.name())))?;
     match spec.job {
@@ -317,7 +391,9 @@ pub(crate) fn request_and_key(
             let key = key_text(&CheckKeyInputs { job: spec.job, criterion: request.criterion.name(), graph, kp, kv, tau })?;
             Ok((build.then(|| JobRequest::Check(Box::new(request))), key))
         }
-        CampaignJob::DelaySystem => Err(AppError::Inconsistent("a delay-system job without its system".into())),
+        CampaignJob::DelaySystem | CampaignJob::Simulate => {
+            Err(AppError::Inconsistent(format!("a {} job without its file", spec.job.name())))
+        }
     }
 }
 
@@ -344,6 +420,8 @@ pub(crate) enum JobOutcome {
     Check(Box<CheckReport>),
     /// `delay-system`.
     DelaySystem(Box<DelaySystemOutcome>),
+    /// `simulate`: the Monte-Carlo run's row.
+    Simulate(Box<RunRow>),
 }
 
 /// Runs the job.
@@ -357,6 +435,10 @@ pub(crate) fn run(request: JobRequest) -> Result<JobOutcome, AppError> {
         },
         JobRequest::Check(r) => JobOutcome::Check(Box::new(check(&r)?)),
         JobRequest::DelaySystem(r) => JobOutcome::DelaySystem(Box::new(delay_system(&r)?)),
+        JobRequest::Simulate(r) => {
+            let (scenario, draw, index) = *r;
+            JobOutcome::Simulate(Box::new(run_draw(&scenario, draw, index)?))
+        }
     })
 }
 
@@ -448,7 +530,31 @@ pub(crate) fn outcome_cells(job: CampaignJob, outcome: Option<&JobOutcome>) -> V
             Some(JobOutcome::DelaySystem(o)) => Some(o.as_ref()),
             _ => None,
         }),
+        CampaignJob::Simulate => simulate_cells(match outcome {
+            Some(JobOutcome::Simulate(o)) => Some(o.as_ref()),
+            _ => None,
+        }),
     }
+}
+
+/// The `simulate` job's outcome columns: the run's verdict and errors (maxima over the
+/// vehicles), its peak thrust per axis, and what was drawn (the coefficient errors ε as JSON
+/// text, the current's constant part, its rotary part as JSON text, the channel's seed).
+fn simulate_cells(o: Option<&RunRow>) -> Vec<CampaignCell> {
+    vec![
+        text("verdict", o.map(|o| o.verdict.as_str().to_string())),
+        float("ultimate_position_error_m", o.and_then(|o| o.ultimate_position_error_m)),
+        float("peak_position_error_m", o.map(|o| o.peak_position_error_m)),
+        float("peak_velocity_error_m_s", o.map(|o| o.peak_velocity_error_m_s)),
+        float("peak_thrust_surge", o.map(|o| o.peak_thrust[0])),
+        float("peak_thrust_sway", o.map(|o| o.peak_thrust[1])),
+        float("peak_thrust_yaw", o.map(|o| o.peak_thrust[2])),
+        text("mismatch", o.map(|o| serde_json::to_string(&o.mismatch).unwrap_or_default())),
+        float("current_x", o.map(|o| o.current[0])),
+        float("current_y", o.map(|o| o.current[1])),
+        text("rotary_current", o.and_then(|o| o.rotary_current.as_ref()).map(|r| serde_json::to_string(r).unwrap_or_default())),
+        text("channel_seed", o.map(|o| o.seed.to_string())),
+    ]
 }
 
 /// The `delay-system` job's outcome columns: the exact analysis (margin, its kind, the

@@ -117,7 +117,7 @@ impl MonteCarloRequest {
 
     /// The uncertain coefficients and their bounds (bound > 0), in name order.
     pub fn uncertain(&self) -> Vec<(&str, f64)> {
-        self.scenario.uncertainty.iter().filter(|(_, &b)| b > 0.0).map(|(k, &b)| (k.as_str(), b)).collect()
+        uncertain(&self.scenario)
     }
 
     /// The number of corner runs: `2^k` when that is at most `runs / 2`, else 0.
@@ -140,52 +140,76 @@ impl MonteCarloRequest {
 
     /// Run `index`'s draw: a function of the seed and the index only.
     pub fn draw(&self, index: usize) -> Draw {
-        let stream = self.seed ^ (index as u64).wrapping_add(1).wrapping_mul(0xD1B5_4A32_D192_ED03);
-        let mut rng = SplitMix64::new(SplitMix64::new(stream).next_u64());
-        let seed = rng.next_u64();
-        let uncertain = self.uncertain();
-        let mut mismatch: BTreeMap<String, f64> = uncertain.iter().map(|&(k, b)| (k.to_string(), rng.uniform(-b, b))).collect();
-        let c_max = self.scenario.current_max;
-        let speed = rng.uniform(0.0, c_max);
-        let mut angle = rng.uniform(0.0, 2.0 * std::f64::consts::PI);
-        let (corners, directions) = (self.corners(), self.directions());
-        let kind = if index < corners {
-            for (bit, (k, b)) in uncertain.iter().enumerate() {
-                mismatch.insert(k.to_string(), if index >> bit & 1 == 1 { *b } else { -*b });
-            }
-            DrawKind::Corner
-        } else if index < corners + directions {
-            angle = (index - corners) as f64 * std::f64::consts::FRAC_PI_4;
-            DrawKind::Direction
-        } else {
-            DrawKind::Random
-        };
-        let speed = if kind == DrawKind::Direction { c_max } else { speed };
-        let rate_max = self.scenario.current_rate_max;
-        if rate_max > 0.0 && c_max > 0.0 {
-            // Drawn after every draw of a constant current, so that those stay as they were.
-            let (fraction, rate, phase) = (rng.uniform(0.0, 1.0), rng.uniform(0.0, rate_max), rng.uniform(0.0, std::f64::consts::TAU));
-            let (constant, rotary) = match kind {
-                DrawKind::Direction => (0.0, Some(turning(c_max, rate_max, angle))),
-                _ if fraction * speed > 0.0 && rate > 0.0 => ((1.0 - fraction) * speed, Some(turning(fraction * speed, rate, phase))),
-                _ => (speed, None),
-            };
-            return Draw { kind, mismatch, current: [constant * angle.cos(), constant * angle.sin()], rotary_current: rotary, seed };
-        }
-        Draw { kind, mismatch, current: [speed * angle.cos(), speed * angle.sin()], rotary_current: None, seed }
+        draw_in(&self.scenario, self.seed, index, self.corners(), self.directions())
     }
 
     /// The scenario of run `index` (its draw applied; trajectory sampled at the horizon only).
     pub fn scenario_of(&self, draw: &Draw) -> Result<Scenario, AppError> {
-        let mut s = self.scenario.clone();
-        s.plant = s.nominal.perturbed(&draw.mismatch)?;
-        s.mismatch = draw.mismatch.clone();
-        s.current = draw.current;
-        s.rotary_current = draw.rotary_current;
-        s.seed = draw.seed;
-        s.sample_dt = s.duration;
-        Ok(s)
+        scenario_with(&self.scenario, draw)
     }
+}
+
+/// Draw `index` of seed `seed` from `scenario`'s `uncertainty` and `current_max` with
+/// everything drawn ([`DrawKind::Random`]): run `index` of `simulate --monte-carlo N --seed
+/// seed` whenever that run is not a corner or direction run (`index ≥ corners + directions`),
+/// number for number, from the same stream.
+pub fn random_draw(scenario: &Scenario, seed: u64, index: usize) -> Draw {
+    draw_in(scenario, seed, index, 0, 0)
+}
+
+/// Draw `index` of seed `seed`: the first `corners` at the box's corners, the next
+/// `directions` at `current_max` in the 8 directions, the others random.
+fn draw_in(scenario: &Scenario, seed: u64, index: usize, corners: usize, directions: usize) -> Draw {
+    let stream = seed ^ (index as u64).wrapping_add(1).wrapping_mul(0xD1B5_4A32_D192_ED03);
+    let mut rng = SplitMix64::new(SplitMix64::new(stream).next_u64());
+    let seed = rng.next_u64();
+    let uncertain = uncertain(scenario);
+    let mut mismatch: BTreeMap<String, f64> = uncertain.iter().map(|&(k, b)| (k.to_string(), rng.uniform(-b, b))).collect();
+    let c_max = scenario.current_max;
+    let speed = rng.uniform(0.0, c_max);
+    let mut angle = rng.uniform(0.0, 2.0 * std::f64::consts::PI);
+    let kind = if index < corners {
+        for (bit, (k, b)) in uncertain.iter().enumerate() {
+            mismatch.insert(k.to_string(), if index >> bit & 1 == 1 { *b } else { -*b });
+        }
+        DrawKind::Corner
+    } else if index < corners + directions {
+        angle = (index - corners) as f64 * std::f64::consts::FRAC_PI_4;
+        DrawKind::Direction
+    } else {
+        DrawKind::Random
+    };
+    let speed = if kind == DrawKind::Direction { c_max } else { speed };
+    let rate_max = scenario.current_rate_max;
+    if rate_max > 0.0 && c_max > 0.0 {
+        // Drawn after every draw of a constant current, so that those stay as they were.
+        let (fraction, rate, phase) = (rng.uniform(0.0, 1.0), rng.uniform(0.0, rate_max), rng.uniform(0.0, std::f64::consts::TAU));
+        let (constant, rotary) = match kind {
+            DrawKind::Direction => (0.0, Some(turning(c_max, rate_max, angle))),
+            _ if fraction * speed > 0.0 && rate > 0.0 => ((1.0 - fraction) * speed, Some(turning(fraction * speed, rate, phase))),
+            _ => (speed, None),
+        };
+        return Draw { kind, mismatch, current: [constant * angle.cos(), constant * angle.sin()], rotary_current: rotary, seed };
+    }
+    Draw { kind, mismatch, current: [speed * angle.cos(), speed * angle.sin()], rotary_current: None, seed }
+}
+
+/// The scenario's uncertain coefficients and their bounds (bound > 0), in name order.
+fn uncertain(scenario: &Scenario) -> Vec<(&str, f64)> {
+    scenario.uncertainty.iter().filter(|(_, &b)| b > 0.0).map(|(k, &b)| (k.as_str(), b)).collect()
+}
+
+/// `scenario` with `draw` applied (plant, current, channel seed), its trajectory sampled at the
+/// horizon only: a Monte-Carlo run's scenario.
+pub fn scenario_with(scenario: &Scenario, draw: &Draw) -> Result<Scenario, AppError> {
+    let mut s = scenario.clone();
+    s.plant = s.nominal.perturbed(&draw.mismatch)?;
+    s.mismatch = draw.mismatch.clone();
+    s.current = draw.current;
+    s.rotary_current = draw.rotary_current;
+    s.seed = draw.seed;
+    s.sample_dt = s.duration;
+    Ok(s)
 }
 
 /// One run, compactly.
@@ -320,8 +344,13 @@ impl MonteCarloOutcome {
 }
 
 fn run_one(request: &MonteCarloRequest, index: usize) -> Result<RunRow, AppError> {
-    let draw = request.draw(index);
-    let scenario = request.scenario_of(&draw)?;
+    run_draw(&request.scenario, request.draw(index), index)
+}
+
+/// Runs `scenario` with `draw` applied ([`scenario_with`]) and returns its row: one
+/// Monte-Carlo run (`index` its index).
+pub fn run_draw(scenario: &Scenario, draw: Draw, index: usize) -> Result<RunRow, AppError> {
+    let scenario = scenario_with(scenario, &draw)?;
     let run = sim::simulate_with_progress(&scenario, &mut |_| {})?;
     let s = run.summary;
     let mut peak = [0.0f64; 3];

@@ -143,6 +143,30 @@ pub fn certify(outcome: &mut SimulationOutcome, scenario: &Scenario) -> Result<(
     Ok(())
 }
 
+/// `scenario` with its loop's Kp, Kv and constant delay τ replaced (a campaign's axes), the
+/// other gains kept; P' follows the gains when the scenario does not state it (as when it is
+/// read). A scenario with a delay profile keeps it: another τ is refused naming `tau`. Validated
+/// again: a τ the scenario refuses (below `dt`, or above 0 with law `theorem1`) names `tau`.
+pub fn with_loop(scenario: &Scenario, kp: f64, kv: f64, tau: f64) -> Result<Scenario, AppError> {
+    for (name, value) in [("kp", kp), ("kv", kv)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(AppError::invalid(name, format!("{value} must be finite and > 0")));
+        }
+    }
+    if scenario.delay.is_some() && tau != scenario.tau {
+        return Err(AppError::invalid("tau", format!("{tau}: the scenario has a delay profile (its tau is {})", scenario.tau)));
+    }
+    let mut s = scenario.clone();
+    s.gains.kp = kp;
+    s.gains.kv = kv;
+    if !s.p_prime_given {
+        s.p_prime = sim::PPrime::lyapunov_default(kp, kv);
+    }
+    s.tau = tau;
+    s.validate().map_err(|e| AppError::invalid(if tau != scenario.tau { "tau" } else { "fixed.scenario" }, e.to_string()))?;
+    Ok(s)
+}
+
 impl SimulationOutcome {
     /// Exit 0 of `simulate`: converged or bounded.
     pub fn succeeded(&self) -> bool {

@@ -43,6 +43,9 @@ pub enum CampaignJob {
     /// (`uuvlmi delay-system --system F --order N --tau T`).
     #[serde(rename = "delay-system")]
     DelaySystem,
+    /// A closed-loop simulation of a scenario, its plant drawn as a Monte-Carlo run draws it
+    /// (`uuvlmi simulate --scenario S --monte-carlo`), with Kp, Kv, τ overridden.
+    Simulate,
 }
 
 /// What a job's points are about: a graph (`fixed.graph` or `axes.graph`), or one file of
@@ -53,6 +56,8 @@ pub(crate) enum JobSubject {
     Graph,
     /// The delay system of `fixed.system`.
     System,
+    /// The scenario of `fixed.scenario` (and its graph).
+    Scenario,
 }
 
 /// How the axes make points.
@@ -67,7 +72,7 @@ pub enum Combine {
 }
 
 crate::report::named_kinds! {
-    CampaignJob { Margin => "margin", Performance => "performance", Design => "design", Check => "check", DelaySystem => "delay-system" }
+    CampaignJob { Margin => "margin", Performance => "performance", Design => "design", Check => "check", DelaySystem => "delay-system", Simulate => "simulate" }
     Combine { Product => "product", Zip => "zip" }
 }
 
@@ -95,6 +100,7 @@ const MARGIN_INPUTS: [NumberInput; 2] = [required("kp"), required("kv")];
 const PERFORMANCE_INPUTS: [NumberInput; 5] = [required("kp"), required("kv"), required("tau"), optional("effort_weight"), whole("order")];
 const CHECK_INPUTS: [NumberInput; 3] = [required("kp"), required("kv"), optional("tau")];
 const DELAY_SYSTEM_INPUTS: [NumberInput; 2] = [required("tau"), whole("order")];
+const SIMULATE_INPUTS: [NumberInput; 5] = [optional("kp"), optional("kv"), optional("tau"), whole("seed"), whole("draw")];
 const DESIGN_INPUTS: [NumberInput; 8] = [
     required("tau"),
     optional("effort_weight"),
@@ -116,6 +122,7 @@ impl CampaignJob {
             CampaignJob::Design => &DESIGN_INPUTS,
             CampaignJob::Check => &CHECK_INPUTS,
             CampaignJob::DelaySystem => &DELAY_SYSTEM_INPUTS,
+            CampaignJob::Simulate => &SIMULATE_INPUTS,
         }
     }
 
@@ -127,6 +134,7 @@ impl CampaignJob {
             CampaignJob::Design => &["criterion", "kp_range", "kv_range", "search", "objective", "methods"],
             CampaignJob::Check => &["criterion"],
             CampaignJob::DelaySystem => &["system"],
+            CampaignJob::Simulate => &["scenario"],
         }
     }
 
@@ -134,6 +142,7 @@ impl CampaignJob {
     pub(crate) fn subject(self) -> JobSubject {
         match self {
             CampaignJob::DelaySystem => JobSubject::System,
+            CampaignJob::Simulate => JobSubject::Scenario,
             _ => JobSubject::Graph,
         }
     }
@@ -283,6 +292,15 @@ pub struct FixedOptions {
     /// The `delay-system` job's system file (`{"a": …, "ad": …}`, as `--system`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub system: Option<PathBuf>,
+    /// The `simulate` job's scenario file (as `simulate --scenario`); its graph is the job's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<PathBuf>,
+    /// The `simulate` job's Monte-Carlo seed K (as `--seed`, default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<f64>,
+    /// The `simulate` job's draw i: run i of the Monte-Carlo stream of seed K (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draw: Option<f64>,
 }
 
 /// The `methods` lists a `margin` campaign accepts, in this order.
@@ -328,14 +346,20 @@ pub struct Axes {
     /// ρ2 values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rho2: Option<NumberAxis>,
+    /// Monte-Carlo seeds K (`simulate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<NumberAxis>,
+    /// Monte-Carlo draws i (`simulate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draw: Option<NumberAxis>,
 }
 
 /// Every other option of any job, in the order of [`FixedOptions`].
-const OPTION_NAMES: [&str; 7] = ["methods", "criterion", "kp_range", "kv_range", "search", "objective", "system"];
+const OPTION_NAMES: [&str; 8] = ["methods", "criterion", "kp_range", "kv_range", "search", "objective", "system", "scenario"];
 
 /// Every numeric input name of any job, in the order of [`FixedOptions`] and [`Axes`].
-const NUMBER_NAMES: [&str; 11] =
-    ["kp", "kv", "tau", "effort_weight", "order", "delay_factor", "grid", "starts", "phi_sq_max", "rho1_safety", "rho2"];
+const NUMBER_NAMES: [&str; 13] =
+    ["kp", "kv", "tau", "effort_weight", "order", "delay_factor", "grid", "starts", "phi_sq_max", "rho1_safety", "rho2", "seed", "draw"];
 
 impl FixedOptions {
     /// The fixed value of the numeric input `name`.
@@ -352,6 +376,8 @@ impl FixedOptions {
             "phi_sq_max" => self.phi_sq_max,
             "rho1_safety" => self.rho1_safety,
             "rho2" => self.rho2,
+            "seed" => self.seed,
+            "draw" => self.draw,
             _ => None,
         }
     }
@@ -366,6 +392,7 @@ impl FixedOptions {
             "search" => self.search.is_some(),
             "objective" => self.objective.is_some(),
             "system" => self.system.is_some(),
+            "scenario" => self.scenario.is_some(),
             _ => false,
         }
     }
@@ -386,6 +413,8 @@ impl Axes {
             "phi_sq_max" => self.phi_sq_max.as_ref(),
             "rho1_safety" => self.rho1_safety.as_ref(),
             "rho2" => self.rho2.as_ref(),
+            "seed" => self.seed.as_ref(),
+            "draw" => self.draw.as_ref(),
             _ => None,
         }
     }
@@ -660,6 +689,9 @@ impl CampaignSpec {
                 "fixed.system",
                 "missing: the delay system's file ({\"a\": [[...]], \"ad\": [[...]]}, as delay-system --system)",
             )),
+            JobSubject::Scenario if self.fixed.scenario.is_none() => {
+                Err(invalid("fixed.scenario", "missing: the scenario file (as simulate --scenario); its graph is the job's"))
+            }
             _ => Ok(()),
         }
     }

@@ -383,3 +383,74 @@ fn the_delay_system_jobs_fields_are_refused_up_front_naming_them() {
     let tau = refused_field(&format!(r#"{{"job": "delay-system", "fixed": {{{system}}}, "axes": {{"tau": [1, -1]}}}}"#));
     assert!(tau.starts_with("point 1 (") && tau.ends_with("): tau"), "{tau}");
 }
+
+/// A simulate campaign: near-formation BlueROV2s (damping known to 10 %), draws 0..5 of seed 7
+/// at the scenario's Kp and at a larger one.
+const SIMULATE: &str = r#"{
+  "job": "simulate",
+  "fixed": { "scenario": "scenarios/real-vehicle/near-formation.json", "seed": 7 },
+  "axes": { "kp": [1.0, 1.5], "draw": { "from": 0, "to": 5, "steps": 6 } }
+}"#;
+
+#[test]
+fn simulate_rows_are_the_monte_carlo_runs_of_the_same_stream_and_do_not_depend_on_the_threads() {
+    use uuvlmi::app::monte_carlo::{monte_carlo, MonteCarloRequest};
+    let (one, two) = (super::fresh_dir("jobs-simulate-1"), super::fresh_dir("jobs-simulate-2"));
+    campaign(&request(SIMULATE, one.clone(), 1).unwrap(), &quiet).unwrap();
+    campaign(&request(SIMULATE, two.clone(), 2).unwrap(), &quiet).unwrap();
+    let (mut a, mut b) = (read_rows(&one), read_rows(&two));
+    for r in a.iter_mut().chain(b.iter_mut()) {
+        assert!(matches!(r.remove("seconds"), Some(Field::Double(s)) if s >= 0.0));
+    }
+    assert_eq!(a, b, "the same rows on 1 and 2 threads");
+    assert_eq!(a.len(), 12);
+    // The second route: `simulate --monte-carlo 6 --seed 7` (4 uncertain coefficients: 16
+    // corners > 6 / 2, and no current, so every run is drawn at random, as the campaign's are).
+    let path = examples().join("scenarios/real-vehicle/near-formation.json");
+    let mc = monte_carlo(&MonteCarloRequest::from_path(&path, 6, 7).unwrap().with_envelope(false), &|_| {}).unwrap();
+    assert_eq!((mc.corner_runs, mc.direction_runs), (0, 0));
+    let nominal: Vec<_> = a.iter().filter(|r| number(r, "kp") == Some(1.0)).collect();
+    assert_eq!(nominal.len(), 6);
+    for (row, run) in nominal.iter().zip(&mc.rows) {
+        assert_eq!(text(row, "graph"), "scenarios/real-vehicle/near-formation.json");
+        assert_eq!((number(row, "kv"), number(row, "tau")), (Some(2.0), Some(0.3)), "the scenario's own");
+        assert_eq!((long(row, "seed"), long(row, "draw")), (Some(7), Some(run.index as i64)));
+        assert_eq!(text(row, "status"), "ok");
+        assert_eq!(text(row, "verdict"), run.verdict.as_str());
+        assert_eq!(number(row, "ultimate_position_error_m"), run.ultimate_position_error_m);
+        assert_eq!(number(row, "peak_position_error_m"), Some(run.peak_position_error_m));
+        assert_eq!(number(row, "peak_thrust_sway"), Some(run.peak_thrust[1]));
+        let mismatch: std::collections::BTreeMap<String, f64> = serde_json::from_str(&text(row, "mismatch")).unwrap();
+        assert_eq!(mismatch, run.mismatch);
+        assert_eq!(text(row, "channel_seed"), run.seed.to_string());
+    }
+    // Kp = 1.5 draws the same plants (the draw does not depend on the gains) and changes the run.
+    for (fast, slow) in a.iter().filter(|r| number(r, "kp") == Some(1.5)).zip(&nominal) {
+        assert_eq!(text(fast, "mismatch"), text(slow, "mismatch"));
+        assert_ne!(number(fast, "peak_thrust_surge"), number(slow, "peak_thrust_surge"));
+        assert_ne!(text(fast, "verdict"), "diverged");
+    }
+}
+
+#[test]
+fn the_simulate_jobs_fields_are_refused_up_front_naming_them() {
+    let scenario = r#""scenario": "scenarios/real-vehicle/near-formation.json""#;
+    assert_eq!(refused_field(r#"{"job": "simulate", "fixed": {"kp": 1}}"#), "fixed.scenario");
+    assert_eq!(refused_field(r#"{"job": "simulate", "fixed": {"scenario": "nope.json"}}"#), "fixed.scenario");
+    assert_eq!(
+        refused_field(&format!(
+            r#"{{"job": "simulate", "fixed": {{{scenario}}}, "axes": {{"graph": {{"files": ["graphs/path-end.json"]}}}}}}"#
+        )),
+        "axes.graph"
+    );
+    assert_eq!(refused_field(&format!(r#"{{"job": "simulate", "fixed": {{{scenario}, "order": 1}}}}"#)), "fixed.order");
+    let kv = refused_field(&format!(r#"{{"job": "simulate", "fixed": {{{scenario}}}, "axes": {{"kv": [2, 0]}}}}"#));
+    assert!(kv.starts_with("point 1 (scenario = scenarios/") && kv.ends_with("): kv"), "{kv}");
+    // Below the scenario's dt = 0.01 s: the scenario's own rule, naming tau.
+    let tau = refused_field(&format!(r#"{{"job": "simulate", "fixed": {{{scenario}}}, "axes": {{"tau": [0.3, 0.001]}}}}"#));
+    assert!(tau.starts_with("point 1 (") && tau.ends_with("): tau"), "{tau}");
+    let draw = refused_field(&format!(r#"{{"job": "simulate", "fixed": {{{scenario}}}, "axes": {{"draw": [0, 1.5]}}}}"#));
+    assert!(draw.ends_with("): draw"), "{draw}");
+    let twice = refused_field(&format!(r#"{{"job": "simulate", "fixed": {{{scenario}}}, "axes": {{"seed": [3, 3]}}}}"#));
+    assert!(twice.ends_with("): axes"), "{twice}");
+}

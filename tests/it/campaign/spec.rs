@@ -45,7 +45,7 @@ fn unknown_keys_and_wrong_types_name_the_field() {
         "four",
     );
     json_field(r#"{"job": "margin", "axes": {"graph": {"random": 3}}}"#, "axes.graph", "random");
-    json_field(r#"{"job": "simulate"}"#, "job", "simulate");
+    json_field(r#"{"job": "falsify"}"#, "job", "falsify");
     json_field(r#"{"job": "margin", "combine": "cross"}"#, "combine", "cross");
 }
 
