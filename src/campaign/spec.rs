@@ -435,6 +435,13 @@ pub struct CampaignSpec {
     /// `product` (default) or `zip`.
     #[serde(default)]
     pub combine: Combine,
+    /// Run only this many points, drawn uniformly without replacement from those the axes make
+    /// (`combine`'s), in their order: `1 ≤ sample ≤` that count and [`MAX_CAMPAIGN_JOBS`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample: Option<usize>,
+    /// The seed of `sample`'s draw (default 0): the same spec draws the same points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_seed: Option<u64>,
     /// Where relative graph paths start: the spec file's folder (not part of the description).
     #[serde(skip)]
     pub base: PathBuf,
@@ -734,9 +741,29 @@ impl CampaignSpec {
         }
     }
 
-    /// The number of jobs the spec describes, checked against [`MAX_CAMPAIGN_JOBS`] (no graph
-    /// file is read).
+    /// The number of jobs the spec describes (its `sample`, or every point the axes make),
+    /// checked against [`MAX_CAMPAIGN_JOBS`] (no graph file is read).
     pub fn job_count(&self) -> Result<usize, CampaignError> {
+        self.counts().map(|(_, jobs)| jobs)
+    }
+
+    /// The points the axes make and the jobs run: `sample` of them, or all.
+    fn counts(&self) -> Result<(usize, usize), CampaignError> {
+        let points = self.point_count()?;
+        match (self.sample, self.sample_seed) {
+            (None, Some(_)) => Err(invalid("sample_seed", "needs `sample` (the number of points to draw)")),
+            (None, None) if points > MAX_CAMPAIGN_JOBS => Err(CampaignError::TooManyJobs { jobs: points, limit: MAX_CAMPAIGN_JOBS }),
+            (None, None) => Ok((points, points)),
+            (Some(0), _) => Err(invalid("sample", "0: must be at least 1")),
+            (Some(n), _) if points == usize::MAX => Err(invalid("sample", format!("{n}: the axes make more points than can be counted"))),
+            (Some(n), _) if n > points => Err(invalid("sample", format!("{n}: the axes make only {points} points"))),
+            (Some(n), _) if n > MAX_CAMPAIGN_JOBS => Err(CampaignError::TooManyJobs { jobs: n, limit: MAX_CAMPAIGN_JOBS }),
+            (Some(n), _) => Ok((points, n)),
+        }
+    }
+
+    /// The number of points the axes make (`combine`'s; saturated at `usize::MAX`).
+    fn point_count(&self) -> Result<usize, CampaignError> {
         self.check_job()?;
         let inputs = inputs(self)?;
         let mut lengths: Vec<(&str, usize)> = Vec::new();
@@ -764,16 +791,17 @@ impl CampaignSpec {
                 first
             }
         };
-        if jobs > MAX_CAMPAIGN_JOBS {
-            return Err(CampaignError::TooManyJobs { jobs, limit: MAX_CAMPAIGN_JOBS });
-        }
         Ok(jobs)
     }
 
     /// The campaign's graphs and points, after [`CampaignSpec::job_count`]'s checks; the points'
     /// values are not validated here (the job's request does that).
     pub fn plan(&self) -> Result<CampaignPlan, CampaignError> {
-        let jobs = self.job_count()?;
+        let (count, jobs) = self.counts()?;
+        let positions = match self.sample {
+            Some(_) => sample_positions(count, jobs, self.sample_seed.unwrap_or(0)),
+            None => (0..jobs).collect(),
+        };
         let graphs = self.graphs()?;
         let inputs = inputs(self)?;
         // Axis lengths in order (graph, then the job's inputs); fixed inputs have none.
@@ -784,14 +812,16 @@ impl CampaignSpec {
                 Input::Fixed(_) => None,
             });
         }
-        let points = (0..jobs)
-            .map(|index| {
+        let points = positions
+            .into_iter()
+            .enumerate()
+            .map(|(index, position)| {
                 let mut idx = vec![0usize; lengths.len()];
                 match self.combine {
-                    Combine::Zip => idx.iter_mut().for_each(|i| *i = index),
+                    Combine::Zip => idx.iter_mut().for_each(|i| *i = position),
                     Combine::Product => {
                         // Mixed radix, the last axis fastest.
-                        let mut rest = index;
+                        let mut rest = position;
                         for (slot, l) in idx.iter_mut().zip(&lengths).rev() {
                             if let Some(l) = l {
                                 *slot = rest % l;
@@ -819,6 +849,30 @@ impl CampaignSpec {
             .collect();
         Ok(CampaignPlan { graphs, points })
     }
+}
+
+/// `n` of the positions `0..count`, uniformly without replacement (Floyd's algorithm on a
+/// SplitMix64 stream of `seed`, each integer drawn by rejection so it is exactly uniform), in
+/// increasing order.
+fn sample_positions(count: usize, n: usize, seed: u64) -> Vec<usize> {
+    let mut rng = crate::sim::rng::SplitMix64::new(seed);
+    let mut below = |m: u64| {
+        let zone = u64::MAX - u64::MAX % m;
+        loop {
+            let x = rng.next_u64();
+            if x < zone {
+                return x % m;
+            }
+        }
+    };
+    let mut chosen = std::collections::BTreeSet::new();
+    for j in (count - n)..count {
+        let t = below(j as u64 + 1) as usize;
+        if !chosen.insert(t) {
+            chosen.insert(j);
+        }
+    }
+    chosen.into_iter().collect()
 }
 
 /// The graphs of a topology axis: for each count of informed vehicles in turn, every connected

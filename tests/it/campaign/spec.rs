@@ -146,3 +146,60 @@ fn the_job_count_is_the_product_or_the_zip_and_is_bounded_before_any_file_is_rea
         other => panic!("expected the bound, got {other}"),
     }
 }
+
+/// The points of `text` as (graph label, inputs) tuples.
+fn point_set(text: &str) -> Vec<(String, Vec<(&'static str, f64)>)> {
+    let plan = spec(text).unwrap().plan().unwrap();
+    plan.points.iter().map(|p| (plan.graphs[p.graph].label.clone(), p.inputs.clone())).collect()
+}
+
+#[test]
+fn a_sample_draws_distinct_points_of_the_product_uniformly_and_deterministically() {
+    let axes =
+        r#""axes": {"graph": {"topologies": {"vehicles": 4, "informed": 1}}, "kp": [1, 2, 3], "kv": {"from": 1, "to": 4, "steps": 7}}"#;
+    let full = point_set(&format!(r#"{{"job": "margin", {axes}}}"#));
+    assert_eq!(full.len(), 11 * 3 * 7);
+    let sampled = |n: usize, seed: u64| point_set(&format!(r#"{{"job": "margin", {axes}, "sample": {n}, "sample_seed": {seed}}}"#));
+    let a = sampled(50, 3);
+    assert_eq!(a.len(), 50);
+    assert_eq!(a, sampled(50, 3), "the same spec draws the same points");
+    assert_ne!(a, sampled(50, 4));
+    // Distinct points of the product, in its order.
+    let at: Vec<usize> = a.iter().map(|p| full.iter().position(|q| q == p).expect("a point of the product")).collect();
+    assert!(at.windows(2).all(|w| w[0] < w[1]), "{at:?}");
+    // The whole product: every point, in order; the default seed is 0.
+    assert_eq!(sampled(full.len(), 0), full);
+    assert_eq!(point_set(&format!(r#"{{"job": "margin", {axes}, "sample": 50}}"#)), sampled(50, 0));
+    let plan = spec(&format!(r#"{{"job": "margin", {axes}, "sample": 50}}"#)).unwrap().plan().unwrap();
+    assert!(plan.points.iter().enumerate().all(|(i, p)| p.index == i));
+    // Uniform: over 3000 seeds, each of 6 zipped points is among 3 drawn about half the time
+    // (1500 expected, a standard deviation of 27).
+    let zip =
+        r#""fixed": {"graph": "graphs/path-end.json"}, "axes": {"kp": [1, 2, 3, 4, 5, 6], "kv": [1, 2, 3, 4, 5, 6]}, "combine": "zip""#;
+    let mut hits = [0usize; 6];
+    for seed in 0..3000 {
+        let plan = spec(&format!(r#"{{"job": "margin", {zip}, "sample": 3, "sample_seed": {seed}}}"#)).unwrap().plan().unwrap();
+        for p in &plan.points {
+            hits[p.value("kp").unwrap() as usize - 1] += 1;
+        }
+    }
+    assert!(hits.iter().all(|&h| (1350..=1650).contains(&h)), "{hits:?}");
+}
+
+#[test]
+fn a_sample_is_refused_naming_it_when_out_of_range() {
+    let axes = r#""fixed": {"graph": "graphs/path-end.json"}, "axes": {"kp": [1, 2, 3], "kv": [1, 2]}"#;
+    let field = |extra: &str| invalid_field(request(&format!(r#"{{"job": "margin", {axes}, {extra}}}"#)).unwrap_err());
+    assert_eq!(field(r#""sample": 0"#), "sample");
+    assert_eq!(field(r#""sample": 7"#), "sample");
+    assert_eq!(field(r#""sample_seed": 1"#), "sample_seed");
+    assert_eq!(spec(&format!(r#"{{"job": "margin", {axes}, "sample": 6}}"#)).unwrap().job_count().unwrap(), 6);
+    // A product above the bound may be sampled below it; a sample above the bound is refused.
+    let steps = (MAX_CAMPAIGN_JOBS as f64).sqrt() as usize + 1;
+    let huge = format!(
+        r#""fixed": {{"graph": "graphs/path-end.json"}}, "axes": {{"kp": {{"from": 1, "to": 2, "steps": {steps}}}, "kv": {{"from": 1, "to": 2, "steps": {steps}}}}}"#
+    );
+    assert_eq!(spec(&format!(r#"{{"job": "margin", {huge}, "sample": 10}}"#)).unwrap().job_count().unwrap(), 10);
+    let over = spec(&format!(r#"{{"job": "margin", {huge}, "sample": {}}}"#, MAX_CAMPAIGN_JOBS + 1)).unwrap().job_count().unwrap_err();
+    assert!(matches!(over, CampaignError::TooManyJobs { jobs, .. } if jobs == MAX_CAMPAIGN_JOBS + 1), "{over}");
+}
