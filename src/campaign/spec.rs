@@ -37,6 +37,27 @@ pub enum CampaignJob {
     /// Gains designed for the graph and τ (`uuvlmi design`), with the designed gains' exact
     /// delay margin and, for the `l2` and `decay` objectives, their performance at τ.
     Design,
+    /// Given gains certified at τ by one criterion (`uuvlmi check --criterion C`).
+    Check,
+    /// A generic delay system's exact analysis and Bessel–Legendre verdicts at τ
+    /// (`uuvlmi delay-system --system F --order N --tau T`).
+    #[serde(rename = "delay-system")]
+    DelaySystem,
+    /// A closed-loop simulation of a scenario, its plant drawn as a Monte-Carlo run draws it
+    /// (`uuvlmi simulate --scenario S --monte-carlo`), with Kp, Kv, τ overridden.
+    Simulate,
+}
+
+/// What a job's points are about: a graph (`fixed.graph` or `axes.graph`), or one file of
+/// another kind fixed for the whole campaign.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum JobSubject {
+    /// A graph per point.
+    Graph,
+    /// The delay system of `fixed.system`.
+    System,
+    /// The scenario of `fixed.scenario` (and its graph).
+    Scenario,
 }
 
 /// How the axes make points.
@@ -51,7 +72,7 @@ pub enum Combine {
 }
 
 crate::report::named_kinds! {
-    CampaignJob { Margin => "margin", Performance => "performance", Design => "design" }
+    CampaignJob { Margin => "margin", Performance => "performance", Design => "design", Check => "check", DelaySystem => "delay-system", Simulate => "simulate" }
     Combine { Product => "product", Zip => "zip" }
 }
 
@@ -77,6 +98,9 @@ const fn whole(name: &'static str) -> NumberInput {
 
 const MARGIN_INPUTS: [NumberInput; 2] = [required("kp"), required("kv")];
 const PERFORMANCE_INPUTS: [NumberInput; 5] = [required("kp"), required("kv"), required("tau"), optional("effort_weight"), whole("order")];
+const CHECK_INPUTS: [NumberInput; 3] = [required("kp"), required("kv"), optional("tau")];
+const DELAY_SYSTEM_INPUTS: [NumberInput; 2] = [required("tau"), whole("order")];
+const SIMULATE_INPUTS: [NumberInput; 5] = [optional("kp"), optional("kv"), optional("tau"), whole("seed"), whole("draw")];
 const DESIGN_INPUTS: [NumberInput; 8] = [
     required("tau"),
     optional("effort_weight"),
@@ -96,6 +120,9 @@ impl CampaignJob {
             CampaignJob::Margin => &MARGIN_INPUTS,
             CampaignJob::Performance => &PERFORMANCE_INPUTS,
             CampaignJob::Design => &DESIGN_INPUTS,
+            CampaignJob::Check => &CHECK_INPUTS,
+            CampaignJob::DelaySystem => &DELAY_SYSTEM_INPUTS,
+            CampaignJob::Simulate => &SIMULATE_INPUTS,
         }
     }
 
@@ -105,6 +132,18 @@ impl CampaignJob {
             CampaignJob::Margin => &["methods"],
             CampaignJob::Performance => &[],
             CampaignJob::Design => &["criterion", "kp_range", "kv_range", "search", "objective", "methods"],
+            CampaignJob::Check => &["criterion"],
+            CampaignJob::DelaySystem => &["system"],
+            CampaignJob::Simulate => &["scenario"],
+        }
+    }
+
+    /// What the job's points are about.
+    pub(crate) fn subject(self) -> JobSubject {
+        match self {
+            CampaignJob::DelaySystem => JobSubject::System,
+            CampaignJob::Simulate => JobSubject::Scenario,
+            _ => JobSubject::Graph,
         }
     }
 
@@ -189,7 +228,7 @@ pub struct TopologyAxis {
 /// here or in [`Axes`]; which ones a job takes is its request's: `margin` takes `kp`, `kv`
 /// and `methods`; `performance` takes `kp`, `kv`, `tau`, `effort_weight`, `order`; `design`
 /// takes `tau` and the fields of [`crate::app::design::DesignOptions`] but `validate` and
-/// `export_sdpa`.
+/// `export_sdpa`; `check` takes `kp`, `kv`, `tau` and `criterion`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedOptions {
@@ -233,7 +272,9 @@ pub struct FixedOptions {
     /// the bounds reported for the designed gains (they must list `exact`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub methods: Option<Vec<String>>,
-    /// The design's criterion (`bessel-legendre:2`, …).
+    /// The criterion: the design's (`bessel-legendre:2`, …), or the one a `check` campaign
+    /// certifies with (required there: `theorem1`, `theorem2`, `bessel-legendre[:N]`,
+    /// `zero-exclusion`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub criterion: Option<String>,
     /// The design's Kp search range `[lo, hi]`.
@@ -248,6 +289,18 @@ pub struct FixedOptions {
     /// The design's objective (`l2`, `decay`, `delay`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub objective: Option<String>,
+    /// The `delay-system` job's system file (`{"a": …, "ad": …}`, as `--system`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<PathBuf>,
+    /// The `simulate` job's scenario file (as `simulate --scenario`); its graph is the job's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<PathBuf>,
+    /// The `simulate` job's Monte-Carlo seed K (as `--seed`, default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<f64>,
+    /// The `simulate` job's draw i: run i of the Monte-Carlo stream of seed K (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draw: Option<f64>,
 }
 
 /// The `methods` lists a `margin` campaign accepts, in this order.
@@ -293,11 +346,20 @@ pub struct Axes {
     /// ρ2 values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rho2: Option<NumberAxis>,
+    /// Monte-Carlo seeds K (`simulate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<NumberAxis>,
+    /// Monte-Carlo draws i (`simulate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub draw: Option<NumberAxis>,
 }
 
+/// Every other option of any job, in the order of [`FixedOptions`].
+const OPTION_NAMES: [&str; 8] = ["methods", "criterion", "kp_range", "kv_range", "search", "objective", "system", "scenario"];
+
 /// Every numeric input name of any job, in the order of [`FixedOptions`] and [`Axes`].
-const NUMBER_NAMES: [&str; 11] =
-    ["kp", "kv", "tau", "effort_weight", "order", "delay_factor", "grid", "starts", "phi_sq_max", "rho1_safety", "rho2"];
+const NUMBER_NAMES: [&str; 13] =
+    ["kp", "kv", "tau", "effort_weight", "order", "delay_factor", "grid", "starts", "phi_sq_max", "rho1_safety", "rho2", "seed", "draw"];
 
 impl FixedOptions {
     /// The fixed value of the numeric input `name`.
@@ -314,6 +376,8 @@ impl FixedOptions {
             "phi_sq_max" => self.phi_sq_max,
             "rho1_safety" => self.rho1_safety,
             "rho2" => self.rho2,
+            "seed" => self.seed,
+            "draw" => self.draw,
             _ => None,
         }
     }
@@ -327,6 +391,8 @@ impl FixedOptions {
             "kv_range" => self.kv_range.is_some(),
             "search" => self.search.is_some(),
             "objective" => self.objective.is_some(),
+            "system" => self.system.is_some(),
+            "scenario" => self.scenario.is_some(),
             _ => false,
         }
     }
@@ -347,6 +413,8 @@ impl Axes {
             "phi_sq_max" => self.phi_sq_max.as_ref(),
             "rho1_safety" => self.rho1_safety.as_ref(),
             "rho2" => self.rho2.as_ref(),
+            "seed" => self.seed.as_ref(),
+            "draw" => self.draw.as_ref(),
             _ => None,
         }
     }
@@ -367,6 +435,13 @@ pub struct CampaignSpec {
     /// `product` (default) or `zip`.
     #[serde(default)]
     pub combine: Combine,
+    /// Run only this many points, drawn uniformly without replacement from those the axes make
+    /// (`combine`'s), in their order: `1 ≤ sample ≤` that count and [`MAX_CAMPAIGN_JOBS`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample: Option<usize>,
+    /// The seed of `sample`'s draw (default 0): the same spec draws the same points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_seed: Option<u64>,
     /// Where relative graph paths start: the spec file's folder (not part of the description).
     #[serde(skip)]
     pub base: PathBuf,
@@ -491,7 +566,7 @@ fn inputs(spec: &CampaignSpec) -> Result<Vec<(&'static str, Input<'_>)>, Campaig
             return Err(not_taken("axes", name));
         }
     }
-    for name in ["methods", "criterion", "kp_range", "kv_range", "search", "objective"] {
+    for name in OPTION_NAMES {
         if spec.fixed.has_option(name) && !job.options().contains(&name) {
             return Err(not_taken("fixed", name));
         }
@@ -576,6 +651,9 @@ impl CampaignSpec {
             let graph = Graph::from_path(self.base.join(path)).map_err(|source| CampaignError::Graph { field, source })?;
             Ok(CampaignGraph { label, graph })
         };
+        if self.job.subject() != JobSubject::Graph {
+            return self.no_graph().map(|()| Vec::new());
+        }
         match (&self.fixed.graph, &self.axes.graph) {
             (Some(_), Some(_)) => Err(invalid("fixed.graph", "also an axis (axes.graph): give one of the two")),
             (None, None) => Err(invalid("graph", "missing: give fixed.graph or axes.graph")),
@@ -603,8 +681,33 @@ impl CampaignSpec {
         }
     }
 
+    /// A job whose points are not about a graph takes none: `fixed.graph` and `axes.graph` are
+    /// refused naming them, and the job's own file is required.
+    fn no_graph(&self) -> Result<(), CampaignError> {
+        let why = format!("not an input of the {} job (it takes: {})", self.job.name(), self.job.fields_in_words());
+        if self.fixed.graph.is_some() {
+            return Err(invalid("fixed.graph", why));
+        }
+        if self.axes.graph.is_some() {
+            return Err(invalid("axes.graph", why));
+        }
+        match self.job.subject() {
+            JobSubject::System if self.fixed.system.is_none() => Err(invalid(
+                "fixed.system",
+                "missing: the delay system's file ({\"a\": [[...]], \"ad\": [[...]]}, as delay-system --system)",
+            )),
+            JobSubject::Scenario if self.fixed.scenario.is_none() => {
+                Err(invalid("fixed.scenario", "missing: the scenario file (as simulate --scenario); its graph is the job's"))
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// The number of graphs of the axis, without reading a graph file.
     fn graph_count(&self) -> Result<usize, CampaignError> {
+        if self.job.subject() != JobSubject::Graph {
+            return self.no_graph().map(|()| 1);
+        }
         match (&self.fixed.graph, &self.axes.graph) {
             (None, Some(GraphAxis::Topologies(t))) => topology_graphs(t).map(|g| g.len()),
             (None, Some(GraphAxis::RandomGeometric(r))) => random_geometric_graphs(r).map(|g| g.len()),
@@ -630,13 +733,37 @@ impl CampaignSpec {
                 "fixed.methods",
                 format!("{m:?}: a design campaign's methods must list \"exact\" (the row's exact delay margin of the designed gains)"),
             )),
+            (CampaignJob::Check, _) if self.fixed.criterion.is_none() => Err(invalid(
+                "fixed.criterion",
+                "missing: a check campaign certifies with one criterion (theorem1, theorem2, bessel-legendre[:N], zero-exclusion)",
+            )),
             _ => Ok(()),
         }
     }
 
-    /// The number of jobs the spec describes, checked against [`MAX_CAMPAIGN_JOBS`] (no graph
-    /// file is read).
+    /// The number of jobs the spec describes (its `sample`, or every point the axes make),
+    /// checked against [`MAX_CAMPAIGN_JOBS`] (no graph file is read).
     pub fn job_count(&self) -> Result<usize, CampaignError> {
+        self.counts().map(|(_, jobs)| jobs)
+    }
+
+    /// The points the axes make and the jobs run: `sample` of them, or all.
+    fn counts(&self) -> Result<(usize, usize), CampaignError> {
+        let points = self.point_count()?;
+        match (self.sample, self.sample_seed) {
+            (None, Some(_)) => Err(invalid("sample_seed", "needs `sample` (the number of points to draw)")),
+            (None, None) if points > MAX_CAMPAIGN_JOBS => Err(CampaignError::TooManyJobs { jobs: points, limit: MAX_CAMPAIGN_JOBS }),
+            (None, None) => Ok((points, points)),
+            (Some(0), _) => Err(invalid("sample", "0: must be at least 1")),
+            (Some(n), _) if points == usize::MAX => Err(invalid("sample", format!("{n}: the axes make more points than can be counted"))),
+            (Some(n), _) if n > points => Err(invalid("sample", format!("{n}: the axes make only {points} points"))),
+            (Some(n), _) if n > MAX_CAMPAIGN_JOBS => Err(CampaignError::TooManyJobs { jobs: n, limit: MAX_CAMPAIGN_JOBS }),
+            (Some(n), _) => Ok((points, n)),
+        }
+    }
+
+    /// The number of points the axes make (`combine`'s; saturated at `usize::MAX`).
+    fn point_count(&self) -> Result<usize, CampaignError> {
         self.check_job()?;
         let inputs = inputs(self)?;
         let mut lengths: Vec<(&str, usize)> = Vec::new();
@@ -664,16 +791,17 @@ impl CampaignSpec {
                 first
             }
         };
-        if jobs > MAX_CAMPAIGN_JOBS {
-            return Err(CampaignError::TooManyJobs { jobs, limit: MAX_CAMPAIGN_JOBS });
-        }
         Ok(jobs)
     }
 
     /// The campaign's graphs and points, after [`CampaignSpec::job_count`]'s checks; the points'
     /// values are not validated here (the job's request does that).
     pub fn plan(&self) -> Result<CampaignPlan, CampaignError> {
-        let jobs = self.job_count()?;
+        let (count, jobs) = self.counts()?;
+        let positions = match self.sample {
+            Some(_) => sample_positions(count, jobs, self.sample_seed.unwrap_or(0)),
+            None => (0..jobs).collect(),
+        };
         let graphs = self.graphs()?;
         let inputs = inputs(self)?;
         // Axis lengths in order (graph, then the job's inputs); fixed inputs have none.
@@ -684,14 +812,16 @@ impl CampaignSpec {
                 Input::Fixed(_) => None,
             });
         }
-        let points = (0..jobs)
-            .map(|index| {
+        let points = positions
+            .into_iter()
+            .enumerate()
+            .map(|(index, position)| {
                 let mut idx = vec![0usize; lengths.len()];
                 match self.combine {
-                    Combine::Zip => idx.iter_mut().for_each(|i| *i = index),
+                    Combine::Zip => idx.iter_mut().for_each(|i| *i = position),
                     Combine::Product => {
                         // Mixed radix, the last axis fastest.
-                        let mut rest = index;
+                        let mut rest = position;
                         for (slot, l) in idx.iter_mut().zip(&lengths).rev() {
                             if let Some(l) = l {
                                 *slot = rest % l;
@@ -719,6 +849,30 @@ impl CampaignSpec {
             .collect();
         Ok(CampaignPlan { graphs, points })
     }
+}
+
+/// `n` of the positions `0..count`, uniformly without replacement (Floyd's algorithm on a
+/// SplitMix64 stream of `seed`, each integer drawn by rejection so it is exactly uniform), in
+/// increasing order.
+fn sample_positions(count: usize, n: usize, seed: u64) -> Vec<usize> {
+    let mut rng = crate::sim::rng::SplitMix64::new(seed);
+    let mut below = |m: u64| {
+        let zone = u64::MAX - u64::MAX % m;
+        loop {
+            let x = rng.next_u64();
+            if x < zone {
+                return x % m;
+            }
+        }
+    };
+    let mut chosen = std::collections::BTreeSet::new();
+    for j in (count - n)..count {
+        let t = below(j as u64 + 1) as usize;
+        if !chosen.insert(t) {
+            chosen.insert(j);
+        }
+    }
+    chosen.into_iter().collect()
 }
 
 /// The graphs of a topology axis: for each count of informed vehicles in turn, every connected
