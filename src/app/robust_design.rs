@@ -222,10 +222,11 @@ pub fn design_robust(request: &RobustDesignRequest, progress: &(dyn Fn(Progress)
     gains.note = Some(format!("uuvlmi design --objective robust at tau = {} s ({})", request.tau, request.scenario.1));
     let validation = match request.validation_runs {
         Some(runs) if certified => {
-            let mut scenario = request.scenario.0.clone();
+            // The designed loop as the certificate saw it: its Kp, Kv and τ, and the update law's
+            // P′ recomputed for them unless the scenario states one (`with_loop`).
+            let mut scenario = crate::app::simulate::with_loop(&request.scenario.0, gains.kp, gains.kv, request.tau)?;
             scenario.graph = request.graph.clone();
             scenario.gains = gains.clone();
-            scenario.tau = request.tau;
             let mc = MonteCarloRequest::new(scenario.clone(), runs, 0)?.source(request.scenario.1.clone());
             let out = monte_carlo(&mc, &|_| {})?;
             notes.push(validation_note(&out, "from the scenario's initial state"));

@@ -46,6 +46,17 @@ fn the_robust_design_is_recertified_from_its_gains_file_and_its_runs_stay_below_
     let worst = m["ultimate_position_error"]["worst_m"].as_f64().unwrap();
     assert!(worst <= bound, "{worst} > {bound}");
     assert!(m["corner_runs"].as_u64().unwrap() >= 16, "the 2^4 corners of the damping box are run");
+    // The runs simulate the loop the certificate is of: the designed Kp, Kv with the update
+    // law's P′ of those gains (the scenario states none), rebuilt here by hand, run 0's draw.
+    let designed = uuvlmi::Gains::from_json_str(&std::fs::read_to_string(&gains).unwrap()).unwrap();
+    let mut plant = uuvlmi::Scenario::from_path(&scenario).unwrap();
+    assert!(!plant.p_prime_given);
+    plant.gains = designed.clone();
+    plant.p_prime = uuvlmi::PPrime::lyapunov_default(designed.kp, designed.kv);
+    let request = uuvlmi::app::monte_carlo::MonteCarloRequest::new(plant.clone(), 32, 0).unwrap();
+    let row = uuvlmi::app::monte_carlo::run_draw(&plant, request.draw(0), 0).unwrap();
+    let logged = m["rows"][0]["ultimate_position_error_m"].as_f64().unwrap();
+    assert_eq!(row.ultimate_position_error_m, Some(logged), "run 0 is the certified loop's");
     assert_eq!(m["envelope"]["runs_outside_envelope"], 0, "{m}");
     // Fourth route: from initial states on the boundary of the set the certificate covers.
     let edge = &v["boundary_validation"];
