@@ -222,7 +222,7 @@ pub enum DelayError {
     #[error(
         "{n} vehicles with {informed} informed need a Chebyshev generator of {size} rows for the exact performance analysis, \
          above the limit {limit} (modal route): {cost}, a dense eigenvalue problem of O(size^3) (measured: n = 200 with 20 \
-         informed, 1560 rows, took 2.0 s of a 5.3 s analysis on 2 shared cores; 2400 rows would be about 3.6 times that); \
+         informed, 1560 rows, took 1.7 s of a 2.8 s analysis on 2 idle cores; 2400 rows would be about 3.6 times that); \
          give fewer vehicles a nonzero weight or a shorter tau; the exact delay margin (margin --methods exact) scales to \
          2000 vehicles"
     )]

@@ -61,15 +61,15 @@ pub fn tracking_delay_system(graph: &Graph, kp: f64, kv: f64) -> Result<DelaySys
 /// Most informed vehicles the sweep accepts when their weights differ (or not every vehicle is
 /// informed): every frequency then costs an m×m complex eigenvalue problem and the Schur
 /// complement's two m×m×(n−m) products (m informed vehicles), and a sweep takes about 500
-/// frequencies. Measured (release, 2 cores shared with other work, load average 6–7): n = 1000
-/// with m = 100 in 3.3 s, n = 2000 with m = 200 in 27 s, of which about 40 ms a frequency is the
-/// eigenvalue problem (it grows as m³). With every vehicle informed with one weight the closed
+/// frequencies. Measured (release, 2 cores, idle, medians of 3; docs/scale.md): n = 1000 with
+/// m = 100 in 1.0 s, n = 2000 with m = 200 in 6.1 s (22 s under a load average of 6–7), the m×m
+/// eigenvalue problem the largest part (it grows as m³). With every vehicle informed with one weight the closed
 /// form per mode has no such limit.
 pub const MAX_UNEQUAL_INFORMED: usize = 200;
 
 /// The cost behind [`MAX_UNEQUAL_INFORMED`], as the refusal states it.
 const EXACT_COST: &str = "every frequency of the exact sweep costs an m×m complex eigenvalue problem, m informed (measured: n = 2000 \
-     with m = 200 took 27 s on 2 shared cores, and the eigenvalue problem grows as m³)";
+     with m = 200 took 6.1 s on 2 idle cores, and the eigenvalue problem grows as m³)";
 
 /// Smallest `λ_min(H)/λ_max(H)` (`H = L + B`) the exact analysis accepts. The slow mode crosses
 /// the axis near `√(Kp λ_min(H))`, where the crossing's phase is computed to about `ε·cond(H)`, and
