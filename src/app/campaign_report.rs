@@ -7,7 +7,8 @@
 //! Nothing here knows one job's columns beyond these defaults:
 //! - the *metric* (the worst rows' column, the figures' colour, the CDF's column), unless
 //!   asked for, is the first floating-point column, in the files' order, that is not an input
-//!   of the campaign (a key of `fixed` or `axes` in `DIR/campaign.json`) and not `seconds`: for
+//!   of the campaign (a key of `fixed` or `axes` in `DIR/campaign.json`, or a numeric input of
+//!   its job left to the job's default) and not `seconds`: for
 //!   the margin job, `max_tau_exact`. The worst rows are the smallest first ([`RankOrder`]);
 //! - the atlas groups rows by the text columns `adjacency` and `informed` ([`ATLAS_COLUMNS`]),
 //!   labelled by `graph`; the heat map's axes are the keys of `axes` in `DIR/campaign.json` that
@@ -269,7 +270,8 @@ pub struct CampaignReport {
     pub columns: Vec<ColumnSummary>,
     /// The metric (figures' colour, default ranking); `None` when no column qualifies.
     pub metric: Option<String>,
-    /// The inputs of the campaign (keys of `fixed` and `axes` in `DIR/campaign.json`).
+    /// The inputs of the campaign (keys of `fixed` and `axes` in `DIR/campaign.json`, and every
+    /// numeric input of its job, defaulted ones included).
     pub inputs: Vec<String>,
     /// The swept inputs (keys of `axes`).
     pub swept: Vec<String>,
@@ -283,7 +285,7 @@ pub struct CampaignReport {
     pub notes: Vec<String>,
 }
 
-/// The keys of `fixed` and `axes` in `DIR/campaign.json` (whatever the job: the values are
+/// The keys of `fixed` and `axes` in `DIR/campaign.json` and its job's name (the values are
 /// not read).
 #[derive(serde::Deserialize)]
 struct Record {
@@ -292,6 +294,10 @@ struct Record {
 
 #[derive(serde::Deserialize)]
 struct RecordSpec {
+    /// The job's name: its numeric inputs are inputs too, whether the spec gave them or they
+    /// took the job's defaults.
+    #[serde(default)]
+    job: Option<String>,
     #[serde(default)]
     fixed: BTreeMap<String, serde::de::IgnoredAny>,
     #[serde(default)]
@@ -305,7 +311,13 @@ fn record_inputs(dir: &Path) -> Result<(BTreeSet<String>, BTreeSet<String>), Str
     let record: Record =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}: the campaign's inputs are not known", path.display()))?;
     let axes: BTreeSet<String> = record.spec.axes.into_keys().collect();
-    let inputs = record.spec.fixed.into_keys().chain(axes.iter().cloned()).collect();
+    let defaulted = record
+        .spec
+        .job
+        .as_deref()
+        .and_then(crate::campaign::CampaignJob::from_name)
+        .map_or(vec![], |job| job.inputs().iter().map(|input| input.name.to_string()).collect::<Vec<String>>());
+    let inputs = record.spec.fixed.into_keys().chain(axes.iter().cloned()).chain(defaulted).collect();
     Ok((inputs, axes))
 }
 

@@ -352,6 +352,10 @@ fn a_performance_campaign_reports_its_booleans_as_text_and_its_first_outcome_as_
     let rows = read_rows(&out);
     let metric = r.metric.clone().expect("a default metric");
     assert!(rows.iter().all(|row| row.contains_key(&metric)), "{metric} is a column of every row");
+    // Never an input, not even one the spec left to the job's default (effort_weight here):
+    // the performance job's inputs as docs/campaigns.md lists them.
+    assert!(!["kp", "kv", "tau", "effort_weight", "order"].contains(&metric.as_str()), "{metric} is an input");
+    assert!(r.inputs.iter().any(|i| i == "effort_weight"), "{:?}", r.inputs);
     let values: Vec<f64> = rows.iter().filter_map(|row| numeric(&row[&metric])).collect();
     assert!(!values.is_empty() && rows.iter().all(|row| row["stable"] == Field::Bool(true)), "{rows:?}");
     let summary = r.columns.iter().find(|c| c.name == metric).unwrap();
